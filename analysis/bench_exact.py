@@ -26,30 +26,22 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="also write the rows here (JSON lines)")
     args = ap.parse_args(argv)
     os.environ.setdefault("CPO_PROGRESS", "0")
+    import cpo
     from cpo.analysis.thesis_results import best_published_real
-    from cpo.instances.build import get_instance
-    from cpo.models.problem import ModelSpec
-    from cpo.solvers.api import solve
-    from cpo.solvers.options import SolveOptions
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores; solver {args.solver}, limit {args.time_limit:g} s")
     print("| instance | P | J | optimum (points) | coverage % | bound | gap % | status | time s | thesis best % |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
         for v in args.vehicles:
-            inst = get_instance(f"{v}-{size}")
+            inst = cpo.instance(f"{v}-{size}")
             gap = 1e-4 if size < 128 else 1e-2
-            r = solve(
-                inst,
-                ModelSpec(n=5),
-                args.solver,
-                SolveOptions(time_limit=args.time_limit, gap=gap, threads=args.threads),
-            )
+            r = cpo.solve(inst, n=5, method=args.solver, time_limit=args.time_limit, gap=gap, threads=args.threads)
             best, col = best_published_real(v, size)
             g = "-" if r.gap is None else f"{100 * r.gap:.3f}"
             print(
                 f"| {v}-{size} | {inst.n_poses} | {inst.n_points} | {r.objective:.0f} | {r.coverage_pct:.2f} | "
-                f"{r.bound if r.bound is None else round(r.bound, 1)} | {g} | {r.status} | {r.time_s:.1f} | "
+                f"{r.bound if r.bound is None else round(r.bound, 1)} | {g} | {r.status.value} | {r.time_s:.1f} | "
                 f"{best} ({col}) |",
                 flush=True,
             )

@@ -21,24 +21,26 @@ EXPECTED = {
 
 
 def main(argv=None) -> int:
-    from cpo.instances.build import get_instance
-    from cpo.solvers.heuristics import run_heuristic
+    import cpo
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores")
     print("| instance | greedy (thesis rules) | expected (Pub2 Table 3 / spec) | match |")
     print("|---|---|---|---|")
     for name, (exp, J) in EXPECTED.items():
-        r = run_heuristic(get_instance(name), "greedy", 5, bound=False)
+        r = cpo.solve(name, n=5, method="greedy")
         print(
             f"| {name} | {r.objective:.0f}/{r.n_points} = {r.coverage_pct:.2f} % | {exp}/{J} = {100 * exp / J:.2f} % "
             f"| {'yes' if r.objective == exp else 'no'} |"
         )
-    inst = get_instance("bulldozer-128")
+    inst = cpo.instance("bulldozer-128")
     print(f"\nbulldozer-128 single resolution: {inst.n_poses} poses x {inst.n_points} points, nnz {inst.nnz}")
     for method in ("greedy", "greedy-lazy", "local-search"):
         t = time.perf_counter()
-        r = run_heuristic(inst, method, 5, bound=False)
-        print(f"  {method}: {r.objective:.0f} points ({r.coverage_pct:.2f} %) in {time.perf_counter() - t:.2f} s")
+        r = cpo.solve(inst, n=5, method=method)
+        print(
+            f"  {method}: {r.objective:.0f} points ({r.coverage_pct:.2f} %) in {r.timings_s['solve']:.2f} s "
+            f"(with bound and verification {time.perf_counter() - t:.2f} s; bound {r.bound:.0f}, {r.bound_source})"
+        )
     return 0
 
 

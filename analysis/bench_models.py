@@ -35,13 +35,12 @@ def main(argv=None) -> int:
     ap.add_argument("--vehicles", nargs="*", default=VEHICLES, choices=VEHICLES)
     args = ap.parse_args(argv)
     os.environ.setdefault("CPO_PROGRESS", "0")
+    import cpo
     from cpo.instances.build import get_instance
     from cpo.models import pyomo_model
     from cpo.models.matrix import build_matrix
     from cpo.models.problem import ModelSpec
     from cpo.models.reductions import reduce_problem
-    from cpo.solvers.api import solve
-    from cpo.solvers.options import SolveOptions
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores")
     if "build" in args.parts:
@@ -67,11 +66,11 @@ def main(argv=None) -> int:
             inst = get_instance(f"{v}-32")
             for form in args.forms:
                 spec = ModelSpec(n=5, max_products=10**9, **FORMS[form])
-                r = solve(inst, spec, "highs", SolveOptions(time_limit=args.time_limit, path="matrix"))
+                r = cpo.solve(inst, spec, "highs", time_limit=args.time_limit, path="matrix")
                 size = r.extra["model_size"]
                 print(
-                    f"| {v}-32 | {form} | {size['n_vars']} | {size['n_constraints']} | {r.objective} | {r.status} | "
-                    f"{r.time_s:.1f} |",
+                    f"| {v}-32 | {form} | {size['n_vars']} | {size['n_constraints']} | {r.objective} | "
+                    f"{r.status.value} | {r.time_s:.1f} |",
                     flush=True,
                 )
     if "agreement" in args.parts:
@@ -81,8 +80,8 @@ def main(argv=None) -> int:
             inst = get_instance(f"{v}-32")
             vals = []
             for s in ("highs", "scip", "cbc", "cvxpy-highs"):
-                r = solve(inst, ModelSpec(n=5), s, SolveOptions(time_limit=args.time_limit))
-                vals.append(f"{r.objective:g} ({r.status}, {r.time_s:.0f} s)")
+                r = cpo.solve(inst, n=5, method=s, time_limit=args.time_limit)
+                vals.append(f"{r.objective:g} ({r.status.value}, {r.time_s:.0f} s)")
             objs = {x.split()[0] for x in vals}
             print(f"| {v}-32 | " + " | ".join(vals) + f" | {'yes' if len(objs) == 1 else 'NO'} |", flush=True)
     return 0

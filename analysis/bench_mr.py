@@ -1,6 +1,6 @@
-"""Benchmark (not a test): the multiresolution method with the exact inner solver on the
-real 32/64/128 instances against the published LP-MR coverage and time (Pub2 Tables 3-4),
-with a budget of 1/10 of the published time.
+"""Benchmark (not a test): the multiresolution method with the exact inner method on the
+real 32/64/128 instances under cpo's rules and the thesis's rules, beside the published
+LP-MR coverage (Pub2 Table 3), each within 1/10 of the published time (Table 4).
 
     python -m cpo.analysis.bench_mr [--sizes 32 64 128] [--vehicles bulldozer ...] [--inner highs]
 """
@@ -19,36 +19,34 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", nargs="*", type=int, default=[32, 64, 128])
     ap.add_argument("--vehicles", nargs="*", default=["bulldozer", "jcb", "mining-truck", "tractor-scraper"])
     ap.add_argument("--inner", default="highs")
-    ap.add_argument("--m", type=float, nargs="*", help="clustering weights to sweep (default 2 and 1)")
+    ap.add_argument("--rules", nargs="*", default=["cpo", "thesis"], choices=["cpo", "thesis"])
     args = ap.parse_args(argv)
     os.environ.setdefault("CPO_PROGRESS", "0")
-    from cpo.instances.build import get_instance
-    from cpo.solvers.multires import multires_sweep
+    import cpo
 
     from .thesis_results import read_table
 
     cov = {(r["vehicle"], int(r["size"])): r for r in read_table("pub2_table3_real_coverage.csv")}
     tim = {(r["vehicle"], int(r["size"])): r for r in read_table("pub2_table4_real_time_s.csv")}
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores; inner solver {args.inner}")
-    print(
-        "| instance | cpo MR % | thesis LP-MR % | cpo time s | budget (1/10 of thesis) s | coverage ok | time ok "
-        "| K sweep |"
-    )
-    print("|---|---|---|---|---|---|---|---|")
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores; inner method {args.inner}")
+    head = " | ".join(f"{r}-rule MR % | time s | realizable" for r in args.rules)
+    print(f"| instance | thesis LP-MR % | budget s | {head} |")
+    print("|---|---|---|" + "---|---|---|" * len(args.rules))
     for size in args.sizes:
         for v in args.vehicles:
-            inst = get_instance(f"{v}-{size}")
+            inst = cpo.instance(f"{v}-{size}")
             pub, pub_t = cov[(v, size)]["LP_MR"], tim[(v, size)]["LP_MR"]
             budget = float(pub_t) / 10 if pub_t else None
-            t = time.perf_counter()
-            r = multires_sweep(inst, args.inner, 5, ms=args.m, time_limit=budget)
-            wall = time.perf_counter() - t
-            ok_c = "yes" if pub and r.coverage_pct >= float(pub) else ("no" if pub else "-")
-            ok_t = "yes" if budget and wall <= budget else ("no" if budget else "-")
-            ks = ", ".join(f"{s['K']}:{s['coverage_pct']:.1f}" for s in r.extra["sweep"])
+            cells = []
+            for rules in args.rules:
+                t = time.perf_counter()
+                r = cpo.solve(inst, n=5, method=f"multires:{args.inner}@rules={rules}", time_limit=budget)
+                wall = time.perf_counter() - t
+                cells.append(f"{r.coverage_pct:.2f} | {wall:.1f} | {r.extra['realizable']}")
             print(
-                f"| {v}-{size} | {r.coverage_pct:.2f} | {pub or '-'} | {wall:.1f} | "
-                f"{budget if budget is None else round(budget, 1)} | {ok_c} | {ok_t} | {ks} |",
+                f"| {v}-{size} | {pub or '-'} | {budget if budget is None else round(budget, 1)} | "
+                + " | ".join(cells)
+                + " |",
                 flush=True,
             )
     return 0

@@ -32,10 +32,8 @@ def main(argv=None) -> int:
     ap.add_argument("--time-limit", type=float, default=120.0)
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
+    import cpo
     from cpo.instances.orlib import read_set_cover
-    from cpo.models.problem import ModelSpec
-    from cpo.solvers.api import solve
-    from cpo.solvers.options import SolveOptions
 
     folder = orlib_dir()
     with open(folder / "known_values.csv", newline="") as fh:
@@ -55,18 +53,20 @@ def main(argv=None) -> int:
         if row["weighted_status"] != "optimal":
             continue
         inst = read_set_cover(folder / fname)
-        r = solve(
+        r = cpo.solve(
             inst,
-            ModelSpec(kind="set-cover", cost_column="cost", one_per_position=False),
+            cpo.SetCover(cost_column="cost", one_per_position=False),
             args.solver,
-            SolveOptions(time_limit=args.time_limit, threads=args.threads, gap=0.0),
+            time_limit=args.time_limit,
+            threads=args.threads,
+            gap=0.0,
         )
         opt = float(row["weighted_value"])
         ok = r.objective == opt and r.status == "optimal" and r.verified
         n_ok += ok
         n_all += 1
         print(
-            f"| {stem} | {row['rows_m']} x {row['cols_n']} | {opt:g} | {r.objective:g} | {r.status} | "
+            f"| {stem} | {row['rows_m']} x {row['cols_n']} | {opt:g} | {r.objective:g} | {r.status.value} | "
             f"{r.time_s:.2f} | {'yes' if ok else 'NO'} |",
             flush=True,
         )

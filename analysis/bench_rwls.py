@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     from cpo.instances.orlib import read_set_cover
-    from cpo.solvers.rwls import rwls_set_cover
+    from cpo.solvers.rwls_set_cover import rwls_set_cover
 
     from .bench_orlib import orlib_dir
 

@@ -15,11 +15,13 @@ A grid is a TOML or JSON file:
     [params.multires]
     ks = [57, 76, 95]                  # K values of the sweep (default: around the thesis's K)
 
-Methods: the exact solvers (highs, scip, cbc, cvxpy-highs, cvxpy-scip), the heuristics
-(cpo.solvers.heuristics.METHODS), ``multires:<inner>`` and ``biobjective:<solver>``.
-Each line holds instance, profile, method, parameters, seed, status, objective, bound,
-gap, time, coverage %, package versions, git revision and a run key; a rerun skips the
-keys already in the file (a line cut by an interruption is ignored and rerun).
+Methods are method specs of the registry (``cpo methods``): ``highs``, ``greedy``,
+``multires:highs``, ``multires:greedy@rules=thesis``, ...; ``biobjective:<exact method>``
+runs Pub1's lexicographic method. ``[params.<method spec>]`` tables give method options.
+Each line holds instance, profile, parameter digest, method, parameters, seed, status,
+objective, bound, gap, time, coverage %, cameras, package versions, git revision and a run
+key; a rerun skips the keys already in the file (a line cut by an interruption is ignored
+and rerun).
 """
 
 from __future__ import annotations
@@ -28,17 +30,25 @@ import hashlib
 import itertools
 import json
 import os
-import subprocess
-import time
 import tomllib
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
 from cpo.errors import InputError
-from cpo.paths import checkout_root, results_dir
+from cpo.paths import results_dir
 
-STOCHASTIC = {"metropolis", "annealing", "rwls", "lh-rpso", "ils"}
+
+def is_stochastic(method: str) -> bool:
+    """Whether a method spec's result depends on the seed (multires: its inner method's)."""
+    from cpo.solvers import registry
+
+    if method.partition(":")[0] == "biobjective":
+        return False
+    m, values = registry.parse(method)
+    if "inner" in values:
+        return registry.parse(values["inner"])[0].stochastic
+    return m.stochastic
 
 
 @dataclass(frozen=True)
@@ -55,8 +65,7 @@ class Grid:
     def runs(self):
         """Every (instance, method, seed, time limit) of the grid; deterministic methods get seed 0 only."""
         for inst, method, tl in itertools.product(self.instances, self.methods, self.time_limits):
-            base = method.split(":")[-1] if method.startswith("multires:") else method
-            seeds = self.seeds if base in STOCHASTIC else self.seeds[:1]
+            seeds = self.seeds if is_stochastic(method) else self.seeds[:1]
             for seed in seeds:
                 yield inst, method, seed, tl
 
@@ -88,47 +97,24 @@ def load_grid(path: str | os.PathLike) -> Grid:
     )
 
 
-def parse_instance_spec(text: str) -> tuple[str, dict, str | None]:
-    """'pub1-bulldozer@seed=3,cov_min=40' -> ('pub1-bulldozer', {'seed': '3', 'cov_min': '40'},
-    'pub1-bulldozer-seed-3-cov_min-40'): a catalog instance with parameter overrides, built
-    in a folder of its own."""
+def parse_instance_spec(text: str) -> tuple[str, dict]:
+    """'pub1-bulldozer@seed=3,cov_min=40' -> ('pub1-bulldozer', {'seed': '3', 'cov_min': '40'}):
+    a catalog instance with parameter overrides (built in a folder of its own)."""
     base, sep, rest = text.partition("@")
     if not sep:
-        return base, {}, None
+        return base, {}
     overrides = {}
     for item in rest.split(","):
         k, eq, v = item.partition("=")
         if not eq:
             raise InputError(f"instance {text!r}: expected NAME@key=value,...")
         overrides[k.strip()] = v.strip()
-    folder = base + "-" + "-".join(f"{k}-{v}" for k, v in overrides.items())
-    return base, overrides, folder
-
-
-def git_revision() -> str | None:
-    root = checkout_root()
-    if root is None:
-        return None
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10
-        )
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
-        rev = out.stdout.strip() or None
-        return f"{rev}-dirty" if rev and dirty.stdout.strip() else rev
-    except (OSError, subprocess.SubprocessError):
-        return None
+    return base, overrides
 
 
 def run_key(grid: Grid, inst: str, method: str, seed: int, tl: float | None) -> str:
     payload = json.dumps(
-        [inst, grid.profile, method, seed, tl, grid.n, grid.params.get(method.split(":")[0], {})],
+        [inst, grid.profile, method, seed, tl, grid.n, grid.params.get(method, {})],
         sort_keys=True,
         default=str,
     )
@@ -148,51 +134,94 @@ def done_keys(path: Path) -> set[str]:
 
 
 def run_method(instance, method: str, n: int, seed: int, time_limit: float | None, params: dict):
-    """One run of a method on an instance: a verified Result."""
-    from cpo.models.problem import ModelSpec
-    from cpo.solvers.api import EXACT_SOLVERS, solve
-    from cpo.solvers.heuristics import METHODS, run_heuristic
-    from cpo.solvers.options import SolveOptions
+    """One run of a method spec on an instance: a verified Result (through the Python API)."""
+    from cpo import api
+    from cpo.models.specs import Biobjective, MaxCoverage
 
-    if method in EXACT_SOLVERS:
-        p = params.get(method, {})
-        return solve(
-            instance,
-            ModelSpec(n=n),
-            method,
-            SolveOptions(time_limit=time_limit, seed=seed, gap=float(p.get("gap", 1e-4))),
-        )
-    if method in METHODS:
-        return run_heuristic(instance, method, n, seed=seed, time_limit=time_limit, params=params.get(method, {}))
+    options = dict(params.get(method, {}))
     kind, _, inner = method.partition(":")
-    if kind == "multires" and inner:
-        from cpo.solvers.multires import multires_sweep
-
-        p = params.get("multires", {})
-        return multires_sweep(
-            instance,
-            inner,
-            n,
-            ks=p.get("ks"),
-            l=p.get("l"),
-            ms=p.get("ms", [p["m"]] if "m" in p else None),
-            seed=seed,
-            time_limit=time_limit,
-            neighbours=int(p.get("neighbours", 0)),
-        )
-    if kind == "biobjective" and inner:
-        from cpo.models.biobjective import lexicographic
-
-        p = params.get("biobjective", {})
-        return lexicographic(instance, float(p.get("p", 0.95)), inner, SolveOptions(time_limit=time_limit, seed=seed))
-    raise InputError(f"unknown method {method!r}")
+    if kind == "biobjective":
+        p = float(options.pop("p", 0.95))
+        return api.solve(instance, Biobjective(p=p), inner or "highs", time_limit=time_limit, seed=seed, **options)
+    gap = float(options.pop("gap", 1e-4))
+    return api.solve(instance, MaxCoverage(n=n), method, time_limit=time_limit, seed=seed, gap=gap, **options)
 
 
-def run_grid(grid: Grid, out: str | os.PathLike | None = None, max_runs: int | None = None) -> Path:
-    """Run (or resume) a grid; returns the results file."""
-    from cpo.instances.build import build_instance, package_versions
-    from cpo.progress import progress
+def result_row(r) -> dict:
+    """The fields of a Result a grid line keeps."""
+    return {
+        "status": r.status.value,
+        "objective": r.objective,
+        "bound": r.bound,
+        "bound_source": r.bound_source,
+        "gap": r.gap,
+        "time_s": r.time_s,
+        "coverage_pct": r.coverage_pct,
+        "n_covered": r.n_covered,
+        "n_points": r.n_points,
+        "verified": r.verified,
+        "selected": list(r.selected),
+        "cameras": [c.to_dict() for c in r.cameras],
+        "params": r.params,
+        "extra": {
+            k: v for k, v in r.extra.items() if k in ("levels", "sweep", "best_level", "stage1", "path", "realizable")
+        },
+    }
 
+
+def error_row(e: BaseException) -> dict:
+    return {
+        "status": "error",
+        "objective": None,
+        "bound": None,
+        "gap": None,
+        "time_s": None,
+        "coverage_pct": None,
+        "verified": False,
+        "error": f"{type(e).__name__}: {e}",
+    }
+
+
+def grid_line(grid: Grid, inst_name: str, inst, method: str, seed: int, tl, row: dict, started: str) -> dict:
+    from cpo.provenance import git_revision, package_versions
+
+    prov = inst.provenance()
+    return {
+        "run_key": run_key(grid, inst_name, method, seed, tl),
+        "grid": grid.name,
+        "instance": inst_name,
+        "profile": prov["profile"],
+        "variant": prov["variant"],
+        "params_digest": prov["params_digest"],
+        "source_sha256": prov["source"].get("sha256"),
+        "method": method,
+        "parameters": {"n": grid.n, "time_limit": tl, **grid.params.get(method, {})},
+        "seed": seed,
+        **row,
+        "instance_counts": dict(inst.meta.get("counts", {})),
+        "instance_timings_s": dict(inst.meta.get("timings_s", {})),
+        "versions": package_versions(),
+        "git_revision": git_revision(),
+        "started_utc": started,
+    }
+
+
+def append_line(path: Path, line: dict) -> None:
+    with open(path, "a") as fh:
+        fh.write(json.dumps(line, default=str) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def open_grid_instance(inst_name: str, profile: str | None):
+    """The instance of a grid entry ('NAME' or 'NAME@key=value,...')."""
+    from cpo.instances.build import build_instance
+
+    base, overrides = parse_instance_spec(inst_name)
+    return build_instance(base, profile=profile, overrides=overrides).instance
+
+
+def prepare_output(grid: Grid, out) -> Path:
     path = Path(out) if out else results_dir() / "bench" / f"{grid.name}.jsonl"
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.is_file() and path.stat().st_size:
@@ -200,72 +229,33 @@ def run_grid(grid: Grid, out: str | os.PathLike | None = None, max_runs: int | N
             fh.seek(-1, os.SEEK_END)
             if fh.read(1) != b"\n":
                 fh.write(b"\n")
+    return path
+
+
+def run_grid(
+    grid: Grid, out: str | os.PathLike | None = None, max_runs: int | None = None, show_progress: bool | None = None
+) -> Path:
+    """Run (or resume) a grid serially; returns the results file."""
+    from cpo.progress import progress
+
+    path = prepare_output(grid, out)
     done = done_keys(path)
     todo = [r for r in grid.runs() if run_key(grid, *r) not in done]
     if max_runs is not None:
         todo = todo[:max_runs]
-    versions, rev = package_versions(), git_revision()
     cache: dict[str, object] = {}
-    with progress(f"bench {grid.name}", len(todo)) as bar:
+    with progress(f"bench {grid.name}", len(todo), show_progress) as bar:
         for inst_name, method, seed, tl in todo:
             if inst_name not in cache:
-                t = time.perf_counter()
-                base, overrides, folder = parse_instance_spec(inst_name)
-                b = build_instance(base, profile=grid.profile, overrides=overrides, instance_name=folder)
                 cache.clear()
-                cache[inst_name] = (b.instance, time.perf_counter() - t)
-            inst, _ = cache[inst_name]
+                cache[inst_name] = open_grid_instance(inst_name, grid.profile)
+            inst = cache[inst_name]
             started = datetime.now(UTC).isoformat(timespec="seconds")
             try:
-                r = run_method(inst, method, grid.n, seed, tl, grid.params)
-                row = {
-                    "status": r.status,
-                    "objective": r.objective,
-                    "bound": r.bound,
-                    "gap": r.gap,
-                    "time_s": r.time_s,
-                    "coverage_pct": r.coverage_pct,
-                    "n_covered": r.n_covered,
-                    "n_points": r.n_points,
-                    "verified": r.verified,
-                    "selected": list(r.selected),
-                    "extra": {
-                        k: v
-                        for k, v in r.extra.items()
-                        if k in ("levels", "sweep", "best_level", "stage1", "bound_kind", "path")
-                    },
-                }
+                row = result_row(run_method(inst, method, grid.n, seed, tl, grid.params))
             except Exception as e:  # a failing run is recorded, the grid goes on
-                row = {
-                    "status": "error",
-                    "objective": None,
-                    "bound": None,
-                    "gap": None,
-                    "time_s": None,
-                    "coverage_pct": None,
-                    "verified": False,
-                    "error": f"{type(e).__name__}: {e}",
-                }
-            line = {
-                "run_key": run_key(grid, inst_name, method, seed, tl),
-                "grid": grid.name,
-                "instance": inst_name,
-                "profile": inst.meta.get("profile"),
-                "variant": inst.meta.get("variant"),
-                "method": method,
-                "parameters": {"n": grid.n, "time_limit": tl, **grid.params.get(method.split(":")[0], {})},
-                "seed": seed,
-                **row,
-                "instance_counts": dict(inst.meta.get("counts", {})),
-                "instance_timings_s": dict(inst.meta.get("timings_s", {})),
-                "versions": versions,
-                "git_revision": rev,
-                "started_utc": started,
-            }
-            with open(path, "a") as fh:
-                fh.write(json.dumps(line, default=str) + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
+                row = error_row(e)
+            append_line(path, grid_line(grid, inst_name, inst, method, seed, tl, row, started))
             bar.advance(1)
     return path
 

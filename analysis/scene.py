@@ -17,15 +17,27 @@ import numpy as np
 from cpo.atomic import atomic_write_bytes
 
 
-def _frustum(inst, pose: int) -> tuple[np.ndarray, np.ndarray]:
+def camera_frame(inst, cam) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(position, view, right, up) of a camera as the instance's rule sees it: the thesis's
+    pyramid recomputes right and up from the world's up axis; the physical rule uses the
+    camera's own axes (derived with z up when missing)."""
+    from cpo.generators.orientations import Y_UP
+    from cpo.generators.orientations import camera_frame as frame
+    from cpo.instances.camera import camera_arrays
+
+    p = np.array(cam.position)
+    d = np.array(cam.view)
+    if inst.meta.get("profile") == "physical":
+        arr = camera_arrays([cam])
+        _, right, up = inst.rule.frames(arr)
+        return p, d, right[0], up[0]
+    r, u = frame(d[None, :], Y_UP)
+    return p, d, r[0], u[0]
+
+
+def frustum_mesh(inst, cam) -> tuple[np.ndarray, np.ndarray]:
     """(vertices, triangles) of one camera's viewing volume."""
-    col = {c: float(inst.poses.column(c)[pose].as_py()) for c in ("x", "y", "z", "dx", "dy", "dz", "ux", "uy", "uz")}
-    p = np.array([col["x"], col["y"], col["z"]])
-    d = np.array([col["dx"], col["dy"], col["dz"]])
-    u = np.array([col["ux"], col["uy"], col["uz"]])
-    r = np.cross(d, u)
-    nr = np.linalg.norm(r)
-    r = r / nr if nr > 0 else r
+    p, d, r, u = camera_frame(inst, cam)
     params = inst.meta.get("params", {})
     if inst.meta.get("profile") == "physical":
         cam = params.get("camera", {})
@@ -61,11 +73,13 @@ def _frustum(inst, pose: int) -> tuple[np.ndarray, np.ndarray]:
     return verts, tris
 
 
-def write_scene(instance, selected, path: str | os.PathLike) -> Path:
-    """Write the scene of a selection of pose ids to ``path`` (legacy VTK, binary)."""
-    sel = [int(s) for s in selected]
+def write_scene(instance, cameras, path: str | os.PathLike) -> Path:
+    """Write the scene of some cameras (:class:`cpo.instances.camera.Camera`, or pose ids)
+    to ``path`` (legacy VTK, binary); points are coloured by the instance's rule applied to
+    the cameras' own geometry."""
+    cams = [instance.cameras([c])[0] if isinstance(c, int | np.integer) else c for c in cameras]
     pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1).astype(np.float64)
-    seen = (np.asarray(instance.visibility[:, sel].sum(axis=1)).ravel() > 0) if sel else np.zeros(len(pts), bool)
+    seen = instance.rule.evaluate(cams).views > 0 if cams else np.zeros(len(pts), bool)
     w = instance.weights
     vert_blocks, polys = [], []
     part, camera, weight = [], [], []
@@ -79,8 +93,8 @@ def write_scene(instance, selected, path: str | os.PathLike) -> Path:
         weight += [0.0] * len(f)
         n0 += len(v)
     frusta = []
-    for k, p in enumerate(sel):
-        fv, ft = _frustum(instance, p)
+    for k, cam in enumerate(cams):
+        fv, ft = frustum_mesh(instance, cam)
         frusta.append((fv, ft + n0, k))
         vert_blocks.append(fv)
         n0 += len(fv)
@@ -100,7 +114,7 @@ def write_scene(instance, selected, path: str | os.PathLike) -> Path:
     cell_w = np.concatenate([w, np.asarray(weight)]).astype(">f4")
     out = [
         b"# vtk DataFile Version 3.0\n",
-        f"cpo scene {instance.meta.get('name', '')}\n".encode(),
+        f"cpo scene {instance.name}\n".encode(),
         b"BINARY\n",
         b"DATASET POLYDATA\n",
         f"POINTS {len(all_v)} float\n".encode(),

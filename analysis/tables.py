@@ -7,9 +7,13 @@ and the difference; where the thesis could not run a method (a blank cell) ours 
 alone and the note says so; published percentages that no integer count over the
 instance's J rounds or truncates to are flagged (*).
 
-Methods behind the columns: LP_SR = exact (highs), LP_MR = multires:highs, GH = greedy,
-MS = metropolis, RWLS = rwls, LHRPSO = lh-rpso, each *_MR = multires:<method>; stochastic
-methods report the best of their seeds, times are those of the first seed (as the thesis).
+Methods behind the columns: LP_SR = exact (highs), GH = greedy, MS = metropolis, RWLS =
+rwls, LHRPSO = lh-rpso; each *_MR column shows two cpo numbers, labelled: multires:<method>
+under cpo's rules (realizable cameras only) and multires:<method>@rules=thesis under the
+thesis's rules (its K and l, m = 1, no carry, 6 % gap, cluster-centre cameras); the diff is
+taken against the thesis-rule number, the fair comparison. Stochastic methods report the
+best of their seeds, times are those of the first seed (as the thesis). Rows are grouped by
+the instance's parameter digest: only the digest of the latest run of each instance counts.
 """
 
 from __future__ import annotations
@@ -26,18 +30,12 @@ from cpo.paths import results_dir
 from .harness import read_results
 from .thesis_results import read_table
 
-COLUMN_METHOD = {
-    "LP_SR": "highs",
-    "LP_MR": "multires:highs",
-    "GH_SR": "greedy",
-    "GH_MR": "multires:greedy",
-    "MS_SR": "metropolis",
-    "MS_MR": "multires:metropolis",
-    "RWLS_SR": "rwls",
-    "RWLS_MR": "multires:rwls",
-    "LHRPSO_SR": "lh-rpso",
-    "LHRPSO_MR": "multires:lh-rpso",
-}
+_SR = {"LP": "highs", "GH": "greedy", "MS": "metropolis", "RWLS": "rwls", "LHRPSO": "lh-rpso"}
+# published column -> [(label, method spec)]; the last entry is the one the diff compares with
+COLUMN_METHOD: dict[str, list[tuple[str, str]]] = {}
+for _c, _m in _SR.items():
+    COLUMN_METHOD[f"{_c}_SR"] = [("", _m)]
+    COLUMN_METHOD[f"{_c}_MR"] = [("cpo rules", f"multires:{_m}"), ("thesis rules", f"multires:{_m}@rules=thesis")]
 
 
 def integer_consistent(pct: float, J: int) -> bool:
@@ -49,10 +47,21 @@ def integer_consistent(pct: float, J: int) -> bool:
     return False
 
 
-def _index(rows: list[dict]) -> dict:
-    """(instance, method) -> {"best": coverage %, "time": first seed's time, "row": best row}."""
-    out: dict = {}
+def current_rows(rows: list[dict]) -> list[dict]:
+    """The rows of each instance's latest parameter digest (rows of other builds are dropped)."""
+    latest: dict[str, tuple[str, str | None]] = {}
     for r in rows:
+        t = r.get("started_utc") or ""
+        if r["instance"] not in latest or t >= latest[r["instance"]][0]:
+            latest[r["instance"]] = (t, r.get("params_digest"))
+    return [r for r in rows if r.get("params_digest") == latest[r["instance"]][1]]
+
+
+def _index(rows: list[dict]) -> dict:
+    """(instance, method) -> {"best": coverage %, "time": first seed's time, "row": best row},
+    over the instances' current parameter digests."""
+    out: dict = {}
+    for r in current_rows(rows):
         if r.get("coverage_pct") is None or r.get("status") == "error":
             continue
         key = (r["instance"], r["method"])
@@ -72,7 +81,8 @@ def _fmt(v, digits=1):
 def _coverage_table(pub_rows, idx, instance_of, columns, J_of, what="coverage"):
     header = ["vehicle", "size"]
     for c in columns:
-        header += [f"{c} thesis", f"{c} cpo", f"{c} diff"]
+        header += [f"{c} thesis"] + [f"{c} cpo" + (f" ({label})" if label else "") for label, _ in COLUMN_METHOD[c]]
+        header += [f"{c} diff"]
     header += ["notes"]
     lines = []
     for pr in pub_rows:
@@ -81,8 +91,11 @@ def _coverage_table(pub_rows, idx, instance_of, columns, J_of, what="coverage"):
         notes = []
         for c in columns:
             pub = pr.get(c, "")
-            ours = idx.get((inst, COLUMN_METHOD[c]))
-            val = None if ours is None else (ours["best"] if what == "coverage" else ours["time"])
+            vals = []
+            for _, method in COLUMN_METHOD[c]:
+                ours = idx.get((inst, method))
+                vals.append(None if ours is None else (ours["best"] if what == "coverage" else ours["time"]))
+            val = vals[-1]
             flag = ""
             if (
                 what == "coverage"
@@ -95,7 +108,7 @@ def _coverage_table(pub_rows, idx, instance_of, columns, J_of, what="coverage"):
             diff = "" if pub in ("", None) or val is None else _fmt(val - float(pub), 2)
             if pub in ("", None) and val is not None:
                 notes.append(f"{c}: the thesis could not run it")
-            row += [(pub or "—") + flag, _fmt(val, 2), diff]
+            row += [(pub or "—") + flag] + [_fmt(v, 2) for v in vals] + [diff]
         row.append("; ".join(notes))
         lines.append(row)
     return header, lines
@@ -141,15 +154,20 @@ def build_tables(
     t_real = read_table("pub2_table4_real_time_s.csv")
     for r in t_real:
         r.setdefault("LP_SR", "")
-    sim_name = lambda pr: f"{pr['vehicle']}-{pr['size']}"  # noqa: E731
-    real_name = lambda pr: f"{pr['vehicle']}-{pr['size']}"  # noqa: E731
+
+    def name_of(pr):
+        return f"{pr['vehicle']}-{pr['size']}"
+
     intro = (
         "Coverage in % of the sampled control points, n = 5. thesis = published, cpo = ours (best of the "
-        "seeds), diff = cpo - thesis. * marks a published value no integer count can give."
+        "seeds), diff = cpo - thesis (for MR: cpo under the thesis's rules - thesis). MR under cpo rules uses only "
+        "realizable cameras (instance poses), K swept 0.6-1.4 x the thesis's K, m = 2 and 1, carry; MR under "
+        "thesis rules uses the thesis's K and l, m = 1, no carry, 6 % gap and its cluster-centre cameras. "
+        "* marks a published value no integer count can give."
     )
-    h, ls = _coverage_table(sim, idx, sim_name, cols_sim, J.get)
+    h, ls = _coverage_table(sim, idx, name_of, cols_sim, J.get)
     written += _write("pub2_table1", h, ls, "Pub2 Table 1 — simulated vehicles, coverage %", out, intro)
-    h, ls = _coverage_table(t_sim, idx, sim_name, cols_sim, J.get, what="time")
+    h, ls = _coverage_table(t_sim, idx, name_of, cols_sim, J.get, what="time")
     written += _write(
         "pub2_table2",
         h,
@@ -158,7 +176,7 @@ def build_tables(
         out,
         "Total wall seconds; thesis: i7-8700K, 12 threads, OpenCL; cpo: the machine of the results file.",
     )
-    h, ls = _coverage_table(real, idx, real_name, cols_real, J.get)
+    h, ls = _coverage_table(real, idx, name_of, cols_real, J.get)
     written += _write(
         "pub2_table3",
         h,
@@ -168,7 +186,7 @@ def build_tables(
         intro + " LP_SR is cpo's exact single-resolution optimum (the thesis could not run it); "
         "128^3 and 256^3 runs are comparable, not identical, to the thesis's (spec section 9).",
     )
-    h, ls = _coverage_table(t_real, idx, real_name, cols_real, J.get, what="time")
+    h, ls = _coverage_table(t_real, idx, name_of, cols_real, J.get, what="time")
     written += _write("pub2_table4", h, ls, "Pub2 Table 4 — real vehicles, time (s)", out)
     written += _table5(idx, out)
     written += _pub1_tables(idx, out)
@@ -196,7 +214,7 @@ def _table5(idx, out: Path):
                         )
                         if mr_row is not None:
                             lv = mr_row.get("extra", {}).get("levels", [])
-                            ours = sum(x.get("time_visibility_s", 0) + x.get("time_clustering_s", 0) for x in lv)
+                            ours = sum(x.get("time_build_s", 0) + x.get("time_clustering_s", 0) for x in lv)
                     else:
                         ours = any_row.get("instance_timings_s", {}).get("generate_total")
             elif key in idx:
@@ -294,7 +312,7 @@ def _plots(rows: list[dict], out: Path) -> list[Path]:
     idx = _index(ok)
     pairs = []
     for (inst, m), v in idx.items():
-        if not m.startswith("multires:"):
+        if not m.startswith("multires:") or "@" in m:
             continue
         sr = idx.get((inst, m.split(":", 1)[1]))
         if sr is not None:
@@ -303,7 +321,7 @@ def _plots(rows: list[dict], out: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(pairs)), 4.5))
         xs = range(len(pairs))
         ax.bar([x - 0.2 for x in xs], [p[1] for p in pairs], width=0.4, label="single resolution")
-        ax.bar([x + 0.2 for x in xs], [p[2] for p in pairs], width=0.4, label="multiresolution")
+        ax.bar([x + 0.2 for x in xs], [p[2] for p in pairs], width=0.4, label="multiresolution (cpo rules)")
         ax.set_xticks(list(xs))
         ax.set_xticklabels([p[0] for p in pairs], fontsize=6, rotation=60, ha="right")
         lo = min(min(p[1], p[2]) for p in pairs)

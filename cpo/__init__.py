@@ -1,8 +1,16 @@
 """cpo: camera placement optimization for vehicle surround view.
 
-The public entry points are :func:`cpo.instances.catalog.get_instance` (build or load a
-named instance), :func:`cpo.instances.instance.load_instance_folder` and the ``cpo``
-command line.
+    import cpo
+    inst = cpo.instance("dozer")
+    res = cpo.solve(inst, n=5, method="highs", time_limit=60)
+    print(res.status, res.coverage_pct, [c.position for c in res.cameras])
+
+The public names: :func:`instance`, :func:`solve`, :func:`pareto`, :func:`export`,
+:func:`methods`, :func:`catalog`, :func:`presets`, :func:`load_result`; the models
+:class:`MaxCoverage`, :class:`SetCover`, :class:`KCoverage`, :class:`Biobjective`; the types
+:class:`Instance`, :class:`Result`, :class:`Camera`, :class:`Status`; the errors
+:class:`Error` (base), :class:`InputError`, :class:`ResourceError`, :class:`SolverError`,
+:class:`DataUnavailableError`. They load lazily, so ``import cpo`` stays light.
 """
 
 import os as _os
@@ -10,4 +18,43 @@ import os as _os
 # numba: OpenMP threads first (an old TBB on the machine otherwise triggers a warning)
 _os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp workqueue tbb")
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+
+_LAZY = {
+    "instance": "cpo.api",
+    "solve": "cpo.api",
+    "pareto": "cpo.api",
+    "export": "cpo.api",
+    "methods": "cpo.api",
+    "catalog": "cpo.api",
+    "presets": "cpo.api",
+    "load_result": "cpo.api",
+    "MaxCoverage": "cpo.models.specs",
+    "SetCover": "cpo.models.specs",
+    "KCoverage": "cpo.models.specs",
+    "Biobjective": "cpo.models.specs",
+    "Instance": "cpo.instances.instance",
+    "Camera": "cpo.instances.camera",
+    "Result": "cpo.solvers.result",
+    "Status": "cpo.solvers.result",
+    "Error": "cpo.errors",
+    "InputError": "cpo.errors",
+    "ResourceError": "cpo.errors",
+    "SolverError": "cpo.errors",
+    "DataUnavailableError": "cpo.errors",
+}
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'cpo' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + list(_LAZY))

@@ -2,9 +2,11 @@
 
 CPO_DATA_DIR     folder(s) with the thesis data (voxels/, meshes/), searched first
 CPO_CACHE_DIR    cache root (default ~/.cache/cpo); downloads go to <cache>/data
-CPO_INSTANCE_DIR where generated instances go (default <checkout>/instances, else ./instances)
-CPO_RESULTS_DIR  where results go (default <checkout>/results, else ./results)
+CPO_INSTANCE_DIR where generated instances go (default <cache>/instances, outside any
+                 source tree: the folders are a cache, rebuilt from their sources)
+CPO_RESULTS_DIR  where results go (default ./results under the current directory)
 CPO_DATA_URL     base URL to download data from instead of the public GitHub origin
+CPO_MAX_MEMORY   memory budget of a build (default 60 % of RAM; see cpo.guards)
 """
 
 from __future__ import annotations
@@ -41,13 +43,11 @@ def instance_dir() -> Path:
     env = os.environ.get("CPO_INSTANCE_DIR")
     if env:
         return Path(env).expanduser()
-    root = checkout_root()
-    return root / "instances" if root is not None else Path.cwd() / "instances"
+    return cache_dir() / "instances"
 
 
 def results_dir() -> Path:
     env = os.environ.get("CPO_RESULTS_DIR")
     if env:
         return Path(env).expanduser()
-    root = checkout_root()
-    return root / "results" if root is not None else Path.cwd() / "results"
+    return Path.cwd() / "results"

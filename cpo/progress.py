@@ -59,3 +59,69 @@ def progress(description: str, total: float | None, show: bool | None = None) ->
     with bar:
         task = bar.add_task(description, total=total)
         yield _Rich(bar, task)
+
+
+class SolveProgress:
+    """Progress of a long solve on stderr: elapsed time, incumbent, bound and gap, at most
+    every ``every`` seconds (a line each time; one line rewritten in place on a terminal).
+    Methods call :meth:`update` as often as they like; :meth:`silent` reports nothing."""
+
+    def __init__(self, label: str = "", show: bool | None = None, every: float = 5.0, maximize: bool = True):
+        import time
+
+        self.label = label
+        self.show = enabled() if show is None else bool(show)
+        self.every = float(every)
+        self.maximize = maximize
+        self._t0 = time.perf_counter()
+        self._last = -1e9
+        self._tty = sys.stderr.isatty()
+        self.incumbent: float | None = None
+        self.bound: float | None = None
+        self.note = ""
+
+    @classmethod
+    def silent(cls) -> SolveProgress:
+        return cls(show=False)
+
+    def update(
+        self, incumbent: float | None = None, bound: float | None = None, note: str | None = None, force: bool = False
+    ) -> None:
+        import math
+        import time
+
+        if incumbent is not None and math.isfinite(incumbent):
+            better = self.incumbent is None or (
+                incumbent > self.incumbent if self.maximize else incumbent < self.incumbent
+            )
+            if better:
+                self.incumbent = float(incumbent)
+        if bound is not None and math.isfinite(bound):
+            self.bound = float(bound)
+        if note is not None:
+            self.note = note
+        if not self.show:
+            return
+        now = time.perf_counter()
+        if not force and now - self._last < self.every:
+            return
+        self._last = now
+        self._print(now - self._t0)
+
+    def _print(self, elapsed: float) -> None:
+        inc = "-" if self.incumbent is None else f"{self.incumbent:.6g}"
+        bnd = "-" if self.bound is None else f"{self.bound:.6g}"
+        gap = "-"
+        if self.incumbent is not None and self.bound is not None:
+            gap = f"{100 * abs(self.bound - self.incumbent) / max(abs(self.incumbent), 1e-9):.3f} %"
+        line = f"  {self.label} {elapsed:7.1f} s  incumbent {inc}  bound {bnd}  gap {gap}  {self.note}".rstrip()
+        if self._tty:
+            sys.stderr.write("\r" + line[:150].ljust(150))
+        else:
+            sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.show and self._tty and self._last > -1e9:
+            sys.stderr.write("\n")
+            sys.stderr.flush()

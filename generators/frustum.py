@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cpo.errors import InputError
+
 from .orientations import Y_UP, camera_frame, normalize
 
 DEFAULT_TOL = 1e-6
@@ -62,3 +64,13 @@ def inside_mask(planes: np.ndarray, q: np.ndarray, tol: float = DEFAULT_TOL) -> 
         v = v + pl[:, 3:4]
         out &= v >= -tol
     return out
+
+
+def plane_tolerance(tol: float, on_plane: str) -> float:
+    """The signed tolerance of the inside test: points within ``tol`` of a plane are inside
+    (``on_plane="inside"``) or outside (``"outside"``)."""
+    if not tol >= 0:
+        raise InputError(f"tol must be >= 0, got {tol}")
+    if on_plane not in ("inside", "outside"):
+        raise InputError(f"on_plane must be 'inside' or 'outside', got {on_plane!r}")
+    return float(tol) if on_plane == "inside" else -float(tol)

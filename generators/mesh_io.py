@@ -93,14 +93,17 @@ def normalize_mesh(
     centre: bool = True,
     remove_ground: str = "auto",
     ground_tol: float = 1e-3,
+    scale: float = 1.0,
 ):
-    """Rotate ``up_axis`` to +z, optionally remove a ground plane baked into the mesh,
-    centre the footprint on the origin, put the lowest point on z = 0 and scale the longest
-    horizontal side to ``length_m``. Returns (new mesh, MeshReport).
+    """Rotate ``up_axis`` to +z, scale by ``scale`` (the file's unit in metres), optionally
+    remove a ground plane baked into the mesh, centre the footprint on the origin, put the
+    lowest point on z = 0 and scale the longest horizontal side to ``length_m``. Returns
+    (new mesh, MeshReport).
 
     remove_ground: "auto" removes near-horizontal faces at the lowest height when they
     reach beyond the rest of the mesh's footprint (a ground plate); "yes" removes all faces
-    lying on the lowest height; "no" keeps everything.
+    lying on the lowest height; "no" keeps everything (and says so when a ground plate
+    dominates the extents).
     """
     import trimesh
 
@@ -108,29 +111,37 @@ def normalize_mesh(
         raise InputError(f"remove_ground must be auto, yes or no, got {remove_ground!r}")
     if length_m is not None and not length_m > 0:
         raise InputError(f"vehicle length must be positive, got {length_m}")
-    v = np.asarray(mesh.vertices, dtype=np.float64) @ _up_rotation(up_axis).T
+    if not scale > 0:
+        raise InputError(f"unit scale must be positive, got {scale}")
+    v = (np.asarray(mesh.vertices, dtype=np.float64) @ _up_rotation(up_axis).T) * float(scale)
     f = np.asarray(mesh.faces, dtype=np.int64)
     m = trimesh.Trimesh(v, f, process=True, validate=False)
     if len(m.faces) == 0:
         raise InputError("the mesh has no non-degenerate faces")
     notes: list[str] = []
     removed = 0
-    if remove_ground != "no":
-        zmin = m.vertices[:, 2].min()
-        height = np.ptp(m.vertices[:, 2])
-        tol = max(ground_tol * max(height, 1e-12), 1e-9)
-        on_floor = np.all(m.vertices[m.faces][:, :, 2] <= zmin + tol, axis=1)
-        if on_floor.any() and not on_floor.all():
-            rest = m.vertices[np.unique(m.faces[~on_floor])]
-            floor = m.vertices[np.unique(m.faces[on_floor])]
-            lo, hi = rest[:, :2].min(0), rest[:, :2].max(0)
-            span = np.maximum(hi - lo, 1e-12)
-            beyond = np.any(floor[:, :2] < lo - 0.05 * span) or np.any(floor[:, :2] > hi + 0.05 * span)
-            if remove_ground == "yes" or beyond:
-                removed = int(on_floor.sum())
-                m = trimesh.Trimesh(m.vertices, m.faces[~on_floor], process=True, validate=False)
-                m.remove_unreferenced_vertices()
-                notes.append(f"removed a ground plane of {removed} faces")
+    zmin = m.vertices[:, 2].min()
+    height = np.ptp(m.vertices[:, 2])
+    tol = max(ground_tol * max(height, 1e-12), 1e-9)
+    on_floor = np.all(m.vertices[m.faces][:, :, 2] <= zmin + tol, axis=1)
+    if on_floor.any() and not on_floor.all():
+        rest = m.vertices[np.unique(m.faces[~on_floor])]
+        floor = m.vertices[np.unique(m.faces[on_floor])]
+        lo, hi = rest[:, :2].min(0), rest[:, :2].max(0)
+        span = np.maximum(hi - lo, 1e-12)
+        beyond = np.any(floor[:, :2] < lo - 0.05 * span) or np.any(floor[:, :2] > hi + 0.05 * span)
+        if remove_ground == "yes" or (remove_ground == "auto" and beyond):
+            removed = int(on_floor.sum())
+            m = trimesh.Trimesh(m.vertices, m.faces[~on_floor], process=True, validate=False)
+            m.remove_unreferenced_vertices()
+            notes.append(f"removed a ground plane of {removed} faces")
+        elif remove_ground == "no" and beyond:
+            f_ext = np.ptp(floor[:, :2], axis=0)
+            notes.append(
+                f"a ground plane of {int(on_floor.sum())} faces ({f_ext[0]:.3g} x {f_ext[1]:.3g} units) reaches beyond "
+                f"the rest of the mesh ({span[0]:.3g} x {span[1]:.3g}) and dominates its extents; it is kept because "
+                "ground removal is off (--remove-ground auto removes it)"
+            )
     lo, hi = m.bounds
     shift = np.array([-(lo[0] + hi[0]) / 2 if centre else 0.0, -(lo[1] + hi[1]) / 2 if centre else 0.0, -lo[2]])
     m.apply_translation(shift)
@@ -234,3 +245,23 @@ def voxel_surface_mesh(occupancy: np.ndarray, pitch: float = 1.0, origin=(0.0, 0
         raise InputError("the voxel grid is empty")
     v = np.concatenate(verts) * pitch + np.asarray(origin, dtype=np.float64)
     return v, np.concatenate(faces).astype(np.int64)
+
+
+def grid_to_vehicle_mesh(occupancy_yup: np.ndarray, length_m: float):
+    """A y-up [z, y, x] voxel grid (thesis convention) as a z-up trimesh in metres whose
+    longest horizontal side is ``length_m`` (footprint centred, ground z = 0)."""
+    import trimesh
+
+    t = np.asarray(occupancy_yup, dtype=bool)
+    m = np.flip(t.transpose(1, 0, 2), axis=1)  # [z_up, y, x]: x = X, y = -Z, z = Y
+    zz, yy, xx = np.nonzero(m)
+    if len(xx) == 0:
+        raise InputError("the voxel grid is empty")
+    longest = max(xx.max() - xx.min() + 1, yy.max() - yy.min() + 1)
+    if not length_m > 0:
+        raise InputError(f"vehicle length must be positive, got {length_m}")
+    pitch = length_m / longest
+    origin = -pitch * np.array([(xx.min() + xx.max()) / 2, (yy.min() + yy.max()) / 2, zz.min() - 0.5])
+    v, f = voxel_surface_mesh(m, pitch, origin)
+    mesh = trimesh.Trimesh(v, f, process=True)
+    return mesh, pitch

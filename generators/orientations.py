@@ -3,7 +3,11 @@ the physical profile's yaw/pitch grid. Pure numpy, vectorized over positions."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+from cpo.errors import InputError
 
 Y_UP = np.array([0.0, 1.0, 0.0])
 Z_UP = np.array([0.0, 0.0, 1.0])
@@ -108,6 +112,9 @@ class ThesisCross:
     def pick(self, d0: np.ndarray, k: np.ndarray) -> np.ndarray:
         return thesis_pick(d0, k, self.step_deg, self.steps)
 
+    def describe(self) -> dict:
+        return {"kind": "thesis-cross", "step_deg": self.step_deg, "steps": self.steps}
+
 
 class Pub1Nine:
     """Pub1's nine orientations as an orientation set (see :func:`pub1_directions`)."""
@@ -121,6 +128,19 @@ class Pub1Nine:
 
     def pick(self, d0: np.ndarray, k: np.ndarray) -> np.ndarray:
         return self.all(d0)[np.asarray(k), np.arange(len(d0))]
+
+    def describe(self) -> dict:
+        return {"kind": "pub1-nine", "angles_deg": list(self.angles_deg)}
+
+
+def orientation_set(description: dict):
+    """The orientation set an instance's metadata describes (``describe()`` of either class)."""
+    kind = description.get("kind")
+    if kind == "thesis-cross":
+        return ThesisCross(float(description["step_deg"]), int(description["steps"]))
+    if kind == "pub1-nine":
+        return Pub1Nine(tuple(float(a) for a in description["angles_deg"]))
+    raise InputError(f"unknown orientation set {description!r}")
 
 
 def yaw_pitch_grid(
@@ -153,3 +173,33 @@ def view_from_yaw_pitch(heading_rad: np.ndarray, pitch_rad: np.ndarray) -> tuple
     right = np.stack(np.broadcast_arrays(sh, -ch, np.zeros_like(ch * cp)), axis=-1)
     up = np.cross(right, view)
     return view, right, up
+
+
+@dataclass(frozen=True)
+class OrientationSpec:
+    """Yaw offsets from the mount's heading in [-yaw_range_deg, yaw_range_deg] every
+    yaw_step_deg (a full circle when yaw_range_deg >= 180), pitch below the horizon from
+    pitch_min_deg to pitch_max_deg every pitch_step_deg; views more than
+    max_view_to_normal_deg away from the mount normal are dropped."""
+
+    yaw_range_deg: float = 60.0
+    yaw_step_deg: float = 15.0
+    pitch_min_deg: float = 10.0
+    pitch_max_deg: float = 70.0
+    pitch_step_deg: float = 15.0
+    max_view_to_normal_deg: float = 85.0
+
+    def __post_init__(self):
+        if not (self.yaw_step_deg > 0 and self.pitch_step_deg > 0 and self.yaw_range_deg >= 0):
+            raise InputError("yaw/pitch steps must be positive and the yaw range >= 0")
+        if not (-90 <= self.pitch_min_deg <= self.pitch_max_deg <= 90):
+            raise InputError(
+                f"pitch range must satisfy -90 <= min <= max <= 90, got {self.pitch_min_deg}, {self.pitch_max_deg}"
+            )
+        if not (0 < self.max_view_to_normal_deg <= 180):
+            raise InputError(f"max_view_to_normal_deg must be in (0, 180], got {self.max_view_to_normal_deg}")
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray]:
+        return yaw_pitch_grid(
+            self.yaw_range_deg, self.yaw_step_deg, self.pitch_min_deg, self.pitch_max_deg, self.pitch_step_deg
+        )

@@ -21,10 +21,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.timing import StepTimer
 
-from .frustum import DEFAULT_TOL
+from .filters import cov_min_rule
+from .frustum import DEFAULT_TOL, plane_tolerance
 from .orientations import Pub1Nine, normalize
-from .thesis import PyramidModel, StepTimer, assemble_instance, build_pyramid_instance, cov_min_rule, plane_tolerance
+from .thesis import PyramidModel, assemble_instance, build_pyramid_instance
 from .thesis_grid import occupancy_surface, place_in_world, shell_normals
 
 

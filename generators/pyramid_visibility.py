@@ -52,6 +52,12 @@ def _filter(planes, occ, pts, tol, self_limit, cov_min, n_self, n_pts):
 
 
 @nb.njit(parallel=True, cache=True)
+def _count_points(planes, pts, tol, n_pts):
+    for i in nb.prange(planes.shape[0]):
+        n_pts[i] = count_inside(planes[i], pts[0], pts[1], pts[2], pts[3], pts[4], pts[5], pts[6], pts[7], tol, 1 << 62)
+
+
+@nb.njit(parallel=True, cache=True)
 def _list(planes, pts, tol, indptr, indices):
     for i in nb.prange(planes.shape[0]):
         a = indptr[i]
@@ -119,3 +125,33 @@ def pyramid_visibility(
         (np.ones(len(indices), dtype=bool), indices.astype(np.int32), indptr), shape=(len(pts), len(ids))
     )
     return PoseVisibility(ids.astype(np.int64), matrix, n_cand, rej_self, rej_cov)
+
+
+def pyramid_columns(
+    planes: np.ndarray, occluders: PointTree, points: PointTree, *, tol: float, self_limit: int
+) -> tuple[np.ndarray, sp.csc_matrix]:
+    """Evaluate given pyramids without filtering: the number of occluder points inside each
+    (counted up to ``self_limit`` + 1) and the control points each holds.
+
+    planes: (C, 5, 4); occluders, points: trees from :func:`build_tree`. Returns
+    (n_self (C,) int64, seen (J, C) CSC bool) with J = len(points)."""
+    planes = np.ascontiguousarray(np.asarray(planes, dtype=np.float64).reshape(-1, 5, 4))
+    n_self = np.empty(len(planes), np.int64)
+    n_pts = np.empty(len(planes), np.int64)
+    _filter(planes, occluders.arrays, points.arrays, float(tol), int(self_limit), 0, n_self, n_pts)
+    counts = n_pts.copy()
+    redo = np.flatnonzero(n_pts < 0)  # rejected by cov_self, so not counted: count them too
+    if len(redo):
+        sub = np.empty(len(redo), np.int64)
+        _count_points(np.ascontiguousarray(planes[redo]), points.arrays, float(tol), sub)
+        counts[redo] = sub
+    indptr = np.zeros(len(planes) + 1, np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    indices = np.empty(int(indptr[-1]), np.int64)
+    _list(planes, points.arrays, float(tol), indptr, indices)
+    if len(indices) and indices.min() < 0:
+        raise RuntimeError("internal error: the counting and listing passes of the visibility kernel disagree")
+    seen = sp.csc_matrix(
+        (np.ones(len(indices), dtype=bool), indices.astype(np.int32), indptr), shape=(len(points), len(planes))
+    )
+    return n_self, seen

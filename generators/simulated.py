@@ -15,9 +15,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.timing import StepTimer
 
+from .filters import cov_min_rule
+from .frustum import plane_tolerance
 from .orientations import ThesisCross
-from .thesis import PyramidModel, StepTimer, assemble_instance, build_pyramid_instance, cov_min_rule, plane_tolerance
+from .thesis import PyramidModel, assemble_instance, build_pyramid_instance
 from .thesis_grid import bowl_points, occupancy_surface
 
 SHAPES = ("car", "van", "truck", "bus")

@@ -9,17 +9,18 @@ thesis's k-major order (all positions for k = 0, then k = 1, ...). See
 
 from __future__ import annotations
 
-import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
-import pyarrow as pa
 
 from cpo.errors import InputError
+from cpo.timing import StepTimer
 
-from .frustum import DEFAULT_TOL, pyramid_planes
+from .filters import cov_min_rule
+from .frustum import DEFAULT_TOL, plane_tolerance, pyramid_planes
 from .orientations import Y_UP, ThesisCross, camera_frame
 from .pyramid_visibility import PoseVisibility, pyramid_visibility
+from .tables import points_table, poses_table, positions_table
 from .thesis_grid import (
     BOWL_RADII,
     FRUSTUM,
@@ -85,34 +86,6 @@ class ThesisParams:
         plane_tolerance(self.tol, self.on_plane)
 
 
-@dataclass
-class StepTimer:
-    """Wall time per named step."""
-
-    times: dict[str, float] = field(default_factory=dict)
-    _t: float = field(default_factory=time.perf_counter)
-
-    def lap(self, name: str) -> None:
-        now = time.perf_counter()
-        self.times[name] = round(self.times.get(name, 0.0) + now - self._t, 4)
-        self._t = now
-
-
-def plane_tolerance(tol: float, on_plane: str) -> float:
-    """The signed tolerance of the inside test: points within ``tol`` of a plane are inside
-    (``on_plane="inside"``) or outside (``"outside"``)."""
-    if not tol >= 0:
-        raise InputError(f"tol must be >= 0, got {tol}")
-    if on_plane not in ("inside", "outside"):
-        raise InputError(f"on_plane must be 'inside' or 'outside', got {on_plane!r}")
-    return float(tol) if on_plane == "inside" else -float(tol)
-
-
-def cov_min_rule(n_points: int, n_cameras: int, factor: float = 0.7) -> int:
-    """The thesis's cov_min = int(factor * J / n)."""
-    return int(factor * n_points / n_cameras)
-
-
 @dataclass(frozen=True)
 class PyramidModel:
     """Everything the pyramid visibility step needs.
@@ -146,6 +119,19 @@ class PyramidModel:
         ids = (np.arange(dirs.shape[0])[:, None] * self.n_positions + np.arange(first, stop)[None, :]).ravel()
         return planes, ids
 
+    def rule_meta(self) -> dict:
+        """The coverage rule of this model, as an instance's metadata records it
+        (:func:`cpo.generators.rules.rule_of` rebuilds the rule from it)."""
+        return {
+            "kind": "thesis-pyramid",
+            "frustum": [float(v) for v in self.frustum],
+            "self_limit": None if self.self_limit is None else int(self.self_limit),
+            "cov_min": int(self.cov_min),
+            "tol": float(self.tol),
+            "world_up": "y",
+            "orientations": self.orientations.describe(),
+        }
+
     def views_of(self, candidate_ids: np.ndarray) -> np.ndarray:
         """(n, 3) view vectors of the given candidate poses."""
         ids = np.asarray(candidate_ids, dtype=np.int64)
@@ -178,65 +164,6 @@ def build_pyramid_instance(model: PyramidModel, description: str = "visibility")
         "normal": model.normals[pos_idx],
     }
     return vis, cols
-
-
-def poses_table(cols: dict, matrix, extra: dict | None = None) -> pa.Table:
-    """The poses table of an instance from the kept poses' columns (candidate_id,
-    position_id, orientation: (P,); pos, view, up, right, normal: (P, 3)) and the (J, P)
-    CSC visibility matrix; ``extra`` columns are appended."""
-    p, v, u, r, nrm = cols["pos"], cols["view"], cols["up"], cols["right"], cols["normal"]
-    data = {
-        "pose_id": np.arange(len(cols["candidate_id"]), dtype=np.int32),
-        "candidate_id": np.asarray(cols["candidate_id"], dtype=np.int64),
-        "position_id": np.asarray(cols["position_id"], dtype=np.int32),
-        "orientation": np.asarray(cols["orientation"], dtype=np.int16),
-        "x": p[:, 0],
-        "y": p[:, 1],
-        "z": p[:, 2],
-        "dx": v[:, 0],
-        "dy": v[:, 1],
-        "dz": v[:, 2],
-        "ux": u[:, 0],
-        "uy": u[:, 1],
-        "uz": u[:, 2],
-        "rx": r[:, 0],
-        "ry": r[:, 1],
-        "rz": r[:, 2],
-        "nx": nrm[:, 0],
-        "ny": nrm[:, 1],
-        "nz": nrm[:, 2],
-        "n_points": np.diff(matrix.indptr).astype(np.int32),
-    }
-    for k, val in (extra or {}).items():
-        data[k] = val
-    return pa.table(data)
-
-
-def points_table(points: np.ndarray, weights: np.ndarray | None = None, extra: dict | None = None) -> pa.Table:
-    w = np.ones(len(points)) if weights is None else np.asarray(weights, dtype=np.float64)
-    data = {
-        "point_id": np.arange(len(points), dtype=np.int32),
-        "x": points[:, 0].astype(np.float64),
-        "y": points[:, 1].astype(np.float64),
-        "z": points[:, 2].astype(np.float64),
-        "weight": w,
-    }
-    data.update(extra or {})
-    return pa.table(data)
-
-
-def positions_table(positions: np.ndarray, normals: np.ndarray) -> pa.Table:
-    return pa.table(
-        {
-            "position_id": np.arange(len(positions), dtype=np.int32),
-            "x": positions[:, 0],
-            "y": positions[:, 1],
-            "z": positions[:, 2],
-            "nx": normals[:, 0],
-            "ny": normals[:, 1],
-            "nz": normals[:, 2],
-        }
-    )
 
 
 def thesis_model(occupancy: np.ndarray, params: ThesisParams = ThesisParams()) -> tuple[PyramidModel, dict]:
@@ -348,6 +275,7 @@ def assemble_instance(
         "profile": "thesis",
         "variant": variant,
         "params": params,
+        "rule": model.rule_meta(),
         "frame": frame,
         "counts": counts,
         "timings_s": dict(timer.times),
@@ -359,4 +287,5 @@ def assemble_instance(
         positions_table(positions, normals),
         meta,
         vehicle,
+        occluders=model.occluders,
     )

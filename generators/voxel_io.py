@@ -91,6 +91,20 @@ def read_voxels(path: str | os.PathLike) -> VoxelGrid:
     )
 
 
+def _check_size(path: Path, dims) -> None:
+    """Refuse a grid whose processing (about 8 bytes per voxel) exceeds the memory budget."""
+    from cpo.guards import check_memory, memory_budget
+
+    n = float(dims[0]) * dims[1] * dims[2]
+    check_memory(
+        8.0 * n,
+        f"{path}: the voxel grid",
+        f"{dims[0]} x {dims[1]} x {dims[2]} voxels",
+        memory_budget(),
+        "use a coarser grid",
+    )
+
+
 def _grid_or_error(path: Path, occ: np.ndarray, **kw) -> VoxelGrid:
     if not occ.any():
         raise InputError(f"{path}: the voxel grid is empty (no occupied voxel)")
@@ -172,6 +186,7 @@ def read_vtk(path: str | os.PathLike) -> VoxelGrid:
     if association == "CELL_DATA":
         nx, ny, nz = max(nx - 1, 1), max(ny - 1, 1), max(nz - 1, 1)
     n = nx * ny * nz
+    _check_size(path, (nx, ny, nz))
     if n_values != n:
         raise InputError(f"{path}: {association} says {n_values} values but the dimensions give {n}")
     if fmt == "BINARY":
@@ -244,6 +259,7 @@ def read_binvox(path: str | os.PathLike) -> VoxelGrid:
     if len(dims) != 3 or min(dims) <= 0:
         raise InputError(f"{path}: expected 'dim d d d' with positive sizes, found {header.get('dim')}")
     n = dims[0] * dims[1] * dims[2]
+    _check_size(path, dims)
     rle = np.frombuffer(data, np.uint8, offset=pos)
     if rle.size % 2:
         raise InputError(f"{path}: the run-length data has an odd number of bytes (file truncated?)")
@@ -279,3 +295,17 @@ def write_vtk(path: str | os.PathLike, occupancy: np.ndarray, binary: bool = Tru
     vals = (occ.ravel() * value).astype(np.uint8)
     body = vals.tobytes() if binary else (" ".join(map(str, vals.tolist())) + "\n").encode()
     return atomic_write_bytes(path, header + body)
+
+
+def grid_to_y_up(occ: np.ndarray, up_axis: str) -> np.ndarray:
+    """Re-index a [z, y, x] grid whose up axis is ``up_axis`` so that y is up."""
+    a = np.asarray(occ)
+    if up_axis == "y":
+        return a
+    if up_axis == "z":  # (x, y, z) -> (x, z, -y)
+        return np.ascontiguousarray(np.flip(a.transpose(1, 0, 2), axis=0))
+    if up_axis == "x":  # (x, y, z) -> (y, x, z): x becomes up
+        return np.ascontiguousarray(a.transpose(0, 2, 1))
+    if up_axis == "-y":
+        return np.ascontiguousarray(np.flip(a, axis=1))
+    raise InputError(f"unsupported up axis {up_axis!r} for a voxel grid; expected y, -y, z or x")

@@ -1,47 +1,65 @@
-"""Building instances: resolve a name or file into a source and parameters, reuse the
-cached folder when nothing changed, otherwise generate and write atomically."""
+"""Building instances: resolve a name, folder or file into a source and parameters, reuse the
+cached folder when nothing changed, otherwise check the resources, generate, and write
+atomically.
+
+Where an instance lives: ``<instance dir>/<folder>`` with the instance dir from
+:func:`cpo.paths.instance_dir`. The folder of a catalog entry built with its defaults is its
+name (``bulldozer-32``; ``bulldozer-32-physical`` with the other profile); built with a
+preset or any parameter override it is ``<name>-<digest>``, the digest being the first 10
+hex digits of the build's parameter digest, so that non-default builds never overwrite the
+default one. ``--name`` chooses the folder; a folder built with other parameters is then
+refused unless ``--force``. Two processes building the same folder take turns (a lock
+file); the second finds the first's instance.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
-import platform
+import os
 import re
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import cpo
-from cpo.atomic import atomic_write_text
 from cpo.errors import InputError
 from cpo.params import apply_overrides, to_dict
 from cpo.paths import instance_dir
+from cpo.provenance import package_versions
 
 from .catalog import PROFILES, CatalogEntry, entry, folder_name
 from .data import DataStore, sha256_of
-from .instance import FORMAT_VERSION, Instance, _thaw, load_instance_folder, read_meta, save_instance
+from .instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
+from .presets import PRESETS, preset_overrides
 
 # bump when a generator's output changes for the same parameters
-GENERATOR_VERSION = "1"
-_VERSIONED = ("numpy", "scipy", "numba", "pandas", "pyarrow", "trimesh", "open3d-cpu", "open3d", "embreex")
+GENERATOR_VERSION = "2"
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
 @dataclass(frozen=True)
 class SourceParams:
     """How a source file becomes a vehicle: up_axis of the file ("y" for the thesis data);
-    length_m: vehicle length in metres for the physical profile (None: the catalog's
-    nominal length; meshes without it keep their own units); remove_ground: auto / yes / no;
-    cube_size: voxel cube a mesh is voxelized into for the thesis profile; centre: centre
-    a mesh's footprint on the origin (off: keep its x-y placement)."""
+    unit: the file's length unit (m, cm, mm, in, ft) for the physical profile; length_m:
+    vehicle length in metres (None: the catalog's nominal length; meshes without it keep
+    their own units, scaled by ``unit``); remove_ground: auto / yes / no; cube_size: voxel
+    cube a mesh is voxelized into for the thesis profile; centre: centre a mesh's footprint
+    on the origin (off: keep its x-y placement)."""
 
     up_axis: str = "y"
+    unit: str = "m"
     length_m: float | None = None
     remove_ground: str = "auto"
     cube_size: int = 64
     centre: bool = True
+
+    def __post_init__(self):
+        if self.unit not in UNITS:
+            raise InputError(f"unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
 
 
 @dataclass(frozen=True)
@@ -49,16 +67,6 @@ class BuildResult:
     instance: Instance
     folder: Path
     cache_hit: bool
-
-
-def package_versions() -> dict[str, str]:
-    out = {"cpo": cpo.__version__, "python": platform.python_version()}
-    for name in _VERSIONED:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            continue
-    return out
 
 
 def _profile_params(profile: str, variant: str, kind: str):
@@ -79,7 +87,7 @@ def _profile_params(profile: str, variant: str, kind: str):
     return ThesisParams()
 
 
-def _sanitize(name: str) -> str:
+def sanitize(name: str) -> str:
     s = re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.")
     if not s:
         raise InputError(f"cannot make an instance name from {name!r}")
@@ -90,37 +98,70 @@ def _split_overrides(overrides: dict[str, Any] | None) -> tuple[dict, dict]:
     src, prof = {}, {}
     for k, v in (overrides or {}).items():
         if k.startswith("source."):
-            src[k[len("source."):]] = v
+            src[k[len("source.") :]] = v
         else:
             prof[k] = v
     return src, prof
 
 
-def _cache_key(payload: dict) -> str:
+def _digest(payload: dict) -> str:
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def build_instance(name: str | None = None, *, voxels: str | Path | None = None, mesh: str | Path | None = None,
-                   profile: str | None = None, overrides: dict[str, Any] | None = None,
-                   out_dir: str | Path | None = None, instance_name: str | None = None, force: bool = False,
-                   store: DataStore | None = None) -> BuildResult:
+@contextlib.contextmanager
+def _lock(root: Path, folder: str):
+    """An exclusive lock on building ``folder`` (an empty file in ``<root>/.locks``); a no-op
+    where the instance dir cannot be written (then only reading a finished instance works)."""
+    try:
+        (root / ".locks").mkdir(parents=True, exist_ok=True)
+        fh = open(root / ".locks" / f"{folder}.lock", "a")  # noqa: SIM115 - held for the block
+    except OSError:
+        yield False
+        return
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield True
+    finally:
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+
+
+def build_instance(
+    name: str | None = None,
+    *,
+    voxels: str | Path | None = None,
+    mesh: str | Path | None = None,
+    profile: str | None = None,
+    overrides: dict[str, Any] | None = None,
+    preset: str | None = None,
+    out_dir: str | Path | None = None,
+    instance_name: str | None = None,
+    force: bool = False,
+    store: DataStore | None = None,
+) -> BuildResult:
     """Build (or load from the cache) an instance.
 
     name: a catalog entry; or voxels / mesh: a user's file. profile: "thesis" or
-    "physical" (default: the entry's, physical for user files). overrides: dotted
-    parameter keys ({"camera.far_m": 15, "source.length_m": 7.5}). out_dir: where the
-    instance folder goes (default :func:`cpo.paths.instance_dir`). force: regenerate.
+    "physical" (default: the entry's or the preset's, physical for user files). overrides:
+    dotted parameter keys ({"camera.far_m": 15, "source.length_m": 7.5}); preset: a named
+    set of overrides (:mod:`cpo.instances.presets`). out_dir: where the instance folder
+    goes (default :func:`cpo.paths.instance_dir`). force: regenerate.
     """
     given = [x is not None for x in (name, voxels, mesh)]
     if sum(given) != 1:
         raise InputError("give exactly one of an instance name, --voxels FILE or --mesh FILE")
     store = store or DataStore()
-    src_over, prof_over = _split_overrides(overrides)
+    over = dict(overrides or {})
+    if preset is not None:
+        pre_profile, pre_over = preset_overrides(preset)
+        profile = profile or pre_profile
+        over = pre_over | over
+    src_over, prof_over = _split_overrides(over)
     if name is not None:
         e = entry(name)
         profile = profile or e.default_profile
-        folder = folder_name(name, profile)
+        base = folder_name(name, profile)
         src_defaults = {"up_axis": e.up_axis, "length_m": e.length_m}
         if e.kind == "synthetic" and e.size:
             src_defaults["cube_size"] = int(e.size)
@@ -130,14 +171,13 @@ def build_instance(name: str | None = None, *, voxels: str | Path | None = None,
             raise InputError(f"{path}: no such file")
         kind = "voxels" if voxels is not None else "mesh"
         profile = profile or "physical"
-        e = CatalogEntry(_sanitize(instance_name or path.stem), kind, str(path.resolve()), profile,
-                         f"user {kind} file {path.name}")
-        folder = e.name if instance_name else f"{e.name}-{profile}"
+        e = CatalogEntry(
+            sanitize(instance_name or path.stem), kind, str(path.resolve()), profile, f"user {kind} file {path.name}"
+        )
+        base = f"{e.name}-{profile}"
         src_defaults = {}
     if profile not in PROFILES:
         raise InputError(f"unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
-    if instance_name and name is not None:
-        folder = _sanitize(instance_name)
     source_params = apply_overrides(apply_overrides(SourceParams(), src_defaults), src_over)
     variant = e.variant if profile == "thesis" else "physical"
     params = _profile_params(profile, variant, e.kind)
@@ -151,51 +191,132 @@ def build_instance(name: str | None = None, *, voxels: str | Path | None = None,
     t0 = time.perf_counter()
     if e.kind in ("voxels", "mesh"):
         src_path = store.path(e.source) if name is not None else Path(e.source)
-        source = {"kind": e.kind, "file": e.source if name is not None else str(src_path), "sha256": sha256_of(src_path)}
+        source = {
+            "kind": e.kind,
+            "file": e.source if name is not None else str(src_path),
+            "sha256": sha256_of(src_path),
+        }
     else:
         src_path = None
         source = {"kind": e.kind, "shape": e.source, "size": e.size}
     locate_s = time.perf_counter() - t0
-    key = _cache_key({"generator": GENERATOR_VERSION, "profile": profile, "variant": variant, "source": source,
-                      "params": to_dict(params), "source_params": to_dict(source_params)})
+    key = _digest(
+        {
+            "generator": GENERATOR_VERSION,
+            "profile": profile,
+            "variant": variant,
+            "source": source,
+            "params": to_dict(params),
+            "source_params": to_dict(source_params),
+        }
+    )
+    if instance_name:
+        folder = sanitize(instance_name)
+    elif over:
+        folder = f"{base}-{key[:10]}"
+    else:
+        folder = base
     root = Path(out_dir) if out_dir is not None else instance_dir()
     target = root / folder
-    if not force and (target / "meta.json").is_file():
+    with _lock(root, folder) as locked:
+        if (target / "meta.json").is_file() and not force:
+            try:
+                meta = read_meta(target)
+            except InputError:
+                meta = {}  # unreadable: regenerate
+            if meta.get("cache_key") == key:
+                try:
+                    return BuildResult(load_instance_folder(target), target, True)
+                except InputError:
+                    pass  # damaged or from another format: regenerate
+            elif instance_name and meta.get("cache_key"):
+                raise InputError(
+                    f"{target}: this folder holds an instance built with other parameters (digest "
+                    f"{str(meta['cache_key'])[:10]}, asked {key[:10]}); choose another --name or rebuild it with "
+                    "--force"
+                )
+        if not locked:
+            raise InputError(
+                f"{root}: cannot write instances here (read-only?); set CPO_INSTANCE_DIR to a writable folder"
+            )
+        _remove_stale(root, folder)
+        t1 = time.perf_counter()
+        inst, load_s, report = _generate(e, profile, variant, params, source_params, src_path)
+        meta_extra = {
+            "name": folder,
+            "catalog_entry": e.name if name is not None else None,
+            "description": e.description,
+            "preset": preset,
+            "overrides": {k: str(v) for k, v in over.items()},
+            "source": source | ({"mesh_report": report} if report else {}),
+            "source_params": to_dict(source_params),
+            "cache_key": key,
+            "generator_version": GENERATOR_VERSION,
+            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+            "versions": package_versions(),
+        }
+        timings = {"locate_source": round(locate_s, 4), "load_source": round(load_s, 4)}
+        timings |= dict(inst.meta.get("timings_s", {}))
+        timings["generate_total"] = round(time.perf_counter() - t1, 4)
+        meta = dict(inst.meta) | meta_extra
+        meta["params"] = to_dict(params) | _thaw(inst.meta.get("params", {}))
+        meta["timings_s"] = timings
+        inst = inst.with_meta(**meta)
         try:
-            if read_meta(target).get("cache_key") == key:
-                return BuildResult(load_instance_folder(target), target, True)
-        except InputError:
-            pass  # unreadable: regenerate
-    t1 = time.perf_counter()
-    inst, load_s, report = _generate(e, profile, variant, params, source_params, src_path)
-    meta_extra = {
-        "name": folder,
-        "catalog_entry": e.name if name is not None else None,
-        "description": e.description,
-        "source": source | ({"mesh_report": report} if report else {}),
-        "source_params": to_dict(source_params),
-        "cache_key": key,
-        "generator_version": GENERATOR_VERSION,
-        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        "versions": package_versions(),
-    }
-    timings = {"locate_source": round(locate_s, 4), "load_source": round(load_s, 4)}
-    timings |= dict(inst.meta.get("timings_s", {}))
-    timings["generate_total"] = round(time.perf_counter() - t1, 4)
-    meta = dict(inst.meta) | meta_extra
-    meta["params"] = to_dict(params) | _plain(inst.meta.get("params", {}))
-    meta["timings_s"] = timings
-    t2 = time.perf_counter()
-    save_instance(inst.with_meta(**meta), target)
-    timings["write"] = round(time.perf_counter() - t2, 4)
-    inst = inst.with_meta(**meta)
-    atomic_write_text(target / "meta.json", json.dumps(_plain(inst.meta) | {"format_version": FORMAT_VERSION},
-                                                       indent=2) + "\n")
-    return BuildResult(inst, target, False)
+            save_instance(inst, target)
+        except OSError as e:
+            raise InputError(
+                f"{target}: cannot write the instance ({e.strerror or e}); nothing was left there "
+                "(CPO_INSTANCE_DIR chooses another folder)"
+            ) from None
+        return BuildResult(inst.with_meta(folder=str(target.resolve())), target, False)
 
 
-def _plain(meta) -> dict:
-    return _thaw(meta)
+def _remove_stale(root: Path, folder: str) -> None:
+    """Remove what a builder of ``folder`` killed mid-write left (its temporary folders); safe
+    under the folder's lock, since no other builder of it is running."""
+    import shutil
+
+    own = re.compile(rf"\.{re.escape(folder)}\.[a-z0-9_]{{8}}\.(tmp|old)")  # tempfile.mkdtemp's names
+    for p in root.glob(f".{folder}.*"):
+        if own.fullmatch(p.name):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _mesh_vehicle(path: Path, profile: str, sp: SourceParams):
+    """Load and normalize a mesh file; refuse implausible metric extents (physical profile)."""
+    from cpo.generators import mesh_io
+    from cpo.guards import check_vehicle_extents
+
+    raw = mesh_io.load_mesh(path)
+    physical = profile == "physical"
+    mesh, rep = mesh_io.normalize_mesh(
+        raw,
+        up_axis=sp.up_axis,
+        length_m=sp.length_m if physical else None,
+        remove_ground=sp.remove_ground,
+        centre=sp.centre,
+        scale=UNITS[sp.unit] if physical else 1.0,
+    )
+    if physical:
+        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(path))
+    return mesh, rep.as_dict()
+
+
+def _physical(mesh, params, extra_meta=None):
+    """The physical-profile instance of a vehicle mesh, after the memory estimate."""
+    from cpo.generators.physical import physical_from_mesh
+    from cpo.guards import check_memory, memory_budget, physical_estimate
+
+    need, detail = physical_estimate(mesh.extents, float(mesh.area), params)
+    check_memory(
+        need,
+        "building this instance",
+        detail,
+        memory_budget(),
+        "use a coarser --spacing, fewer orientations, a coarser --point-spacing, or --max-memory",
+    )
+    return physical_from_mesh(mesh, params, extra_meta)
 
 
 def _generate(e: CatalogEntry, profile: str, variant: str, params, sp: SourceParams, src_path: Path | None):
@@ -203,14 +324,10 @@ def _generate(e: CatalogEntry, profile: str, variant: str, params, sp: SourcePar
     from cpo.generators import mesh_io
 
     t = time.perf_counter()
-    report = None
     if e.kind == "voxels":
-        from cpo.generators.voxel_io import read_voxels
+        from cpo.generators.voxel_io import grid_to_y_up, read_voxels
 
-        grid = read_voxels(src_path)
-        occ = grid.occupancy
-        if sp.up_axis != "y":
-            occ = _grid_to_y_up(occ, sp.up_axis)
+        occ = grid_to_y_up(read_voxels(src_path).occupancy, sp.up_axis)
         load_s = time.perf_counter() - t
         if profile == "thesis":
             if variant == "pub1":
@@ -220,53 +337,69 @@ def _generate(e: CatalogEntry, profile: str, variant: str, params, sp: SourcePar
             from cpo.generators.thesis import thesis_from_grid
 
             return thesis_from_grid(occ, params), load_s, None
-        from cpo.generators.physical import grid_to_vehicle_mesh, physical_from_mesh
-
         if sp.length_m is None:
-            raise InputError("the physical profile needs the vehicle's length for a voxel grid: give source.length_m "
-                             "(--length)")
-        mesh, _ = grid_to_vehicle_mesh(occ, sp.length_m)
-        return physical_from_mesh(mesh, params), load_s, None
-    if e.kind == "simulated":
-        if profile == "thesis":
-            from cpo.generators.simulated import simulated_thesis_instance
+            raise InputError(
+                "the physical profile needs the vehicle's length for a voxel grid: give source.length_m (--length)"
+            )
+        mesh, _ = mesh_io.grid_to_vehicle_mesh(occ, sp.length_m)
+        return _physical(mesh, params), load_s, None
+    report = None
+    if e.kind == "simulated" and profile == "thesis":
+        from cpo.generators.simulated import simulated_thesis_instance
 
-            return simulated_thesis_instance(e.source, str(e.size), params), 0.0, None
-        from cpo.generators.synthetic import vehicle_mesh
-
-        mesh = vehicle_mesh(e.source)
-    elif e.kind == "synthetic":
+        return simulated_thesis_instance(e.source, str(e.size), params), 0.0, None
+    if e.kind in ("simulated", "synthetic"):
         from cpo.generators.synthetic import vehicle_mesh
 
         mesh = vehicle_mesh(e.source)
     else:
-        raw = mesh_io.load_mesh(src_path)
-        length = sp.length_m if profile == "physical" else None
-        mesh, rep = mesh_io.normalize_mesh(raw, up_axis=sp.up_axis, length_m=length, remove_ground=sp.remove_ground, centre=sp.centre)
-        report = rep.as_dict()
+        mesh, report = _mesh_vehicle(src_path, profile, sp)
     load_s = time.perf_counter() - t
     if profile == "thesis":
         from cpo.generators.thesis import thesis_from_grid
 
-        occ = mesh_io.voxelize_to_cube(mesh, sp.cube_size)
-        return thesis_from_grid(occ, params), load_s, report
-    from cpo.generators.physical import physical_from_mesh
-
-    return physical_from_mesh(mesh, params), load_s, report
+        return thesis_from_grid(mesh_io.voxelize_to_cube(mesh, sp.cube_size), params), load_s, report
+    return _physical(mesh, params), load_s, report
 
 
-def _grid_to_y_up(occ, up_axis: str):
-    """Re-index a [z, y, x] grid whose up axis is ``up_axis`` so that y is up."""
-    import numpy as np
+def _built_folder(target: str, root: Path) -> Path | None:
+    """An instance folder named by ``target``: a path to one, or a folder of the instance dir."""
+    p = Path(target).expanduser()
+    if (p / "meta.json").is_file():
+        return p
+    if "/" not in target and (root / target / "meta.json").is_file():
+        return root / target
+    return None
 
-    a = np.asarray(occ)
-    if up_axis == "z":  # (x, y, z) -> (x, z, -y)
-        return np.ascontiguousarray(np.flip(a.transpose(1, 0, 2), axis=0))
-    if up_axis == "x":  # (x, y, z) -> (y, x, z) ... x becomes up
-        return np.ascontiguousarray(a.transpose(0, 2, 1))
-    if up_axis == "-y":
-        return np.ascontiguousarray(np.flip(a, axis=1))
-    raise InputError(f"unsupported up axis {up_axis!r} for a voxel grid; expected y, -y, z or x")
+
+def open_instance(
+    target: str | os.PathLike,
+    profile: str | None = None,
+    overrides: dict[str, Any] | None = None,
+    preset: str | None = None,
+    **kw,
+) -> BuildResult:
+    """An instance by catalog name (built or loaded), by the path of an instance folder, or
+    by the name of any instance folder built earlier (e.g. ``--mesh crane.obj --name crane``)."""
+    from .catalog import CATALOG
+
+    target = str(target)
+    if target in CATALOG:
+        return build_instance(target, profile=profile, overrides=overrides, preset=preset, **kw)
+    folder = _built_folder(target, Path(kw.get("out_dir") or instance_dir()))
+    if folder is None:
+        close = [n for n in CATALOG if target.split("-")[0] in n][:6]
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise InputError(
+            f"unknown instance {target!r}: not in the catalog (`cpo list`){hint}, not an instance folder, and no "
+            f"instance was built under that name in {instance_dir()}"
+        )
+    if overrides or preset or profile:
+        raise InputError(
+            f"{target}: a built instance folder is loaded as it is; to change its parameters, rebuild it from its "
+            "source (cpo instance --mesh/--voxels ... --name NAME --force)"
+        )
+    return BuildResult(load_instance_folder(folder), folder, True)
 
 
 def get_instance(name: str, profile: str | None = None, **kw) -> Instance:
@@ -274,53 +407,4 @@ def get_instance(name: str, profile: str | None = None, **kw) -> Instance:
     return build_instance(name, profile=profile, **kw).instance
 
 
-def pyramid_model_of(instance, store: DataStore | None = None):
-    """The thesis-profile pyramid model behind an instance (raw positions and normals,
-    occluders, control points, camera and filters), rebuilt from its source; used by the
-    multiresolution solver. Returns (model, seconds taken)."""
-    import dataclasses
-
-    t0 = time.perf_counter()
-    meta = instance.meta
-    if meta.get("profile") != "thesis" or meta.get("variant") not in ("pub2", "simulated"):
-        raise InputError("the multiresolution solver works on thesis-profile instances (Pub2 grids and the simulated "
-                         f"vehicles); {meta.get('name')!r} is {meta.get('profile')}/{meta.get('variant')}")
-    params = _thaw(meta.get("params", {}))
-    src = _thaw(meta.get("source", {}))
-    if meta["variant"] == "simulated":
-        from cpo.generators.simulated import SimulatedParams, simulated_model
-
-        fields = {f.name for f in dataclasses.fields(SimulatedParams)}
-        sp = SimulatedParams(**{k: v for k, v in params.items() if k in fields})
-        model, _ = simulated_model(params["shape"], params["size"], sp)
-        return model, time.perf_counter() - t0
-    from cpo.generators.thesis import ThesisParams, thesis_model
-
-    fields = {f.name for f in dataclasses.fields(ThesisParams)}
-    tp = ThesisParams(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in params.items() if k in fields})
-    sp = SourceParams(**{k: v for k, v in _thaw(meta.get("source_params", {})).items()
-                         if k in {f.name for f in dataclasses.fields(SourceParams)}})
-    kind = src.get("kind")
-    if kind == "voxels":
-        from cpo.generators.voxel_io import read_voxels
-
-        path = Path(src["file"]) if Path(src["file"]).is_absolute() else (store or DataStore()).path(src["file"])
-        occ = read_voxels(path).occupancy
-        if sp.up_axis != "y":
-            occ = _grid_to_y_up(occ, sp.up_axis)
-    elif kind in ("mesh", "synthetic"):
-        from cpo.generators import mesh_io
-
-        if kind == "synthetic":
-            from cpo.generators.synthetic import vehicle_mesh
-
-            mesh = vehicle_mesh(src["shape"])
-        else:
-            path = Path(src["file"]) if Path(src["file"]).is_absolute() else (store or DataStore()).path(src["file"])
-            mesh, _ = mesh_io.normalize_mesh(mesh_io.load_mesh(path), up_axis=sp.up_axis,
-                                             remove_ground=sp.remove_ground, centre=sp.centre)
-        occ = mesh_io.voxelize_to_cube(mesh, sp.cube_size)
-    else:
-        raise InputError(f"cannot rebuild the model of {meta.get('name')!r} (source kind {kind!r})")
-    model, _ = thesis_model(occ, tp)
-    return model, time.perf_counter() - t0
+__all__ = ["PRESETS", "UNITS", "BuildResult", "SourceParams", "build_instance", "get_instance", "open_instance"]

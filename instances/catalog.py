@@ -69,25 +69,60 @@ def _entries() -> dict[str, CatalogEntry]:
     for name, (stem, length, desc) in _THESIS_VEHICLES.items():
         for size in (32, 64, 128, 256):
             n = f"{name}-{size}"
-            out[n] = CatalogEntry(n, "voxels", f"voxels/{stem}_{size}.vtk", "thesis",
-                                  f"{desc}, thesis voxel grid {size}^3 (Pub2)", size=size, length_m=length)
+            out[n] = CatalogEntry(
+                n,
+                "voxels",
+                f"voxels/{stem}_{size}.vtk",
+                "thesis",
+                f"{desc}, thesis voxel grid {size}^3 (Pub2)",
+                size=size,
+                length_m=length,
+            )
     for name, (file, length, desc) in _PUB1.items():
-        out[name] = CatalogEntry(name, "voxels", f"voxels/{file}", "thesis", f"{desc}, Pub1 binvox model 32^3",
-                                 size=32, variant="pub1", length_m=length)
-    out["bulldozer-mesh"] = CatalogEntry("bulldozer-mesh", "mesh", "meshes/bulldoser.obj", "physical",
-                                         "the authors' bulldozer mesh (y up, not watertight)", length_m=6.5)
+        out[name] = CatalogEntry(
+            name,
+            "voxels",
+            f"voxels/{file}",
+            "thesis",
+            f"{desc}, Pub1 binvox model 32^3",
+            size=32,
+            variant="pub1",
+            length_m=length,
+        )
+    out["bulldozer-mesh"] = CatalogEntry(
+        "bulldozer-mesh",
+        "mesh",
+        "meshes/bulldoser.obj",
+        "physical",
+        "the authors' bulldozer mesh (y up, not watertight)",
+        length_m=6.5,
+    )
     for shape in ("car", "van", "truck", "bus"):
         for size, spacing in _SIM_SPACING.items():
             n = f"{shape}-{size}"
             out[n] = CatalogEntry(
-                n, "simulated", shape, "physical",
-                f"synthetic {shape}, size {size} (thesis simulated vehicle in the thesis profile)", size=size,
-                physical={"mounts.spacing_m": round(spacing, 4), "points.layout": "bowl",
-                          "points.spacing_m": round(2 * spacing, 4), "points.ground_radius_m": 9.0,
-                          "points.top_radius_m": 12.0})
-    out["dozer"] = CatalogEntry("dozer", "synthetic", "dozer", "physical",
-                                "synthetic crawler dozer with tracks, blade, cab and ripper (embedded default)",
-                                size=64)
+                n,
+                "simulated",
+                shape,
+                "physical",
+                f"synthetic {shape}, size {size} (thesis simulated vehicle in the thesis profile)",
+                size=size,
+                physical={
+                    "mounts.spacing_m": round(spacing, 4),
+                    "points.layout": "bowl",
+                    "points.spacing_m": round(2 * spacing, 4),
+                    "points.ground_radius_m": 9.0,
+                    "points.top_radius_m": 12.0,
+                },
+            )
+    out["dozer"] = CatalogEntry(
+        "dozer",
+        "synthetic",
+        "dozer",
+        "physical",
+        "synthetic crawler dozer with tracks, blade, cab and ripper (embedded default)",
+        size=64,
+    )
     return out
 
 

@@ -7,6 +7,7 @@ An instance is a folder holding
   positions.parquet   every candidate mount position (position_id, x, y, z, nx, ny, nz)
   meta.json           name, profile, every parameter, source hash, versions, timings, counts
   vehicle.ply         (optional) the vehicle's surface in the instance's frame
+  occluders.parquet   (thesis profile) the vehicle voxels the cov_self test counts
 Loading returns an immutable :class:`Instance`; writing is atomic (a temporary folder
 renamed into place).
 """
@@ -29,10 +30,29 @@ import scipy.sparse as sp
 from cpo.atomic import atomic_directory
 from cpo.errors import InputError
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: meta["rule"] and occluders.parquet
 FILES = ("poses.parquet", "points.parquet", "visibility.parquet", "positions.parquet", "meta.json")
 REQUIRED_POSE_COLUMNS = ("pose_id", "position_id", "orientation", "x", "y", "z", "dx", "dy", "dz", "ux", "uy", "uz")
 REQUIRED_POINT_COLUMNS = ("point_id", "x", "y", "z", "weight")
+POSE_GEOMETRY = (
+    "position_id",
+    "orientation",
+    "x",
+    "y",
+    "z",
+    "dx",
+    "dy",
+    "dz",
+    "ux",
+    "uy",
+    "uz",
+    "rx",
+    "ry",
+    "rz",
+    "yaw_deg",
+    "pitch_deg",
+    "n_points",
+)
 
 
 def _freeze(value: Any) -> Any:
@@ -76,6 +96,8 @@ class Instance:
     meta: read-only mapping with name, profile, params, source, versions, timings, counts.
     vehicle: optional (vertices (V, 3), faces (F, 3)) surface of the vehicle in the
         instance's frame, for scenes and plots (file vehicle.ply).
+    occluders: optional (V, 3) vehicle points of the thesis's cov_self test (file
+        occluders.parquet), needed to evaluate cameras that are not poses of the instance.
     """
 
     poses: pa.Table
@@ -84,6 +106,7 @@ class Instance:
     positions: pa.Table
     meta: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
     vehicle: tuple[np.ndarray, np.ndarray] | None = None
+    occluders: np.ndarray | None = None
 
     def __post_init__(self):
         for col in REQUIRED_POSE_COLUMNS:
@@ -110,14 +133,20 @@ class Instance:
             if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
                 raise InputError("instance vehicle: expected (vertices (V, 3), faces (F, 3))")
             object.__setattr__(self, "vehicle", (_readonly(v.astype(np.float64)), _readonly(f.astype(np.int64))))
+        if self.occluders is not None:
+            occ = np.asarray(self.occluders, dtype=np.float64)
+            if occ.ndim != 2 or occ.shape[1] != 3:
+                raise InputError(f"instance occluders: expected (V, 3) points, got shape {occ.shape}")
+            object.__setattr__(self, "occluders", _readonly(occ))
         for tab, key in ((self.poses, "pose_id"), (self.points, "point_id")):
             ids = tab.column(key).to_numpy()
             if len(ids) and not np.array_equal(ids, np.arange(len(ids))):
                 raise InputError(f"instance: {key} must be 0..n-1 in row order")
 
     @classmethod
-    def from_matrix(cls, visibility, positions=None, weights=None, costs=None, name: str = "matrix",
-                    meta: dict | None = None) -> Instance:
+    def from_matrix(
+        cls, visibility, positions=None, weights=None, costs=None, name: str = "matrix", meta: dict | None = None
+    ) -> Instance:
         """An instance without geometry from a (n_points, n_poses) 0/1 matrix: every pose
         its own position unless ``positions`` says otherwise; optional point weights and
         pose costs (column ``cost``). Coordinates are NaN."""
@@ -130,22 +159,49 @@ class Instance:
         if w.shape != (J,) or np.any(~np.isfinite(w)) or np.any(w < 0):
             raise InputError(f"weights: expected {J} finite values >= 0")
         nan_p, nan_j = np.full(P, np.nan), np.full(J, np.nan)
-        cols = {"pose_id": np.arange(P, dtype=np.int32), "position_id": pos.astype(np.int32),
-                "orientation": np.zeros(P, np.int16), "x": nan_p, "y": nan_p, "z": nan_p, "dx": nan_p, "dy": nan_p,
-                "dz": nan_p, "ux": nan_p, "uy": nan_p, "uz": nan_p, "n_points": np.diff(A.indptr).astype(np.int32)}
+        cols = {
+            "pose_id": np.arange(P, dtype=np.int32),
+            "position_id": pos.astype(np.int32),
+            "orientation": np.zeros(P, np.int16),
+            "x": nan_p,
+            "y": nan_p,
+            "z": nan_p,
+            "dx": nan_p,
+            "dy": nan_p,
+            "dz": nan_p,
+            "ux": nan_p,
+            "uy": nan_p,
+            "uz": nan_p,
+            "n_points": np.diff(A.indptr).astype(np.int32),
+        }
         if costs is not None:
             c = np.asarray(costs, dtype=np.float64)
             if c.shape != (P,):
                 raise InputError(f"costs: expected {P} values, got {c.shape}")
             cols["cost"] = c
         upos = np.unique(pos)
-        m = {"name": name, "profile": "matrix", "variant": "matrix",
-             "counts": {"n_positions": int(len(upos)), "n_candidate_poses": P, "n_poses": P, "n_points": J,
-                        "nnz": int(A.nnz), "n_coverable_points": int((A.getnnz(axis=1) > 0).sum())}}
+        m = {
+            "name": name,
+            "profile": "matrix",
+            "variant": "matrix",
+            "rule": {"kind": "matrix"},
+            "counts": {
+                "n_positions": len(upos),
+                "n_candidate_poses": P,
+                "n_poses": P,
+                "n_points": J,
+                "nnz": int(A.nnz),
+                "n_coverable_points": int((A.getnnz(axis=1) > 0).sum()),
+            },
+        }
         m.update(meta or {})
-        return cls(pa.table(cols), pa.table({"point_id": np.arange(J, dtype=np.int32), "x": nan_j, "y": nan_j,
-                                             "z": nan_j, "weight": w}),
-                   A, pa.table({"position_id": upos.astype(np.int32)}), m)
+        return cls(
+            pa.table(cols),
+            pa.table({"point_id": np.arange(J, dtype=np.int32), "x": nan_j, "y": nan_j, "z": nan_j, "weight": w}),
+            A,
+            pa.table({"position_id": upos.astype(np.int32)}),
+            m,
+        )
 
     # -- sizes ---------------------------------------------------------------------
     @property
@@ -188,6 +244,92 @@ class Instance:
         tab = {"poses": self.poses, "points": self.points, "positions": self.positions}[table]
         return _readonly(tab.column(name).to_numpy())
 
+    @cached_property
+    def rule(self):
+        """The coverage rule of this instance (:mod:`cpo.generators.rules`)."""
+        from cpo.generators.rules import rule_of
+
+        return rule_of(self)
+
+    @cached_property
+    def _pose_columns(self) -> dict[str, np.ndarray]:
+        names = [c for c in POSE_GEOMETRY if c in self.poses.column_names]
+        return {c: self.poses.column(c).to_numpy() for c in names}
+
+    def pose(self, p: int) -> dict[str, Any]:
+        """One pose as a dict of plain values (pose_id, position_id, orientation, x, y, z,
+        dx, dy, dz, ux, uy, uz and, where present, rx, ry, rz, yaw_deg, pitch_deg, ...)."""
+        if not 0 <= int(p) < self.n_poses:
+            raise InputError(f"pose id {p}: expected 0..{self.n_poses - 1}")
+        return {c: v[int(p)].item() for c, v in self._pose_columns.items()}
+
+    def cameras(self, pose_ids) -> tuple:
+        """The :class:`cpo.instances.camera.Camera` of each pose id, in the given order."""
+        from .camera import Camera
+
+        def vec(r, a, b, c):
+            v = (r.get(a), r.get(b), r.get(c))
+            return v if all(x is not None and np.isfinite(x) for x in v) else None
+
+        out = []
+        for p in pose_ids:
+            r = self.pose(p)
+            out.append(
+                Camera(
+                    position=vec(r, "x", "y", "z"),
+                    view=vec(r, "dx", "dy", "dz"),
+                    up=vec(r, "ux", "uy", "uz"),
+                    right=vec(r, "rx", "ry", "rz"),
+                    pose_id=int(p),
+                    position_id=r["position_id"],
+                    orientation=r["orientation"],
+                    source="instance",
+                    yaw_deg=r.get("yaw_deg"),
+                    pitch_deg=r.get("pitch_deg"),
+                )
+            )
+        return tuple(out)
+
+    @property
+    def has_geometry(self) -> bool:
+        return bool(self.n_poses) and bool(np.all(np.isfinite(self._pose_columns["x"])))
+
+    def provenance(self) -> dict[str, Any]:
+        """What produced this instance: name, folder, profile, variant, parameter digest
+        (the cache key), source file and sha256, generator version, rule, counts."""
+        m = self.meta
+        src = _thaw(m.get("source", {}))
+        return {
+            "instance": self.name,
+            "folder": m.get("folder"),
+            "catalog_entry": m.get("catalog_entry"),
+            "profile": m.get("profile"),
+            "variant": m.get("variant"),
+            "preset": m.get("preset"),
+            "params_digest": m.get("cache_key"),
+            "overrides": _thaw(m.get("overrides", {})),
+            "source": {k: src.get(k) for k in ("kind", "file", "sha256", "shape", "size") if k in src},
+            "generator_version": m.get("generator_version"),
+            "rule": _thaw(m.get("rule", {})),
+            "counts": self.summary(),
+        }
+
+    def restrict(self, pose_ids) -> tuple[Instance, np.ndarray]:
+        """The instance with only the given poses (renumbered 0..k-1 in the given order), and
+        the (k,) original pose id of each; points, positions and geometry are shared."""
+        ids = np.asarray(list(pose_ids), dtype=np.int64)
+        poses = self.poses.take(pa.array(ids))
+        poses = poses.set_column(0, "pose_id", pa.array(np.arange(len(ids), dtype=np.int32)))
+        meta = _thaw(self.meta)
+        meta.pop("cache_key", None)  # a part of a built instance is not that instance (bounds are cached by key)
+        meta["restricted_from"] = self.name
+        sub = Instance(
+            poses, self.points, self.visibility[:, ids], self.positions, _freeze(meta), self.vehicle, self.occluders
+        )
+        if "rule" in self.__dict__:
+            sub.__dict__["rule"] = self.__dict__["rule"]  # the same geometry: share the built rule
+        return sub, ids
+
     def coverage(self, selected) -> float:
         """Total weight of the points seen by at least one of the selected pose ids."""
         sel = np.asarray(list(selected), dtype=np.int64)
@@ -204,14 +346,19 @@ class Instance:
     def with_meta(self, **updates) -> Instance:
         meta = _thaw(self.meta)
         meta.update(updates)
-        return Instance(self.poses, self.points, self.visibility, self.positions, _freeze(meta), self.vehicle)
+        return Instance(
+            self.poses, self.points, self.visibility, self.positions, _freeze(meta), self.vehicle, self.occluders
+        )
 
     def __repr__(self) -> str:
-        return (f"Instance(name={self.name!r}, profile={self.meta.get('profile')!r}, n_poses={self.n_poses}, "
-                f"n_points={self.n_points}, nnz={self.nnz})")
+        return (
+            f"Instance(name={self.name!r}, profile={self.meta.get('profile')!r}, n_poses={self.n_poses}, "
+            f"n_points={self.n_points}, nnz={self.nnz})"
+        )
 
 
 # -- files ----------------------------------------------------------------------------
+
 
 def _visibility_table(vis: sp.csc_matrix) -> pa.Table:
     pose = np.repeat(np.arange(vis.shape[1], dtype=np.int32), np.diff(vis.indptr))
@@ -231,15 +378,24 @@ def save_instance(instance: Instance, folder: str | os.PathLike) -> Path:
         pq.write_table(_visibility_table(instance.visibility), tmp / "visibility.parquet", compression="zstd")
         if instance.vehicle is not None:
             _write_ply(tmp / "vehicle.ply", *instance.vehicle)
+        if instance.occluders is not None:
+            occ = instance.occluders
+            pq.write_table(
+                pa.table({"x": occ[:, 0], "y": occ[:, 1], "z": occ[:, 2]}),
+                tmp / "occluders.parquet",
+                compression="zstd",
+            )
         (tmp / "meta.json").write_text(json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
     return folder
 
 
 def _write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
     """Binary little-endian PLY of a triangle mesh."""
-    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(vertices)}\n"
-              "property float x\nproperty float y\nproperty float z\n"
-              f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n").encode()
+    header = (
+        f"ply\nformat binary_little_endian 1.0\nelement vertex {len(vertices)}\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n"
+    ).encode()
     v = np.asarray(vertices, dtype="<f4")
     f = np.empty(len(faces), dtype=[("n", "u1"), ("i", "<i4", (3,))])
     f["n"] = 3
@@ -282,6 +438,11 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
     """Read an instance folder written by :func:`save_instance`."""
     folder = Path(folder)
     meta = read_meta(folder)
+    if meta.get("format_version", 1) != FORMAT_VERSION:
+        raise InputError(
+            f"{folder}: instance format {meta.get('format_version', 1)}, this cpo reads format {FORMAT_VERSION} "
+            "(rebuild it: cpo instance NAME --force)"
+        )
     missing = [f for f in FILES if not (folder / f).is_file()]
     if missing:
         raise InputError(f"{folder}: incomplete instance, missing {', '.join(missing)}")
@@ -304,6 +465,13 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
             vehicle = _read_ply(folder / "vehicle.ply")
         except (ValueError, StopIteration) as e:
             raise InputError(f"{folder}/vehicle.ply: unreadable ({e})") from None
+    occluders = None
+    if (folder / "occluders.parquet").is_file():
+        try:
+            t = pq.read_table(folder / "occluders.parquet")
+            occluders = np.stack([t.column(c).to_numpy() for c in ("x", "y", "z")], axis=1)
+        except (OSError, KeyError, pa.ArrowException) as e:
+            raise InputError(f"{folder}/occluders.parquet: unreadable ({e})") from None
     meta = dict(meta)
     meta["folder"] = str(folder.resolve())
-    return Instance(poses, points, vis, positions, meta, vehicle)
+    return Instance(poses, points, vis, positions, meta, vehicle, occluders)

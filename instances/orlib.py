@@ -57,14 +57,14 @@ def _parse_orlib(path: Path, t: np.ndarray):
     m, n = int(t[0]), int(t[1])
     _check(path, m > 0 and n > 0, f"expected positive row and column counts, got m={m}, n={n}")
     _check(path, len(t) >= 2 + n, f"expected {n} column costs, the file ends early (truncated?)")
-    costs = t[2:2 + n].astype(np.float64)
+    costs = t[2 : 2 + n].astype(np.float64)
     pos = 2 + n
     rows, cols = [], []
     for i in range(m):
         _check(path, pos < len(t), f"row {i + 1} of {m} is missing (truncated?)")
         k = int(t[pos])
         _check(path, k >= 0 and pos + 1 + k <= len(t), f"row {i + 1}: {k} entries announced, the file ends early")
-        idx = t[pos + 1:pos + 1 + k]
+        idx = t[pos + 1 : pos + 1 + k]
         _check(path, k == 0 or (idx.min() >= 1 and idx.max() <= n), f"row {i + 1}: column index outside 1..{n}")
         rows.append(np.full(k, i))
         cols.append(idx - 1)
@@ -85,7 +85,7 @@ def _parse_rail(path: Path, t: np.ndarray):
         costs[j] = t[pos]
         k = int(t[pos + 1])
         _check(path, k >= 0 and pos + 2 + k <= len(t), f"column {j + 1}: {k} rows announced, the file ends early")
-        idx = t[pos + 2:pos + 2 + k]
+        idx = t[pos + 2 : pos + 2 + k]
         _check(path, k == 0 or (idx.min() >= 1 and idx.max() <= m), f"column {j + 1}: row index outside 1..{m}")
         rows.append(idx - 1)
         cols.append(np.full(k, j))
@@ -110,7 +110,7 @@ def _parse_gecco(path: Path, t: np.ndarray):
             k = int(t[pos])
             if k < 0 or pos + 1 + k > len(t):
                 return None
-            idx = t[pos + 1:pos + 1 + k]
+            idx = t[pos + 1 : pos + 1 + k]
             if k and (idx.min() < 1 or idx.max() > n):
                 return None
             rows.append(np.full(k, i))
@@ -122,13 +122,14 @@ def _parse_gecco(path: Path, t: np.ndarray):
     costs = np.ones(n)
     if got is None and len(t) >= 2 + n:
         got = rows_from(2 + n)
-        costs = t[2:2 + n].astype(np.float64)
+        costs = t[2 : 2 + n].astype(np.float64)
     _check(path, got is not None, "does not parse as m n followed by one 'k c1 .. ck' line per sample")
     return m, n, costs, got[0], got[1]
 
 
-def read_set_cover(path: str | os.PathLike, fmt: str | None = None, unicost: bool = False,
-                   name: str | None = None) -> Instance:
+def read_set_cover(
+    path: str | os.PathLike, fmt: str | None = None, unicost: bool = False, name: str | None = None
+) -> Instance:
     """Read a set-cover file as an Instance (points = rows, poses = columns with a cost)."""
     path = Path(path)
     fmt = fmt or detect_format(path)
@@ -142,30 +143,40 @@ def read_set_cover(path: str | os.PathLike, fmt: str | None = None, unicost: boo
         costs = np.ones(n)
     A = sp.csc_matrix((np.ones(len(r), bool), (r, c)), shape=(m, n))
     meta = {
-        "profile": "set-cover", "variant": fmt,
-        "source": {"kind": "set-cover", "file": str(path), "sha256": sha256_of(path), "format": fmt,
-                   "unicost": unicost},
+        "profile": "set-cover",
+        "variant": fmt,
+        "source": {
+            "kind": "set-cover",
+            "file": str(path),
+            "sha256": sha256_of(path),
+            "format": fmt,
+            "unicost": unicost,
+        },
     }
-    return Instance.from_matrix(A, costs=costs, name=name or path.name.split(".")[0] + ("-unicost" if unicost else ""),
-                                meta=meta)
+    return Instance.from_matrix(
+        A, costs=costs, name=name or path.name.split(".")[0] + ("-unicost" if unicost else ""), meta=meta
+    )
 
 
 def write_orlib(instance: Instance, path: str | os.PathLike, costs: np.ndarray | None = None) -> Path:
     """Write the instance's visibility as an OR-Library row-major set-cover file (atomically).
     costs: per pose (default: the poses' ``cost`` column, else 1); non-integer costs are refused."""
     if costs is None:
-        costs = (instance.poses.column("cost").to_numpy() if "cost" in instance.poses.column_names
-                 else np.ones(instance.n_poses))
+        costs = (
+            instance.poses.column("cost").to_numpy()
+            if "cost" in instance.poses.column_names
+            else np.ones(instance.n_poses)
+        )
     costs = np.asarray(costs, dtype=np.float64)
     if not np.allclose(costs, np.round(costs)):
         raise InputError("OR-Library files hold integer costs; round or scale the costs first")
     R = instance.by_point
     lines = [f"{instance.n_points} {instance.n_poses}"]
-    cs = [str(int(round(v))) for v in costs]
-    lines += [" ".join(cs[i:i + 12]) for i in range(0, len(cs), 12)]
+    cs = [str(round(v)) for v in costs]
+    lines += [" ".join(cs[i : i + 12]) for i in range(0, len(cs), 12)]
     for j in range(instance.n_points):
-        idx = R.indices[R.indptr[j]:R.indptr[j + 1]] + 1
+        idx = R.indices[R.indptr[j] : R.indptr[j + 1]] + 1
         lines.append(str(len(idx)))
         s = [str(v) for v in idx]
-        lines += [" ".join(s[i:i + 12]) for i in range(0, len(s), 12)]
+        lines += [" ".join(s[i : i + 12]) for i in range(0, len(s), 12)]
     return atomic_write_text(path, "\n".join(lines) + "\n")

@@ -11,6 +11,7 @@ from pathlib import Path
 from cpo.atomic import atomic_write_text
 from cpo.errors import InputError
 
+from .paths import choose_path
 from .problem import ModelSpec
 from .reductions import reduce_problem
 
@@ -18,24 +19,19 @@ FORMATS = ("mps", "lp")
 
 
 def export_model(
-    instance, spec: ModelSpec, path: str | os.PathLike, fmt: str | None = None, layer: str = "auto"
+    instance, spec: ModelSpec, path: str | os.PathLike, fmt: str | None = None, modelling: str = "auto"
 ) -> tuple[Path, Path]:
     """Write ``spec`` on ``instance`` to ``path``; returns (model file, sidecar file).
 
-    fmt: "mps" or "lp" (default: from the suffix); layer: "pyomo" (Pyomo's writers,
-    symbolic names), "matrix" (HiGHS's writer from the sparse model) or "auto" (Pyomo up
-    to cpo.solvers.options.PYOMO_MAX_NNZ nonzeros)."""
-    from cpo.solvers.options import PYOMO_MAX_NNZ
-
+    fmt: "mps" or "lp" (default: from the suffix); modelling: "pyomo" (Pyomo's writers,
+    symbolic names), "matrix" (HiGHS's writer from the sparse model) or "auto", chosen as
+    for solving (:func:`cpo.models.paths.choose_path`)."""
     path = Path(path)
     fmt = (fmt or path.suffix.lstrip(".")).lower()
     if fmt not in FORMATS:
         raise InputError(f"export format must be mps or lp, got {fmt!r} (from {path.name})")
     red = reduce_problem(instance, spec)
-    if layer == "auto":
-        layer = "pyomo" if red.A.nnz <= PYOMO_MAX_NNZ else "matrix"
-    if layer not in ("pyomo", "matrix"):
-        raise InputError(f"layer must be pyomo, matrix or auto, got {layer!r}")
+    layer = choose_path(modelling, red, spec)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".cpo-export-", suffix=f".{fmt}", dir=path.parent)
     os.close(fd)
@@ -52,12 +48,11 @@ def export_model(
                 {sym[id(m.c[j])]: int(red.point_ids[j]) for j in m.J if id(m.c[j]) in sym} if hasattr(m, "c") else {}
             )
         else:
-            from cpo.solvers.highs_backend import write
-
+            from .highs_model import write_model
             from .matrix import build_matrix
 
             mm = build_matrix(red, spec)
-            write(mm, tmp)
+            write_model(mm, tmp)
             names = mm.var_names()
             x_names = {names[i]: int(red.pose_ids[i]) for i in range(mm.n_x)}
             c_names = {}
@@ -73,14 +68,15 @@ def export_model(
         sidecar,
         json.dumps(
             {
-                "instance": instance.meta.get("name", ""),
+                "instance": instance.name,
+                "provenance": instance.provenance(),
                 "model": spec.kind,
                 "n": spec.n,
                 "exact_n": spec.exact_n,
                 "one_per_position": spec.one_per_position,
                 "sense": "maximize" if spec.maximize else "minimize",
                 "format": fmt,
-                "layer": layer,
+                "path": layer,
                 "pose_variables": x_names,
                 "point_variables": c_names,
                 "uncoverable_points": [int(u) for u in red.uncoverable],

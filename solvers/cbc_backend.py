@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import re
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
 
 from cpo.models.matrix import MatrixModel
 
-from .options import Deadline, RawSolution, SolveOptions
+from .options import Context, ExactOptions, RawSolution
+from .result import Status
 
 
 def to_pulp(model: MatrixModel):
@@ -51,11 +54,67 @@ def to_pulp(model: MatrixModel):
     return prob, xs
 
 
-_BOUND = re.compile(r"best possible ([-+0-9.eE]+)")
-_OBJ_OPT = re.compile(r"Objective value:\s+([-+0-9.eE]+)")
+_RESULT = re.compile(r"^Result - (.*)$", re.M)
+_FINAL_OBJ = re.compile(r"^Objective value:\s+([-+0-9.eE]+)", re.M)
+_FINAL_LB = re.compile(r"^Lower bound:\s+([-+0-9.eE]+)", re.M)
 
 
-def solve(model: MatrixModel, options: SolveOptions, deadline: Deadline, start: np.ndarray | None) -> RawSolution:
+def final_bound(log: str, objective: float | None, maximize: bool, gap: float) -> tuple[str, float | None]:
+    """(CBC's final result line, its final bound in the model's sense) from a CBC log.
+
+    Only CBC's closing summary is read (never the intermediate "best possible" lines):
+    "Lower bound" when it stopped early; when it proved optimality its bound lies within
+    its stopping gap, so objective * (1 + gap) (maximization) bounds the optimum. CBC
+    minimizes the negated objective of a maximization, which the summary's sign shows."""
+    res = _RESULT.findall(log)
+    result = res[-1].strip() if res else ""
+    if objective is None or not result:
+        return result, None
+    tail = log[log.rfind("Result - ") :]
+    obj_m, lb_m = _FINAL_OBJ.findall(tail), _FINAL_LB.findall(tail)
+    sign = 1.0
+    if obj_m and maximize and abs(float(obj_m[-1]) + objective) < abs(float(obj_m[-1]) - objective):
+        sign = -1.0  # the summary is in CBC's minimization of -objective
+    if result.startswith("Optimal"):
+        slack = gap * max(abs(objective), 1e-9)
+        return result, objective + slack if maximize else objective - slack
+    if lb_m:
+        return result, sign * float(lb_m[-1])
+    return result, None
+
+
+_LOG_LINE = re.compile(r"best solution ([-+0-9.eE]+), best possible ([-+0-9.eE]+)")
+
+
+@contextlib.contextmanager
+def _tail_progress(log: str, ctx: Context, maximize: bool):
+    """While CBC runs (a subprocess), read its log and report incumbent and bound."""
+    if not ctx.progress.show:
+        yield
+        return
+    stop = threading.Event()
+    sign = -1.0 if maximize else 1.0  # CBC minimizes the negated objective of a maximization
+
+    def tail():
+        while not stop.wait(1.0):
+            try:
+                found = _LOG_LINE.findall(Path(log).read_text(errors="replace"))
+            except OSError:
+                continue
+            if found:
+                inc, bnd = (sign * float(v) for v in found[-1])
+                ctx.progress.update(incumbent=inc, bound=bnd)
+
+    t = threading.Thread(target=tail, daemon=True)
+    t.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        t.join(timeout=2)
+
+
+def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import pulp
 
     prob, xs = to_pulp(model)
@@ -63,36 +122,33 @@ def solve(model: MatrixModel, options: SolveOptions, deadline: Deadline, start: 
         for v, s in zip(xs, start, strict=True):
             v.setInitialValue(float(s))
     with tempfile.TemporaryDirectory(prefix="cpo-cbc-") as tmp:
-        log = options.log_file or str(Path(tmp) / "cbc.log")
-        remaining = deadline.remaining()
+        log = opts.log_file or str(Path(tmp) / "cbc.log")
         cmd = pulp.PULP_CBC_CMD(
-            msg=bool(options.verbose),
-            timeLimit=remaining,
-            gapRel=float(options.gap),
-            threads=options.threads,
+            msg=bool(opts.verbose),
+            timeLimit=ctx.deadline.remaining(floor=1.0),
+            gapRel=float(ctx.gap),
+            threads=ctx.threads,
             warmStart=start is not None,
             logPath=log,
-            options=[f"randomSeed {int(options.seed) % 2**31}", f"randomCbcSeed {max(1, int(options.seed) % 2**31)}"],
+            options=[f"randomSeed {int(ctx.seed) % 2**31}", f"randomCbcSeed {max(1, int(ctx.seed) % 2**31)}"]
+            + [f"{k} {v}" for k, v in (opts.params or {}).items()],
         )
-        prob.solve(cmd)
+        with _tail_progress(log, ctx, model.sense == "max"):
+            prob.solve(cmd)
         text = Path(log).read_text(errors="replace") if Path(log).is_file() else ""
     sol_status = prob.sol_status  # 1 optimal, 2 feasible (stopped), 0 none, -1 infeasible, -2 unbounded
     has_sol = sol_status in (1, 2)
     x = np.array([v.value() or 0.0 for v in xs[: model.n_x]]) if has_sol else None
     obj = float(pulp.value(prob.objective)) if has_sol else None
-    bound = None
-    stopped = "Stopped on time" in text or "time limit" in text.lower()
-    m = _BOUND.findall(text)
+    result, bound = final_bound(text, obj, model.sense == "max", float(ctx.gap))
+    stopped = result.startswith("Stopped") or "time limit" in result.lower()
     if sol_status == 1 and not stopped:
-        st, bound = "optimal", obj
-        if m:
-            bound = float(m[-1])
+        st = Status.OPTIMAL
     elif sol_status == -1:
-        st = "infeasible"
+        st = Status.INFEASIBLE
     elif has_sol:
-        st = "time-limit" if stopped else "feasible"
-        if m:
-            bound = float(m[-1])
+        st = Status.TIME_LIMIT if stopped else Status.FEASIBLE
     else:
-        st = "time-limit" if stopped else "error"
-    return RawSolution(st, x, obj, bound, pulp.LpStatus.get(prob.status, str(prob.status)), {"sol_status": sol_status})
+        st = Status.TIME_LIMIT if stopped else Status.ERROR
+    msg = result or pulp.LpStatus.get(prob.status, str(prob.status))
+    return RawSolution(st, x, obj, bound, msg, {"sol_status": sol_status})

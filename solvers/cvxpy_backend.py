@@ -7,13 +7,34 @@ import numpy as np
 from cpo.errors import CpoError
 from cpo.models.matrix import MatrixModel
 
-from .options import Deadline, RawSolution, SolveOptions
+from .options import Context, ExactOptions, RawSolution
+from .result import Status
 
 BACKENDS = ("HIGHS", "SCIP")
 
 
+def final_bound(stats, backend: str, maximize: bool) -> float | None:
+    """The solver's final dual bound from cvxpy's solver_stats (HiGHS's info object, or
+    SCIP's model). cvxpy hands both solvers the minimization of the negated objective of a
+    maximization, so that bound is negated back."""
+    extra = getattr(stats, "extra_stats", None)
+    try:
+        if backend == "HIGHS" and hasattr(extra, "mip_dual_bound"):
+            b = -float(extra.mip_dual_bound) if maximize else float(extra.mip_dual_bound)
+        elif backend == "SCIP" and isinstance(extra, dict) and "model" in extra:
+            m = extra["model"]
+            b = float(m.getDualbound())
+            if maximize and m.getObjectiveSense() == "minimize":
+                b = -b
+        else:
+            return None
+    except (AttributeError, TypeError, ValueError):
+        return None
+    return b if np.isfinite(b) else None
+
+
 def solve(
-    model: MatrixModel, options: SolveOptions, deadline: Deadline, start: np.ndarray | None, backend: str = "HIGHS"
+    model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None, backend: str = "HIGHS"
 ) -> RawSolution:
     import cvxpy as cp
 
@@ -42,29 +63,34 @@ def solve(
         cons.append(expr[hi_rows] <= model.row_hi[hi_rows])
     obj_expr = sum(model.c[idx] @ var for var, idx in parts)
     prob = cp.Problem(cp.Maximize(obj_expr) if model.sense == "max" else cp.Minimize(obj_expr), cons)
-    remaining = deadline.remaining()
-    kw: dict = {"verbose": bool(options.verbose)}
+    remaining = ctx.deadline.remaining(floor=0.01)
+    kw: dict = {"verbose": bool(opts.verbose)}
     if backend == "HIGHS":
-        kw.update(mip_rel_gap=float(options.gap), random_seed=int(options.seed))
+        kw.update(mip_rel_gap=float(ctx.gap), random_seed=int(ctx.seed))
         if remaining is not None:
             kw["time_limit"] = float(remaining)
-        if options.threads:
-            kw["threads"] = int(options.threads)
-        if options.log_file:
-            kw["log_file"] = str(options.log_file)
+        if ctx.threads:
+            kw["threads"] = int(ctx.threads)
+        if opts.log_file:
+            kw["log_file"] = str(opts.log_file)
+        kw.update(opts.params or {})
     else:
-        params = {"limits/gap": float(options.gap), "randomization/randomseedshift": int(options.seed) % 2**31}
+        params = {"limits/gap": float(ctx.gap), "randomization/randomseedshift": int(ctx.seed) % 2**31}
         if remaining is not None:
             params["limits/time"] = float(remaining)
-        kw["scip_params"] = params
+        kw["scip_params"] = params | dict(opts.params or {})
     if start is not None and backend == "HIGHS":
         for var, idx in parts:
             var.value = start[idx]
         kw["warm_start"] = True
+    if backend == "HIGHS":
+        from cpo.models.highs_model import new_highs
+
+        new_highs()  # the first Highs of a process prints a banner: take it here, silently
     try:
         prob.solve(solver=backend, **kw)
     except cp.error.SolverError as e:
-        return RawSolution("error", None, None, None, f"cvxpy/{backend}: {e}")
+        return RawSolution(Status.ERROR, None, None, None, f"cvxpy/{backend}: {e}")
     status = prob.status
     x = None
     if prob.value is not None and np.isfinite(prob.value) and status not in ("infeasible", "unbounded"):
@@ -74,14 +100,13 @@ def solve(
         x = full[: model.n_x]
     obj = float(prob.value) if x is not None else None
     if status == cp.OPTIMAL:
-        st = "optimal"
+        st = Status.OPTIMAL
     elif status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        st = "infeasible"
+        st = Status.INFEASIBLE
     elif x is not None:
         # cvxpy does not say why a MIP stopped early: a solution that is not proven optimal
-        st = "time-limit" if remaining is not None and deadline.expired() else "feasible"
+        st = Status.TIME_LIMIT if remaining is not None and ctx.deadline.expired() else Status.FEASIBLE
     else:
-        st = "time-limit" if deadline.expired() else "error"
-    # cvxpy reports no dual bound for a MIP; an optimal status means the gap target was met
-    bound = obj if st == "optimal" else None
+        st = Status.TIME_LIMIT if ctx.deadline.expired() else Status.ERROR
+    bound = final_bound(prob.solver_stats, backend, model.sense == "max") if x is not None else None
     return RawSolution(st, x, obj, bound, f"cvxpy/{backend}: {status}")

@@ -1,266 +1,266 @@
-"""Heuristic baselines for max coverage, with the same Result, seed and time limit as the
-exact solvers, and a cheap upper bound so users see how far from optimal a result can be.
+"""The heuristic methods for max coverage, registered with their options, and their set-cover
+uses (``rwls``, ``greedy-lazy``). Each returns the same settled Result as the exact methods,
+honours the seed and the deadline, and carries an upper bound (:mod:`cpo.solvers.bounds`).
 
-| method          | what (thesis semantics, spec section 9, where marked *)                       |
+| method          | what (the thesis's rules where marked *)                                      |
 |-----------------|--------------------------------------------------------------------------------|
 | greedy          | * first maximum in k-major pose order, one pose removed per pick              |
 | greedy-position | greedy removing the whole position per pick (Pub1's greedy; one camera each)   |
-| greedy-lazy     | lazy greedy (Minoux), one camera per position                                  |
+| greedy-lazy     | lazy greedy (Minoux), one camera per position; set cover: greedy by ratio      |
 | metropolis      | * Metropolis sampling: every pose tried once as a swap, accept min(1, f'/f)    |
 | annealing       | simulated annealing over swaps from greedy-position                           |
-| rwls            | * RWLS for a fixed n from greedy (250 iterations as the thesis's code)        |
+| rwls            | * RWLS for a fixed n from greedy (250 iterations); set cover: Gao et al.'s RWLS |
 | lh-rpso         | * Latin-hypercube resampling PSO, w 0.8, c1 0.6, c2 1.2, 50 x 500             |
 | local-search    | best-improvement swap search from greedy-lazy, one camera per position         |
 | ils             | iterated swap search (random kicks) from greedy-lazy                           |
 
-The thesis's heuristics do not keep one camera per position (discrepancy 9); their results
-are verified against that relaxed model (``params.one_per_position`` says which).
-
-Bounds: the LP relaxation of the compact model when it has at most ``LP_BOUND_MAX_NNZ``
-nonzeros, and always the greedy certificate: greedy is within 1 - (1 - 1/n)^n of the
-optimum without the position rule (Nemhauser, Wolsey and Fisher 1978), so
-greedy / (1 - (1 - 1/n)^n) bounds every selection of n poses.
+The thesis's heuristics do not keep one camera per position; their Results are checked
+against that relaxed model (``params.one_per_position`` says which rule held).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from cpo.errors import InputError
 from cpo.models.problem import ModelSpec
 
-from .greedy import greedy_max_coverage, greedy_thesis
-from .result import Result, relative_gap, verify
-
-METHODS = (
-    "greedy",
-    "greedy-position",
-    "greedy-lazy",
-    "metropolis",
-    "annealing",
-    "rwls",
-    "lh-rpso",
-    "local-search",
-    "ils",
-)
-KEEPS_POSITIONS = {"greedy-position", "greedy-lazy", "local-search", "ils"}
-LP_BOUND_MAX_NNZ = 1_500_000
-
-_bound_cache: dict[tuple, tuple[float, str]] = {}
+from .bounds import heuristic_bounds, set_cover_bounds
+from .greedy import greedy_max_coverage, greedy_set_cover, greedy_thesis
+from .options import Context
+from .registry import Method, register
+from .result import Result, Status, settle
 
 
-def greedy_certificate(instance, n: int) -> float:
-    """Upper bound on the best coverage of any n poses, from the greedy's guarantee."""
-    sel = greedy_thesis(instance.visibility, instance.weights, n)
-    g = instance.coverage(sel)
-    ratio = 1.0 - (1.0 - 1.0 / n) ** n
-    coverable = float(instance.weights[np.asarray(instance.by_point.getnnz(axis=1)).ravel() > 0].sum())
-    return min(g / ratio, coverable)
+@dataclass(frozen=True)
+class NoOptions:
+    """This method has no options of its own."""
 
 
-def lp_relaxation(instance, spec: ModelSpec) -> float | None:
-    """The optimum of the LP relaxation of ``spec`` on ``instance`` (after the exact
-    reductions), or None when the instance has more than ``LP_BOUND_MAX_NNZ`` nonzeros or
-    the LP does not solve to optimality."""
-    if instance.nnz > LP_BOUND_MAX_NNZ:
-        return None
-    import highspy
+@dataclass(frozen=True)
+class AnnealingOptions:
+    """iterations: swap proposals; t_start, t_end: temperatures (None: from the start's gains)."""
 
-    from cpo.models.matrix import build_matrix
-    from cpo.models.reductions import reduce_problem
-
-    from .highs_backend import to_highs
-
-    mm = build_matrix(reduce_problem(instance, spec), spec)
-    h = to_highs(mm)
-    h.changeColsIntegrality(
-        mm.n_vars, np.arange(mm.n_vars, dtype=np.int32), np.full(mm.n_vars, highspy.HighsVarType.kContinuous)
-    )
-    h.run()
-    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-        return None
-    return float(h.getInfo().objective_function_value)
+    iterations: int = 200_000
+    t_start: float | None = None
+    t_end: float | None = None
 
 
-def cheap_bound(instance, n: int, one_per_position: bool) -> tuple[float, str]:
-    """(bound, what it is); cached per built instance (its cache key), n and position rule."""
-    key = instance.meta.get("cache_key")
-    key = None if key is None else (key, n, one_per_position)
-    if key in _bound_cache:
-        return _bound_cache[key]
-    cert = greedy_certificate(instance, n)
-    lp = lp_relaxation(instance, ModelSpec(n=n, one_per_position=one_per_position))
-    b, kind = (lp, "LP relaxation") if lp is not None and lp < cert else (cert, "greedy certificate")
-    w = instance.weights
-    if np.all(w == np.round(w)):  # integer weights: the optimum is an integer too
-        b = float(np.floor(b + 1e-6))
-    if key is not None:
-        _bound_cache[key] = (b, kind)
-    return b, kind
+@dataclass(frozen=True)
+class RwlsOptions:
+    """iterations: steps of the fixed-n RWLS (the thesis's code: 250); tabu: length of the
+    tabu list; target: set cover only, stop as soon as a cover of at most this many cameras
+    is found (otherwise RWLS runs to the time limit)."""
+
+    iterations: int = 250
+    tabu: int = 2
+    target: int | None = None
+
+    def __post_init__(self):
+        if self.iterations < 1 or self.tabu < 1:
+            raise InputError(f"rwls: iterations and tabu must be >= 1, got {self.iterations}, {self.tabu}")
+        if self.target is not None and self.target < 1:
+            raise InputError(f"rwls: target must be a positive number of cameras, got {self.target}")
 
 
-def _verified_result(instance, spec: ModelSpec, sel, objective, bound, method, seed, params, extra, t0, timings):
-    """The shared Result of a heuristic run, verified, with its total time from ``t0``."""
-    gap = relative_gap(objective, bound)
-    res = Result(
-        status="optimal" if gap is not None and gap <= 1e-9 else "feasible",
-        objective=objective,
-        bound=bound,
-        gap=gap,
-        time_s=0.0,
-        selected=tuple(sel),
-        solver=method,
-        model=spec.kind,
-        instance=str(instance.meta.get("name", "")),
-        seed=seed,
-        params=params,
-        extra=extra,
-    )
-    res = verify(instance, spec, res)
-    return res.with_(time_s=round(time.perf_counter() - t0, 4), timings_s=timings)
+@dataclass(frozen=True)
+class PsoOptions:
+    """particles and iterations of the swarm (the thesis's code: 50 x 500)."""
+
+    particles: int = 50
+    iterations: int = 500
+
+    def __post_init__(self):
+        if self.particles < 2 or self.iterations < 1:
+            raise InputError(
+                f"lh-rpso: need >= 2 particles and >= 1 iteration, got {self.particles}, {self.iterations}"
+            )
 
 
-def _complete(instance, sel: list[int], n: int, positions=None) -> list[int]:
+@dataclass(frozen=True)
+class SwapOptions:
+    """start: pose ids to start from (default: lazy greedy); fixed: pose ids that stay (the
+    designer's locked cameras); time: seconds of iterated search (ils; within the deadline);
+    kick: poses replaced per restart (ils); patience: restarts without improvement (ils)."""
+
+    start: tuple[int, ...] | None = None
+    fixed: tuple[int, ...] = ()
+    time: float = 10.0
+    kick: int = 2
+    patience: int = 40
+
+
+DEFAULT_LIMIT = 60.0  # seconds for heuristics with loops when the call has no time limit
+
+
+def _complete(A, w, sel: list[int], n: int, positions=None) -> list[int]:
     """Fill a selection with fewer than n distinct poses greedily."""
     sel = list(dict.fromkeys(sel))
     if len(sel) >= n:
         return sel[:n]
-    return greedy_max_coverage(instance.visibility, instance.weights, n, positions, initial=sel)
+    return greedy_max_coverage(A, w, n, positions, initial=sel)
 
 
-def run_heuristic(
-    instance,
-    method: str,
-    n: int = 5,
-    seed: int = 0,
-    time_limit: float | None = None,
-    params: dict | None = None,
-    bound: bool = True,
-) -> Result:
-    """Run one heuristic; the Result is verified and carries a cheap upper bound."""
-    if method not in METHODS:
-        raise InputError(f"unknown heuristic {method!r}; expected one of {', '.join(METHODS)}")
-    if n < 1:
-        raise InputError(f"the number of cameras must be >= 1, got {n}")
-    params = dict(params or {})
-    t0 = time.perf_counter()
+def _search(instance, method: str, n: int, opts, ctx: Context) -> tuple[list[int], dict]:
+    """Run max-coverage heuristic ``method``; (pose ids, stats)."""
     A, w = instance.visibility, instance.weights
     pos = instance.position_of_pose
-    stats: dict = {}
-    limit = time_limit if time_limit is not None else 60.0
+    seed = ctx.seed
+    limit = ctx.deadline.remaining() if ctx.deadline.limit is not None else DEFAULT_LIMIT
     if method == "greedy":
-        sel = greedy_thesis(A, w, n)
-    elif method == "greedy-position":
-        sel = greedy_thesis(A, w, n, pos)
-    elif method == "greedy-lazy":
-        sel = greedy_max_coverage(A, w, n, pos)
-    elif method == "metropolis":
+        return greedy_thesis(A, w, n), {}
+    if method == "greedy-position":
+        return greedy_thesis(A, w, n, pos), {}
+    if method == "greedy-lazy":
+        return greedy_max_coverage(A, w, n, pos), {}
+    if method == "metropolis":
         from .metropolis import metropolis_sampling
 
-        sel, stats = metropolis_sampling(A, w, n, pos, seed)
-    elif method == "annealing":
+        return metropolis_sampling(A, w, n, pos, seed)
+    if method == "annealing":
         from .metropolis import simulated_annealing
 
         start = greedy_thesis(A, w, n, pos)
-        sel, stats = simulated_annealing(
-            A, w, n, start, int(params.get("iterations", 200_000)), params.get("t_start"), params.get("t_end"), seed
-        )
-    elif method == "rwls":
+        return simulated_annealing(A, w, n, start, opts.iterations, opts.t_start, opts.t_end, seed)
+    if method == "rwls":
         from .rwls import rwls_max_coverage
 
-        start = greedy_thesis(A, w, n)
-        sel, stats = rwls_max_coverage(
-            A, w, start, int(params.get("iterations", 250)), seed, int(params.get("tabu", 2))
-        )
-    elif method == "lh-rpso":
+        return rwls_max_coverage(A, w, greedy_thesis(A, w, n), opts.iterations, seed, opts.tabu)
+    if method == "lh-rpso":
         from .pso import lh_rpso
 
-        sel, stats = lh_rpso(
-            A, w, n, int(params.get("particles", 50)), int(params.get("iterations", 500)), seed=seed, time_limit=limit
-        )
+        sel, stats = lh_rpso(A, w, n, opts.particles, opts.iterations, seed=seed, time_limit=limit)
         if len(sel) < n:
             stats["completed_greedily"] = n - len(sel)
-            sel = _complete(instance, sel, n)
-    elif method == "local-search":
-        from .local_search import swap_local_search
+            sel = _complete(A, w, sel, n)
+        return sel, stats
+    from .local_search import iterated_swap_search, swap_local_search
 
-        sel, stats = swap_local_search(A, w, greedy_max_coverage(A, w, n, pos), pos, time_limit=limit)
-    else:  # ils
-        from .local_search import iterated_swap_search
-
-        sel, stats = iterated_swap_search(
-            A,
-            w,
-            greedy_max_coverage(A, w, n, pos),
-            pos,
-            time_limit=float(params.get("time", min(limit, 10.0))),
-            seed=seed,
-        )
-    t_solve = time.perf_counter() - t0
-    keeps = method in KEEPS_POSITIONS
-    spec = ModelSpec(n=n, one_per_position=keeps)
-    objective = instance.coverage(sel)
-    b, b_kind = cheap_bound(instance, n, keeps) if bound else (None, None)
-    if b is not None:
-        b = max(b, objective)
-    return _verified_result(
-        instance,
-        spec,
-        sel,
-        objective,
-        b,
-        method,
-        seed,
-        {"n": n, "one_per_position": keeps, "time_limit": time_limit, **params},
-        {"stats": {k: v for k, v in stats.items() if k != "history"}, "bound_kind": b_kind},
-        t0,
-        {"solve": round(t_solve, 4), "bound": round(time.perf_counter() - t0 - t_solve, 4)},
+    fixed = [int(p) for p in opts.fixed]
+    start = list(opts.start) if opts.start is not None else []
+    start = greedy_max_coverage(A, w, n, pos, initial=list(dict.fromkeys(fixed + start)))
+    if method == "local-search":
+        return swap_local_search(A, w, start, pos, time_limit=limit, fixed=fixed)
+    return iterated_swap_search(
+        A,
+        w,
+        start,
+        pos,
+        time_limit=min(limit, opts.time),
+        seed=seed,
+        kick=opts.kick,
+        patience=opts.patience,
+        fixed=fixed,
     )
 
 
-SET_COVER_METHODS = ("rwls", "greedy-lazy")
+def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Context) -> Result:
+    """One heuristic run on a max-coverage model; settled with its cheap bound."""
+    t = time.perf_counter()
+    sel, stats = _search(instance, method.name, spec.n, opts, ctx)
+    t_solve = time.perf_counter() - t
+    ctx.progress.update(incumbent=instance.coverage(sel), note=method.name)
+    rule_spec = dataclasses.replace(spec, one_per_position=method.one_per_position)
+    t = time.perf_counter()
+    bounds = heuristic_bounds(instance, rule_spec, ctx.deadline)
+    params = {
+        "n": spec.n,
+        "one_per_position": method.one_per_position,
+        "time_limit": ctx.deadline.limit,
+        **dataclasses.asdict(opts),
+    }
+    return settle(
+        instance,
+        rule_spec,
+        method=method.name,
+        cameras=instance.cameras(sel),
+        status=Status.FEASIBLE,
+        bounds=bounds,
+        claimed_objective=stats.get("value"),
+        gap=ctx.gap,
+        started=ctx.deadline.start,
+        seed=ctx.seed,
+        params=params,
+        extra={"stats": {k: v for k, v in stats.items() if k != "history"}},
+        timings={"solve": round(t_solve, 4), "bound": round(time.perf_counter() - t, 4)},
+    )
 
 
-def run_set_cover_heuristic(
-    instance, method: str = "rwls", seed: int = 0, time_limit: float | None = 10.0, target: int | None = None
-) -> Result:
-    """Unicost set cover of every coverable point by RWLS (Gao et al. 2015) or lazy greedy.
-    Uncoverable points are reported in extra["uncoverable_points"]; the bound is the LP
-    relaxation (rounded up) when the model is small enough."""
-    if method not in SET_COVER_METHODS:
-        raise InputError(f"set cover heuristics: expected one of {', '.join(SET_COVER_METHODS)}, got {method!r}")
-    from .greedy import greedy_set_cover
-    from .rwls import rwls_set_cover
+def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context) -> Result:
+    """Unicost set cover of every coverable point (RWLS or lazy greedy), or of a share p of
+    the point weight (lazy greedy). Uncoverable points are reported in
+    extra["uncoverable_points"]; the bound is the LP relaxation, rounded up, when small."""
+    from cpo.models.problem import pose_costs
 
-    t0 = time.perf_counter()
+    from .rwls_set_cover import rwls_set_cover
+
+    if not np.all(pose_costs(instance, spec) == 1.0):
+        raise InputError(f"{method.name} solves unicost set cover: use --unicost (or an exact method for costs)")
+    if spec.cover_fraction < 1.0 and method.name == "rwls":
+        raise InputError(
+            "rwls covers every coverable point; for a share p of the weight use greedy-lazy or an exact method"
+        )
+    t = time.perf_counter()
     A = instance.visibility.tocsr()
     coverable = np.flatnonzero(np.diff(A.indptr) > 0)
     sub = A[coverable].tocsc()
     stats: dict = {}
-    if method == "rwls":
-        sel, stats = rwls_set_cover(sub, time_limit=time_limit or 10.0, seed=seed, target=target)
-    else:
+    limit = ctx.deadline.remaining() if ctx.deadline.limit is not None else 10.0
+    if method.name == "rwls":
+        sel, stats = rwls_set_cover(sub, time_limit=limit, seed=ctx.seed, target=opts.target, progress=ctx.progress)
+    elif spec.cover_fraction >= 1.0:
         sel = greedy_set_cover(sub, np.ones(sub.shape[0]), np.ones(sub.shape[1]))
-    t_solve = time.perf_counter() - t0
-    spec = ModelSpec(kind="set-cover", one_per_position=False)
-    lp = lp_relaxation(instance, spec)
-    bound = None if lp is None else float(np.ceil(lp - 1e-6))
-    return _verified_result(
+    else:
+        need = spec.cover_fraction * float(instance.weights.sum())
+        sel = greedy_set_cover(A.tocsc(), instance.weights, np.ones(A.shape[1]), need)
+    t_solve = time.perf_counter() - t
+    spec = dataclasses.replace(spec, one_per_position=False)
+    return settle(
         instance,
         spec,
-        sel,
-        float(len(sel)),
-        bound,
-        method,
-        seed,
-        {"time_limit": time_limit, "target": target, "unicost": True},
-        {
+        method=method.name,
+        cameras=instance.cameras(sel),
+        status=Status.FEASIBLE,
+        bounds=set_cover_bounds(instance, spec, ctx.deadline),
+        gap=ctx.gap,
+        started=ctx.deadline.start,
+        seed=ctx.seed,
+        params={"time_limit": ctx.deadline.limit, "unicost": True, **dataclasses.asdict(opts)},
+        extra={
             "stats": {k: v for k, v in stats.items() if k != "history"},
             "uncoverable_points": [int(j) for j in np.flatnonzero(np.diff(A.indptr) == 0)],
-            "bound_kind": "LP relaxation" if bound is not None else None,
         },
-        t0,
-        {"solve": round(t_solve, 4)},
+        timings={"solve": round(t_solve, 4)},
     )
+
+
+def _runner(name: str):
+    def run(instance, spec: ModelSpec, opts, ctx: Context) -> Result:
+        from .registry import get
+
+        method = get(name)
+        if spec.kind == "set-cover":
+            return run_set_cover(instance, spec, method, opts, ctx)
+        return run_max_coverage(instance, spec, method, opts, ctx)
+
+    return run
+
+
+_MC = ("max-coverage",)
+_SC = ("max-coverage", "set-cover")
+for _name, _models, _opts, _stoch, _opp, _summary in (
+    ("greedy", _MC, NoOptions, False, False, "the thesis's greedy: first maximum in k-major order, one pose per pick"),
+    ("greedy-position", _MC, NoOptions, False, True, "greedy removing the whole position per pick (Pub1)"),
+    ("greedy-lazy", _SC, NoOptions, False, True, "lazy greedy, one camera per position; set cover by ratio"),
+    ("metropolis", _MC, NoOptions, True, False, "the thesis's Metropolis sampling (every pose tried once)"),
+    ("annealing", _MC, AnnealingOptions, True, True, "simulated annealing over swaps from greedy-position"),
+    ("rwls", _SC, RwlsOptions, True, False, "the thesis's fixed-n RWLS; unicost set cover: Gao et al.'s RWLS"),
+    ("lh-rpso", _MC, PsoOptions, True, False, "Latin-hypercube resampling PSO (w 0.8, c1 0.6, c2 1.2)"),
+    ("local-search", _MC, SwapOptions, False, True, "best-improvement swap search from lazy greedy"),
+    ("ils", _MC, SwapOptions, True, True, "iterated swap search with random kicks from lazy greedy"),
+):
+    register(Method(_name, "heuristic", _models, _opts, _runner(_name), _summary, _stoch, _opp))

@@ -24,16 +24,18 @@ def swap_local_search(
     positions: np.ndarray | None = None,
     time_limit: float | None = None,
     max_rounds: int = 10_000,
+    fixed=(),
 ) -> tuple[list[int], dict]:
     """Best-improvement 1-swap local search. Returns (selection, stats).
 
     A: (J, P) point x pose; weights: (J,); start: initial columns; positions: forbid two
-    selected poses at one position (None: no such rule)."""
+    selected poses at one position (None: no such rule); fixed: columns never swapped out."""
     t0 = time.perf_counter()
     A = sp.csc_matrix(A, dtype=np.float64)
     AT = A.T.tocsr()
     w = np.asarray(weights, dtype=np.float64)
     sel = list(dict.fromkeys(int(s) for s in start))
+    keep = {int(f) for f in fixed}
     views = np.asarray(A[:, sel].sum(axis=1)).ravel() if sel else np.zeros(A.shape[0])
     value = float(w[views > 0].sum())
     rounds = improvements = 0
@@ -46,6 +48,8 @@ def swap_local_search(
         best = (1e-9, None, None)
         used_pos = None if positions is None else positions[np.asarray(sel, dtype=np.int64)]
         for k, p in enumerate(sel):
+            if p in keep:
+                continue
             col = A.indices[A.indptr[p] : A.indptr[p + 1]]
             loss = float(only[col].sum())
             mask = np.zeros(A.shape[0])
@@ -84,11 +88,12 @@ def iterated_swap_search(
     seed: int = 0,
     kick: int = 2,
     patience: int = 40,
+    fixed=(),
 ) -> tuple[list[int], dict]:
     """Iterated local search: swap search, then repeatedly replace ``kick`` random selected
     poses by random poses among the best single additions and search again; keep the best.
     Stops at the time limit or after ``patience`` restarts without improvement.
-    Deterministic for a given seed (up to the time limit)."""
+    Deterministic for a given seed (up to the time limit). fixed: columns that stay."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A = sp.csc_matrix(A, dtype=np.float64)
@@ -97,7 +102,8 @@ def iterated_swap_search(
     def value(sel):
         return float(w[np.asarray(A[:, sel].sum(axis=1)).ravel() > 0].sum())
 
-    best, _st = swap_local_search(A, w, start, positions, time_limit=time_limit)
+    keep = {int(f) for f in fixed}
+    best, _st = swap_local_search(A, w, start, positions, time_limit=time_limit, fixed=keep)
     best_v = value(best)
     gain0 = np.asarray(A.T @ w).ravel()
     pool = np.argsort(-gain0)[: max(50, 20 * len(best))]
@@ -106,7 +112,10 @@ def iterated_swap_search(
         restarts += 1
         stale += 1
         cur = list(best)
-        for k in rng.choice(len(cur), size=min(kick, len(cur)), replace=False):
+        free = [k for k, c in enumerate(cur) if c not in keep]
+        if not free:
+            break
+        for k in rng.choice(free, size=min(kick, len(free)), replace=False):
             taken = set(cur)
             used = set() if positions is None else {int(positions[c]) for c in cur}
             cands = [int(q) for q in pool if q not in taken and (positions is None or int(positions[q]) not in used)]
@@ -115,7 +124,7 @@ def iterated_swap_search(
         remaining = time_limit - (time.perf_counter() - t0)
         if remaining <= 0:
             break
-        cur, _ = swap_local_search(A, w, cur, positions, time_limit=remaining)
+        cur, _ = swap_local_search(A, w, cur, positions, time_limit=remaining, fixed=keep)
         v = value(cur)
         if v > best_v + 1e-9:
             best, best_v = cur, v

@@ -1,34 +1,97 @@
-"""The thesis's multiresolution meta-solver (spec section 10) around any inner solver.
+"""The multiresolution meta-solver (the thesis's MR) around any inner method, under two rule
+sets.
 
-While the working set of surface voxels has more than ``l`` members: cluster it into K
-clusters (orientation-aware SLIC), make candidate poses at the cluster centres (mean
-position, sub-voxel; mean, un-normalized normal; the same orientations, camera and
-filters), optimize n cameras over them, and keep the member voxels of the clusters the
-solution uses as the next working set. Then optimize once over the raw voxels left.
-The best level wins. (The original indexed member voxels against the full set from the
-second level on, a bug only its K-sweep routine had fixed; this is the intended rule.)
+While the working set of candidate positions has more than ``l`` members: cluster it into
+K clusters (orientation-aware SLIC, :mod:`cpo.generators.clustering`), optimize n cameras
+over one representative camera set per cluster, and keep the member positions of the
+clusters the solution uses as the next working set. Then optimize once over the raw
+positions left. The best level wins.
 
-The result of a cluster level refers to that level's own candidate poses (``extra.cameras``
-gives their geometry; the selection is verified against that level's visibility matrix,
-which has the instance's control points); a winning raw level is mapped back to the
-instance's pose ids and verified against the instance itself.
+``rules="cpo"`` (the default) represents a cluster by its member position closest to the
+cluster's centre (position and normal), with that position's own candidate poses: every
+camera is a pose of the instance, so every result is realizable and its coverage is the
+instance's. It sweeps K over 0.6-1.4 x the thesis's K and the clustering weight over
+m = 2 (the paper) and 1 (the code), lets each level keep the best cameras so far
+(``carry``), and stops an exact inner method at a 1 % gap per level.
+
+``rules="thesis"`` is the thesis's method as it ran: the thesis's K and l, m = 1, no carry,
+a 6 % gap per level, and cluster-centre cameras built as the thesis built them (the mean
+position, between voxel centres, and the mean, un-normalized normal, whose length widens
+the pyramid). Those cameras are not poses of the instance and not realizable as such; the
+Result carries their geometry, and their coverage is recomputed from it with the
+instance's rule. (The original indexed member voxels against the full set from the second
+level on, a bug only its K-sweep routine had fixed; both rule sets use the intended rule.)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from dataclasses import replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.instances.camera import Camera
+from cpo.models.problem import ModelSpec
 
+from .options import Context
+from .registry import Method, get, register
+from .result import Result, Status, settle
+
+RULES = ("cpo", "thesis")
 THESIS_K = {"bulldozer": 95, "jcb": 95, "mining-truck": 110, "tractor-scraper": 110}
+
+
+@dataclass(frozen=True)
+class MultiresOptions:
+    """inner: the method of every level (any exact or heuristic method); rules: "cpo" or
+    "thesis" (see the module docstring; the thesis preset also sets the defaults below);
+    k: clusters per level, several for a sweep (default cpo: 0.6-1.4 x the thesis's K;
+    thesis: the thesis's K); l: stop clustering at this many positions (default 200, 50 for
+    simulated vehicles); m: clustering spatial weights to sweep (default cpo: 2 and 1;
+    thesis: 1); carry: each level may keep the best cameras so far (default cpo: yes;
+    thesis: no); gap: relative gap of an exact inner method on each level (default cpo:
+    0.01; thesis: 0.06); neighbours: each chosen cluster also passes on its nearest
+    clusters; max_levels: most cluster levels."""
+
+    inner: str = "highs"
+    rules: str = "cpo"
+    k: tuple[int, ...] | None = None
+    l: int | None = None
+    m: tuple[float, ...] | None = None
+    carry: bool | None = None
+    gap: float | None = None
+    neighbours: int = 0
+    max_levels: int = 20
+
+    def __post_init__(self):
+        if self.rules not in RULES:
+            raise InputError(f"multires rules must be one of {', '.join(RULES)}, got {self.rules!r}")
+        if self.k is not None and (not self.k or min(self.k) < 1):
+            raise InputError(f"multires k: expected positive cluster counts, got {self.k}")
+        if self.l is not None and self.l < 1:
+            raise InputError(f"multires l must be >= 1, got {self.l}")
+        if self.gap is not None and not 0 <= self.gap < 1:
+            raise InputError(f"multires gap must be in [0, 1), got {self.gap}")
+
+    def resolved(self, instance) -> MultiresOptions:
+        """These options with every default filled in for ``instance``."""
+        k0, l0 = default_k_l(instance)
+        thesis = self.rules == "thesis"
+        return dataclasses.replace(
+            self,
+            k=self.k or ((k0,) if thesis else tuple(k_sweep(instance))),
+            l=self.l or l0,
+            m=self.m or ((1.0,) if thesis else (2.0, 1.0)),
+            carry=(not thesis) if self.carry is None else self.carry,
+            gap=(0.06 if thesis else 0.01) if self.gap is None else self.gap,
+        )
 
 
 def default_k_l(instance) -> tuple[int, int]:
     """The thesis's K and l: l = 200 (real) / 50 (simulated); K = 95 (bulldozer, JCB), 110
-    (mining truck, tractor scraper), 30 (car, van, truck) and 50 (bus)."""
+    (mining truck, tractor scraper), 30 (car, van, truck) and 50 (bus); 95 otherwise."""
     meta = instance.meta
     if meta.get("variant") == "simulated":
         shape = meta.get("params", {}).get("shape", "car")
@@ -40,251 +103,311 @@ def default_k_l(instance) -> tuple[int, int]:
     return 95, 200
 
 
-def _level_instance(instance, model, tag: str):
-    from cpo.generators.thesis import StepTimer, assemble_instance, build_pyramid_instance
-
-    vis, cols = build_pyramid_instance(model, description=f"visibility ({tag})")
-    sub = assemble_instance("mr-level", {}, dict(instance.meta.get("frame", {})), model, vis, cols, {}, StepTimer())
-    return sub.with_meta(name=f"{instance.meta.get('name', '')}/{tag}")
-
-
-def _with_carried(sub, prev_sub, prev_selected):
-    """``sub`` plus the poses ``prev_selected`` of ``prev_sub`` (the best selection so far),
-    each at a position of its own; returns (instance, number of own poses)."""
-    import pyarrow as pa
-    import scipy.sparse as sp
-
-    from cpo.instances.instance import Instance
-
-    if prev_sub is None or not len(prev_selected):
-        return sub, sub.n_poses
-    idx = np.asarray(prev_selected, dtype=np.int64)
-    carried = prev_sub.poses.take(pa.array(idx))
-    own = sub.n_poses
-    base = int(sub.position_of_pose.max()) + 1 if own else 0
-    carried = carried.set_column(
-        carried.column_names.index("position_id"),
-        "position_id",
-        pa.array(np.arange(base, base + len(idx), dtype=np.int32)),
-    )
-    carried = carried.set_column(
-        carried.column_names.index("candidate_id"), "candidate_id", pa.array(-np.ones(len(idx), dtype=np.int64))
-    )
-    poses = pa.concat_tables([sub.poses, carried.select(sub.poses.column_names).cast(sub.poses.schema)])
-    poses = poses.set_column(0, "pose_id", pa.array(np.arange(poses.num_rows, dtype=np.int32)))
-    vis = sp.hstack([sub.visibility, prev_sub.visibility[:, idx]], format="csc")
-    return Instance(poses, sub.points, vis, sub.positions, sub.meta, sub.vehicle), own
-
-
-def _solve_level(sub, inner: str, n: int, seed: int, time_limit: float | None, gap: float = 0.01):
-    from cpo.models.problem import ModelSpec
-
-    from .api import EXACT_SOLVERS, solve
-    from .heuristics import METHODS, run_heuristic
-    from .options import SolveOptions
-
-    if sub.n_poses == 0:
-        return None
-    n_pos = len(np.unique(sub.position_of_pose))
-    if inner in EXACT_SOLVERS:
-        spec = ModelSpec(n=n, exact_n=min(n_pos, sub.n_poses) >= n)
-        return solve(sub, spec, inner, SolveOptions(time_limit=time_limit, seed=seed, gap=gap))
-    if inner in METHODS:
-        return run_heuristic(sub, inner, min(n, sub.n_poses), seed=seed, time_limit=time_limit, bound=False)
-    raise InputError(f"unknown inner solver {inner!r}")
-
-
-def multires(
-    instance,
-    inner: str = "highs",
-    n: int = 5,
-    k: int | None = None,
-    l: int | None = None,
-    m: float = 2.0,
-    seed: int = 0,
-    time_limit: float | None = None,
-    max_levels: int = 20,
-    neighbours: int = 0,
-    carry: bool = True,
-    gap: float = 0.01,
-    model=None,
-):
-    """Run the multiresolution method; returns the best level's Result (with the per-level
-    trace in extra["levels"]). neighbours: each chosen cluster also passes on its nearest
-    ``neighbours`` clusters to the next level (0: the thesis's rule). carry: every level
-    may also keep the cameras of the best selection so far, so that a finer level never
-    does worse (False: the thesis's rule, each level on its own candidates only). gap: the
-    relative gap of an exact inner solver on every level (the thesis ran CPLEX at 6 %).
-    model: the instance's pyramid model, when the caller has it already (a sweep)."""
-    from cpo.generators.clustering import slic_clusters
-    from cpo.instances.build import pyramid_model_of
-
-    from .result import verify
-
-    t0 = time.perf_counter()
-    k0, l0 = default_k_l(instance)
-    k, l = k or k0, l or l0
-    if k < n:
-        raise InputError(f"K = {k} clusters cannot hold n = {n} cameras")
-    if model is None:
-        model, t_model = pyramid_model_of(instance)
-    else:
-        t_model = 0.0
-    raw_pos, raw_nrm = model.positions, model.normals
-    working = np.arange(len(raw_pos))
-    trace, best = [], None
-
-    def remaining():
-        return None if time_limit is None else max(time_limit - (time.perf_counter() - t0), 1.0)
-
-    def run(level_model, tag, members=None):
-        nonlocal best
-        t = time.perf_counter()
-        sub = _level_instance(instance, level_model, tag)
-        own = sub.n_poses
-        if carry and best is not None:
-            sub, own = _with_carried(sub, best[1], best[0].selected)
-        t_vis = time.perf_counter() - t
-        r = _solve_level(sub, inner, n, seed, remaining(), gap)
-        row = {
-            "own_candidates": int(own),
-            "level": tag,
-            "working_set": len(working),
-            "candidates": int(sub.n_poses),
-            "time_visibility_s": round(t_vis, 4),
-            "time_solve_s": round(r.time_s, 4) if r else 0.0,
-            "coverage_pct": round(r.coverage_pct, 4) if r and r.has_solution else None,
-            "objective": r.objective if r else None,
-            "status": r.status if r else "no candidate pose",
-        }
-        trace.append(row)
-        if r is not None and r.has_solution and (best is None or r.objective > best[0].objective):
-            best = (r, sub, tag, members)
-        return r, sub, own
-
-    level = 0
-    while len(working) > l and level < max_levels:
-        level += 1
-        t = time.perf_counter()
-        clus = slic_clusters(raw_pos[working], raw_nrm[working], k, m)
-        t_clus = time.perf_counter() - t
-        r, sub, own = run(replace(model, positions=clus.centres, normals=clus.normals), f"level-{level}")
-        trace[-1]["clusters"] = int(clus.n_clusters)
-        trace[-1]["time_clustering_s"] = round(t_clus, 4)
-        if r is None or not r.has_solution:
-            break
-        sel = np.asarray(r.selected, dtype=np.int64)
-        chosen = np.unique(sub.position_of_pose[sel[sel < own]])  # clusters of this level's own poses
-        if len(chosen) == 0:
-            break
-        if neighbours > 0 and clus.n_clusters > 1:
-            from scipy.spatial import cKDTree
-
-            _, near = cKDTree(clus.centres).query(clus.centres[chosen], k=min(neighbours + 1, clus.n_clusters))
-            chosen = np.unique(np.concatenate([chosen, np.asarray(near).ravel()]))
-        nxt = working[np.isin(clus.labels, chosen)]
-        if len(nxt) >= len(working) or len(nxt) == 0:
-            break
-        working = nxt
-    run(replace(model, positions=raw_pos[working], normals=raw_nrm[working]), "raw", working.copy())
-    if best is None:
-        raise InputError("no level of the multiresolution method produced a camera placement")
-    r, sub, tag, members = best
-    cameras = []
-    for p in r.selected:
-        row = {
-            c: sub.poses.column(c)[p].as_py()
-            for c in ("x", "y", "z", "dx", "dy", "dz", "ux", "uy", "uz", "orientation")
-        }
-        cameras.append(row | {"level": tag})
-    extra = {
-        "levels": trace,
-        "best_level": tag,
-        "cameras": cameras,
-        "inner": inner,
-        "K": k,
-        "l": l,
-        "m": m,
-        "time_model_s": round(t_model, 4),
-        "level_result": r.to_dict(),
-    }
-    result = r.with_(
-        solver=f"multires/{inner}",
-        instance=str(instance.meta.get("name", "")),
-        params={"n": n, "K": k, "l": l, "m": m, "inner": inner, "time_limit": time_limit},
-        extra=extra,
-    )
-    cand = sub.column("poses", "candidate_id")[np.asarray(r.selected, dtype=np.int64)]
-    if tag == "raw" and np.all(cand >= 0):
-        # raw poses are the instance's own: map (position, orientation) back to its pose ids
-        N = len(raw_pos)
-        orig_cand = (cand // len(members)) * N + members[cand % len(members)]
-        lookup = {int(c): i for i, c in enumerate(instance.column("poses", "candidate_id"))}
-        ids = [lookup.get(int(c)) for c in orig_cand]
-        if all(i is not None for i in ids):
-            from cpo.models.problem import ModelSpec
-
-            spec = ModelSpec(n=n, exact_n=len(ids) == n, one_per_position=bool(r.params.get("one_per_position", True)))
-            result = verify(instance, spec, result.with_(selected=tuple(ids)))
-            result = result.with_(extra=extra | {"mapped_to_instance": True})
-    return result.with_(time_s=round(time.perf_counter() - t0, 4))
-
-
 def k_sweep(instance, factors=(0.6, 0.8, 1.0, 1.2, 1.4)) -> list[int]:
     """The K values of a sweep around the thesis's K for this instance."""
     k0, _ = default_k_l(instance)
     return sorted({max(5, round(k0 * f)) for f in factors})
 
 
-def multires_sweep(
-    instance,
-    inner: str = "highs",
-    n: int = 5,
-    ks=None,
-    l: int | None = None,
-    seed: int = 0,
-    time_limit: float | None = None,
-    neighbours: int = 0,
-    carry: bool = True,
-    gap: float = 0.01,
-    ms=None,
-):
-    """The multiresolution method for several K (the thesis's K-sweep, default: around the
-    thesis's K) and clustering weights ``ms`` (default: the paper's 2, then the code's 1);
-    the best run wins and extra["sweep"] lists every run's coverage and time. The time
-    limit is shared between the runs."""
-    from cpo.instances.build import pyramid_model_of
+@dataclass
+class _Level:
+    """One optimized level: its tag, candidate cameras (instance poses or cluster-centre
+    cameras), the inner Result and the chosen cameras mapped to the instance."""
 
-    t0 = time.perf_counter()
-    model, _ = pyramid_model_of(instance)
-    ks = list(ks) if ks is not None else k_sweep(instance)
-    runs = [(k, mm) for k in ks for mm in (list(ms) if ms is not None else [2.0, 1.0])]
-    best, sweep = None, []
-    for i, (k, mm) in enumerate(runs):
-        left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
-        typical = float(np.mean([s["time_s"] for s in sweep])) if sweep else 0.0
-        if left is not None and (left <= 0 or left < typical):
-            break  # another run would most likely end past the limit
-        share = None if left is None else max(left / (len(runs) - i), 1.0)
-        r = multires(
-            instance, inner, n, k, l, mm, seed, share, neighbours=neighbours, carry=carry, gap=gap, model=model
+    tag: str
+    cameras: tuple[Camera, ...]
+    objective: float | None
+    row: dict
+
+
+class _Run:
+    """One multiresolution run (one K and m) on an instance."""
+
+    def __init__(self, instance, spec: ModelSpec, inner: Method, opts: MultiresOptions, k: int, m: float, ctx):
+        self.instance, self.spec, self.inner, self.opts, self.k, self.m, self.ctx = (
+            instance,
+            spec,
+            inner,
+            opts,
+            k,
+            m,
+            ctx,
         )
+        pos = instance.positions
+        for c in ("x", "y", "z", "nx", "ny", "nz"):
+            if c not in pos.column_names:
+                raise InputError(f"multires needs candidate positions with normals; {instance.name!r} has none")
+        self.xyz = np.stack([pos.column(c).to_numpy() for c in ("x", "y", "z")], axis=1).astype(np.float64)
+        self.nrm = np.stack([pos.column(c).to_numpy() for c in ("nx", "ny", "nz")], axis=1).astype(np.float64)
+        self.pose_pos = instance.position_of_pose
+        self.best: _Level | None = None
+        self.trace: list[dict] = []
+
+    # -- candidates of a level ----------------------------------------------------------
+    def _poses_at(self, positions: np.ndarray) -> np.ndarray:
+        return np.flatnonzero(np.isin(self.pose_pos, positions))
+
+    def _representatives(self, working: np.ndarray, clus) -> np.ndarray:
+        """Per cluster, the member position closest to its centre in the clustering distance."""
+        S = max((len(working) // max(clus.n_clusters, 1)) ** (1.0 / 3.0), 1e-9)
+        d = ((self.m / S) ** 2) * np.sum((self.xyz[working] - clus.centres[clus.labels]) ** 2, axis=1)
+        d += np.sum((self.nrm[working] - clus.normals[clus.labels]) ** 2, axis=1)
+        order = np.lexsort((d, clus.labels))
+        first = np.unique(clus.labels[order], return_index=True)[1]
+        return working[order[first]]
+
+    def _centre_cameras(self, clus, tag: str):
+        """The thesis's cluster-centre candidate poses as a level instance, and their cameras."""
+        from cpo.generators.orientations import orientation_set
+        from cpo.generators.thesis import PyramidModel, assemble_instance, build_pyramid_instance
+        from cpo.timing import StepTimer
+
+        rule = self.instance.rule
+        model = PyramidModel(
+            clus.centres,
+            clus.normals,
+            orientation_set(rule.orientations),
+            rule.occluders,
+            rule.points,
+            rule.frustum,
+            rule.self_limit if rule.self_limit is not None else 1 << 62,
+            rule.cov_min,
+            rule.tol,
+        )
+        vis, cols = build_pyramid_instance(model, description=f"visibility ({tag})")
+        sub = assemble_instance("mr-level", {}, {}, model, vis, cols, {}, StepTimer())
+        sub = sub.with_meta(name=f"{self.instance.name}/{tag}", rule=model.rule_meta())
+        cams = tuple(
+            dataclasses.replace(c, pose_id=None, position_id=None, source=f"mr {tag} cluster centre {c.position_id}")
+            for c in sub.cameras(range(sub.n_poses))
+        )
+        return sub, cams, sub.position_of_pose
+
+    # -- one level ----------------------------------------------------------------------
+    def level(self, tag: str, pose_ids=None, centres=None) -> tuple[_Level | None, np.ndarray]:
+        """Optimize over the instance poses ``pose_ids`` or over the cluster-centre cameras
+        of ``centres``, plus the best cameras so far when carrying; returns the level and
+        the cluster / position index of each chosen own candidate."""
+        t = time.perf_counter()
+        if centres is not None:
+            sub, own_cams, own_group = self._centre_cameras(centres, tag)
+        else:
+            ids = np.asarray(pose_ids, dtype=np.int64)
+            sub, _ = self.instance.restrict(ids)
+            own_cams = self.instance.cameras(ids)
+            own_group = self.pose_pos[ids]
+        own = sub.n_poses
+        cams = list(own_cams)
+        if self.opts.carry and self.best is not None:
+            carried = [c for c in self.best.cameras if c not in set(own_cams)]
+            if carried:
+                sub = _with_cameras(sub, carried)
+                cams += carried
+        t_build = time.perf_counter() - t
+        row = {
+            "level": tag,
+            "candidates": int(sub.n_poses),
+            "own_candidates": int(own),
+            "time_build_s": round(t_build, 4),
+        }
+        if sub.n_poses == 0 or self.ctx.deadline.expired():
+            row["status"] = "no candidate pose" if sub.n_poses == 0 else "time limit"
+            self.trace.append(row)
+            return None, np.zeros(0, np.int64)
+        n_groups = len(np.unique(sub.position_of_pose))
+        spec = dataclasses.replace(self.spec, exact_n=min(n_groups, sub.n_poses) >= self.spec.n)
+        from cpo.progress import SolveProgress
+
+        ctx = dataclasses.replace(
+            self.ctx, gap=self.opts.gap, deadline=self.ctx.deadline.sub(None), progress=SolveProgress.silent()
+        )
+        r = self.inner.run(sub, spec, self.inner.make_options(), ctx)
+        chosen = [cams[c.pose_id] for c in r.cameras]
+        lvl = _Level(tag, tuple(chosen), r.objective, row)
+        row.update(
+            time_solve_s=round(r.time_s, 4),
+            objective=r.objective,
+            status=r.status.value,
+            coverage_pct=round(r.coverage_pct, 4),
+        )
+        self.trace.append(row)
+        if r.has_solution and (self.best is None or (r.objective or 0) > (self.best.objective or 0)):
+            self.best = lvl
+            self.ctx.progress.update(incumbent=r.objective, note=f"multires K={self.k} m={self.m} {tag}")
+        own_chosen = [c.pose_id for c in r.cameras if c.pose_id < own]
+        return lvl, np.unique(np.asarray(own_group)[own_chosen]) if own_chosen else np.zeros(0, np.int64)
+
+    def run(self) -> None:
+        from cpo.generators.clustering import slic_clusters
+
+        thesis = self.opts.rules == "thesis"
+        has_pose = np.zeros(len(self.xyz), bool)
+        has_pose[np.unique(self.pose_pos)] = True
+        working = np.arange(len(self.xyz)) if thesis else np.flatnonzero(has_pose)
+        for depth in range(1, self.opts.max_levels + 1):
+            if len(working) <= self.opts.l or self.ctx.deadline.expired():
+                break
+            tag = f"level-{depth}"
+            t = time.perf_counter()
+            clus = slic_clusters(self.xyz[working], self.nrm[working], self.k, self.m)
+            t_clus = time.perf_counter() - t
+            if thesis:
+                lvl, groups = self.level(tag, centres=clus)
+            else:
+                reps = self._representatives(working, clus)
+                lvl, chosen_pos = self.level(tag, pose_ids=self._poses_at(reps))
+                rep_cluster = {
+                    int(p): c for c, p in zip(clus.labels[np.searchsorted(working, reps)], reps, strict=True)
+                }
+                groups = np.array([rep_cluster[int(p)] for p in chosen_pos], dtype=np.int64)
+            self.trace[-1].update(
+                working_set=len(working), clusters=int(clus.n_clusters), time_clustering_s=round(t_clus, 4)
+            )
+            if lvl is None or len(groups) == 0:
+                break
+            if self.opts.neighbours > 0 and clus.n_clusters > 1:
+                from scipy.spatial import cKDTree
+
+                _, near = cKDTree(clus.centres).query(
+                    clus.centres[groups], k=min(self.opts.neighbours + 1, clus.n_clusters)
+                )
+                groups = np.unique(np.concatenate([groups, np.asarray(near).ravel()]))
+            nxt = working[np.isin(clus.labels, groups)]
+            if len(nxt) >= len(working) or len(nxt) == 0:
+                break
+            working = nxt
+        if not self.ctx.deadline.expired() or self.best is None:
+            self.level("raw", pose_ids=self._poses_at(working[has_pose[working]]))
+            self.trace[-1]["working_set"] = len(working)
+
+
+def _with_cameras(sub, cameras):
+    """``sub`` plus one pose per camera (each at a position of its own), seeing what the
+    camera sees under the instance's rule."""
+    import pyarrow as pa
+    import scipy.sparse as sp
+
+    from cpo.instances.instance import Instance
+
+    ev = sub.rule.evaluate(cameras)
+    base = int(sub.position_of_pose.max()) + 1 if sub.n_poses else 0
+    rows = {c: [] for c in sub.poses.column_names}
+    for i, cam in enumerate(cameras):
+        vals = {
+            "pose_id": sub.n_poses + i,
+            "position_id": base + i,
+            "orientation": -1,
+            "x": cam.position[0],
+            "y": cam.position[1],
+            "z": cam.position[2],
+            "dx": cam.view[0],
+            "dy": cam.view[1],
+            "dz": cam.view[2],
+            "ux": (cam.up or (np.nan,) * 3)[0],
+            "uy": (cam.up or (np.nan,) * 3)[1],
+            "uz": (cam.up or (np.nan,) * 3)[2],
+            "n_points": int(ev.seen[:, i].nnz),
+        }
+        if cam.right is not None:
+            vals |= {"rx": cam.right[0], "ry": cam.right[1], "rz": cam.right[2]}
+        for c in rows:
+            rows[c].append(vals.get(c, None))
+    extra = pa.table({c: pa.array(v, type=sub.poses.schema.field(c).type) for c, v in rows.items()})
+    poses = pa.concat_tables([sub.poses, extra])
+    vis = sp.hstack([sub.visibility, ev.seen], format="csc")
+    return Instance(poses, sub.points, vis, sub.positions, sub.meta, sub.vehicle, sub.occluders)
+
+
+def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context) -> Result:
+    """The multiresolution method: every (K, m) of the sweep shares the deadline; the best
+    run's best level wins. extra["levels"] holds its per-level trace, extra["sweep"] every
+    run's coverage and time."""
+    from .bounds import heuristic_bounds
+
+    opts = opts.resolved(instance)
+    inner = get(opts.inner)
+    if inner.family not in ("exact", "heuristic") or "max-coverage" not in inner.models:
+        raise InputError(
+            f"multires: the inner method must be an exact or heuristic max-coverage method, got {inner.name}"
+        )
+    if opts.rules == "thesis" and instance.meta.get("rule", {}).get("kind") != "thesis-pyramid":
+        raise InputError(
+            "multires rules=thesis builds the thesis's cluster-centre pyramids: it needs a thesis-profile "
+            f"instance; {instance.name!r} is {instance.meta.get('profile')}"
+        )
+    if min(opts.k) < spec.n:
+        raise InputError(f"K = {min(opts.k)} clusters cannot hold n = {spec.n} cameras")
+    runs = [(k, m) for k in opts.k for m in opts.m]
+    best, sweep = None, []
+    for i, (k, m) in enumerate(runs):
+        left = ctx.deadline.remaining()
+        typical = float(np.mean([s["time_s"] for s in sweep])) if sweep else 0.0
+        if left is not None and best is not None and (left <= 0 or left < typical):
+            break  # another run would most likely end past the limit
+        t = time.perf_counter()
+        share = None if left is None else max(left / (len(runs) - i), 0.5)
+        r = _Run(instance, spec, inner, opts, k, m, ctx.limited(share))
+        r.run()
         sweep.append(
             {
                 "K": k,
-                "m": mm,
-                "objective": r.objective,
-                "coverage_pct": round(r.coverage_pct, 4),
-                "best_level": r.extra["best_level"],
-                "time_s": r.time_s,
+                "m": m,
+                "objective": r.best.objective if r.best else None,
+                "best_level": r.best.tag if r.best else None,
+                "time_s": round(time.perf_counter() - t, 4),
             }
         )
-        if best is None or (r.objective or -1) > (best.objective or -1):
+        if r.best is not None and (best is None or (r.best.objective or 0) > (best.best.objective or 0)):
             best = r
-    if best is None:
-        raise InputError("the multiresolution sweep ran out of time before its first K")
-    return best.with_(
-        extra=best.extra | {"sweep": sweep},
-        params=best.params | {"K": ks, "m": [r[1] for r in runs]},
-        time_s=round(time.perf_counter() - t0, 4),
+    if best is None or best.best is None:
+        raise InputError("no level of the multiresolution method produced a camera placement")
+    rule_spec = dataclasses.replace(spec, one_per_position=inner.one_per_position)
+    bounds = heuristic_bounds(instance, rule_spec, ctx.deadline)
+    params = {
+        "n": spec.n,
+        "inner": inner.name,
+        "rules": opts.rules,
+        "K": list(opts.k),
+        "l": opts.l,
+        "m": list(opts.m),
+        "carry": opts.carry,
+        "gap": opts.gap,
+        "neighbours": opts.neighbours,
+        "time_limit": ctx.deadline.limit,
+        "one_per_position": inner.one_per_position,
+    }
+    extra = {
+        "levels": best.trace,
+        "best_level": best.best.tag,
+        "best_K": best.k,
+        "best_m": best.m,
+        "sweep": sweep,
+        "realizable": all(c.pose_id is not None for c in best.best.cameras),
+    }
+    return settle(
+        instance,
+        rule_spec,
+        method="multires",
+        cameras=best.best.cameras,
+        status=Status.FEASIBLE,
+        bounds=bounds,
+        claimed_objective=best.best.objective,
+        gap=ctx.gap,
+        started=ctx.deadline.start,
+        seed=ctx.seed,
+        params=params,
+        extra=extra,
     )
+
+
+register(
+    Method(
+        "multires",
+        "meta",
+        ("max-coverage",),
+        MultiresOptions,
+        run_multires,
+        "the thesis's multiresolution method around an inner method (rules: cpo or thesis)",
+        stochastic=False,
+    )
+)

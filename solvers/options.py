@@ -1,67 +1,75 @@
-"""The options every solver takes, and what a backend hands back before mapping and verification."""
+"""What every method is given besides its own options (:class:`Context`), the options of
+the exact MIP methods, and what a MIP backend hands back before the result is settled."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.progress import SolveProgress
+from cpo.timing import Deadline
 
 PATHS = ("auto", "pyomo", "matrix")
-# the automatic choice builds Pyomo models up to this many nonzeros, the matrix path above
-PYOMO_MAX_NNZ = 400_000
 
 
 @dataclass(frozen=True)
-class SolveOptions:
-    """time_limit: seconds for the whole solve (None: no limit); gap: relative MIP gap at
-    which to stop; threads: solver threads (None: the solver's default); seed: random
-    seed; log_file: where the solver writes its log; verbose: solver log on the terminal;
-    path: "pyomo", "matrix" or "auto" (Pyomo up to PYOMO_MAX_NNZ nonzeros); warm_start:
-    hand the greedy solution to the solver as a starting incumbent."""
+class Context:
+    """deadline: the end of the whole call's time limit; seed: random seed of stochastic
+    methods and solvers; threads: solver threads (None: the solver's default); gap: the
+    relative gap at which a result counts as optimal (exact methods stop there); progress:
+    where a long run reports its incumbent and bound."""
 
-    time_limit: float | None = None
-    gap: float = 1e-4
-    threads: int | None = None
+    deadline: Deadline = field(default_factory=lambda: Deadline(None))
     seed: int = 0
-    log_file: str | None = None
-    verbose: bool = False
-    path: str = "auto"
-    warm_start: bool = True
+    threads: int | None = None
+    gap: float = 1e-4
+    progress: SolveProgress = field(default_factory=SolveProgress.silent)
 
     def __post_init__(self):
-        if self.time_limit is not None and not self.time_limit > 0:
-            raise InputError(f"time limit must be positive (seconds), got {self.time_limit}")
         if not (0 <= self.gap < 1):
             raise InputError(f"relative gap must be in [0, 1), got {self.gap}")
         if self.threads is not None and self.threads < 1:
             raise InputError(f"threads must be >= 1, got {self.threads}")
+
+    def limited(self, limit: float | None) -> Context:
+        """This context with a deadline that ends at ``limit`` seconds from now or earlier."""
+        from dataclasses import replace
+
+        return replace(self, deadline=self.deadline.sub(limit))
+
+
+@dataclass(frozen=True)
+class ExactOptions:
+    """Options of the exact MIP methods (highs, scip, cbc, cvxpy-highs, cvxpy-scip).
+
+    path: "pyomo" (Pyomo models, the modelling layer of record), "matrix" (the sparse
+    model handed to the solver directly) or "auto" (Pyomo up to
+    :data:`cpo.models.paths.PYOMO_MAX_NNZ` nonzeros); warm_start: hand a heuristic
+    solution to the solver; start: pose ids of a known solution to start from; fixed: pose
+    ids every solution must hold (the designer's locked cameras); log_file: where the
+    solver writes its log; verbose: the solver's log on the terminal; params: raw solver
+    parameters passed through (HiGHS options, SCIP parameters), e.g. {"display/freq": 1}."""
+
+    path: str = "auto"
+    warm_start: bool = True
+    start: tuple[int, ...] | None = None
+    fixed: tuple[int, ...] = ()
+    log_file: str | None = None
+    verbose: bool = False
+    params: dict | None = None
+
+    def __post_init__(self):
         if self.path not in PATHS:
             raise InputError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
 
 
 @dataclass
-class Deadline:
-    """Remaining time of a limit that started at construction."""
-
-    limit: float | None
-    start: float = field(default_factory=time.perf_counter)
-
-    def remaining(self, floor: float = 0.5) -> float | None:
-        if self.limit is None:
-            return None
-        return max(self.limit - (time.perf_counter() - self.start), floor)
-
-    def expired(self) -> bool:
-        return self.limit is not None and time.perf_counter() - self.start >= self.limit
-
-
-@dataclass
 class RawSolution:
-    """A backend's answer in the reduced problem: status (as in Result); x: (n_x,) 0/1 of
-    the reduced poses, or None; objective / bound as the solver reports them."""
+    """A backend's answer in the reduced problem: status (a Status value); x: (n_x,) 0/1 of
+    the reduced poses, or None; objective / bound as the solver reports them (its final
+    bound, never an intermediate log line)."""
 
     status: str
     x: np.ndarray | None

@@ -1,16 +1,29 @@
 """Solving the Pyomo models: HiGHS and SCIP through Pyomo's direct interfaces
 (pyomo.contrib.solver: ``highs``, ``scip_direct``) and CBC through Pyomo's ``cbc``
-plugin with the binary PuLP bundles."""
+plugin with the binary PuLP bundles.
+
+Pyomo's direct interfaces capture the solver's output through a pipe read by a Python
+thread; a solver that holds the interpreter lock while it fills that pipe (SCIP through
+pyscipopt does) blocks forever once the log passes the pipe's 64 KiB. So no solver log
+ever goes to that pipe here: HiGHS logs to the log file or not at all; SCIP runs quiet with
+its log in the log file, and Pyomo's capture is replaced, for the solve, by file
+descriptors 1 and 2 pointing at the log file (or /dev/null), which also takes what the LP
+solver prints directly (``display/lpinfo``)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
+import threading
 
 import numpy as np
 
 from cpo.errors import CpoError
 
-from .options import Deadline, RawSolution, SolveOptions
+from .options import Context, ExactOptions, RawSolution
+from .result import Status
 
 SOLVERS = ("highs", "scip", "cbc")
 
@@ -21,9 +34,7 @@ def _x_values(m) -> np.ndarray:
     return np.array([pyo.value(m.x[p], exception=False) or 0.0 for p in m.P])
 
 
-def _set_start(m, start: np.ndarray | None, n_x: int) -> None:
-    if start is None:
-        return
+def _set_start(m, start: np.ndarray) -> None:
     for p in m.P:
         m.x[p].set_value(float(start[p]))
 
@@ -36,42 +47,105 @@ def _only_x_discrete(m) -> bool:
     return all(v.parent_component() is m.x for v in m.component_data_objects(pyo.Var) if not v.is_continuous())
 
 
-def solve(m, solver: str, options: SolveOptions, deadline: Deadline, start: np.ndarray | None) -> RawSolution:
+@contextlib.contextmanager
+def _fds_to(path: str | None):
+    """File descriptors 1 and 2 redirected to ``path`` (appended; /dev/null if None)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    target = os.open(path or os.devnull, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    try:
+        os.dup2(target, 1)
+        os.dup2(target, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, target):
+            os.close(fd)
+
+
+_SCIP_LOCK = threading.Lock()
+
+
+def _file_logged_scip(log_file: str | None, verbose: bool):
+    """Pyomo's scip_direct with SCIP's output kept off Pyomo's pipe: quiet, its log in
+    ``log_file`` (if given) and fds 1 and 2 on that file during the solve; ``verbose``
+    leaves SCIP's output on the terminal."""
+    from pyomo.contrib.solver.solvers.scip import scip_direct
+
+    class _Quiet:
+        """Delegates to a pyscipopt Model, keeping its messages off stdout."""
+
+        def __init__(self, model):
+            self._model = model
+
+        def hideOutput(self, quiet=True):
+            self._model.hideOutput(not verbose)
+            if log_file:
+                self._model.setLogfile(str(log_file))
+
+        def __getattr__(self, name):
+            return getattr(self._model, name)
+
+    class _FileLoggedScip(scip_direct.ScipDirect):
+        def _create_solver_model(self, model, config):
+            scip_model, loader, has_obj = super()._create_solver_model(model, config)
+            return _Quiet(scip_model), loader, has_obj
+
+        def solve(self, model, **kwds):
+            if verbose:
+                return super().solve(model, **kwds)
+            with _SCIP_LOCK:
+                original = scip_direct.capture_output
+                scip_direct.capture_output = lambda *a, **k: _fds_to(log_file)
+                try:
+                    return super().solve(model, **kwds)
+                finally:
+                    scip_direct.capture_output = original
+
+    return _FileLoggedScip()
+
+
+def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import pyomo.environ as pyo
 
     if solver not in SOLVERS:
         raise CpoError(f"no Pyomo interface for {solver!r}; expected one of {', '.join(SOLVERS)}")
-    remaining = deadline.remaining()
+    remaining = ctx.deadline.remaining(floor=0.01)
     if solver == "cbc":
-        return _solve_cbc(m, options, remaining, start)
+        return _solve_cbc(m, ctx, opts, remaining, start)
     from pyomo.contrib.solver.common.factory import SolverFactory
     from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
 
-    if solver == "highs":
-        from .highs_backend import new_highs
-
-        new_highs()  # the first Highs of a process prints a banner: take it here, silently
-    s = SolverFactory("highs" if solver == "highs" else "scip_direct")
     kw: dict = {
         "load_solutions": False,
         "raise_exception_on_nonoptimal_result": False,
-        "rel_gap": float(options.gap),
-        "tee": bool(options.verbose),
+        "rel_gap": float(ctx.gap),
+        "tee": False,
     }
     if remaining is not None:
         kw["time_limit"] = float(remaining)
-    if options.threads:
-        kw["threads"] = int(options.threads)
+    if ctx.threads:
+        kw["threads"] = int(ctx.threads)
     if solver == "highs":
-        opts = {"random_seed": int(options.seed)}
-        if options.log_file:
-            opts["log_file"] = str(options.log_file)
-        kw["solver_options"] = opts
+        from cpo.models.highs_model import new_highs
+
+        new_highs()  # the first Highs of a process prints a banner: take it here, silently
+        s = SolverFactory("highs")
+        opts_ = {
+            "random_seed": int(ctx.seed),
+            "output_flag": bool(opts.verbose or opts.log_file),
+            "log_to_console": bool(opts.verbose),
+        }
+        if opts.log_file:
+            opts_["log_file"] = str(opts.log_file)
+        kw["solver_options"] = opts_ | dict(opts.params or {})
     else:
-        opts = {"randomization/randomseedshift": int(options.seed) % 2**31}
-        kw["solver_options"] = opts
+        s = _file_logged_scip(opts.log_file, opts.verbose)
+        kw["solver_options"] = {"randomization/randomseedshift": int(ctx.seed) % 2**31} | dict(opts.params or {})
         if start is not None and _only_x_discrete(m):
-            _set_start(m, start, len(start))
+            _set_start(m, start)
             kw["warmstart_discrete_vars"] = True
     res = s.solve(m, **kw)
     tc = res.termination_condition
@@ -83,22 +157,23 @@ def solve(m, solver: str, options: SolveOptions, deadline: Deadline, start: np.n
         obj = float(res.incumbent_objective) if res.incumbent_objective is not None else float(pyo.value(m.objective))
     bound = res.objective_bound
     bound = float(bound) if bound is not None and math.isfinite(bound) else None
+    ctx.progress.update(incumbent=obj, bound=bound, force=True)
     if tc == TerminationCondition.convergenceCriteriaSatisfied:
-        st = "optimal"
+        st = Status.OPTIMAL
     elif tc in (TerminationCondition.provenInfeasible, TerminationCondition.locallyInfeasible):
-        st = "infeasible"
+        st = Status.INFEASIBLE
     elif tc in (
         TerminationCondition.maxTimeLimit,
         TerminationCondition.iterationLimit,
         TerminationCondition.interrupted,
     ):
-        st = "time-limit"
+        st = Status.TIME_LIMIT
     else:
-        st = "feasible" if has_sol else "error"
+        st = Status.FEASIBLE if has_sol else Status.ERROR
     return RawSolution(st, x, obj, bound, str(tc))
 
 
-def _solve_cbc(m, options: SolveOptions, remaining: float | None, start: np.ndarray | None) -> RawSolution:
+def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, start: np.ndarray | None) -> RawSolution:
     import pulp
     import pyomo.environ as pyo
     from pyomo.opt import SolverStatus, TerminationCondition
@@ -106,18 +181,18 @@ def _solve_cbc(m, options: SolveOptions, remaining: float | None, start: np.ndar
     s = pyo.SolverFactory("cbc", executable=pulp.PULP_CBC_CMD().path)
     if not s.available(exception_flag=False):
         raise CpoError("the CBC binary bundled with PuLP is not usable here")
-    s.options["ratio"] = float(options.gap)
-    s.options["randomSeed"] = int(options.seed) % 2**31
+    s.options["ratio"] = float(ctx.gap)
+    s.options["randomSeed"] = int(ctx.seed) % 2**31
     if remaining is not None:
         s.options["sec"] = float(remaining)
         s.options["timeMode"] = "elapsed"
-    if options.threads:
-        s.options["threads"] = int(options.threads)
+    if ctx.threads:
+        s.options["threads"] = int(ctx.threads)
+    for k, v in (opts.params or {}).items():
+        s.options[str(k)] = v
     if start is not None:
-        _set_start(m, start, len(start))
-    res = s.solve(
-        m, tee=bool(options.verbose), load_solutions=False, warmstart=start is not None, logfile=options.log_file
-    )
+        _set_start(m, start)
+    res = s.solve(m, tee=bool(opts.verbose), load_solutions=False, warmstart=start is not None, logfile=opts.log_file)
     tc = res.solver.termination_condition
     has_sol = len(res.solution) > 0 and tc != TerminationCondition.infeasible
     x = obj = None
@@ -134,12 +209,14 @@ def _solve_cbc(m, options: SolveOptions, remaining: float | None, start: np.ndar
     except (TypeError, ValueError, AttributeError):
         bound = None
     if tc == TerminationCondition.optimal and res.solver.status == SolverStatus.ok:
-        st = "optimal"
-        bound = obj if bound is None else bound
+        st = Status.OPTIMAL
+        if obj is not None:  # CBC proved optimality within its ratio gap
+            slack = float(ctx.gap) * max(abs(obj), 1e-9)
+            bound = obj + slack if m.objective.sense == pyo.maximize else obj - slack
     elif tc == TerminationCondition.infeasible:
-        st = "infeasible"
+        st = Status.INFEASIBLE
     elif tc in (TerminationCondition.maxTimeLimit, TerminationCondition.maxIterations):
-        st = "time-limit"
+        st = Status.TIME_LIMIT
     else:
-        st = "feasible" if has_sol else "error"
+        st = Status.FEASIBLE if has_sol else Status.ERROR
     return RawSolution(st, x, obj, bound, str(tc))

@@ -1,73 +1,140 @@
-"""The one result type of every solver and heuristic, and its independent verification."""
+"""The one result type of every method, and the one place where results are settled.
+
+:func:`settle` turns what a method found into a :class:`Result`: it re-evaluates the chosen
+cameras from their own geometry with the instance's coverage rule, recomputes the objective
+from that evaluation, checks the model's side rules, picks the best valid bound, and decides
+the status: ``optimal`` only when that bound is within the requested gap. No method builds a
+Result any other way.
+"""
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, replace
+import os
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-STATUSES = ("optimal", "feasible", "infeasible", "time-limit", "error")
+from cpo.errors import InputError
+from cpo.instances.camera import Camera
+
+
+class Status(StrEnum):
+    """OPTIMAL: proved within the requested gap; FEASIBLE: a solution without that proof;
+    INFEASIBLE: proved to have no solution; TIME_LIMIT: stopped by the time limit (the best
+    solution found is kept); ERROR: the method failed (the message says why)."""
+
+    OPTIMAL = "optimal"
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+    TIME_LIMIT = "time-limit"
+    ERROR = "error"
 
 
 @dataclass(frozen=True)
 class Result:
-    """What a solve produced.
+    """What a method produced, verified.
 
-    status: optimal (proved within the gap), feasible (a solution, not proved), infeasible,
-        time-limit (stopped by the limit; the best solution found is kept), error.
-    objective: value of the model's objective for ``selected`` (None without a solution);
-    bound: the solver's proven bound on the optimum (None when not reported);
-    gap: |bound - objective| / max(|objective|, 1e-9) (None without both);
-    time_s: wall time of the whole solve (build, solve, verification);
-    selected: pose ids of the instance (original ids, ascending);
-    covered_weight, coverage_pct: weight of the points seen by the selection, and its share
-        of the instance's total point weight;
-    verified: the selection was re-checked against the visibility matrix; ``verification``
-        says what was checked or what failed.
+    status: a :class:`Status`; objective: the model's objective of ``cameras``, recomputed
+    from their geometry (None without a solution); bound: the best proven bound on the
+    optimum (``bound_source`` says whose: the solver's, the LP relaxation, the greedy
+    certificate, the coverable weight); gap: |bound - objective| / |objective|; time_s: wall
+    time of the whole call; cameras: every chosen camera with its geometry (instance poses
+    and cameras the instance does not list alike); method, model: what ran; seed, params:
+    the method's and the model's parameters; covered_weight, coverage_pct, n_covered,
+    n_points: the coverage of the cameras under the instance's rule; verified /
+    verification: the re-evaluation and the model's rules held (or what failed);
+    provenance: the instance (profile, parameter digest, source sha256, counts), its rule,
+    cpo's version and git revision; timings_s: per step; extra: method-specific details.
     """
 
-    status: str
+    status: Status
     objective: float | None
     bound: float | None
     gap: float | None
     time_s: float
-    selected: tuple[int, ...]
-    solver: str
+    cameras: tuple[Camera, ...]
+    method: str
     model: str
     instance: str = ""
     seed: int | None = None
     params: dict = field(default_factory=dict)
+    bound_source: str | None = None
     covered_weight: float = 0.0
     coverage_pct: float = 0.0
     n_covered: int = 0
     n_points: int = 0
     verified: bool = False
     verification: str = ""
+    provenance: dict = field(default_factory=dict)
     timings_s: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.status not in STATUSES:
-            raise ValueError(f"unknown status {self.status!r}; expected one of {', '.join(STATUSES)}")
-        object.__setattr__(self, "selected", tuple(sorted(int(s) for s in self.selected)))
+        try:
+            object.__setattr__(self, "status", Status(self.status))
+        except ValueError:
+            raise InputError(
+                f"unknown status {self.status!r}; expected one of {', '.join(s.value for s in Status)}"
+            ) from None
+        object.__setattr__(self, "cameras", tuple(self.cameras))
+
+    @property
+    def selected(self) -> tuple[int, ...]:
+        """The instance pose ids of the cameras that are instance poses, ascending."""
+        return tuple(sorted(c.pose_id for c in self.cameras if c.pose_id is not None))
 
     @property
     def has_solution(self) -> bool:
         return self.objective is not None
 
+    @property
+    def all_poses(self) -> bool:
+        """Whether every camera is one of the instance's poses."""
+        return all(c.pose_id is not None for c in self.cameras)
+
     def with_(self, **changes) -> Result:
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d["status"] = self.status.value
+        d["cameras"] = [c.to_dict() for c in self.cameras]
         d["selected"] = list(self.selected)
         return json.loads(json.dumps(d, default=_json_default))
 
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2)
+    def to_json(self, path: str | os.PathLike | None = None) -> str:
+        """The Result as JSON text; with ``path``, also written there (atomically)."""
+        text = json.dumps(self.to_dict(), indent=2) + "\n"
+        if path is not None:
+            from cpo.atomic import atomic_write_text
+
+            atomic_write_text(path, text)
+        return text
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Result:
+        try:
+            kw = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
+            kw["cameras"] = tuple(Camera.from_dict(c) for c in d.get("cameras", []))
+            return cls(**kw)
+        except (KeyError, TypeError) as e:
+            raise InputError(f"not a cpo Result ({e})") from None
+
+
+def load_result(path: str | os.PathLike) -> Result:
+    """Read a Result written by :meth:`Result.to_json`."""
+    path = Path(path)
+    try:
+        return Result.from_dict(json.loads(path.read_text()))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such result file") from None
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path}: not a JSON result file ({e})") from None
 
 
 def _json_default(o):
@@ -77,6 +144,8 @@ def _json_default(o):
         return o.tolist()
     if isinstance(o, float) and not math.isfinite(o):
         return None
+    if isinstance(o, Path):
+        return str(o)
     return str(o)
 
 
@@ -86,51 +155,91 @@ def relative_gap(objective: float | None, bound: float | None) -> float | None:
     return abs(bound - objective) / max(abs(objective), 1e-9)
 
 
-def coverage_of(instance, selected) -> tuple[float, int, np.ndarray]:
-    """(covered weight, number of covered points, views per point (n_points,))."""
-    sel = np.asarray(list(selected), dtype=np.int64)
-    if sel.size == 0:
-        return 0.0, 0, np.zeros(instance.n_points, np.int64)
-    views = np.asarray(instance.visibility[:, sel].sum(axis=1)).ravel().astype(np.int64)
-    seen = views > 0
-    return float(instance.weights[seen].sum()), int(seen.sum()), views
+def objective_of(instance, spec, cameras, views: np.ndarray) -> float:
+    """The model's objective of ``cameras`` whose views per point are ``views`` (J,)."""
+    w = instance.weights
+    if spec.kind == "set-cover":
+        from cpo.models.problem import pose_costs
+
+        costs = pose_costs(instance, spec)
+        return float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
+    if spec.kind == "k-coverage":
+        f = np.concatenate([[0.0], np.asarray(spec.view_values, dtype=float)])
+        return float((w * f[np.minimum(views, len(f) - 1)]).sum())
+    return float(w[views > 0].sum())
 
 
-def verify(instance, spec, result: Result, tol: float = 1e-6) -> Result:
-    """Re-check ``result`` against the instance's visibility matrix and the model's rules;
-    return it with coverage filled in and ``verified`` / ``verification`` set.
+def trivial_bound(instance, spec) -> float | None:
+    """A bound that needs no solver: for max coverage the weight of the points some pose
+    sees; for k-coverage the value of seeing each point by as many of the n cameras as
+    poses see it; none for set cover."""
+    if spec.kind == "set-cover":
+        return None
+    seen_by = np.asarray(instance.by_point.getnnz(axis=1)).ravel()
+    w = instance.weights
+    if spec.kind == "k-coverage":
+        f = np.concatenate([[0.0], np.asarray(spec.view_values, dtype=float)])
+        return float((w * f[np.minimum(np.minimum(seen_by, spec.n), len(f) - 1)]).sum())
+    return float(w[seen_by > 0].sum())
 
-    Checks: every selected pose exists; the recomputed objective equals the reported one;
-    the number of cameras, one camera per position, the budget, and (set cover) that the
-    required points are covered."""
-    if not result.has_solution:
-        return result.with_(verified=False, verification="no solution to verify", n_points=instance.n_points)
-    sel = np.asarray(result.selected, dtype=np.int64)
-    problems: list[str] = []
-    if len(sel) and (sel.min() < 0 or sel.max() >= instance.n_poses):
-        return result.with_(verified=False, verification=f"selected pose ids outside 0..{instance.n_poses - 1}")
-    if len(np.unique(sel)) != len(sel):
+
+def _integral(instance, spec) -> bool:
+    """Whether every feasible objective value is an integer (then bounds can be rounded)."""
+    if spec.kind == "set-cover":
+        from cpo.models.problem import pose_costs
+
+        c = pose_costs(instance, spec)
+        return bool(np.all(c == np.round(c)))
+    if spec.kind == "k-coverage":
+        return False
+    w = instance.weights
+    return bool(np.all(w == np.round(w)))
+
+
+def best_bound(
+    instance, spec, objective: float | None, bounds: dict[str, float | None]
+) -> tuple[float | None, str | None]:
+    """The tightest of the named ``bounds`` that is valid for ``objective`` (a maximization
+    bound below the objective, or a minimization bound above it, is no bound), with the
+    trivial bound added; rounded to an integer where every objective value is one."""
+    cands = dict(bounds)
+    if spec.maximize:
+        cands.setdefault("coverable weight", trivial_bound(instance, spec))
+    tol = 1e-6 * max(1.0, abs(objective or 0.0))
+    best, source = None, None
+    for name, b in cands.items():
+        if b is None or not math.isfinite(b):
+            continue
+        b = float(b)
+        if objective is not None and ((b < objective - tol) if spec.maximize else (b > objective + tol)):
+            continue
+        if _integral(instance, spec):
+            b = float(math.floor(b + 1e-6)) if spec.maximize else float(math.ceil(b - 1e-6))
+        if best is None or (b < best if spec.maximize else b > best):
+            best, source = b, name
+    return best, source
+
+
+def _check_model(instance, spec, cameras, views, covered: float, total: float, tol: float) -> list[str]:
+    problems = []
+    ids = [c.pose_id for c in cameras if c.pose_id is not None]
+    if len(set(ids)) != len(ids):
         problems.append("a pose is selected twice")
-    covered, n_cov, views = coverage_of(instance, sel)
-    total = float(instance.weights.sum())
-    from cpo.models.problem import objective_value
-
-    value = objective_value(instance, spec, sel, views)
-    if abs(value - result.objective) > tol * max(1.0, abs(value)):
-        problems.append(f"reported objective {result.objective:.6g} but the selection gives {value:.6g}")
+    n = len(cameras)
     if spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage"):
-        if spec.exact_n and len(sel) != spec.n:
-            problems.append(f"{len(sel)} cameras selected, the model asks for exactly {spec.n}")
-        if not spec.exact_n and len(sel) > spec.n:
-            problems.append(f"{len(sel)} cameras selected, the model allows at most {spec.n}")
+        if spec.exact_n and n != spec.n:
+            problems.append(f"{n} cameras selected, the model asks for exactly {spec.n}")
+        if not spec.exact_n and n > spec.n:
+            problems.append(f"{n} cameras selected, the model allows at most {spec.n}")
     if spec.one_per_position:
-        pos = instance.position_of_pose[sel]
-        if len(np.unique(pos)) != len(pos):
+        pos = [c.position_id for c in cameras if c.position_id is not None]
+        if len(set(pos)) != len(pos):
             problems.append("two cameras share a mount position")
     if spec.budget is not None:
         from cpo.models.problem import pose_costs
 
-        spent = float(pose_costs(instance, spec)[sel].sum())
+        costs = pose_costs(instance, spec)
+        spent = float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
         if spent > spec.budget * (1 + tol) + tol:
             problems.append(f"cost {spent:.6g} exceeds the budget {spec.budget:.6g}")
     if spec.kind == "set-cover":
@@ -141,13 +250,124 @@ def verify(instance, spec, result: Result, tol: float = 1e-6) -> Result:
                 problems.append(f"{missed} coverable points are not covered")
         elif covered < spec.cover_fraction * total * (1 - tol) - tol:
             problems.append(f"covered weight {covered:.6g} is below {spec.cover_fraction:.4g} of {total:.6g}")
-    pct = 100.0 * covered / total if total > 0 else 0.0
-    msg = "ok: objective, cardinality, positions, budget and cover rechecked" if not problems else "; ".join(problems)
-    return result.with_(
-        verified=not problems,
-        verification=msg,
+    return problems
+
+
+def _matrix_agreement(instance, ev, cameras) -> list[str]:
+    """Cameras that are instance poses must see exactly their column of the visibility matrix."""
+    problems = []
+    for c, cam in enumerate(cameras):
+        if cam.pose_id is None or not 0 <= cam.pose_id < instance.n_poses:
+            continue
+        a = instance.visibility.indices[
+            instance.visibility.indptr[cam.pose_id] : instance.visibility.indptr[cam.pose_id + 1]
+        ]
+        b = ev.seen.indices[ev.seen.indptr[c] : ev.seen.indptr[c + 1]]
+        if not np.array_equal(np.sort(a), np.sort(b)):
+            problems.append(
+                f"pose {cam.pose_id}: its geometry sees {len(b)} points under the instance's rule, "
+                f"the visibility matrix lists {len(a)}"
+            )
+    return problems
+
+
+def settle(
+    instance,
+    spec,
+    *,
+    method: str,
+    cameras,
+    status: Status | str,
+    solved: bool = True,
+    bounds: dict[str, float | None] | None = None,
+    claimed_objective: float | None = None,
+    gap: float = 1e-4,
+    started: float,
+    seed: int | None = None,
+    params: dict | None = None,
+    extra: dict | None = None,
+    timings: dict | None = None,
+) -> Result:
+    """The verified Result of ``cameras`` found by ``method`` on ``instance`` for ``spec``.
+
+    status: what the method says (``optimal`` is kept only if the best bound is within
+    ``gap``); solved: whether the method has a solution at all (False: infeasible, error, or
+    stopped before finding one); bounds: named bounds the method proved (e.g. {"solver":
+    ..., "LP relaxation": ...}); claimed_objective: the method's own value, which must not
+    beat what the cameras achieve; started: perf_counter time the call began."""
+    import time
+
+    from cpo.provenance import result_provenance
+
+    cameras = tuple(cameras)
+    t = time.perf_counter()
+    status = Status(status)
+    total = float(instance.weights.sum())
+    notes: list[str] = []
+    if not solved:
+        objective = None
+        covered, n_cov, views = 0.0, 0, np.zeros(instance.n_points, np.int64)
+        problems = ["no solution to verify"]
+        if status == Status.OPTIMAL:
+            status = Status.ERROR
+    else:
+        ev = instance.rule.evaluate(cameras)
+        views = ev.views
+        seen = views > 0
+        covered, n_cov = float(instance.weights[seen].sum()), int(seen.sum())
+        objective = objective_of(instance, spec, cameras, views)
+        problems = list(ev.problems) + _matrix_agreement(instance, ev, cameras)
+        problems += _check_model(instance, spec, cameras, views, covered, total, 1e-6)
+        if claimed_objective is not None:
+            excess = (claimed_objective - objective) if spec.maximize else (objective - claimed_objective)
+            if excess > 1e-6 * max(1.0, abs(objective)):
+                problems.append(
+                    f"the method reports {claimed_objective:.6g}, the cameras achieve {objective:.6g} under the "
+                    "instance's rule"
+                )
+    bound, source = best_bound(instance, spec, objective, bounds or {})
+    rgap = relative_gap(objective, bound)
+    verified = solved and not problems
+    if solved:
+        if verified and rgap is not None and rgap <= gap + 1e-12:
+            status = Status.OPTIMAL
+        elif status == Status.OPTIMAL:
+            status = Status.FEASIBLE
+            notes.append(
+                "the method stopped as optimal but no bound within the requested gap proves it"
+                if verified
+                else "not verified, so not reported as optimal"
+            )
+    ext = dict(extra or {})
+    if notes:
+        ext["status_note"] = "; ".join(notes)
+    msg = (
+        "ok: cameras re-evaluated with the instance's rule; objective, cardinality, positions, budget, cover"
+        if verified
+        else "; ".join(problems)
+    )
+    tim = dict(timings or {})
+    tim["verify"] = round(time.perf_counter() - t, 4)
+    return Result(
+        status=status,
+        objective=objective,
+        bound=bound,
+        gap=rgap,
+        time_s=round(time.perf_counter() - started, 4),
+        cameras=cameras,
+        method=method,
+        model=spec.kind,
+        instance=instance.name,
+        seed=seed,
+        params=dict(params or {}),
+        bound_source=source,
         covered_weight=covered,
-        coverage_pct=pct,
+        coverage_pct=100.0 * covered / total if total > 0 else 0.0,
         n_covered=n_cov,
         n_points=instance.n_points,
+        verified=verified,
+        verification=msg,
+        provenance=result_provenance(instance),
+        timings_s=tim,
+        extra=ext,
     )

@@ -1,38 +1,89 @@
 """SCIP through pyscipopt (the direct path): the model goes over as an MPS file written by
-HiGHS's C++ writer, which is much faster than adding millions of terms from Python."""
+HiGHS's C++ writer, which is much faster than adding millions of terms from Python.
+
+SCIP's log never goes to a pipe: it is silent, or written to the log file, or (verbose)
+printed to the terminal. Progress is reported from an event handler.
+"""
 
 from __future__ import annotations
 
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
+from cpo.models.highs_model import write_model
 from cpo.models.matrix import MatrixModel
 
-from .highs_backend import write as write_mps
-from .options import Deadline, RawSolution, SolveOptions
+from .options import Context, ExactOptions, RawSolution
+from .result import Status
+
+SCIP_STATUS = {
+    "optimal": Status.OPTIMAL,
+    "gaplimit": Status.OPTIMAL,
+    "infeasible": Status.INFEASIBLE,
+    "timelimit": Status.TIME_LIMIT,
+    "userinterrupt": Status.TIME_LIMIT,
+    "nodelimit": Status.TIME_LIMIT,
+}
 
 
-def solve(model: MatrixModel, options: SolveOptions, deadline: Deadline, start: np.ndarray | None) -> RawSolution:
+def progress_handler(ctx: Context):
+    """A pyscipopt event handler reporting incumbent and bound to ``ctx.progress``."""
+    import pyscipopt
+
+    class _Progress(pyscipopt.Eventhdlr):
+        last = 0.0
+
+        def eventinit(self):
+            self.model.catchEvent(pyscipopt.SCIP_EVENTTYPE.BESTSOLFOUND, self)
+            self.model.catchEvent(pyscipopt.SCIP_EVENTTYPE.NODESOLVED, self)
+
+        def eventexit(self):
+            self.model.dropEvent(pyscipopt.SCIP_EVENTTYPE.BESTSOLFOUND, self)
+            self.model.dropEvent(pyscipopt.SCIP_EVENTTYPE.NODESOLVED, self)
+
+        def eventexec(self, event):
+            now = time.perf_counter()
+            if now - self.last < 0.5:
+                return {}
+            self.last = now
+            m = self.model
+            inc = m.getPrimalbound() if m.getNSols() else None
+            ctx.progress.update(incumbent=inc, bound=m.getDualbound())
+            return {}
+
+    return _Progress()
+
+
+def configure(m, ctx: Context, opts: ExactOptions) -> None:
+    """Quiet or file logging, gap, seed, time limit and threads of a pyscipopt Model."""
+    m.hideOutput(not opts.verbose)
+    if opts.log_file:
+        m.setLogfile(str(opts.log_file))
+    m.setParam("limits/gap", float(ctx.gap))
+    m.setParam("randomization/randomseedshift", int(ctx.seed) % 2**31)
+    remaining = ctx.deadline.remaining(floor=0.01)
+    if remaining is not None:
+        m.setParam("limits/time", float(remaining))
+    if ctx.threads and ctx.threads > 1:
+        m.setParam("lp/threads", int(ctx.threads))
+    for k, v in (opts.params or {}).items():
+        m.setParam(str(k), v)
+
+
+def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import pyscipopt
 
     names = model.var_names()
     with tempfile.TemporaryDirectory(prefix="cpo-scip-") as tmp:
         path = Path(tmp) / "model.mps"
-        write_mps(model, str(path))
+        write_model(model, str(path))
         m = pyscipopt.Model()
-        m.hideOutput(not options.verbose)
+        m.hideOutput(True)
         m.readProblem(str(path))
-    if options.log_file:
-        m.setLogfile(str(options.log_file))
-    m.setParam("limits/gap", float(options.gap))
-    m.setParam("randomization/randomseedshift", int(options.seed) % 2**31)
-    remaining = deadline.remaining()
-    if remaining is not None:
-        m.setParam("limits/time", float(remaining))
-    if options.threads and options.threads > 1:
-        m.setParam("lp/threads", int(options.threads))
+    configure(m, ctx, opts)
     by_name = {v.name: v for v in m.getVars()}
     xs = [by_name[n] for n in names[: model.n_x]]
     if model.sense == "max" and m.getObjectiveSense() != "maximize":
@@ -42,8 +93,11 @@ def solve(model: MatrixModel, options: SolveOptions, deadline: Deadline, start: 
         for n, v in zip(names, start, strict=True):
             m.setSolVal(sol, by_name[n], float(v))
         m.addSol(sol, free=True)
+    m.includeEventhdlr(progress_handler(ctx), "cpo-progress", "reports incumbent and bound")
     m.optimize()
     status = m.getStatus()
+    if status == "userinterrupt" and not ctx.deadline.expired():
+        raise KeyboardInterrupt
     n_sols = m.getNSols()
     x = obj = None
     if n_sols > 0:
@@ -53,12 +107,5 @@ def solve(model: MatrixModel, options: SolveOptions, deadline: Deadline, start: 
     bound = float(m.getDualbound())
     if not np.isfinite(bound):
         bound = None
-    st = {
-        "optimal": "optimal",
-        "gaplimit": "optimal",
-        "infeasible": "infeasible",
-        "timelimit": "time-limit",
-        "userinterrupt": "time-limit",
-        "nodelimit": "time-limit",
-    }.get(status, "feasible" if n_sols else "error")
+    st = SCIP_STATUS.get(status, Status.FEASIBLE if n_sols else Status.ERROR)
     return RawSolution(st, x, obj, bound, status, {"nodes": int(m.getNNodes()), "n_solutions": int(n_sols)})

@@ -94,7 +94,8 @@ def test_bad_input_exits_2_with_a_message(tmp_path, capsys, args, message):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and message in err and "Traceback" not in err
-    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+    left = [p.name for p in (tmp_path / "o").iterdir()] if (tmp_path / "o").exists() else []
+    assert left in ([], [".locks"]), left  # no instance folder, half-written or not (only the builders' lock files)
 
 
 def test_console_entry_point(tmp_path):

@@ -42,10 +42,8 @@ def test_default_instance_needs_no_download(tmp_path, capsys, monkeypatch):
     assert "on dozer" in capsys.readouterr().out
 
 
-def test_orlib_from_the_command_line(tmp_path, capsys):
-    from pathlib import Path
-
-    f = Path(__file__).resolve().parent.parent.parent / "shared" / "benchmarks" / "orlib-scp" / "scp41.txt"
+def test_orlib_from_the_command_line(orlib, tmp_path, capsys):
+    f = orlib / "scp41.txt"
     rc = main(["solve", "--orlib", str(f), "--time-limit", "60", "--json", str(tmp_path / "s.json")])
     assert rc == 0
     r = json.loads((tmp_path / "s.json").read_text())
@@ -89,10 +87,8 @@ def test_solve_errors(tmp_path, capsys):
     assert "time limit must be positive" in capsys.readouterr().err
 
 
-def test_rwls_set_cover_from_the_command_line(tmp_path):
-    from pathlib import Path
-
-    f = Path(__file__).resolve().parent.parent.parent / "shared" / "benchmarks" / "orlib-scp" / "scp41.txt"
+def test_rwls_set_cover_from_the_command_line(orlib, tmp_path):
+    f = orlib / "scp41.txt"
     out = tmp_path / "rw.json"
     rc = main(
         [

@@ -112,7 +112,16 @@ def test_tables_from_a_fixed_results_file(tmp_path):
             "coverage_pct": 92.5,
             "time_s": 1.0,
             "n_points": 334,
-            "extra": {"levels": [{"time_visibility_s": 0.2, "time_clustering_s": 0.1, "time_solve_s": 0.05}]},
+            "extra": {"levels": [{"time_build_s": 0.2, "time_clustering_s": 0.1, "time_solve_s": 0.05}]},
+        },
+        {
+            "instance": "bulldozer-32",
+            "method": "multires:greedy@rules=thesis",
+            "seed": 0,
+            "status": "feasible",
+            "coverage_pct": 91.92,
+            "time_s": 0.5,
+            "n_points": 334,
         },
         {
             "instance": "car-S",
@@ -138,7 +147,8 @@ def test_tables_from_a_fixed_results_file(tmp_path):
     assert col["GH_SR thesis"] == "90.1" and col["GH_SR cpo"] == "90.12" and col["GH_SR diff"] == "0.02"
     assert col["RWLS_SR cpo"] == "94.01"  # the best of the seeds
     assert col["LP_SR thesis"] == "—" and "LP_SR: the thesis could not run it" in col["notes"]
-    assert col["GH_MR cpo"] == "92.50" and col["GH_MR diff"] == "0.30"
+    assert col["GH_MR cpo (cpo rules)"] == "92.50" and col["GH_MR cpo (thesis rules)"] == "91.92"
+    assert col["GH_MR diff"] == "-0.28"  # against the thesis-rule number: the fair comparison
     t4 = (out / "pub2_table4.md").read_text()
     assert "| bulldozer | 32 | — | 12.00 |" in t4  # LP_SR time, the thesis had none
     assert any(p.name == "pub2_table1.md" for p in written)

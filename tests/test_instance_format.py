@@ -66,17 +66,31 @@ def test_cache_hit_and_regeneration(tmp_path):
     r3 = build_instance("car-S", profile="thesis", out_dir=tmp_path, overrides={"cov_min": 60})
     assert not r3.cache_hit and r3.instance.meta["params"]["cov_min"] == 60
     assert r3.instance.n_poses < r1.instance.n_poses
+    # other parameters never overwrite the default build: a folder per parameter digest
+    assert r3.folder.name == f"car-S-thesis-{r3.instance.meta['cache_key'][:10]}" and r3.folder != r1.folder
+    assert load_instance_folder(r1.folder).meta["cache_key"] == r1.instance.meta["cache_key"]
     r4 = build_instance("car-S", profile="thesis", out_dir=tmp_path, overrides={"cov_min": 60})
-    assert r4.cache_hit
-    assert (
-        build_instance("car-S", profile="thesis", out_dir=tmp_path, overrides={"cov_min": 60}, force=True).cache_hit
-        is False
-    )
+    assert r4.cache_hit and r4.folder == r3.folder
+    again = build_instance("car-S", profile="thesis", out_dir=tmp_path, overrides={"cov_min": 60}, force=True)
+    assert again.cache_hit is False
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
-    assert leftovers == []
+    assert leftovers == [".locks"]
+
+
+def test_a_named_folder_is_not_overwritten_by_other_parameters(tmp_path):
+    import cpo
+
+    build_instance("car-S", profile="thesis", out_dir=tmp_path, instance_name="mine")
+    with pytest.raises(cpo.InputError, match=r"other parameters.*--force"):
+        build_instance("car-S", profile="thesis", out_dir=tmp_path, instance_name="mine", overrides={"cov_min": 60})
+    r = build_instance(
+        "car-S", profile="thesis", out_dir=tmp_path, instance_name="mine", overrides={"cov_min": 60}, force=True
+    )
+    assert r.instance.meta["params"]["cov_min"] == 60
 
 
 def test_a_failed_build_leaves_nothing(tmp_path, monkeypatch):
+    import cpo
     import cpo.instances.instance as inst_mod
 
     good = build_instance("car-S", profile="thesis", out_dir=tmp_path)
@@ -86,11 +100,11 @@ def test_a_failed_build_leaves_nothing(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(inst_mod.pq, "write_table", boom)
-    with pytest.raises(OSError):
-        build_instance("car-S", profile="thesis", out_dir=tmp_path, overrides={"cov_min": 50})
+    with pytest.raises(cpo.InputError, match="disk full"):
+        build_instance("car-S", profile="thesis", out_dir=tmp_path, force=True)  # replacing the same folder
     assert sorted(p.name for p in good.folder.iterdir()) == before
     assert load_instance_folder(good.folder).meta["params"]["cov_min"] == 45  # the old instance is intact
-    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == [".locks"]
 
 
 def test_incomplete_folder_is_refused(small, tmp_path):

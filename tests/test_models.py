@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
+from conftest import tiny
 
+import cpo
 from cpo.errors import InputError
 from cpo.instances.instance import Instance
 from cpo.models.problem import ModelSpec
-from cpo.solvers.api import solve
-from cpo.solvers.options import SolveOptions
 
 SOLVERS = [
     ("highs", "matrix"),
@@ -22,12 +21,8 @@ SOLVERS = [
 ]
 
 
-def tiny(cols, n_points, positions=None, weights=None, costs=None):
-    """An instance from a list of point sets, one per pose."""
-    r = [j for c in cols for j in c]
-    c = [p for p, cs in enumerate(cols) for _ in cs]
-    A = sp.csc_matrix((np.ones(len(r), bool), (r, c)), shape=(n_points, len(cols)))
-    return Instance.from_matrix(A, positions, weights, costs, name="tiny")
+def solve(inst, spec, method="highs", path="auto"):
+    return cpo.solve(inst, spec, method, path=path)
 
 
 # poses: p0 {0,1}, p1 {1,2}, p2 {2,3}, p3 {0}, p4 {4} ; point 5 is seen by nobody
@@ -37,16 +32,16 @@ BASE = [[0, 1], [1, 2], [2, 3], [0], [4]]
 @pytest.mark.parametrize("solver, path", SOLVERS)
 def test_max_coverage_known_optimum(solver, path):
     inst = tiny(BASE, 6)
-    r = solve(inst, ModelSpec(n=2), solver, SolveOptions(path=path))
+    r = solve(inst, ModelSpec(n=2), solver, path)
     assert r.status == "optimal" and r.verified, r.verification
     assert r.objective == 4 and r.selected == (0, 2)
     assert r.coverage_pct == pytest.approx(100 * 4 / 6)
     assert r.extra["uncoverable_points"] == [5]
     # p0 and p2 at the same mount position: one of them only
     inst2 = tiny(BASE, 6, positions=[0, 1, 0, 2, 3])
-    r2 = solve(inst2, ModelSpec(n=2), solver, SolveOptions(path=path))
+    r2 = solve(inst2, ModelSpec(n=2), solver, path)
     assert r2.objective == 3 and r2.verified
-    r3 = solve(inst2, ModelSpec(n=2, one_per_position=False), solver, SolveOptions(path=path))
+    r3 = solve(inst2, ModelSpec(n=2, one_per_position=False), solver, path)
     assert r3.objective == 4
 
 
@@ -58,9 +53,9 @@ def test_linearized_equals_compact(solver, path, products):
     rng = np.random.default_rng(4)
     A = rng.random((25, 18)) < 0.2
     inst = Instance.from_matrix(A, positions=np.arange(18) // 2)
-    compact = solve(inst, ModelSpec(n=3), solver, SolveOptions(path=path))
+    compact = solve(inst, ModelSpec(n=3), solver, path)
     spec = ModelSpec(kind="max-coverage-linearized", n=3, products=products, reduce=False)
-    lin = solve(inst, spec, solver, SolveOptions(path=path))
+    lin = solve(inst, spec, solver, path)
     assert lin.status == compact.status == "optimal"
     assert lin.objective == compact.objective and lin.verified
     n_prod = int(A.sum()) if products == "seen" else A.size
@@ -95,12 +90,12 @@ def test_linearized_refuses_large_models():
 @pytest.mark.parametrize("solver, path", SOLVERS)
 def test_set_cover(solver, path):
     inst = tiny(BASE, 6)
-    r = solve(inst, ModelSpec(kind="set-cover"), solver, SolveOptions(path=path))
+    r = solve(inst, ModelSpec(kind="set-cover"), solver, path)
     assert r.status == "optimal" and r.verified
     assert r.objective == 3 and set(r.selected) == {0, 2, 4}  # every coverable point, not the unseen one
-    half = solve(inst, ModelSpec(kind="set-cover", cover_fraction=0.5), solver, SolveOptions(path=path))
+    half = solve(inst, ModelSpec(kind="set-cover", cover_fraction=0.5), solver, path)
     assert half.objective == 2 and half.verified and half.covered_weight >= 3
-    bad = solve(inst, ModelSpec(kind="set-cover", cover_fraction=0.9), solver, SolveOptions(path=path))
+    bad = solve(inst, ModelSpec(kind="set-cover", cover_fraction=0.9), solver, path)
     assert bad.status == "infeasible" and not bad.has_solution  # 5 of 6 points are coverable
 
 
@@ -117,9 +112,9 @@ def test_k_coverage(solver, path):
     # p0 and p1 both see points 0..3; p2 sees 4, 5, 6: with f = (1, 1.5) two views of 4 points
     # (6) beat one view of 4 plus one of 3 (7) only if ... check the arithmetic below
     inst = tiny([[0, 1, 2, 3], [0, 1, 2, 3], [4, 5, 6]], 7)
-    r = solve(inst, ModelSpec(kind="k-coverage", n=2, view_values=(1.0, 1.5)), solver, SolveOptions(path=path))
+    r = solve(inst, ModelSpec(kind="k-coverage", n=2, view_values=(1.0, 1.5)), solver, path)
     assert r.verified and r.objective == 7 and 2 in r.selected
-    r2 = solve(inst, ModelSpec(kind="k-coverage", n=2, view_values=(1.0, 2.0)), solver, SolveOptions(path=path))
+    r2 = solve(inst, ModelSpec(kind="k-coverage", n=2, view_values=(1.0, 2.0)), solver, path)
     assert r2.objective == 8 and set(r2.selected) == {0, 1}  # stereo pays more than the extra points
 
 
@@ -134,7 +129,7 @@ def test_bad_specs():
     ):
         with pytest.raises(InputError):
             ModelSpec(**bad)
-    with pytest.raises(InputError, match="unknown solver"):
+    with pytest.raises(InputError, match="unknown method"):
         solve(tiny(BASE, 6), ModelSpec(), "gurobi")
 
 
@@ -166,8 +161,8 @@ def test_pyomo_and_matrix_paths_agree(seed):
         ModelSpec(kind="k-coverage", n=3, view_values=(1.0, 1.6, 1.8)),
         ModelSpec(kind="set-cover", cover_fraction=0.7, one_per_position=False),
     ):
-        a = solve(inst, spec, "highs", SolveOptions(path="pyomo"))
-        b = solve(inst, spec, "highs", SolveOptions(path="matrix"))
+        a = solve(inst, spec, "highs", "pyomo")
+        b = solve(inst, spec, "highs", "matrix")
         assert a.status == b.status
         if a.has_solution:
             assert a.objective == pytest.approx(b.objective) and a.verified and b.verified

@@ -1,17 +1,18 @@
-"""The clustering and the multiresolution meta-solver."""
+"""The clustering and the multiresolution meta-solver under cpo's and the thesis's rules."""
 
 import numpy as np
 import pytest
 
+import cpo
 from cpo.generators.clustering import fibonacci_sphere, slic_clusters
-from cpo.instances.build import get_instance, pyramid_model_of
-from cpo.solvers.multires import multires, multires_sweep
 
 
 @pytest.fixture(scope="module")
-def shell():
-    model, _ = pyramid_model_of(get_instance("bulldozer-32"))
-    return model.positions, model.normals
+def shell(bulldozer_32):
+    pos = bulldozer_32.positions
+    xyz = np.stack([pos.column(c).to_numpy() for c in ("x", "y", "z")], axis=1)
+    nrm = np.stack([pos.column(c).to_numpy() for c in ("nx", "ny", "nz")], axis=1)
+    return xyz, nrm
 
 
 def test_clustering_invariants(shell):
@@ -42,21 +43,50 @@ def test_fibonacci_lattice():
     assert np.allclose(np.linalg.norm(v, axis=1), 1.0) and abs(v.mean(axis=0)).max() < 0.02
 
 
+def _recomputed(inst, r) -> float:
+    """The weight the Result's cameras see, evaluated afresh from their geometry."""
+    return float(inst.weights[inst.rule.evaluate(r.cameras).views > 0].sum())
+
+
 @pytest.mark.parametrize("inner", ["highs", "greedy"])
-def test_multires_on_a_simulated_vehicle(inner):
-    inst = get_instance("car-M", profile="thesis")
-    r = multires(inst, inner, 5)
-    assert r.verified and r.has_solution and len(r.selected) == 5
+def test_cpo_rules_give_realizable_cameras(car_m, inner):
+    r = cpo.solve(car_m, n=5, method=f"multires:{inner}")
+    assert r.verified and len(r.cameras) == 5 and r.extra["realizable"]
+    assert all(c.pose_id is not None for c in r.cameras) and len(r.selected) == 5
+    assert r.objective == _recomputed(car_m, r) == car_m.coverage(r.selected)
     levels = r.extra["levels"]
     assert levels[0]["level"] == "level-1" and levels[-1]["level"] == "raw"
-    assert levels[0]["working_set"] == 171 and all(x["candidates"] > 0 for x in levels)
-    assert r.coverage_pct >= 83.0  # the thesis's GH-MR / LP-MR for car M: 85.5 / 86.6
-    assert r.extra["cameras"] and len(r.extra["cameras"]) == 5
+    assert all(x["candidates"] > 0 for x in levels)
+    assert r.objective <= 458  # never above the proven single-resolution optimum of car-M
+    assert r.objective >= 454  # 85.50 %, the thesis's GH-MR for car M (85.5)
 
 
-def test_multires_sweep_beats_published_lp_mr_on_bulldozer_32():
-    inst = get_instance("bulldozer-32")
-    r = multires_sweep(inst, "highs", 5)
-    assert r.verified and r.coverage_pct >= 92.2  # Pub2 Table 3 LP-MR, 32^3 bulldozer
+def test_thesis_rules_reproduce_the_published_mr_on_car_m(car_m):
+    r = cpo.solve(car_m, n=5, method="multires:highs@rules=thesis")
+    assert r.verified and r.params["rules"] == "thesis" and r.params["K"] == [30] and r.params["m"] == [1.0]
+    assert r.params["carry"] is False and r.params["gap"] == 0.06
+    assert r.objective == 454  # 85.50 %: the published GH-MR 85.5 (LP-MR 86.6)
+
+
+def test_thesis_rule_cluster_centre_cameras_carry_their_geometry():
+    """On bus-M the thesis's rules win on a cluster level: the cameras are no poses of the
+    instance, their un-normalized view widens the pyramid, and the Result's coverage is what
+    that geometry sees under the instance's rule."""
+    inst = cpo.instance("bus-M", profile="thesis")
+    r = cpo.solve(inst, n=5, method="multires:greedy@rules=thesis")
+    assert r.extra["best_level"] == "level-1" and not r.extra["realizable"]
+    centres = [c for c in r.cameras if c.pose_id is None]
+    assert centres and all("cluster centre" in c.source for c in centres)
+    assert any(abs(c.fov_scale - 1.0) > 1e-3 for c in centres)
+    assert r.verified and r.objective == _recomputed(inst, r)
+    back = cpo.Result.from_dict(r.to_dict())
+    assert _recomputed(inst, back) == r.objective and back.cameras == r.cameras
+
+
+@pytest.mark.slow
+def test_multires_on_bulldozer_32(bulldozer_32):
+    r = cpo.solve(bulldozer_32, n=5, method="multires:highs")
+    assert r.verified and r.extra["realizable"] and r.objective <= 314  # the SR optimum
+    assert r.coverage_pct >= 92.2  # Pub2 Table 3 LP-MR, 32^3 bulldozer
     assert sorted({s["K"] for s in r.extra["sweep"]}) == [57, 76, 95, 114, 133]
     assert {s["m"] for s in r.extra["sweep"]} == {1.0, 2.0}

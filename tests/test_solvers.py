@@ -1,5 +1,5 @@
-"""Solvers on real instances: agreement, time limits, export round trips, OR-Library files,
-and the verification catching a corrupted result."""
+"""Exact solvers on real instances: agreement, time limits, export round trips, OR-Library
+files, the bi-objective methods, and the settling of statuses and bounds."""
 
 import json
 import time
@@ -7,111 +7,170 @@ import time
 import numpy as np
 import pytest
 
-from cpo.instances.build import build_instance
+import cpo
 from cpo.instances.instance import Instance
 from cpo.instances.orlib import read_set_cover, write_orlib
-from cpo.models.export import export_model
-from cpo.models.problem import ModelSpec
-from cpo.solvers.api import solve
-from cpo.solvers.options import SolveOptions
-from cpo.solvers.result import verify
-
-ORLIB = __import__("pathlib").Path(__file__).resolve().parent.parent.parent / "shared" / "benchmarks" / "orlib-scp"
-
-
-@pytest.fixture(scope="module")
-def car_m(tmp_path_factory):
-    return build_instance("car-M", profile="thesis", out_dir=tmp_path_factory.mktemp("i")).instance
+from cpo.solvers.result import Status
 
 
 def test_solvers_agree_on_a_thesis_instance(car_m):
     objs = {}
-    for solver in ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip"):
-        r = solve(car_m, ModelSpec(n=5), solver, SolveOptions(time_limit=120))
-        assert r.status == "optimal" and r.verified, (solver, r.verification)
-        objs[solver] = r.objective
+    for method in ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip"):
+        r = cpo.solve(car_m, n=5, method=method, time_limit=120)
+        assert r.status == Status.OPTIMAL and r.verified, (method, r.verification)
+        assert r.bound is not None and r.gap <= 1e-4, (method, r.bound)
+        objs[method] = r.objective
     assert set(objs.values()) == {458.0}  # 86.25 % of 531 (Pub2 Table 1 LP-SR car M: 86.2)
 
 
-def test_time_limit_returns_the_incumbent():
+def test_time_limit_returns_the_incumbent_and_covers_the_whole_call():
     rng = np.random.default_rng(7)
-    A = rng.random((700, 900)) < 0.03
-    inst = Instance.from_matrix(A)
-    for solver in ("highs", "scip", "cbc"):
+    inst = Instance.from_matrix(rng.random((700, 900)) < 0.03)
+    for method in ("highs", "scip", "cbc"):
         t = time.perf_counter()
-        r = solve(inst, ModelSpec(n=12), solver, SolveOptions(time_limit=3, gap=0.0))
+        r = cpo.solve(inst, n=12, method=method, time_limit=3, gap=0.0)
         wall = time.perf_counter() - t
-        assert r.status == "time-limit", solver
+        assert r.status == Status.TIME_LIMIT, method
         assert r.has_solution and r.verified and len(r.selected) == 12
-        assert r.bound is None or r.bound >= r.objective - 1e-6
-        assert wall < 3 + 6, (solver, wall)  # the limit holds (building and verifying included)
+        assert r.bound is not None and r.bound >= r.objective, (method, r.bound, r.bound_source)
+        assert wall < 3 + 2.5, (method, wall)  # everything inside the limit: reduce, warm start, build, solve
+
+
+def test_optimal_only_with_a_bound_within_the_gap(car_m):
+    """Every backend's claim is settled in one place: without a bound within the requested
+    gap there is no 'optimal'."""
+    from cpo.models.problem import ModelSpec
+    from cpo.solvers.result import settle
+
+    r = cpo.solve(car_m, n=5, method="highs")
+    spec = ModelSpec(n=5)
+    claims = {"solver": r.objective + 3.0}  # a bound 3 points above the solution
+    s = settle(
+        car_m,
+        spec,
+        method="x",
+        cameras=r.cameras,
+        status=Status.OPTIMAL,
+        bounds=claims,
+        gap=1e-4,
+        started=time.perf_counter(),
+    )
+    assert s.status == Status.FEASIBLE and s.bound == r.objective + 3 and "no bound" in s.extra["status_note"]
+    ok = settle(
+        car_m,
+        spec,
+        method="x",
+        cameras=r.cameras,
+        status=Status.FEASIBLE,
+        bounds={"solver": r.objective},
+        gap=1e-4,
+        started=time.perf_counter(),
+    )
+    assert ok.status == Status.OPTIMAL
+    # a bound that contradicts the solution is no bound; the coverable weight still bounds it
+    bad = settle(
+        car_m,
+        spec,
+        method="x",
+        cameras=r.cameras,
+        status=Status.OPTIMAL,
+        bounds={"solver": 10.0},
+        gap=1e-4,
+        started=time.perf_counter(),
+    )
+    assert bad.bound_source == "coverable weight" and bad.status == Status.FEASIBLE
+
+
+def test_cbc_reports_its_final_bound(car_s):
+    from cpo.solvers.cbc_backend import final_bound
+
+    r = cpo.solve(car_s, n=5, method="cbc", path="matrix")
+    assert r.status == Status.OPTIMAL and r.gap <= 1e-4
+    log = (
+        "Cbc0010I After 100 nodes, 5 on tree, -314 best solution, best possible -315.54 (1.2 seconds)\n"
+        "Result - Stopped on time limit\n\nObjective value:                -314.00000000\n"
+        "Lower bound:                    -314.900\nGap:                            0.00\n"
+    )
+    assert final_bound(log, 314.0, True, 1e-4) == ("Stopped on time limit", 314.9)
+    opt = "Cbc0010I ... best possible -315.54\nResult - Optimal solution found\n\nObjective value: -314\n"
+    result, bound = final_bound(opt, 314.0, True, 1e-4)
+    assert result == "Optimal solution found" and 314 < bound < 314.04  # never the intermediate 315.54
 
 
 def test_verification_catches_a_corrupted_result(car_m):
+    from dataclasses import replace
+
+    from cpo.models.problem import ModelSpec
+    from cpo.solvers.result import settle
+
     spec = ModelSpec(n=5)
-    r = solve(car_m, spec, "highs")
+    r = cpo.solve(car_m, n=5, method="highs")
     assert r.verified
-    worse = verify(car_m, spec, r.with_(objective=r.objective + 1, verified=False))
-    assert not worse.verified and "reported objective" in worse.verification
-    swapped = verify(car_m, spec, r.with_(selected=r.selected[:4] + (r.selected[4] + 1,), verified=False))
-    assert not swapped.verified
-    four = verify(car_m, spec, r.with_(selected=r.selected[:4], verified=False))
-    assert not four.verified and "exactly 5" in four.verification
+
+    def again(cams, claimed=None):
+        return settle(
+            car_m,
+            spec,
+            method="x",
+            cameras=cams,
+            status=Status.FEASIBLE,
+            claimed_objective=claimed,
+            started=time.perf_counter(),
+        )
+
+    assert "the cameras achieve" in again(r.cameras, claimed=r.objective + 1).verification
+    assert "exactly 5" in again(r.cameras[:4]).verification
+    moved = replace(r.cameras[0], position=(0.0, 0.0, 0.0))  # pose 0's id with other geometry
+    assert "visibility matrix lists" in again((moved, *r.cameras[1:])).verification
     pos = car_m.position_of_pose
     same = [p for p in range(car_m.n_poses) if pos[p] == pos[r.selected[0]] and p != r.selected[0]]
     if same:
-        bad = verify(car_m, spec, r.with_(selected=(r.selected[0], same[0], *r.selected[2:]), verified=False))
-        assert not bad.verified
+        two = car_m.cameras([r.selected[0], same[0]]) + r.cameras[2:]
+        assert "share a mount" in again(two).verification
 
 
-@pytest.mark.parametrize("layer", ["pyomo", "matrix"])
+@pytest.mark.parametrize("modelling", ["pyomo", "matrix"])
 @pytest.mark.parametrize("fmt", ["mps", "lp"])
-def test_export_round_trip(car_m, tmp_path, layer, fmt):
+def test_export_round_trip(car_m, tmp_path, modelling, fmt):
     import highspy
     import pyscipopt
 
-    spec = ModelSpec(n=5)
-    inproc = solve(car_m, spec, "highs")
-    path, sidecar = export_model(car_m, spec, tmp_path / f"car.{fmt}", layer=layer)
+    inproc = cpo.solve(car_m, n=5)
+    path, sidecar = cpo.export(car_m, tmp_path / f"car.{fmt}", cpo.MaxCoverage(n=5), modelling=modelling)
     side = json.loads(sidecar.read_text())
-    assert side["sense"] == "maximize" and len(side["pose_variables"]) > 0
+    assert side["sense"] == "maximize" and len(side["pose_variables"]) > 0 and side["path"] == modelling
+    assert side["provenance"]["params_digest"] == car_m.meta["cache_key"]
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.readModel(str(path))
     h.run()
-    hv = h.getInfo().objective_function_value
     m = pyscipopt.Model()
     m.hideOutput()
     m.readProblem(str(path))
     m.optimize()
-    assert abs(hv - inproc.objective) < 1e-6 and abs(m.getObjVal() - inproc.objective) < 1e-6
-    # the sidecar maps the solution back to poses that achieve the optimum
+    assert abs(h.getInfo().objective_function_value - inproc.objective) < 1e-6
+    assert abs(m.getObjVal() - inproc.objective) < 1e-6
     sol = {v.name: m.getVal(v) for v in m.getVars()}
     chosen = [pid for name, pid in side["pose_variables"].items() if sol.get(name, 0) > 0.5]
     assert car_m.coverage(chosen) == inproc.objective
 
 
 @pytest.mark.parametrize("name, optimum", [("scp41.txt", 429), ("scp42.txt", 512), ("scpe1.txt", 5)])
-def test_orlib_optima(name, optimum):
-    inst = read_set_cover(ORLIB / name)
-    r = solve(
-        inst,
-        ModelSpec(kind="set-cover", cost_column="cost", one_per_position=False),
-        "highs",
-        SolveOptions(time_limit=120),
-    )
-    assert r.status == "optimal" and r.verified and r.objective == optimum
+def test_orlib_optima(orlib, name, optimum):
+    inst = read_set_cover(orlib / name)
+    r = cpo.solve(inst, cpo.SetCover(cost_column="cost", one_per_position=False), "highs", time_limit=120)
+    assert r.status == Status.OPTIMAL and r.verified and r.objective == optimum
 
 
-def test_orlib_reader_and_writer(tmp_path):
-    inst = read_set_cover(ORLIB / "scp41.txt")
+def test_orlib_reader_and_writer(orlib, tmp_path):
+    inst = read_set_cover(orlib / "scp41.txt")
     assert (inst.n_points, inst.n_poses, inst.nnz) == (200, 1000, 4009)
     back = read_set_cover(write_orlib(inst, tmp_path / "copy.txt"))
     assert (back.visibility != inst.visibility).nnz == 0
     assert np.array_equal(back.poses.column("cost").to_numpy(), inst.poses.column("cost").to_numpy())
-    e = read_set_cover(ORLIB / "scpe1.txt")
+    e = read_set_cover(orlib / "scpe1.txt")
     assert (e.n_points, e.n_poses) == (50, 500)
-    uni = read_set_cover(ORLIB / "scp41.txt", unicost=True)
+    uni = read_set_cover(orlib / "scp41.txt", unicost=True)
     assert set(uni.poses.column("cost").to_numpy()) == {1.0}
 
 
@@ -124,8 +183,7 @@ def test_rail_and_gecco_formats(tmp_path):
     gecco.write_text("3 2\n1 1\n2 1 2\n1 2\n")
     g = read_set_cover(gecco, fmt="gecco")
     assert g.visibility.toarray().tolist() == [[True, False], [True, True], [False, True]]
-    r = solve(g, ModelSpec(kind="set-cover", one_per_position=False))
-    assert r.objective == 2
+    assert cpo.solve(g, cpo.SetCover(one_per_position=False)).objective == 2
 
 
 @pytest.mark.parametrize(
@@ -139,23 +197,20 @@ def test_rail_and_gecco_formats(tmp_path):
     ],
 )
 def test_bad_orlib_files(tmp_path, content, message):
-    from cpo.errors import InputError
-
     p = tmp_path / "scpbad.txt"
     p.write_text(content)
-    with pytest.raises(InputError, match=message):
+    with pytest.raises(cpo.InputError, match=message):
         read_set_cover(p)
 
 
 def test_biobjective_and_pareto(car_m):
-    from cpo.models.biobjective import lexicographic, pareto
-
-    r = lexicographic(car_m, p=0.8, options=SolveOptions(time_limit=120))
-    assert r.verified and r.status == "optimal"
+    r = cpo.solve(car_m, cpo.Biobjective(p=0.8), "highs", time_limit=120)
+    assert r.verified and r.status == Status.OPTIMAL and r.model == "biobjective"
     n = r.params["stage1_cameras"]
-    assert len(r.selected) == n and r.coverage_pct >= 80.0
-    front = pareto(car_m, n_max=n, options=SolveOptions(time_limit=120))
-    values = [f.objective for f in front]
-    assert all(f.status == "optimal" and f.verified for f in front)
+    assert len(r.cameras) == n and r.coverage_pct >= 80.0
+    front = cpo.pareto(car_m, n_max=n, time_limit=120)
+    values = [f.objective for f in front.results]
+    assert all(f.status == Status.OPTIMAL and f.verified for f in front.results)
     assert values == sorted(values) and values[-1] <= 458
     assert values[n - 1] / 531 >= 0.8 and (n == 1 or values[n - 2] / 531 < 0.8)  # stage 1 is the smallest n
+    assert [row["n"] for row in front.rows()] == list(range(1, n + 1))

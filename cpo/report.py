@@ -1,0 +1,94 @@
+"""What the command line prints: instance summaries, results with their cameras, fronts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def instance_summary(inst, folder: Path | None, cache_hit: bool) -> str:
+    meta = inst.meta
+    c = inst.summary()
+    lines = [
+        f"instance {inst.name}  profile={meta.get('profile')} ({meta.get('variant')})"
+        + (f"  preset={meta['preset']}" if meta.get("preset") else "")
+        + ("  [cached]" if cache_hit else "")
+    ]
+    if meta.get("description"):
+        lines.append(f"  {meta['description']}")
+    src = meta.get("source", {})
+    digest = str(meta.get("cache_key") or "-")[:10]
+    lines.append(
+        f"  source: {src.get('file') or src.get('shape')}  sha256={str(src.get('sha256', '-'))[:16]}  "
+        f"parameters={digest}"
+    )
+    if meta.get("overrides"):
+        lines.append("  overrides: " + ", ".join(f"{k}={v}" for k, v in meta["overrides"].items()))
+    keys = ["n_positions", "n_orientations", "n_candidate_poses", "n_poses", "n_points", "nnz", "n_coverable_points"]
+    lines.append("  counts: " + ", ".join(f"{k}={c[k]}" for k in keys if k in c))
+    rest = {k: v for k, v in c.items() if k not in keys}
+    if rest:
+        lines.append("          " + ", ".join(f"{k}={v}" for k, v in rest.items()))
+    t = meta.get("timings_s", {})
+    if t:
+        lines.append("  time (s): " + ", ".join(f"{k}={v:.3f}" for k, v in t.items()))
+    for n in (src.get("mesh_report") or {}).get("notes", []):
+        lines.append(f"  note: {n}")
+    if folder is not None:
+        lines.append(f"  files: {folder}/")
+    return "\n".join(lines)
+
+
+def _num(v, fmt=".6g") -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def result_summary(inst, r) -> str:
+    prov = r.provenance or {}
+    lines = [
+        f"{r.model} with {r.method} on {r.instance} (profile {prov.get('profile')}, parameters "
+        f"{str(prov.get('params_digest') or '-')[:10]}): status={r.status.value}  verified={r.verified}"
+    ]
+    gap = "-" if r.gap is None else f"{100 * r.gap:.3f} %"
+    lines.append(f"  objective={_num(r.objective)}  bound={_num(r.bound)} ({r.bound_source or '-'})  gap={gap}")
+    lines.append(f"  coverage: {r.coverage_pct:.2f} % of the point weight ({r.n_covered} of {r.n_points} points)")
+    if not r.verified:
+        lines.append(f"  verification: {r.verification}")
+    if r.extra.get("status_note"):
+        lines.append(f"  note: {r.extra['status_note']}")
+    if r.cameras and not inst.has_geometry:  # e.g. an OR-Library file: the file's columns
+        cols = " ".join(str(p + 1) for p in r.selected)
+        lines.append(f"  columns ({len(r.selected)}; numbered from 1 as in the file): {cols}")
+    elif r.cameras:
+        units = inst.meta.get("frame", {}).get("units", "")
+        lines.append(f"  cameras ({len(r.cameras)}; position and view in {units or 'instance units'}):")
+        lines.append("      pose  position orient        x        y        z   view dx     dy     dz  source")
+        for c in r.cameras:
+            pose = "-" if c.pose_id is None else str(c.pose_id)
+            pos = "-" if c.position_id is None else str(c.position_id)
+            ori = "-" if c.orientation is None else str(c.orientation)
+            x, y, z = c.position
+            dx, dy, dz = c.view
+            lines.append(
+                f"  {pose:>8} {pos:>9} {ori:>6} {x:8.3f} {y:8.3f} {z:8.3f}  {dx:6.3f} {dy:6.3f} {dz:6.3f}  {c.source}"
+            )
+    red = r.extra.get("reductions", {})
+    if red:
+        lines.append(
+            f"  reductions: poses {red.get('n_poses_in')} -> {red.get('n_poses_out')}, points "
+            f"{red.get('n_points_in')} -> {red.get('n_points_out')} ({red.get('uncoverable_points', 0)} "
+            "uncoverable)"
+        )
+    lines.append("  time (s): " + ", ".join(f"{k}={v:.3f}" for k, v in r.timings_s.items()) + f", total={r.time_s:.3f}")
+    return "\n".join(lines)
+
+
+def front_table(front) -> str:
+    """The Pareto front as one table: n, status, coverage, objective, bound, gap, time."""
+    lines = ["|  n | status | coverage % | objective | bound | gap % | time s |", "|---|---|---|---|---|---|---|"]
+    for row in front.rows():
+        gap = "-" if row["gap"] is None else f"{100 * row['gap']:.3f}"
+        lines.append(
+            f"| {row['n']:2} | {row['status']} | {row['coverage_pct']:.2f} | {_num(row['objective'])} | "
+            f"{_num(row['bound'])} | {gap} | {row['time_s']:.1f} |"
+        )
+    return "\n".join(lines)

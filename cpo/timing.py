@@ -1,0 +1,59 @@
+"""Wall-clock bookkeeping: per-step timings and the deadline of a whole command."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+
+@dataclass
+class StepTimer:
+    """Wall time per named step, in seconds: ``lap(name)`` adds the time since the last lap."""
+
+    times: dict[str, float] = field(default_factory=dict)
+    _t: float = field(default_factory=time.perf_counter)
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.times[name] = round(self.times.get(name, 0.0) + now - self._t, 4)
+        self._t = now
+
+
+@dataclass(frozen=True)
+class Deadline:
+    """The end of a time limit that started at ``start`` (perf_counter seconds).
+
+    One deadline is created when a command (or an API call) starts and handed down to every
+    step, so that a limit covers the whole work: loading, reductions, warm start, model
+    build, solve and verification. ``limit`` None means no limit."""
+
+    limit: float | None
+    start: float = field(default_factory=time.perf_counter)
+
+    @classmethod
+    def of(cls, limit: float | None) -> Deadline:
+        return cls(None if limit is None else float(limit))
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def remaining(self, floor: float = 0.0) -> float | None:
+        """Seconds left (at least ``floor``), None without a limit."""
+        if self.limit is None:
+            return None
+        return max(self.limit - self.elapsed(), floor)
+
+    def expired(self) -> bool:
+        return self.limit is not None and self.elapsed() >= self.limit
+
+    def share(self, fraction: float, floor: float = 0.0) -> float | None:
+        """A ``fraction`` of the time left (at least ``floor``), None without a limit."""
+        left = self.remaining()
+        return None if left is None else max(left * fraction, floor)
+
+    def sub(self, limit: float | None) -> Deadline:
+        """A deadline starting now that ends at ``limit`` seconds or at this one, whichever is first."""
+        left = self.remaining()
+        if limit is None:
+            return Deadline(left)
+        return Deadline(float(limit) if left is None else min(float(limit), left))

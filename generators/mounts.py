@@ -1,0 +1,154 @@
+"""Candidate camera mounts of the physical profile, and the orientations tried at each.
+
+Mounts: the 26-neighbour shell of the vehicle voxelized at the mount spacing, snapped onto
+the surface (closest point) and pushed out by a small offset, with unit normals from the
+mesh (oriented outwards) or from the grid's Sobel gradient. Orientations: heading = the
+normal's azimuth (or the direction away from the vehicle centre for roof mounts) plus yaw
+offsets, times pitch angles below the horizon; views looking into the mount surface are
+marked invalid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from cpo.errors import InputError
+
+from .orientations import OrientationSpec, normalize, view_from_yaw_pitch
+from .raycast import RayCaster
+from .thesis_grid import sobel_kernels
+
+
+@dataclass(frozen=True)
+class MountSpec:
+    """spacing_m: voxel pitch of the candidate shell (about the distance between mounts);
+    offset_m: how far in front of the surface the camera sits; min/max_height_m: allowed
+    mount heights; max_down_deg: how far below horizontal a mount normal may point;
+    normals: "mesh" (face normals, oriented outwards) or "grid" (unit Sobel gradient)."""
+
+    spacing_m: float = 0.25
+    offset_m: float = 0.02
+    min_height_m: float = 0.3
+    max_height_m: float | None = None
+    max_down_deg: float = 30.0
+    normals: str = "mesh"
+
+    def __post_init__(self):
+        if not self.spacing_m > 0 or self.offset_m < 0:
+            raise InputError(f"mount spacing must be > 0 and offset >= 0, got {self.spacing_m}, {self.offset_m}")
+        if self.max_height_m is not None and self.max_height_m < self.min_height_m:
+            raise InputError(f"max mount height {self.max_height_m} is below the minimum {self.min_height_m}")
+        if self.normals not in ("mesh", "grid"):
+            raise InputError(f"normals must be 'mesh' or 'grid', got {self.normals!r}")
+        if not (0 <= self.max_down_deg <= 90):
+            raise InputError(f"max_down_deg must be in [0, 90], got {self.max_down_deg}")
+
+
+@dataclass(frozen=True)
+class Mounts:
+    """positions: (N, 3) camera positions; normals: (N, 3) unit outward normals;
+    headings: (N,) radians, the azimuth orientations are measured from."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    headings: np.ndarray
+    counts: dict
+
+
+def shell_mounts(
+    occupancy: np.ndarray,
+    origin: np.ndarray,
+    pitch: float,
+    caster: RayCaster,
+    spec: MountSpec,
+    face_normals: np.ndarray | None,
+) -> Mounts:
+    """Candidate mounts from a [z, y, x] z-up occupancy grid with voxel (0,0,0) centred at
+    ``origin`` and voxel size ``pitch`` (see the module docstring, step 1)."""
+    occ = np.pad(np.asarray(occupancy, dtype=bool), 2)
+    origin = np.asarray(origin, dtype=np.float64) - 2 * pitch
+    dil = ndimage.binary_dilation(occ, structure=np.ones((3, 3, 3), bool))
+    shell = dil & ~occ
+    sz, sy, sx = np.nonzero(shell)
+    grads = [ndimage.correlate(dil.astype(np.int32), k, mode="nearest") for k in sobel_kernels()]  # gz, gy, gx
+    g = np.stack([grads[2][sz, sy, sx], grads[1][sz, sy, sx], grads[0][sz, sy, sx]], axis=1).astype(np.float64)
+    grid_normal = normalize(-g)
+    centres = origin + pitch * np.stack([sx, sy, sz], axis=1)
+    counts = {"n_shell": len(centres)}
+    surface, tri = caster.closest_points(centres)
+    gap = np.linalg.norm(centres - surface, axis=1)
+    near = gap <= 1.5 * math.sqrt(3) * pitch  # cavity shells and stray voxels are far from the surface
+    if spec.normals == "mesh" and face_normals is not None:
+        n = face_normals[tri]
+        outward = np.where(
+            np.linalg.norm(grid_normal, axis=1, keepdims=True) > 0, grid_normal, normalize(centres - surface)
+        )
+        n = np.where(np.sum(n * outward, axis=1, keepdims=True) < 0, -n, n)
+    else:
+        n = grid_normal
+    n = normalize(n)
+    ok = near & (np.linalg.norm(n, axis=1) > 0.5)
+    mount = surface + spec.offset_m * n
+    ok &= mount[:, 2] >= spec.min_height_m
+    if spec.max_height_m is not None:
+        ok &= mount[:, 2] <= spec.max_height_m
+    ok &= n[:, 2] >= -math.sin(math.radians(spec.max_down_deg)) - 1e-12
+    counts["dropped_far_from_surface"] = int((~near).sum())
+    mount, n = mount[ok], n[ok]
+    # several shell voxels snap to the same place (edges, corners): keep one per half-pitch cell
+    cell = np.floor(mount / (0.5 * pitch)).astype(np.int64)
+    _, first = np.unique(cell, axis=0, return_index=True)
+    first = np.sort(first)
+    mount, n = mount[first], n[first]
+    counts["n_mounts"] = len(mount)
+    if len(mount) == 0:
+        raise InputError(
+            "no candidate mount position survives the mount filters (height, normal direction); "
+            "relax --min-height or --set mounts.max_down_deg=..., or check the mesh's up axis (--up)"
+        )
+    horiz = np.hypot(n[:, 0], n[:, 1])
+    centre = np.zeros(2)
+    radial = np.arctan2(mount[:, 1] - centre[1], mount[:, 0] - centre[0])
+    heading = np.where(horiz >= 0.2, np.arctan2(n[:, 1], n[:, 0]), radial)
+    return Mounts(mount, n, heading, counts)
+
+
+@dataclass(frozen=True)
+class Orientations:
+    """The orientations of every mount: views, rights, ups (N, K, 3) unit vectors; valid
+    (N, K): the view is within the allowed angle of the mount normal; heading (N, K)
+    radians; yaw_offset_deg, pitch_deg (K,) of the grid."""
+
+    views: np.ndarray
+    rights: np.ndarray
+    ups: np.ndarray
+    valid: np.ndarray
+    heading: np.ndarray
+    yaw_offset_deg: np.ndarray
+    pitch_deg: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.yaw_offset_deg)
+
+
+def mount_orientations(mounts: Mounts, spec: OrientationSpec) -> Orientations:
+    """Every orientation of the grid ``spec`` at every mount (see the module docstring)."""
+    yaw_off, pitch_deg = spec.grid()
+    heading = mounts.headings[:, None] + np.deg2rad(yaw_off)[None, :]
+    views, rights, ups = view_from_yaw_pitch(heading, np.broadcast_to(np.deg2rad(pitch_deg), heading.shape))
+    cos_max = math.cos(math.radians(spec.max_view_to_normal_deg))
+    valid = np.einsum("ikj,ij->ik", views, mounts.normals) >= cos_max - 1e-12
+    return Orientations(
+        np.ascontiguousarray(views),
+        np.ascontiguousarray(rights),
+        np.ascontiguousarray(ups),
+        valid,
+        heading,
+        yaw_off,
+        pitch_deg,
+    )

@@ -1,0 +1,243 @@
+"""Coverage rules: which control points a camera sees, computed from the camera's geometry.
+
+Every instance records the rule its generator applied (``meta["rule"]``), and every Result is
+re-evaluated with that rule from its cameras' own geometry, whether the cameras are the
+instance's poses or not (cluster-centre cameras, continuous orientations, hand-placed
+cameras). Three rules:
+
+* ``thesis-pyramid`` (thesis profile): the five-plane pyramid of the camera's (possibly
+  un-normalized) view vector, inclusive plane tests with the instance's signed tolerance; a
+  camera whose pyramid holds more than ``self_limit`` vehicle voxels (cov_self) sees nothing.
+  Control points are never occluded, as in the thesis.
+* ``physical-raycast`` (physical profile): the camera model's field of view and range
+  (:mod:`cpo.generators.field_of_view`), and a free line of sight from the camera to the
+  point (ray cast against the vehicle mesh).
+* ``matrix`` (instances without geometry, e.g. OR-Library files): a camera must be one of the
+  instance's poses and sees its column of the visibility matrix.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from cpo.errors import InputError
+
+from .orientations import Y_UP, Z_UP, camera_frame, normalize
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """seen: (J, C) CSC bool, the points each camera sees under the rule (all-False columns
+    for invalid cameras); valid: (C,) bool; problems: one message per invalid camera."""
+
+    seen: sp.csc_matrix
+    valid: np.ndarray
+    problems: tuple[str, ...]
+
+    @property
+    def views(self) -> np.ndarray:
+        """(J,) number of cameras seeing each point."""
+        return np.asarray(self.seen.sum(axis=1)).ravel().astype(np.int64)
+
+
+class ThesisPyramidRule:
+    """The thesis's pyramid rule (see the module docstring).
+
+    frustum: (z_far, h_far, v_far); occluders: (V, 3) vehicle points for cov_self; points:
+    (J, 3); self_limit: voxels allowed inside a pyramid (None: no test, as in Pub1); tol:
+    signed plane tolerance; orientations: the instance's orientation set description."""
+
+    kind = "thesis-pyramid"
+
+    def __init__(self, frustum, occluders, points, self_limit, tol, orientations=None, cov_min=0):
+        from .bvh import build_tree
+
+        self.frustum = tuple(float(v) for v in frustum)
+        self.self_limit = None if self_limit is None else int(self_limit)
+        self.tol = float(tol)
+        self.orientations = dict(orientations or {})
+        self.cov_min = int(cov_min)
+        self.occluders = np.ascontiguousarray(occluders, dtype=np.float64).reshape(-1, 3)
+        self.points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        self._occ_tree = build_tree(self.occluders if self.self_limit is not None else np.zeros((0, 3)))
+        self._pts_tree = build_tree(self.points)
+
+    def describe(self) -> dict:
+        return {
+            "kind": self.kind,
+            "frustum": list(self.frustum),
+            "self_limit": self.self_limit,
+            "tol": self.tol,
+            "cov_min": self.cov_min,
+            "orientations": self.orientations,
+        }
+
+    def planes(self, positions: np.ndarray, views: np.ndarray) -> np.ndarray:
+        from .frustum import pyramid_planes
+
+        return pyramid_planes(np.asarray(positions, float), np.asarray(views, float), *self.frustum, world_up=Y_UP)
+
+    def evaluate(self, cameras) -> Evaluation:
+        from cpo.instances.camera import camera_arrays
+
+        from .pyramid_visibility import pyramid_columns
+
+        arr = camera_arrays(cameras)
+        if len(arr["position"]) == 0:
+            return Evaluation(sp.csc_matrix((len(self.points), 0), dtype=bool), np.zeros(0, bool), ())
+        right, _ = camera_frame(arr["view"], Y_UP)
+        degenerate = np.linalg.norm(right, axis=1) == 0
+        limit = (1 << 62) if self.self_limit is None else self.self_limit
+        n_self, seen = pyramid_columns(
+            self.planes(arr["position"], arr["view"]), self._occ_tree, self._pts_tree, tol=self.tol, self_limit=limit
+        )
+        valid = ~degenerate
+        if self.self_limit is not None:
+            valid &= n_self <= self.self_limit
+        problems = []
+        for c in np.flatnonzero(~valid):
+            if degenerate[c]:
+                problems.append(f"camera {c}: its view is parallel to the vertical (no camera frame)")
+            else:
+                problems.append(
+                    f"camera {c}: its pyramid holds {n_self[c]} vehicle voxels, more than the {self.self_limit} allowed"
+                )
+        return Evaluation(_void(seen, valid), valid, tuple(problems))
+
+
+class PhysicalRule:
+    """The physical profile's rule (see the module docstring). camera: a CameraModel;
+    points: (J, 3); vehicle: (vertices, faces) or None; occlusion: test the line of sight."""
+
+    kind = "physical-raycast"
+
+    def __init__(self, camera, points, vehicle, occlusion: bool = True, ray_backend: str = "auto"):
+        self.camera = camera
+        self.points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        self.vehicle = vehicle
+        self.occlusion = bool(occlusion)
+        self.ray_backend = ray_backend
+        if self.occlusion and vehicle is None:
+            raise InputError("the physical rule needs the vehicle mesh (vehicle.ply) to test occlusion")
+
+    @functools.cached_property
+    def caster(self):
+        from .raycast import RayCaster
+
+        return RayCaster(*self.vehicle, backend=self.ray_backend)
+
+    def describe(self) -> dict:
+        from dataclasses import asdict
+
+        return {"kind": self.kind, "camera": asdict(self.camera), "occlusion": self.occlusion}
+
+    def frames(self, arr: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Unit view, right, up (C, 3); missing right/up are derived with z up and no roll."""
+        view = normalize(arr["view"])
+        right, up = arr["right"].copy(), arr["up"].copy()
+        missing = ~np.all(np.isfinite(right), axis=1) | ~np.all(np.isfinite(up), axis=1)
+        if missing.any():
+            r = normalize(np.cross(view[missing], Z_UP))
+            right[missing] = r
+            up[missing] = np.cross(r, view[missing])
+        return view, right, up
+
+    def line_of_sight(self, origins: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """(R,) bool: the segment from each origin to its target is free."""
+        if not self.occlusion or len(origins) == 0:
+            return np.ones(len(origins), bool)
+        return ~self.caster.segment_blocked(origins, targets)
+
+    def evaluate(self, cameras) -> Evaluation:
+        from cpo.instances.camera import camera_arrays
+
+        from .field_of_view import cameras_in_view
+
+        arr = camera_arrays(cameras)
+        C, J = len(arr["position"]), len(self.points)
+        if C == 0:
+            return Evaluation(sp.csc_matrix((J, 0), dtype=bool), np.zeros(0, bool), ())
+        view, right, up = self.frames(arr)
+        degenerate = np.linalg.norm(right, axis=1) == 0
+        inside = cameras_in_view(arr["position"], view, right, up, self.points, self.camera.as_array())
+        cc, jj = np.nonzero(inside)
+        free = self.line_of_sight(arr["position"][cc], self.points[jj])
+        cc, jj = cc[free], jj[free]
+        seen = sp.csc_matrix((np.ones(len(cc), bool), (jj, cc)), shape=(J, C))
+        valid = ~degenerate
+        problems = tuple(
+            f"camera {c}: its view is vertical and it has no up vector" for c in np.flatnonzero(degenerate)
+        )
+        return Evaluation(_void(seen, valid), valid, problems)
+
+
+class MatrixRule:
+    """Instances without geometry: a camera is one of the instance's poses."""
+
+    kind = "matrix"
+
+    def __init__(self, visibility: sp.csc_matrix):
+        self.visibility = visibility
+
+    def describe(self) -> dict:
+        return {"kind": self.kind}
+
+    def evaluate(self, cameras) -> Evaluation:
+        cams = list(cameras)
+        ids = np.array([-1 if c.pose_id is None else c.pose_id for c in cams], dtype=np.int64)
+        valid = (ids >= 0) & (ids < self.visibility.shape[1])
+        problems = tuple(
+            f"camera {c}: not a pose of this instance, which has no geometry to evaluate it with"
+            for c in np.flatnonzero(~valid)
+        )
+        cols = self.visibility[:, np.where(valid, ids, 0)] if len(ids) else self.visibility[:, :0]
+        return Evaluation(_void(sp.csc_matrix(cols, dtype=bool), valid), valid, problems)
+
+
+def _void(seen: sp.csc_matrix, valid: np.ndarray) -> sp.csc_matrix:
+    """``seen`` with the columns of invalid cameras emptied."""
+    if valid.all():
+        return seen
+    keep = sp.diags(valid.astype(np.int8))
+    out = sp.csc_matrix(seen.astype(np.int8) @ keep, dtype=bool)
+    out.eliminate_zeros()
+    return out
+
+
+def rule_of(instance):
+    """The coverage rule of an instance, from its metadata and stored geometry."""
+    meta = instance.meta
+    desc = meta.get("rule") or {}
+    kind = desc.get("kind") or ("matrix" if meta.get("profile") in (None, "matrix", "set-cover") else None)
+    pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1) if instance.n_points else np.zeros((0, 3))
+    if kind == "thesis-pyramid":
+        if instance.occluders is None and desc.get("self_limit") is not None:
+            raise InputError(f"instance {instance.name!r}: its occluder voxels are missing (rebuild it with --force)")
+        return ThesisPyramidRule(
+            desc["frustum"],
+            instance.occluders if instance.occluders is not None else np.zeros((0, 3)),
+            pts,
+            desc.get("self_limit"),
+            desc["tol"],
+            desc.get("orientations"),
+            desc.get("cov_min", 0),
+        )
+    if kind == "physical-raycast":
+        from .camera_model import CameraModel
+
+        cam = dict(desc["camera"])
+        if cam.get("intrinsics") is not None:
+            cam["intrinsics"] = tuple(cam["intrinsics"])
+        return PhysicalRule(
+            CameraModel(**cam), pts, instance.vehicle, desc.get("occlusion", True), desc.get("ray_backend", "auto")
+        )
+    if kind == "matrix":
+        return MatrixRule(instance.visibility)
+    raise InputError(
+        f"instance {instance.name!r} does not record its coverage rule (built by an older cpo?): "
+        "rebuild it with --force"
+    )

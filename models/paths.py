@@ -1,0 +1,34 @@
+"""Which modelling path builds a model: Pyomo (the modelling layer of record) or the direct
+sparse-matrix path. Solving and exporting choose the same way."""
+
+from __future__ import annotations
+
+from cpo.errors import InputError
+
+from .problem import ModelSpec
+from .reductions import Reduced
+
+PATHS = ("auto", "pyomo", "matrix")
+# the automatic choice builds Pyomo models up to this many nonzeros, the matrix path above
+# (Pyomo needs tens of seconds to minutes for millions of nonzeros, the matrix path under two)
+PYOMO_MAX_NNZ = 400_000
+
+
+def nnz_estimate(red: Reduced, spec: ModelSpec) -> int:
+    """About how many nonzeros the model of ``spec`` on ``red`` has."""
+    if spec.kind == "max-coverage-linearized":
+        return 7 * (red.A.nnz if spec.products == "seen" else red.n_points * red.n_poses)
+    k = len(spec.view_values) if spec.kind == "k-coverage" else 1
+    return int(red.A.nnz + k * red.n_points + 2 * red.n_poses)
+
+
+def choose_path(path: str, red: Reduced, spec: ModelSpec, matrix_only: bool = False) -> str:
+    """ "pyomo" or "matrix": ``path`` itself unless "auto", which takes Pyomo up to
+    PYOMO_MAX_NNZ nonzeros. matrix_only: the consumer has no Pyomo interface (cvxpy)."""
+    if path not in PATHS:
+        raise InputError(f"path must be one of {', '.join(PATHS)}, got {path!r}")
+    if matrix_only:
+        return "matrix"
+    if path != "auto":
+        return path
+    return "pyomo" if nnz_estimate(red, spec) <= PYOMO_MAX_NNZ else "matrix"

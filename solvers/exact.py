@@ -1,0 +1,248 @@
+"""The exact MIP methods: reduce, warm start, build (Pyomo or the matrix path), solve within
+the whole call's deadline, map back to pose ids, settle.
+
+Methods: ``highs``, ``scip``, ``cbc`` (PuLP's bundled CBC), each through Pyomo or directly
+(:func:`cpo.models.paths.choose_path`), and ``cvxpy-highs``, ``cvxpy-scip``. A time limit
+always returns the best solution found (at worst the warm start).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from cpo.errors import InputError, SolverError
+from cpo.models.matrix import build_matrix, solution_vector
+from cpo.models.paths import choose_path
+from cpo.models.problem import ModelSpec
+from cpo.models.reductions import Reduced, reduce_problem
+
+from .greedy import greedy_max_coverage, greedy_set_cover
+from .local_search import iterated_swap_search, swap_local_search
+from .options import Context, ExactOptions, RawSolution
+from .registry import Method, register
+from .result import Result, Status, settle
+
+EXACT = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")
+MIP_MODELS = ("max-coverage", "max-coverage-linearized", "set-cover", "k-coverage")
+
+
+def _value(red: Reduced, spec: ModelSpec, cols) -> float:
+    """The reduced objective of a selection of reduced columns (higher is better)."""
+    cols = list(cols)
+    if spec.kind == "set-cover":
+        return -float(red.costs[cols].sum())
+    views = np.asarray(red.A[:, cols].sum(axis=1)).ravel() if cols else np.zeros(red.n_points)
+    if spec.kind == "k-coverage":
+        f = np.concatenate([[0.0], np.asarray(spec.view_values, float)])
+        return float((red.weights * f[np.minimum(views.astype(int), len(f) - 1)]).sum())
+    return float(red.weights[views > 0].sum())
+
+
+def _feasible(red: Reduced, spec: ModelSpec, cols) -> bool:
+    cols = list(cols)
+    if spec.kind == "set-cover":
+        covered = np.asarray(red.A[:, cols].sum(axis=1)).ravel() > 0 if cols else np.zeros(red.n_points, bool)
+        if spec.cover_fraction >= 1.0:
+            return bool(covered.all())
+        return float(red.weights[covered].sum()) >= spec.cover_fraction * red.total_weight - 1e-9
+    return len(cols) == spec.n or (not spec.exact_n and len(cols) <= spec.n)
+
+
+def warm_start(red: Reduced, spec: ModelSpec, time_limit: float | None, given=None, fixed=()) -> list[int] | None:
+    """A feasible heuristic solution of the reduced problem (reduced column indices), or
+    None: greedy, then (max coverage without a budget) swap search within ``time_limit``;
+    ``given`` (reduced columns) is completed greedily, improved and used when better;
+    ``fixed`` columns are in every candidate."""
+    pos = red.positions if spec.one_per_position else None
+    swap = spec.kind in ("max-coverage", "max-coverage-linearized") and spec.budget is None
+    fixed = [int(c) for c in fixed]
+    best = None
+    if not fixed:
+        if spec.kind == "set-cover":
+            need = None if spec.cover_fraction >= 1.0 else spec.cover_fraction * red.total_weight
+            cols = greedy_set_cover(red.A, red.weights, red.costs, need, pos)
+        else:
+            marg = spec.marginal_values if spec.kind == "k-coverage" else None
+            cols = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg)
+            if swap and cols:
+                cols, _ = iterated_swap_search(red.A, red.weights, cols, pos, time_limit=time_limit or 10.0)
+        best = cols if _feasible(red, spec, cols) else None
+    if given is not None and len(given):
+        g = list(given)
+        if spec.kind != "set-cover" and len(g) < spec.n:
+            marg = spec.marginal_values if spec.kind == "k-coverage" else None
+            g = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g)
+        if swap and g:
+            g, _ = swap_local_search(red.A, red.weights, g, pos, time_limit=time_limit, fixed=fixed)
+        if (
+            set(fixed) <= set(g)
+            and _feasible(red, spec, g)
+            and (best is None or _value(red, spec, g) > _value(red, spec, best))
+        ):
+            best = g
+    return best
+
+
+PACKAGES = {"highs": "highspy", "scip": "pyscipopt", "cbc": "pulp", "cvxpy-highs": "cvxpy", "cvxpy-scip": "cvxpy"}
+
+
+def require(solver: str, path: str) -> None:
+    """Refuse clearly when the packages a solver needs cannot be imported."""
+    import importlib
+
+    for pkg in (PACKAGES[solver], "pyomo") if path == "pyomo" else (PACKAGES[solver],):
+        try:
+            importlib.import_module(pkg)
+        except ImportError as e:
+            raise SolverError(
+                f"the {solver} method needs the Python package {pkg!r}, which cannot be imported here ({e}); "
+                f"install it (make setup installs every pinned package) or choose another method"
+            ) from None
+
+
+def _backend(solver: str, path: str):
+    if path == "pyomo":
+        from . import pyomo_backend
+
+        return lambda model, ctx, opts, start: pyomo_backend.solve(model, solver, ctx, opts, start)
+    if solver == "highs":
+        from . import highs_backend
+
+        return highs_backend.solve
+    if solver == "scip":
+        from . import scip_backend
+
+        return scip_backend.solve
+    if solver == "cbc":
+        from . import cbc_backend
+
+        return cbc_backend.solve
+    from . import cvxpy_backend
+
+    backend = solver.split("-", 1)[1].upper()
+    return lambda model, ctx, opts, start: cvxpy_backend.solve(model, ctx, opts, start, backend=backend)
+
+
+def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx: Context) -> Result:
+    """Solve ``spec`` on ``instance`` with the MIP solver ``solver`` (see the module docstring)."""
+    t0 = ctx.deadline.start
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    red = reduce_problem(instance, spec)
+    fixed = [int(p) for p in opts.fixed]
+    if fixed and len(red.from_original(fixed)) < len(set(fixed)):
+        # a fixed pose was reduced away (identical to, or dominated by, another): keep every pose
+        red = reduce_problem(instance, dataclasses.replace(spec, reduce=False))
+    fixed_cols = red.from_original(fixed) if fixed else np.zeros(0, np.int64)
+    if len(fixed_cols) != len(set(fixed)):
+        raise InputError(
+            f"fixed poses {sorted(set(fixed) - set(red.to_original(fixed_cols)))} see no point the model "
+            "counts, or are not poses of this instance"
+        )
+    timings["reduce"] = round(time.perf_counter() - t, 4)
+    path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
+    require(solver, path)
+    t = time.perf_counter()
+    ls_limit = 10.0 if ctx.deadline.limit is None else min(max(0.05 * ctx.deadline.limit, 0.5), 30.0)
+    given = red.from_original(list(fixed) + list(opts.start or ())) if (opts.start or fixed) else None
+    start_cols = warm_start(red, spec, ls_limit, given, fixed_cols)
+    timings["warm_start"] = round(time.perf_counter() - t, 4)
+    if start_cols is not None:
+        ctx.progress.update(incumbent=_value(red, spec, start_cols) * (1 if spec.maximize else -1), note="warm start")
+    t = time.perf_counter()
+    if path == "pyomo":
+        from cpo.models import pyomo_model
+
+        model = pyomo_model(red, spec)
+        for c in fixed_cols:
+            model.x[int(c)].fix(1)
+        x0 = np.zeros(red.n_poses)
+        if start_cols is not None:
+            x0[start_cols] = 1.0
+        size = {"n_vars": model.nvariables(), "n_constraints": model.nconstraints()}
+    else:
+        model = build_matrix(red, spec)
+        model.lb[fixed_cols] = 1.0
+        x0 = solution_vector(model, red, spec, start_cols) if start_cols is not None else None
+        size = {"n_vars": model.n_vars, "n_constraints": model.n_rows, "nnz": model.nnz}
+    timings["build"] = round(time.perf_counter() - t, 4)
+    t = time.perf_counter()
+    if ctx.deadline.expired():
+        raw = RawSolution(Status.TIME_LIMIT, None, None, None, "the time limit ran out before the solver started")
+    else:
+        raw = _backend(solver, path)(model, ctx, opts, x0 if (opts.warm_start and start_cols is not None) else None)
+    timings["solve"] = round(time.perf_counter() - t, 4)
+    ctx.progress.close()
+    return _settle_exact(instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols)
+
+
+def _settle_exact(instance, spec, red, raw: RawSolution, solver, path, opts, ctx, t0, timings, size, start_cols):
+    cols, note, fallback = raw.columns, raw.message, False
+    if raw.x is None and start_cols is not None and raw.status in (Status.TIME_LIMIT, Status.ERROR):
+        cols, fallback = np.asarray(start_cols, dtype=np.int64), True
+        note += "; the solver returned no solution: the warm start is reported"
+    solved = raw.x is not None or fallback
+    status = raw.status if not fallback else Status.TIME_LIMIT
+    selected = red.to_original(cols)
+    extra = {
+        "path": path,
+        "solver_message": note,
+        "solver_objective": raw.objective,
+        "solver_bound": raw.bound,
+        "model_size": size,
+        "reductions": red.report,
+        "uncoverable_points": [int(u) for u in red.uncoverable],
+        **raw.stats,
+    }
+    if fallback:
+        extra["fallback"] = "warm start"
+    params = {
+        "n": spec.n,
+        "exact_n": spec.exact_n,
+        "one_per_position": spec.one_per_position,
+        "budget": spec.budget,
+        "cover_fraction": spec.cover_fraction,
+        "cost_column": spec.cost_column,
+        "view_values": list(spec.view_values),
+        "time_limit": ctx.deadline.limit,
+        "gap": ctx.gap,
+        "threads": ctx.threads,
+        "path": path,
+    }
+    return settle(
+        instance,
+        spec,
+        method=solver,
+        cameras=instance.cameras(selected),
+        status=status,
+        solved=solved,
+        bounds={"solver": raw.bound},
+        claimed_objective=None if fallback else raw.objective,
+        gap=ctx.gap,
+        started=t0,
+        seed=ctx.seed,
+        params=params,
+        extra=extra,
+        timings=timings,
+    )
+
+
+def _runner(name: str):
+    def run(instance, spec, opts: ExactOptions, ctx: Context) -> Result:
+        return solve_exact(instance, spec, name, opts, ctx)
+
+    return run
+
+
+_SUMMARY = {
+    "highs": "HiGHS branch and cut (highspy, or Pyomo's highs interface)",
+    "scip": "SCIP (pyscipopt, or Pyomo's scip_direct)",
+    "cbc": "CBC 2.10 bundled with PuLP (PuLP, or Pyomo's cbc plugin)",
+    "cvxpy-highs": "cvxpy over HiGHS",
+    "cvxpy-scip": "cvxpy over SCIP",
+}
+for _name in EXACT:
+    register(Method(_name, "exact", MIP_MODELS, ExactOptions, _runner(_name), _SUMMARY[_name]))

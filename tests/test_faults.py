@@ -1,0 +1,109 @@
+"""Faults: damaged instance files, a writer killed mid-write, two builders at once, an
+instance dir that cannot be written, a missing solver package. Each gets a clear error or a
+correct instance, never a wrong result."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+import cpo
+from cpo.instances.build import build_instance
+from cpo.instances.instance import load_instance_folder
+
+BUILD = (
+    "import sys, cpo; from cpo.instances.build import build_instance; "
+    "r = build_instance(sys.argv[1], profile='thesis', out_dir=sys.argv[2]); print(r.cache_hit, r.instance.n_poses)"
+)
+
+
+@pytest.fixture
+def built(tmp_path):
+    return build_instance("car-S", profile="thesis", out_dir=tmp_path)
+
+
+@pytest.mark.parametrize("name", ["poses.parquet", "visibility.parquet", "points.parquet", "occluders.parquet"])
+def test_corrupt_and_truncated_parquet_files(built, name):
+    f = built.folder / name
+    data = f.read_bytes()
+    f.write_bytes(data[: len(data) // 2])  # truncated
+    with pytest.raises(cpo.InputError, match=r"unreadable|corrupt"):
+        load_instance_folder(built.folder)
+    f.write_bytes(b"PAR1" + os.urandom(200) + b"PAR1")  # garbage with the right magic
+    with pytest.raises(cpo.InputError):
+        load_instance_folder(built.folder)
+    # building again finds the damage and regenerates a correct instance
+    again = build_instance("car-S", profile="thesis", out_dir=built.folder.parent)
+    assert not again.cache_hit and again.instance.n_poses == built.instance.n_poses
+    assert load_instance_folder(built.folder).nnz == built.instance.nnz
+
+
+def test_corrupt_metadata(built):
+    meta = built.folder / "meta.json"
+    meta.write_text(meta.read_text()[:50])
+    with pytest.raises(cpo.InputError, match="corrupt metadata"):
+        load_instance_folder(built.folder)
+    meta.write_text(json.dumps({"name": "car-S-thesis", "format_version": 1}))
+    with pytest.raises(cpo.InputError, match="instance format 1"):
+        load_instance_folder(built.folder)
+    assert not build_instance("car-S", profile="thesis", out_dir=built.folder.parent).cache_hit
+
+
+def test_a_writer_killed_mid_write_leaves_a_usable_state(tmp_path):
+    """kill -9 while the instance is written: no folder (or the old one) is left, a later
+    build removes the dead writer's temporary folder and succeeds."""
+    out = tmp_path / "inst"
+    p = subprocess.Popen(
+        [sys.executable, "-c", BUILD, "bus-H", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(out.glob(".bus-H-thesis.*.tmp")):
+        time.sleep(0.005)
+    assert list(out.glob(".bus-H-thesis.*.tmp")), "the writer never started writing"
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    if (out / "bus-H-thesis").exists():  # the writer won the race and renamed first: a whole instance
+        load_instance_folder(out / "bus-H-thesis")
+    r = build_instance("bus-H", profile="thesis", out_dir=out)
+    assert load_instance_folder(r.folder).n_poses == r.instance.n_poses
+    assert not list(out.glob(".bus-H-thesis.*")), "the dead writer's temporary folder is left"
+
+
+def test_two_builders_at_once_take_turns(tmp_path):
+    out = tmp_path / "inst"
+    procs = [
+        subprocess.Popen([sys.executable, "-c", BUILD, "car-H", str(out)], stdout=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    lines = [p.communicate(timeout=300)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    assert sorted(x[0] for x in lines) == ["False", "True"]  # one built, the other waited and loaded it
+    assert lines[0][1] == lines[1][1]
+    assert load_instance_folder(out / "car-H-thesis").n_poses == int(lines[0][1])
+
+
+def test_an_instance_dir_that_cannot_be_written(tmp_path):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the instance dir should be")
+    with pytest.raises(cpo.InputError, match="cannot write instances here"):
+        build_instance("car-S", profile="thesis", out_dir=blocker / "instances")
+    # a finished instance in a read-only place still loads
+    good = build_instance("car-S", profile="thesis", out_dir=tmp_path / "ro")
+    os.chmod(good.folder, 0o555)
+    try:
+        assert build_instance("car-S", profile="thesis", out_dir=tmp_path / "ro").cache_hit
+    finally:
+        os.chmod(good.folder, 0o755)
+
+
+def test_missing_solver_packages_are_refused_clearly(built, monkeypatch):
+    for method, pkg in (("scip", "pyscipopt"), ("cbc", "pulp"), ("cvxpy-highs", "cvxpy")):
+        monkeypatch.setitem(sys.modules, pkg, None)
+        with pytest.raises(cpo.SolverError, match=f"needs the Python package '{pkg}'"):
+            cpo.solve(built.instance, n=5, method=method, path="matrix")
+    r = cpo.solve(built.instance, n=5, method="highs")  # the others still work
+    assert r.verified
