@@ -14,8 +14,8 @@ TIME_LIMIT ?= 600
 GAP      ?=
 ARGS     ?=
 
-.PHONY: setup test lint instance solve export bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-tables bench-smoke tables clean-instances help
+.PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
+	bench-rwls bench-mr bench-scale bench-continuous bench-tables bench-smoke tables help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -54,7 +54,7 @@ OUT ?= model.mps
 export: $(STAMP)
 	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --model $(MODEL) --n $(N) --out $(OUT) $(ARGS)
 
-bench: bench-instances bench-exact bench-orlib bench-models bench-rwls bench-tables
+bench: bench-instances bench-exact bench-scale bench-continuous bench-orlib bench-models bench-rwls bench-tables
 
 tables: $(STAMP)
 	$(CPO) tables $(ARGS)
@@ -73,6 +73,17 @@ bench-rwls: $(STAMP)
 	$(BIN)/python -m pip install -q -c constraints.txt "ortools==9.15.6755"
 	$(BIN)/python -m cpo.analysis.bench_rwls $(ARGS)
 
+readme-methods: $(STAMP)
+	$(BIN)/python -c "import re, pathlib; from cpo.solvers.registry import markdown_table as t; \
+	p = pathlib.Path('README.md'); s = p.read_text(); \
+	p.write_text(re.sub(r'(<!-- methods -->\n).*?(<!-- /methods -->)', lambda m: m.group(1) + t() + '\n' + m.group(2), s, flags=re.S))"
+
+bench-scale: $(STAMP)
+	$(BIN)/python -m cpo.analysis.bench_scale $(ARGS)
+
+bench-continuous: $(STAMP)
+	$(BIN)/python -m cpo.analysis.bench_continuous $(ARGS)
+
 bench-mr: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_mr $(ARGS)
 
@@ -87,6 +98,3 @@ bench-orlib: $(STAMP)
 
 bench-models: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_models $(ARGS)
-
-clean-instances:
-	find instances -mindepth 1 -maxdepth 1 -type d ! -name __pycache__ -exec rm -rf {} +

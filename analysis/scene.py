@@ -27,7 +27,7 @@ def camera_frame(inst, cam) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
     p = np.array(cam.position)
     d = np.array(cam.view)
-    if inst.meta.get("profile") == "physical":
+    if inst.rule.kind == "physical-raycast":
         arr = camera_arrays([cam])
         _, right, up = inst.rule.frames(arr)
         return p, d, right[0], up[0]
@@ -35,26 +35,22 @@ def camera_frame(inst, cam) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     return p, d, r[0], u[0]
 
 
-def frustum_mesh(inst, cam) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices, triangles) of one camera's viewing volume."""
+def frustum_mesh(inst, cam, far: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, triangles) of one camera's viewing volume (physical rule: cut at ``far``,
+    default the camera's range, at most 12 m)."""
     p, d, r, u = camera_frame(inst, cam)
     params = inst.meta.get("params", {})
-    if inst.meta.get("profile") == "physical":
-        cam = params.get("camera", {})
-        far = float(cam.get("far_m", 10.0))
+    if inst.rule.kind == "physical-raycast":
+        model = inst.rule.camera
+        far = min(model.far_m, 12.0) if far is None else far
         dn = d / max(np.linalg.norm(d), 1e-12)
-        if cam.get("model") == "fisheye":
-            half = math.radians(min(float(cam.get("hfov_deg", 180.0)) / 2, 80.0))
+        if model.model == "fisheye":
+            half = math.radians(min(model.hfov_deg / 2, 80.0))
             ang = np.linspace(0, 2 * math.pi, 17)[:-1]
             rim = [p + far * (math.cos(half) * dn + math.sin(half) * (math.cos(a) * r + math.sin(a) * u)) for a in ang]
             verts = np.array([p, *rim])
             tris = np.array([[0, 1 + i, 1 + (i + 1) % 16] for i in range(16)])
             return verts, tris
-        from cpo.generators.camera_model import CameraModel
-
-        fields = {k: cam[k] for k in ("model", "hfov_deg", "vfov_deg", "near_m", "far_m") if k in cam}
-        intr = cam.get("intrinsics")
-        model = CameraModel(**fields, intrinsics=tuple(intr) if intr else None)
         lft, rgt, dwn, upp = model.tangent_bounds()
         corners = [(-lft, upp), (-lft, -dwn), (rgt, -dwn), (rgt, upp)]
         depth = far / math.sqrt(1 + max(lft, rgt) ** 2 + max(dwn, upp) ** 2)

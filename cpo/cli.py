@@ -9,7 +9,15 @@ import sys
 from cpo.errors import Error
 from cpo.instances.parameters import SHORTCUTS
 
-MODELS = ("max-coverage", "max-coverage-linearized", "set-cover", "k-coverage", "biobjective", "pareto")
+MODELS = (
+    "max-coverage",
+    "max-coverage-linearized",
+    "max-coverage-continuous",
+    "set-cover",
+    "k-coverage",
+    "biobjective",
+    "pareto",
+)
 
 # flag -> (short name in cpo.instances.parameters.SHORTCUTS, argparse keywords)
 _INSTANCE_FLAGS = {
@@ -85,7 +93,7 @@ def instance_values(args) -> dict:
 
 
 def _add_instance_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--profile", choices=["thesis", "physical"], help="generator profile (default: the entry's)")
+    p.add_argument("--profile", choices=["thesis", "physical", "pub4"], help="generator profile (default: the entry's)")
     p.add_argument("--preset", help="a named parameter set (`cpo presets`), e.g. thesis-gmatrix-95")
     p.add_argument(
         "--set",
@@ -246,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", help="summarize a built instance (name or folder)")
     p.add_argument("target")
-    p.add_argument("--profile", choices=["thesis", "physical"])
+    p.add_argument("--profile", choices=["thesis", "physical", "pub4"])
     p.set_defaults(func=c.cmd_info)
 
     p = sub.add_parser("data", help="where the thesis data is, or download it")

@@ -20,7 +20,7 @@ def _model_from(args, orlib: bool):
     if orlib and kind == "max-coverage":
         kind = "set-cover"
     cost = args.cost_column or ("cost" if orlib and not args.unicost else None)
-    if kind in ("max-coverage", "max-coverage-linearized", "pareto"):
+    if kind in ("max-coverage", "max-coverage-linearized", "max-coverage-continuous", "pareto"):
         kw = {
             "n": args.n,
             "exact_n": not args.at_most,
@@ -30,6 +30,7 @@ def _model_from(args, orlib: bool):
             "reduce": not args.no_reduce,
             "products": args.products,
             "form": "linearized" if kind == "max-coverage-linearized" else "compact",
+            "continuous": kind == "max-coverage-continuous",
         }
         if args.max_products:
             kw["max_products"] = args.max_products

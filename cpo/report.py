@@ -68,8 +68,11 @@ def result_summary(inst, r) -> str:
             ori = "-" if c.orientation is None else str(c.orientation)
             x, y, z = c.position
             dx, dy, dz = c.view
+            source = c.source
+            if c.yaw_deg is not None and c.orientation is None:
+                source += f" (yaw {c.yaw_deg:+.3f}, pitch {c.pitch_deg:.3f} deg)"
             lines.append(
-                f"  {pose:>8} {pos:>9} {ori:>6} {x:8.3f} {y:8.3f} {z:8.3f}  {dx:6.3f} {dy:6.3f} {dz:6.3f}  {c.source}"
+                f"  {pose:>8} {pos:>9} {ori:>6} {x:8.3f} {y:8.3f} {z:8.3f}  {dx:6.3f} {dy:6.3f} {dz:6.3f}  {source}"
             )
     red = r.extra.get("reductions", {})
     if red:

@@ -110,11 +110,16 @@ def shell_mounts(
             "no candidate mount position survives the mount filters (height, normal direction); "
             "relax --min-height or --set mounts.max_down_deg=..., or check the mesh's up axis (--up)"
         )
-    horiz = np.hypot(n[:, 0], n[:, 1])
-    centre = np.zeros(2)
-    radial = np.arctan2(mount[:, 1] - centre[1], mount[:, 0] - centre[0])
-    heading = np.where(horiz >= 0.2, np.arctan2(n[:, 1], n[:, 0]), radial)
-    return Mounts(mount, n, heading, counts)
+    return Mounts(mount, n, mount_headings(mount, n), counts)
+
+
+def mount_headings(positions: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(N,) radians: the azimuth yaw is measured from at each mount, the horizontal
+    direction of its normal, or away from the vehicle's centre (the origin) where the normal
+    is nearly vertical (roof mounts)."""
+    horiz = np.hypot(normals[:, 0], normals[:, 1])
+    radial = np.arctan2(positions[:, 1], positions[:, 0])
+    return np.where(horiz >= 0.2, np.arctan2(normals[:, 1], normals[:, 0]), radial)
 
 
 @dataclass(frozen=True)

@@ -70,6 +70,10 @@ class BuildResult:
 
 
 def _profile_params(profile: str, variant: str, kind: str):
+    if profile == "pub4":
+        from cpo.generators.pub4 import Pub4Params
+
+        return Pub4Params()
     if profile == "physical":
         from cpo.generators.physical import PhysicalParams
 
@@ -179,7 +183,7 @@ def build_instance(
     if profile not in PROFILES:
         raise InputError(f"unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
     source_params = apply_overrides(apply_overrides(SourceParams(), src_defaults), src_over)
-    variant = e.variant if profile == "thesis" else "physical"
+    variant = e.variant if profile == "thesis" else profile
     params = _profile_params(profile, variant, e.kind)
     if profile == "physical":
         entry_defaults = dict(e.physical)
@@ -289,7 +293,7 @@ def _mesh_vehicle(path: Path, profile: str, sp: SourceParams):
     from cpo.guards import check_vehicle_extents
 
     raw = mesh_io.load_mesh(path)
-    physical = profile == "physical"
+    physical = profile in ("physical", "pub4")
     mesh, rep = mesh_io.normalize_mesh(
         raw,
         up_axis=sp.up_axis,
@@ -304,7 +308,14 @@ def _mesh_vehicle(path: Path, profile: str, sp: SourceParams):
 
 
 def _physical(mesh, params, extra_meta=None):
-    """The physical-profile instance of a vehicle mesh, after the memory estimate."""
+    """The physical-profile (or pub4-profile) instance of a vehicle mesh, after the memory
+    estimate."""
+    from cpo.generators.pub4 import Pub4Params
+
+    if isinstance(params, Pub4Params):
+        from cpo.generators.pub4 import pub4_instance
+
+        return pub4_instance(mesh, params)
     from cpo.generators.physical import physical_from_mesh
     from cpo.guards import check_memory, memory_budget, physical_estimate
 

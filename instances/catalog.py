@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from cpo.errors import InputError
 
-PROFILES = ("thesis", "physical")
+PROFILES = ("thesis", "physical", "pub4")
 DEFAULT_INSTANCE = "dozer"
 
 

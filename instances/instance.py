@@ -50,6 +50,7 @@ POSE_GEOMETRY = (
     "ry",
     "rz",
     "yaw_deg",
+    "yaw_offset_deg",
     "pitch_deg",
     "n_points",
 )
@@ -329,6 +330,30 @@ class Instance:
         if "rule" in self.__dict__:
             sub.__dict__["rule"] = self.__dict__["rule"]  # the same geometry: share the built rule
         return sub, ids
+
+    def cut(self, positions, points) -> Instance:
+        """A smaller instance of the same vehicle, camera and rule: only the poses at the given
+        candidate positions and only the given control points (both renumbered in order;
+        positions keep their rows). Toys for reference models such as the MINLP."""
+        pos = np.asarray(sorted(set(int(p) for p in positions)), dtype=np.int64)
+        pts = np.asarray(sorted(set(int(j) for j in points)), dtype=np.int64)
+        ids = np.flatnonzero(np.isin(self.position_of_pose, pos))
+        remap = -np.ones(self.positions.num_rows, np.int64)
+        remap[pos] = np.arange(len(pos))
+        poses = self.poses.take(pa.array(ids))
+        poses = poses.set_column(0, "pose_id", pa.array(np.arange(len(ids), dtype=np.int32)))
+        k = poses.column_names.index("position_id")
+        poses = poses.set_column(k, "position_id", pa.array(remap[self.position_of_pose[ids]].astype(np.int32)))
+        points = self.points.take(pa.array(pts))
+        points = points.set_column(0, "point_id", pa.array(np.arange(len(pts), dtype=np.int32)))
+        positions = self.positions.take(pa.array(pos))
+        positions = positions.set_column(0, "position_id", pa.array(np.arange(len(pos), dtype=np.int32)))
+        meta = _thaw(self.meta)
+        meta.pop("cache_key", None)
+        meta["name"] = f"{self.name}/cut-{len(pos)}x{len(pts)}"
+        meta["cut_from"] = {"instance": self.name, "positions": pos.tolist(), "points": pts.tolist()}
+        vis = self.visibility[pts][:, ids]
+        return Instance(poses, points, vis, positions, _freeze(meta), self.vehicle, self.occluders)
 
     def coverage(self, selected) -> float:
         """Total weight of the points seen by at least one of the selected pose ids."""

@@ -6,6 +6,8 @@ set-cover                fewest cameras (or least cost) seeing every coverable p
                          fraction of the point weight
 k-coverage               maximize sum_j w_j f(views_j) for a concave, increasing f given by
                          its values f(1), f(2), ... (Bogaerts et al.: reward the second view)
+max-coverage-continuous  max coverage with each camera's yaw and pitch free in its mount's
+                         box (the MINLP of cpo.models.minlp; solved by the continuous methods)
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 from cpo.errors import InputError
 
 PRODUCTS = ("all", "seen")
-KINDS = ("max-coverage", "max-coverage-linearized", "set-cover", "k-coverage")
+KINDS = ("max-coverage", "max-coverage-linearized", "set-cover", "k-coverage", "max-coverage-continuous")
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,23 @@ class Reduced:
     def n_points(self) -> int:
         return self.A.shape[0]
 
+    def subset(self, columns, note: dict | None = None) -> Reduced:
+        """This problem with only the given reduced columns (ascending), e.g. after
+        reduced-cost fixing; ``note`` is added to the report."""
+        cols = np.asarray(sorted(int(c) for c in columns), dtype=np.int64)
+        report = dict(self.report) | (note or {}) | {"n_poses_out": len(cols)}
+        return Reduced(
+            self.A[:, cols].tocsc(),
+            self.weights,
+            self.costs[cols],
+            self.pose_ids[cols],
+            self.positions[cols],
+            self.point_ids,
+            self.uncoverable,
+            self.total_weight,
+            report,
+        )
+
     def to_original(self, columns) -> list[int]:
         """Original pose ids of reduced column indices."""
         return sorted(int(self.pose_ids[c]) for c in columns)

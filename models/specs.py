@@ -25,7 +25,9 @@ class MaxCoverage:
     most n); one_per_position: at most one camera per mount; cost_column, budget: a poses
     column of camera costs and the largest total cost; form: "compact" (c_j <= sum x) or
     "linearized" (the thesis's product variables; products "all" as the thesis or "seen";
-    refused above max_products); reduce: apply the exact reductions."""
+    refused above max_products); reduce: apply the exact reductions; continuous: each
+    camera's yaw and pitch free in its mount's range (the continuous methods: refine, minlp,
+    and on pub4 instances fst-pso, bo, cma)."""
 
     n: int = 5
     exact_n: bool = True
@@ -36,11 +38,14 @@ class MaxCoverage:
     products: str = "all"
     max_products: int = 2_000_000
     reduce: bool = True
+    continuous: bool = False
 
     def spec(self) -> ModelSpec:
         if self.form not in FORMS:
             raise InputError(f"form must be one of {', '.join(FORMS)}, got {self.form!r}")
         kind = "max-coverage" if self.form == "compact" else "max-coverage-linearized"
+        if self.continuous:
+            kind = "max-coverage-continuous"
         return ModelSpec(
             kind=kind,
             n=self.n,

@@ -147,11 +147,31 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
     require(solver, path)
     t = time.perf_counter()
     ls_limit = 10.0 if ctx.deadline.limit is None else min(max(0.05 * ctx.deadline.limit, 0.5), 30.0)
+    if _fixing_applies(red, spec, opts, fixed):
+        ls_limit = min(ls_limit, 3.0)  # the LP-guided search after the LP improves the start more cheaply
     given = red.from_original(list(fixed) + list(opts.start or ())) if (opts.start or fixed) else None
     start_cols = warm_start(red, spec, ls_limit, given, fixed_cols)
     timings["warm_start"] = round(time.perf_counter() - t, 4)
     if start_cols is not None:
         ctx.progress.update(incumbent=_value(red, spec, start_cols) * (1 if spec.maximize else -1), note="warm start")
+    lp_bound = None
+    if start_cols is not None and _fixing_applies(red, spec, opts, fixed):
+        t = time.perf_counter()
+        red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings)
+        timings["lp_fixing"] = round(time.perf_counter() - t, 4)
+        path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
+        if proven:
+            raw = RawSolution(
+                Status.OPTIMAL,
+                _x_of(red, start_cols),
+                _value(red, spec, start_cols),
+                lp_bound,
+                "the LP relaxation proves the warm start optimal",
+            )
+            size = {"n_vars": 0, "n_constraints": 0}
+            return _settle_exact(
+                instance, spec, red, raw, solver, "lp", opts, ctx, t0, timings, size, start_cols, lp_bound
+            )
     t = time.perf_counter()
     if path == "pyomo":
         from cpo.models import pyomo_model
@@ -176,10 +196,74 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
         raw = _backend(solver, path)(model, ctx, opts, x0 if (opts.warm_start and start_cols is not None) else None)
     timings["solve"] = round(time.perf_counter() - t, 4)
     ctx.progress.close()
-    return _settle_exact(instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols)
+    return _settle_exact(instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound)
 
 
-def _settle_exact(instance, spec, red, raw: RawSolution, solver, path, opts, ctx, t0, timings, size, start_cols):
+FIXING_MIN_NNZ = 1_000_000
+
+
+def _fixing_applies(red: Reduced, spec: ModelSpec, opts: ExactOptions, fixed) -> bool:
+    from .lp_fixing import applies
+
+    if opts.fixing == "off" or fixed or not applies(spec):
+        return False
+    return opts.fixing == "on" or red.A.nnz > FIXING_MIN_NNZ
+
+
+def _x_of(red: Reduced, cols) -> np.ndarray:
+    x = np.zeros(red.n_poses)
+    x[np.asarray(list(cols), dtype=np.int64)] = 1.0
+    return x
+
+
+def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict):
+    """LP reduced-cost fixing (:mod:`cpo.solvers.lp_fixing`): returns (the reduced problem
+    over the poses a better solution may use, the start in it, the LP bound, whether the
+    start is proven optimal). A local search over the LP's most promising poses first tries
+    to improve the start, which tightens the fixing."""
+    from .lp_fixing import keep_columns, lp_prices
+
+    prices = lp_prices(red, spec, list(start_cols), ctx.deadline)
+    timings["lp_rounds"] = prices.rounds
+    if prices.value is None:
+        return red, start_cols, None, False
+    integral = bool(np.all(red.weights == np.round(red.weights)))
+    lp_bound = float(np.floor(prices.value + 1e-6)) if integral else prices.value
+    best = list(start_cols)
+    value = _value(red, spec, best)
+    ctx.progress.update(incumbent=value, bound=lp_bound, note="LP relaxation")
+    if value < lp_bound - 1e-9:
+        promising = np.flatnonzero(prices.potential >= np.sort(prices.potential)[-min(2000, red.n_poses)])
+        sub = red.subset(np.union1d(promising, best))
+        local = list(sub.from_original(red.to_original(best)))
+        pos = sub.positions if spec.one_per_position else None
+        cand, _ = iterated_swap_search(
+            sub.A, sub.weights, local, pos, time_limit=min(5.0, ctx.deadline.share(0.05) or 5), seed=ctx.seed
+        )
+        cand = list(red.from_original(sub.to_original(cand)))
+        if _value(red, spec, cand) > value:
+            best, value = cand, _value(red, spec, cand)
+            ctx.progress.update(incumbent=value, note="LP-guided local search")
+    keep = keep_columns(prices, value, integral, best) if value < lp_bound - 1e-9 else np.asarray(best)
+    note = {
+        "lp_fixing": {
+            "lp_bound": prices.value,
+            "kept_poses": len(keep),
+            "of": red.n_poses,
+            "against": value,
+            "rounds": prices.rounds,
+            "core": prices.core,
+        }
+    }
+    sub = red.subset(keep, note)
+    if value >= lp_bound - 1e-9:
+        return sub, list(sub.from_original(red.to_original(best))), lp_bound, True
+    return sub, list(sub.from_original(red.to_original(best))), lp_bound, False
+
+
+def _settle_exact(
+    instance, spec, red, raw: RawSolution, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound=None
+):
     cols, note, fallback = raw.columns, raw.message, False
     if raw.x is None and start_cols is not None and raw.status in (Status.TIME_LIMIT, Status.ERROR):
         cols, fallback = np.asarray(start_cols, dtype=np.int64), True
@@ -219,7 +303,7 @@ def _settle_exact(instance, spec, red, raw: RawSolution, solver, path, opts, ctx
         cameras=instance.cameras(selected),
         status=status,
         solved=solved,
-        bounds={"solver": raw.bound},
+        bounds={"solver": raw.bound, "LP relaxation": lp_bound},
         claimed_objective=None if fallback else raw.objective,
         gap=ctx.gap,
         started=t0,

@@ -50,7 +50,9 @@ class ExactOptions:
     solution to the solver; start: pose ids of a known solution to start from; fixed: pose
     ids every solution must hold (the designer's locked cameras); log_file: where the
     solver writes its log; verbose: the solver's log on the terminal; params: raw solver
-    parameters passed through (HiGHS options, SCIP parameters), e.g. {"display/freq": 1}."""
+    parameters passed through (HiGHS options, SCIP parameters), e.g. {"display/freq": 1};
+    fixing: LP reduced-cost fixing before the MIP (:mod:`cpo.solvers.lp_fixing`; exact):
+    "auto" (compact max coverage with more than a million nonzeros), "on" or "off"."""
 
     path: str = "auto"
     warm_start: bool = True
@@ -59,10 +61,13 @@ class ExactOptions:
     log_file: str | None = None
     verbose: bool = False
     params: dict | None = None
+    fixing: str = "auto"
 
     def __post_init__(self):
         if self.path not in PATHS:
             raise InputError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
+        if self.fixing not in ("auto", "on", "off"):
+            raise InputError(f"fixing must be auto, on or off, got {self.fixing!r}")
 
 
 @dataclass

@@ -69,7 +69,7 @@ def _default(f):
 
 
 _REGISTRY: dict[str, Method] = {}
-_MODULES = ("exact", "heuristics", "multires")
+_MODULES = ("exact", "heuristics", "multires", "continuous", "minlp", "blackbox")
 
 
 def register(method: Method) -> Method:

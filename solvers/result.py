@@ -171,10 +171,12 @@ def objective_of(instance, spec, cameras, views: np.ndarray) -> float:
 
 def trivial_bound(instance, spec) -> float | None:
     """A bound that needs no solver: for max coverage the weight of the points some pose
-    sees; for k-coverage the value of seeing each point by as many of the n cameras as
-    poses see it; none for set cover."""
+    sees (continuous orientation: of every point); for k-coverage the value of seeing each
+    point by as many of the n cameras as poses see it; none for set cover."""
     if spec.kind == "set-cover":
         return None
+    if spec.kind == "max-coverage-continuous":  # continuous cameras may see points no pose sees
+        return float(instance.weights.sum())
     seen_by = np.asarray(instance.by_point.getnnz(axis=1)).ravel()
     w = instance.weights
     if spec.kind == "k-coverage":
@@ -226,7 +228,7 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
     if len(set(ids)) != len(ids):
         problems.append("a pose is selected twice")
     n = len(cameras)
-    if spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage"):
+    if spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage", "max-coverage-continuous"):
         if spec.exact_n and n != spec.n:
             problems.append(f"{n} cameras selected, the model asks for exactly {spec.n}")
         if not spec.exact_n and n > spec.n:
@@ -287,6 +289,7 @@ def settle(
     params: dict | None = None,
     extra: dict | None = None,
     timings: dict | None = None,
+    problems: list[str] | None = None,
 ) -> Result:
     """The verified Result of ``cameras`` found by ``method`` on ``instance`` for ``spec``.
 
@@ -294,7 +297,9 @@ def settle(
     ``gap``); solved: whether the method has a solution at all (False: infeasible, error, or
     stopped before finding one); bounds: named bounds the method proved (e.g. {"solver":
     ..., "LP relaxation": ...}); claimed_objective: the method's own value, which must not
-    beat what the cameras achieve; started: perf_counter time the call began."""
+    beat what the cameras achieve; started: perf_counter time the call began; problems:
+    what the method itself found wrong with the cameras (e.g. an orientation outside its
+    mount's range), reported with the rest."""
     import time
 
     from cpo.provenance import result_provenance
@@ -316,7 +321,7 @@ def settle(
         seen = views > 0
         covered, n_cov = float(instance.weights[seen].sum()), int(seen.sum())
         objective = objective_of(instance, spec, cameras, views)
-        problems = list(ev.problems) + _matrix_agreement(instance, ev, cameras)
+        problems = list(ev.problems) + _matrix_agreement(instance, ev, cameras) + list(problems or [])
         problems += _check_model(instance, spec, cameras, views, covered, total, 1e-6)
         if claimed_objective is not None:
             excess = (claimed_objective - objective) if spec.maximize else (objective - claimed_objective)

@@ -249,21 +249,17 @@ def test_a_long_scip_log_through_pyomo_cannot_block(tmp_path):
     assert log.stat().st_size > 64 * 1024 and "True" in p.stdout
 
 
-def _crash():
-    os.abort()
-
-
-def _square(x):
-    return x * x
-
-
 def test_a_crashing_solver_process_becomes_an_error():
+    import math
+
     from cpo.solvers.isolation import run_isolated
 
-    ok = run_isolated(_square, 7, timeout=60)
-    assert ok.ok and ok.value == 49
-    bad = run_isolated(_crash, timeout=60)
+    ok = run_isolated(math.factorial, 7, timeout=60)
+    assert ok.ok and ok.value == 5040
+    bad = run_isolated(os.abort, timeout=60)  # what heap corruption in a solver library does to a process
     assert not bad.ok and "SIGABRT" in bad.error
+    raised = run_isolated(math.sqrt, -1.0, timeout=60)
+    assert not raised.ok and "ValueError" in raised.error
 
 
 def test_a_missing_solver_package_is_a_clear_error(car_s, monkeypatch):

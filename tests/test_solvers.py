@@ -214,3 +214,34 @@ def test_biobjective_and_pareto(car_m):
     assert values == sorted(values) and values[-1] <= 458
     assert values[n - 1] / 531 >= 0.8 and (n == 1 or values[n - 2] / 531 < 0.8)  # stage 1 is the smallest n
     assert [row["n"] for row in front.rows()] == list(range(1, n + 1))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lp_fixing_keeps_the_optimum_and_its_proof(seed):
+    """Reduced-cost fixing against the warm start is exact: with and without it the same
+    optimum is proven; the column-generated LP equals the whole LP relaxation."""
+    from cpo.models.problem import ModelSpec
+    from cpo.models.reductions import reduce_problem
+    from cpo.solvers.bounds import lp_relaxation
+    from cpo.solvers.lp_fixing import lp_prices
+
+    rng = np.random.default_rng(seed)
+    inst = Instance.from_matrix(
+        rng.random((80, 400)) < 0.06, positions=np.arange(400) // 4, weights=rng.integers(1, 4, 80).astype(float)
+    )
+    spec = ModelSpec(n=4)
+    red = reduce_problem(inst, spec)
+    prices = lp_prices(red, spec, None, core_size=3, add=5)
+    assert prices.rounds > 1 and prices.value == pytest.approx(lp_relaxation(inst, spec), abs=1e-6)
+    off = cpo.solve(inst, n=4, fixing="off", path="matrix")
+    on = cpo.solve(inst, n=4, fixing="on", path="matrix")
+    assert off.status == on.status == Status.OPTIMAL and off.objective == on.objective
+    fixed = on.extra["reductions"].get("lp_fixing")
+    assert fixed is None or fixed["kept_poses"] < red.n_poses  # either the LP proved it, or poses were fixed
+
+
+def test_lp_fixing_on_a_physical_instance(dozer):
+    r = cpo.solve(dozer, n=3, time_limit=300)
+    assert r.status == Status.OPTIMAL and r.verified and r.bound == r.objective
+    fixing = r.extra["reductions"]["lp_fixing"]
+    assert fixing["kept_poses"] < 0.2 * dozer.n_poses and fixing["lp_bound"] >= r.objective - 1e-6

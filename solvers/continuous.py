@@ -1,0 +1,431 @@
+"""Continuous camera orientation with a certificate: the ``refine`` method.
+
+The model (:mod:`cpo.generators.continuous`): the instance's mounts, n cameras at distinct
+mounts, each with a free yaw and pitch in its mount's box. ``refine`` brackets the
+continuous optimum between a lower bound (a solution found) and an upper bound (proved):
+
+* Lower bound. The discrete optimum over the instance's own poses (the default grid), then
+  a pose pool: each chosen camera is re-aimed at what the others miss by exact coordinate
+  ascent (for a fixed pitch the coverage of one camera is constant between the yaw angles
+  where a point crosses a face of its view, so sweeping those event angles finds the best
+  yaw exactly; likewise pitch for a fixed yaw), every mount's best orientation for the
+  points the others miss is added, and the MIP over the pool re-selects the mounts.
+* Upper bound. The mounts' orientation boxes are tiled with cells; each cell's inflated
+  view holds everything any orientation in it sees, so max coverage over the cells bounds
+  the continuous optimum. The LP relaxation over the cells (column generation) prices
+  every cell; a cell whose price cannot beat the lower bound holds no better solution and
+  is dropped for good; the cells the LP uses are split in four, which tightens their
+  inflation. When few cells remain, the MIP over them gives the bound.
+
+The Result is ``optimal`` when the bounds meet within the requested gap; otherwise it
+carries both (``bound``, ``extra.lower_bound_history``, ``extra.upper_bound_history``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from cpo.errors import InputError
+from cpo.models.problem import ModelSpec
+
+from .options import Context
+from .registry import Method, register
+from .result import Result, Status, settle
+
+
+@dataclass(frozen=True)
+class RefineOptions:
+    """cell: initial cell size (degrees, yaw and pitch); min_cell: cells are not split
+    below this; pool_rounds: rounds of the pose pool; scan_step: step of the mounts'
+    best-orientation scan (degrees); centres: the most promising cells whose centres join
+    the lower-bound MIP each round; inner: the exact method of every MIP."""
+
+    cell: float = 15.0
+    min_cell: float = 0.25
+    pool_rounds: int = 3
+    scan_step: float = 5.0
+    centres: int = 20000
+    inner: str = "highs"
+
+    def __post_init__(self):
+        if not (0 < self.min_cell <= self.cell):
+            raise InputError(f"refine: need 0 < min_cell <= cell, got {self.min_cell}, {self.cell}")
+
+
+# -- exact one-dimensional sweeps ---------------------------------------------------------------
+
+
+def _arcs(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Angles x where a cos x + b sin x + c changes sign: (K, 2) (NaN where it does not)."""
+    r = np.hypot(a, b)
+    g = np.arctan2(b, a)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        h = np.arccos(np.clip(-c / np.where(r > 0, r, np.nan), -2, 2))
+    h = np.where(np.abs(-c / np.where(r > 0, r, np.nan)) <= 1, h, np.nan)
+    return np.stack([g - h, g + h], axis=1)
+
+
+def _events(model, m: int, idx: np.ndarray, fixed: float, over: str) -> np.ndarray:
+    """The yaw offsets (over="yaw", pitch fixed) or pitches (over="pitch", yaw fixed), in
+    degrees, where one of the points ``idx`` crosses a face of mount m's view."""
+    rel = model.points[idx] - model.positions[m]
+    cam = model.camera
+    if cam.model != "pinhole":
+        return np.zeros(0)
+    tl, tr, td, tu = cam.tangent_bounds()
+    if over == "yaw":
+        th = math.radians(fixed)
+        ct, st = math.cos(th), math.sin(th)
+        rho = np.hypot(rel[:, 0], rel[:, 1])
+        alpha = np.arctan2(rel[:, 1], rel[:, 0])
+        rz = rel[:, 2]
+        # with beta = phi - alpha: w = ct rho cos b - st rz, u = rho sin b, v = st rho cos b + ct rz
+        faces = [
+            (tr * ct * rho, -rho, -tr * st * rz),  # tr w - u
+            (tl * ct * rho, rho, -tl * st * rz),  # tl w + u
+            (tu * ct * rho - st * rho, np.zeros_like(rho), -tu * st * rz - ct * rz),  # tu w - v
+            (td * ct * rho + st * rho, np.zeros_like(rho), -td * st * rz + ct * rz),  # td w + v
+            (ct * rho, np.zeros_like(rho), -st * rz),  # w
+        ]
+        ev = np.concatenate([_arcs(a, b, c) for a, b, c in faces], axis=1) + alpha[:, None]
+        ev = np.degrees(ev - model.headings[m])
+    else:
+        phi = model.headings[m] + math.radians(fixed)
+        f = rel[:, 0] * math.cos(phi) + rel[:, 1] * math.sin(phi)
+        u = rel[:, 0] * math.sin(phi) - rel[:, 1] * math.cos(phi)
+        rz = rel[:, 2]
+        # w = ct f - st rz, v = st f + ct rz, with x = theta: a cos x + b sin x + c
+        faces = [
+            (tr * f, -tr * rz, -u),  # tr w - u
+            (tl * f, -tl * rz, u),  # tl w + u
+            (tu * f - rz, -tu * rz - f, np.zeros_like(f)),  # tu w - v
+            (td * f + rz, -td * rz + f, np.zeros_like(f)),  # td w + v
+            (f, -rz, np.zeros_like(f)),  # w
+        ]
+        ev = np.degrees(np.concatenate([_arcs(a, b, c) for a, b, c in faces], axis=1))
+    ev = ev[np.isfinite(ev)]
+    if over == "yaw":
+        ev = (ev + 180.0) % 360.0 - 180.0
+    return ev
+
+
+def _best_1d(model, m: int, yaw: float, pitch: float, need: np.ndarray, over: str) -> tuple[float, float, float]:
+    """The best (yaw, pitch, weight of ``need`` points seen) moving one coordinate of a
+    camera at mount m, exactly: the coverage is constant between consecutive event angles,
+    so the midpoints between them (and the box's ends) are all the candidates there are."""
+    idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
+    w = model.weights[idx] * need[idx]
+    lo, hi = (-model.yaw_range, model.yaw_range) if over == "yaw" else (model.pitch_min, model.pitch_max)
+    live = idx[w > 0]
+    ev = np.sort(np.clip(_events(model, m, live, pitch if over == "yaw" else yaw, over), lo, hi))
+    grid = np.unique(np.concatenate([[lo, hi], ev]))
+    cand = np.concatenate([grid, (grid[1:] + grid[:-1]) / 2, [yaw if over == "yaw" else pitch]])
+    ys = cand if over == "yaw" else np.full(len(cand), yaw)
+    ps = np.full(len(cand), pitch) if over == "yaw" else cand
+    ok = model.valid(np.full(len(cand), m), ys, ps)
+    if not ok.any():
+        return yaw, pitch, -1.0
+    seen = model.seen(m, ys[ok], ps[ok])
+    gains = seen.astype(np.float64) @ w
+    k = int(np.argmax(gains))
+    return float(ys[ok][k]), float(ps[ok][k]), float(gains[k])
+
+
+def ascend(model, cams: list[tuple[int, float, float]], rounds: int = 6) -> list[tuple[int, float, float]]:
+    """Exact coordinate ascent: each camera in turn takes the best yaw, then the best pitch,
+    for the points the other cameras miss, until nothing improves."""
+    cams = list(cams)
+    for _ in range(rounds):
+        improved = False
+        for k in range(len(cams)):
+            others = np.zeros(len(model.points), bool)
+            for i, (m, y, p) in enumerate(cams):
+                if i != k:
+                    idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
+                    others[idx[model.seen(m, y, p)[0]]] = True
+            need = (~others).astype(np.float64)
+            m, y, p = cams[k]
+            idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
+            cur = float((model.weights[idx] * need[idx])[model.seen(m, y, p)[0]].sum())
+            for over in ("yaw", "pitch"):
+                y2, p2, g = _best_1d(model, m, y, p, need, over)
+                if g > cur + 1e-9:
+                    y, p, cur, improved = y2, p2, g, True
+            cams[k] = (m, y, p)
+        if not improved:
+            break
+    return cams
+
+
+# -- the pose pool (lower bound) and the cells (upper bound) -------------------------------------
+
+
+def _orientation_matrix(model, m: np.ndarray, y: np.ndarray, p: np.ndarray) -> sp.csc_matrix:
+    """(J, K) CSC bool: the points orientation k = (mount m[k], yaw y[k], pitch p[k]) sees."""
+    rows, cols = [], []
+    order = np.argsort(m, kind="stable")
+    bounds = np.searchsorted(m[order], np.arange(model.n_mounts + 1))
+    for mount in np.flatnonzero(np.diff(bounds)):
+        ids = order[bounds[mount] : bounds[mount + 1]]
+        idx = model.los.indices[model.los.indptr[mount] : model.los.indptr[mount + 1]]
+        if len(idx) == 0:
+            continue
+        k, l_ = np.nonzero(model.seen(int(mount), y[ids], p[ids]))
+        rows.append(idx[l_])
+        cols.append(ids[k])
+    r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+    c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+    return sp.csc_matrix((np.ones(len(r), bool), (r, c)), shape=(len(model.points), len(m)))
+
+
+def _pool_instance(instance, model, orients: list[tuple[int, float, float]]):
+    """An instance whose poses are the given (mount, yaw, pitch) orientations, with their
+    exact visibility (the settled Result re-checks it with the instance's rule)."""
+    from cpo.generators.tables import poses_table
+    from cpo.instances.instance import Instance
+
+    m = np.array([o[0] for o in orients], dtype=np.int64)
+    y = np.array([o[1] for o in orients], dtype=np.float64)
+    p = np.array([o[2] for o in orients], dtype=np.float64)
+    view, right, up = model.frames(m, y, p)
+    A = _orientation_matrix(model, m, y, p)
+    cols_ = {
+        "candidate_id": np.arange(len(m)),
+        "position_id": m,
+        "orientation": np.full(len(m), -1),
+        "pos": model.positions[m],
+        "view": view,
+        "up": up,
+        "right": right,
+        "normal": model.normals[m],
+    }
+    poses = poses_table(cols_, A, {"yaw_offset_deg": y, "pitch_deg": p})
+    meta = {k: v for k, v in dict(instance.meta).items() if k != "cache_key"}
+    meta["name"] = f"{instance.name}/pool"
+    sub = Instance(poses, instance.points, A, instance.positions, meta, instance.vehicle, instance.occluders)
+    sub.__dict__["rule"] = instance.rule
+    return sub
+
+
+def _solve_pool(instance, model, orients, n, start, inner: str, ctx) -> list[tuple[int, float, float]]:
+    from .registry import get
+
+    orients = list(dict.fromkeys(orients))
+    pool = _pool_instance(instance, model, orients)
+    start_ids = tuple(orients.index(s) for s in start if s in orients)
+    m = get(inner)
+    r = m.run(
+        pool,
+        ModelSpec(n=n),
+        m.make_options({"start": start_ids} if start_ids else {}),
+        dataclasses.replace(ctx, progress=_silent()),
+    )
+    return [orients[c.pose_id] for c in r.cameras]
+
+
+def _silent():
+    from cpo.progress import SolveProgress
+
+    return SolveProgress.silent()
+
+
+def _mount_best(model, need: np.ndarray, step: float, mounts) -> list[tuple[int, float, float]]:
+    """Each mount's best orientation on a grid of ``step`` for the ``need``-weighted points."""
+    from cpo.generators.continuous import Cells
+
+    cells = Cells.grid(model, step, step, mounts)
+    yc, pc = cells.centre
+    out = []
+    order = np.argsort(cells.mount, kind="stable")
+    bounds = np.searchsorted(cells.mount[order], np.arange(model.n_mounts + 1))
+    for m in np.flatnonzero(np.diff(bounds)):
+        ids = order[bounds[m] : bounds[m + 1]]
+        idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
+        if len(idx) == 0:
+            continue
+        ok = model.valid(np.full(len(ids), m), yc[ids], pc[ids])
+        if not ok.any():
+            continue
+        g = model.seen(int(m), yc[ids][ok], pc[ids][ok]).astype(float) @ (model.weights[idx] * need[idx])
+        k = int(np.argmax(g))
+        if g[k] > 0:
+            out.append((int(m), float(yc[ids][ok][k]), float(pc[ids][ok][k])))
+    return out
+
+
+def _coverage_mask(model, cams) -> np.ndarray:
+    seen = np.zeros(len(model.points), bool)
+    for m, y, p in cams:
+        idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
+        seen[idx[model.seen(m, y, p)[0]]] = True
+    return seen
+
+
+def lower_bound(
+    instance, model, n: int, start, opts: RefineOptions, ctx, history: list
+) -> list[tuple[int, float, float]]:
+    """The pose pool of the module docstring from a start of n cameras (mount, yaw, pitch)."""
+    best = ascend(model, start)
+    best_v = model.coverage(best)
+    history.append({"t": round(ctx.deadline.elapsed(), 2), "lower": best_v, "step": "ascent"})
+    pool = list(start) + list(best)
+    for _ in range(opts.pool_rounds):
+        if ctx.deadline.expired():
+            break
+        need = (~_coverage_mask(model, best)).astype(float)
+        pool += _mount_best(model, need, opts.scan_step, None)  # every mount's best view of what is missed
+        chosen = _solve_pool(instance, model, pool, n, best, opts.inner, ctx.limited(ctx.deadline.share(0.3)))
+        cand = ascend(model, chosen)
+        v = model.coverage(cand)
+        pool += cand
+        if v <= best_v + 1e-9:
+            break
+        best, best_v = cand, v
+        history.append({"t": round(ctx.deadline.elapsed(), 2), "lower": best_v, "step": "pool"})
+    return best
+
+
+def _centre_candidates(instance, model, cells, n, best, inner, ctx):
+    """The best n cameras over the cells' exact centre orientations and the current best
+    cameras (a MIP, re-selecting the mounts), polished by exact ascent."""
+    yc, pc = cells.centre
+    orients = list(dict.fromkeys(best + list(zip(cells.mount.tolist(), yc.tolist(), pc.tolist(), strict=True))))
+    chosen = _solve_pool(instance, model, orients, n, best, inner, ctx)
+    return ascend(model, chosen)
+
+
+def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: list, integral: bool):
+    """The upper bound of the module docstring, improving the lower bound on the way:
+    every round also solves the MIP over the centres of the most promising cells. Returns
+    (best cameras, their weight, the bound, cells left)."""
+    from cpo.generators.continuous import Cells, cell_matrix
+    from cpo.models.reductions import Reduced
+
+    from .lp_fixing import lp_prices
+
+    lower = model.coverage(best)
+    cells = Cells.grid(model, opts.cell, opts.cell)
+    bound = math.inf
+    spec = ModelSpec(n=n)
+    while True:
+        A, ok = cell_matrix(model, cells, inflated=True)
+        keep = ok & (np.diff(A.indptr) > 0)
+        cells, A = cells.take(np.flatnonzero(keep)), A[:, keep]
+        if len(cells) == 0:
+            return best, lower, lower, 0
+        red = Reduced(
+            A,
+            model.weights.copy(),
+            np.ones(len(cells)),
+            np.arange(len(cells)),
+            cells.mount.copy(),
+            np.arange(len(model.points)),
+            np.zeros(0, np.int64),
+            float(model.weights.sum()),
+        )
+        prices = lp_prices(red, spec, None, ctx.deadline)
+        if prices.value is None:
+            return best, lower, bound, len(cells)
+        bound = min(bound, math.floor(prices.value + 1e-6) if integral else prices.value)
+        ctx.progress.update(incumbent=lower, bound=bound, note=f"refine: {len(cells)} cells")
+        if bound - lower <= ctx.gap * max(lower, 1e-9) or ctx.deadline.expired():
+            history.append({"t": round(ctx.deadline.elapsed(), 2), "upper": bound, "cells": len(cells)})
+            return best, lower, bound, len(cells)
+        order = np.argsort(-prices.potential, kind="stable")[: opts.centres]
+        cand = _centre_candidates(
+            instance, model, cells.take(order), n, best, opts.inner, ctx.limited(ctx.deadline.share(0.25))
+        )
+        value = model.coverage(cand)
+        if value > lower + 1e-9:
+            best, lower = cand, value
+        cut = lower + 1 - 1e-6 if integral else lower + 1e-9
+        alive = prices.potential >= cut
+        history.append(
+            {
+                "t": round(ctx.deadline.elapsed(), 2),
+                "upper": bound,
+                "lower": lower,
+                "cells": len(cells),
+                "alive": int(alive.sum()),
+                "max_cell": float(max(cells.size[0].max(), cells.size[1].max())),
+            }
+        )
+        if bound - lower <= ctx.gap * max(lower, 1e-9):
+            return best, lower, bound, int(alive.sum())
+        cells = cells.take(np.flatnonzero(alive))
+        small = np.maximum(*cells.size) <= opts.min_cell + 1e-9
+        if small.all():
+            return best, lower, bound, len(cells)
+        cells = Cells.concat([cells.take(np.flatnonzero(small)), cells.take(np.flatnonzero(~small)).split()])
+
+
+def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> Result:
+    from cpo.generators.continuous import continuous_model
+
+    from .registry import get
+
+    t = time.perf_counter()
+    model = continuous_model(instance)
+    t_model = time.perf_counter() - t
+    inner = get(opts.inner)
+    discrete = inner.run(
+        instance,
+        ModelSpec(n=spec.n),
+        inner.make_options(),
+        dataclasses.replace(ctx.limited(ctx.deadline.share(0.15)), progress=_silent()),
+    )
+    start = []
+    for c in discrete.cameras:
+        r = instance.pose(c.pose_id)
+        start.append((int(r["position_id"]), float(r["yaw_offset_deg"]), float(r["pitch_deg"])))
+    history: list = [{"t": round(ctx.deadline.elapsed(), 2), "lower": discrete.objective, "step": "discrete optimum"}]
+    best = lower_bound(instance, model, spec.n, start, opts, ctx.limited(ctx.deadline.share(0.2)), history)
+    integral = bool(np.all(model.weights == np.round(model.weights)))
+    best, lower, ub, cells_left = bracket(instance, model, spec.n, best, opts, ctx, history, integral)
+    cams = [model.camera_of(m, y, p) for m, y, p in best]
+    problems = [
+        f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} outside its mount's box"
+        for m, y, p in best
+        if not model.valid(np.array([m]), np.array([y]), np.array([p]))[0]
+    ]
+    cspec = dataclasses.replace(spec, kind="max-coverage-continuous")
+    return settle(
+        instance,
+        cspec,
+        method="refine",
+        cameras=cams,
+        status=Status.FEASIBLE,
+        bounds={"inflated-FoV relaxation": ub if math.isfinite(ub) else None},
+        gap=ctx.gap,
+        started=ctx.deadline.start,
+        seed=ctx.seed,
+        params={"n": spec.n, **dataclasses.asdict(opts), "time_limit": ctx.deadline.limit},
+        extra={
+            "discrete_optimum": discrete.objective,
+            "discrete_status": discrete.status.value,
+            "discrete_bound": discrete.bound,
+            "model_coverage": lower,
+            "history": history,
+            "cells_left": cells_left,
+            "time_model_s": round(t_model, 3),
+        },
+        problems=problems,
+    )
+
+
+register(
+    Method(
+        "refine",
+        "continuous",
+        ("max-coverage-continuous", "max-coverage"),
+        RefineOptions,
+        run_refine,
+        "certified continuous orientation: pose pool with exact ascent (lower), inflated-FoV cells (upper)",
+    )
+)
