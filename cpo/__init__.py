@@ -8,7 +8,8 @@
 The public names: :func:`instance`, :func:`solve`, :func:`pareto`, :func:`export`,
 :func:`methods`, :func:`catalog`, :func:`presets`, :func:`load_result`; the models
 :class:`MaxCoverage`, :class:`SetCover`, :class:`KCoverage`, :class:`Biobjective`; the types
-:class:`Instance`, :class:`Result`, :class:`Camera`, :class:`Status`; the errors
+:class:`Instance`, :class:`Result`, :class:`Camera`, :class:`Status`; :class:`Design` (an
+editable design, the model behind ``cpo design``); the errors
 :class:`Error` (base), :class:`InputError`, :class:`ResourceError`, :class:`SolverError`,
 :class:`DataUnavailableError`. They load lazily, so ``import cpo`` stays light.
 """
@@ -37,6 +38,7 @@ _LAZY = {
     "Camera": "cpo.instances.camera",
     "Result": "cpo.solvers.result",
     "Status": "cpo.solvers.result",
+    "Design": "cpo.design",
     "Error": "cpo.errors",
     "InputError": "cpo.errors",
     "ResourceError": "cpo.errors",

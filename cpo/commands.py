@@ -148,7 +148,10 @@ def cmd_instance(args) -> int:
     return 0
 
 
-def _write_outputs(args, inst, results, folder) -> None:
+PICTURE_S = 1.5  # about what a result picture costs (matplotlib's import and drawing)
+
+
+def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline=None) -> None:
     from cpo.paths import results_dir
 
     from .report import result_summary
@@ -156,17 +159,27 @@ def _write_outputs(args, inst, results, folder) -> None:
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out_dir = Path(args.out) if args.out else results_dir() / (inst.name or "instance")
     for r in results:
-        print(result_summary(inst, r))
+        if summaries:
+            print(result_summary(inst, r))
         run = f"{stamp}-{r.model}-{r.method.replace(':', '-')}-n{len(r.cameras)}"
         target = Path(args.json) if args.json and len(results) == 1 else out_dir / f"{run}.json"
         r.to_json(target)
-        print(f"  files: {target}")
+        print(f"  files: {target}" if summaries else f"  n = {len(r.cameras)}: {target}")
+        if not summaries:
+            continue
         if not args.no_scene and r.cameras and inst.has_geometry:
             from cpo.analysis.scene import write_scene
 
             scene = out_dir / f"{run}-scene.vtk"
             write_scene(inst, r.cameras, scene)
             print(f"         {scene}  (ParaView: colour by 'part')")
+        if not args.no_picture and r.cameras and inst.has_geometry:
+            if deadline is not None and deadline.limit is not None and deadline.remaining() < PICTURE_S:
+                print(f"         no picture: the time limit is spent (cpo show {target} draws it)")
+            else:
+                from cpo.analysis.pictures import result_picture
+
+                print(f"         {result_picture(inst, r, target.with_suffix('.png'))}")
         if folder is not None:
             print(f"         instance: {folder}/")
 
@@ -212,6 +225,15 @@ def cmd_solve(args) -> int:
 
         results = list(front.results)
     else:
+        extra = {}
+        if args.start:
+            from cpo.design import start_poses
+            from cpo.solvers.result import load_result
+
+            begin = load_result(args.start)
+            if (begin.provenance or {}).get("params_digest") != inst.meta.get("cache_key"):
+                raise InputError(f"--start {args.start}: that result is on another instance (or other parameters)")
+            extra["start"] = start_poses(inst, begin)
         results = [
             api.solve(
                 inst,
@@ -223,14 +245,89 @@ def cmd_solve(args) -> int:
                 progress=progress,
                 deadline=deadline,
                 **_method_values(args),
+                **extra,
             )
         ]
     results = [dataclasses.replace(r, timings_s={"instance": round(t_inst, 4), **r.timings_s}) for r in results]
-    _write_outputs(args, inst, results, folder)
+    _write_outputs(args, inst, results, folder, summaries=args.model != "pareto", deadline=deadline)
     if args.model == "pareto":
+        print(f"pareto front with {method.name} on {inst.name} (profile {inst.meta.get('profile')}):")
         print(front_table(front))
+        if args.no_picture:
+            pass
+        elif deadline.limit is not None and deadline.remaining() < PICTURE_S:
+            print("  no front picture: the time limit is spent")
+        else:
+            from cpo.analysis.pictures import front_picture
+            from cpo.paths import results_dir
+
+            out_dir = Path(args.out) if args.out else results_dir() / (inst.name or "instance")
+            stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+            print(f"  front: {front_picture(front, out_dir / f'{stamp}-pareto-n1-{args.n_max}.png')}")
     bad = [r for r in results if r.status == "error" or (r.has_solution and not r.verified)]
     return 1 if bad else 0
+
+
+def cmd_show(args) -> int:
+    from cpo.analysis.pictures import result_picture
+    from cpo.instances.build import instance_of_result
+    from cpo.solvers.result import load_result
+
+    from .report import result_summary
+
+    r = load_result(args.result)
+    inst = instance_of_result(r.provenance)
+    again = inst.rule.evaluate(r.cameras).views if r.cameras else None
+    print(result_summary(inst, r))
+    if again is not None:
+        seen = float(inst.weights[again > 0].sum())
+        same = "the same as saved" if seen == r.covered_weight else "DIFFERENT from the saved value"
+        print(f"  re-evaluated now: {100 * seen / float(inst.weights.sum()):.2f} % ({same})")
+    out = Path(args.out) if args.out else Path(args.result).with_suffix(".png")
+    print(f"  picture: {result_picture(inst, r, out)}")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from cpo.analysis.pictures import compare_picture
+    from cpo.instances.build import instance_of_result
+    from cpo.solvers.result import load_result
+
+    a, b = load_result(args.a), load_result(args.b)
+    if (a.provenance or {}).get("params_digest") != (b.provenance or {}).get("params_digest"):
+        raise InputError(
+            f"{args.a} and {args.b} are results on different instances (parameter digests "
+            f"{str(a.provenance.get('params_digest'))[:10]} and {str(b.provenance.get('params_digest'))[:10]})"
+        )
+    inst = instance_of_result(a.provenance)
+    va, vb = inst.rule.evaluate(a.cameras).views, inst.rule.evaluate(b.cameras).views
+    w = inst.weights
+    print(f"A: {a.method} {a.coverage_pct:.2f} %   B: {b.method} {b.coverage_pct:.2f} %")
+    only_a, only_b = (va > 0) & (vb == 0), (vb > 0) & (va == 0)
+    print(
+        f"  only A covers {int(only_a.sum())} points ({float(w[only_a].sum()):g} weight), "
+        f"only B {int(only_b.sum())} ({float(w[only_b].sum()):g}), both {int(((va > 0) & (vb > 0)).sum())}"
+    )
+    out = (
+        Path(args.out) if args.out else Path(args.b).with_name(Path(args.b).stem + "-vs-" + Path(args.a).stem + ".png")
+    )
+    print(f"  picture: {compare_picture(inst, a, b, out)}")
+    return 0
+
+
+def cmd_design(args) -> int:
+    from cpo import designer
+
+    inst, _, _, _ = _open(args)
+    result = None
+    if args.result:
+        from cpo.solvers.result import load_result
+
+        result = load_result(args.result)
+    app = designer.run(inst, result, port=args.port, open_browser=not args.no_browser)
+    print(f"designer of {inst.name} (profile {inst.meta.get('profile')}) at {app.url}  (Ctrl-C stops it)", flush=True)
+    app.serve_forever()
+    return 0
 
 
 def cmd_export(args) -> int:

@@ -70,16 +70,24 @@ def result_summary(inst, r) -> str:
             dx, dy, dz = c.view
             source = c.source
             if c.yaw_deg is not None and c.orientation is None:
-                source += f" (yaw {c.yaw_deg:+.3f}, pitch {c.pitch_deg:.3f} deg)"
+                off = "" if c.yaw_offset_deg is None else f" = mount heading {c.yaw_offset_deg:+.3f}"
+                source += f" (yaw {c.yaw_deg:.3f}{off}, pitch {c.pitch_deg:.3f} deg)"
             lines.append(
                 f"  {pose:>8} {pos:>9} {ori:>6} {x:8.3f} {y:8.3f} {z:8.3f}  {dx:6.3f} {dy:6.3f} {dz:6.3f}  {source}"
             )
     red = r.extra.get("reductions", {})
     if red:
+        fix = red.get("lp_fixing")
+        how = (
+            f"; LP fixing kept {fix['kept_poses']} of {fix['of']} by reduced cost against {fix['against']:.6g} "
+            f"(LP bound {fix['lp_bound']:.6g})"
+            if fix
+            else ""
+        )
         lines.append(
             f"  reductions: poses {red.get('n_poses_in')} -> {red.get('n_poses_out')}, points "
             f"{red.get('n_points_in')} -> {red.get('n_points_out')} ({red.get('uncoverable_points', 0)} "
-            "uncoverable)"
+            f"uncoverable){how}"
         )
     lines.append("  time (s): " + ", ".join(f"{k}={v:.3f}" for k, v in r.timings_s.items()) + f", total={r.time_s:.3f}")
     return "\n".join(lines)

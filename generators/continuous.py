@@ -112,8 +112,9 @@ class ContinuousModel:
             right=right[0],
             position_id=int(m),
             source=source,
-            yaw_deg=float(yaw_deg),
+            yaw_deg=float((math.degrees(self.headings[m]) + yaw_deg) % 360.0),
             pitch_deg=float(pitch_deg),
+            yaw_offset_deg=float(yaw_deg),
         )
 
     def coverage(self, cams: list[tuple[int, float, float]]) -> float:

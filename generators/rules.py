@@ -202,7 +202,7 @@ def _void(seen: sp.csc_matrix, valid: np.ndarray) -> sp.csc_matrix:
     """``seen`` with the columns of invalid cameras emptied."""
     if valid.all():
         return seen
-    keep = sp.diags(valid.astype(np.int8))
+    keep = sp.diags(valid.astype(np.int8), dtype=np.int8)
     out = sp.csc_matrix(seen.astype(np.int8) @ keep, dtype=bool)
     out.eliminate_zeros()
     return out

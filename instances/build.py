@@ -413,6 +413,32 @@ def open_instance(
     return BuildResult(load_instance_folder(folder), folder, True)
 
 
+def instance_of_result(provenance: dict) -> Instance:
+    """The instance a Result was computed on, from its provenance: its folder when it is
+    still there, else rebuilt from the catalog entry with the same parameters (the
+    parameter digest must match)."""
+    folder = provenance.get("folder")
+    digest = provenance.get("params_digest")
+    if folder and (Path(folder) / "meta.json").is_file():
+        inst = load_instance_folder(folder)
+        if digest is None or inst.meta.get("cache_key") == digest:
+            return inst
+    entry_name = provenance.get("catalog_entry")
+    if entry_name:
+        inst = build_instance(
+            entry_name,
+            profile=provenance.get("profile"),
+            overrides=provenance.get("overrides") or None,
+            preset=provenance.get("preset"),
+        ).instance
+        if digest is None or inst.meta.get("cache_key") == digest:
+            return inst
+    raise InputError(
+        f"the instance of this result ({provenance.get('instance')!r}, parameters {str(digest)[:10]}) is neither in "
+        f"{folder!r} nor rebuildable from the catalog with the same parameters"
+    )
+
+
 def get_instance(name: str, profile: str | None = None, **kw) -> Instance:
     """Build or load a catalog instance (the common entry point for models and solvers)."""
     return build_instance(name, profile=profile, **kw).instance

@@ -34,7 +34,10 @@ class Camera:
     up, right: image axes (None: derived by the rule from the world's up axis); pose_id,
     position_id, orientation: the instance pose, mount and orientation index it is, if any;
     source: where it came from ("instance", "mr level-2 cluster centre", "continuous",
-    "design", ...); yaw_deg / pitch_deg: continuous angles where the profile has them."""
+    "design", ...); where the profile has angles (physical): yaw_deg, the view's azimuth in
+    the world (degrees in [0, 360), as the instance's ``yaw_deg`` column), yaw_offset_deg,
+    the same measured from the mount's outward heading (the angle the mount's box limits),
+    and pitch_deg, the angle below the horizon."""
 
     position: Vec | None
     view: Vec | None
@@ -46,6 +49,7 @@ class Camera:
     source: str = "instance"
     yaw_deg: float | None = None
     pitch_deg: float | None = None
+    yaw_offset_deg: float | None = None
 
     def __post_init__(self):
         if (self.position is None) != (self.view is None):
@@ -91,6 +95,8 @@ class Camera:
             d["yaw_deg"] = self.yaw_deg
         if self.pitch_deg is not None:
             d["pitch_deg"] = self.pitch_deg
+        if self.yaw_offset_deg is not None:
+            d["yaw_offset_deg"] = self.yaw_offset_deg
         return d
 
     @classmethod
@@ -107,6 +113,7 @@ class Camera:
                 source=d.get("source", "instance"),
                 yaw_deg=d.get("yaw_deg"),
                 pitch_deg=d.get("pitch_deg"),
+                yaw_offset_deg=d.get("yaw_offset_deg"),
             )
         except (KeyError, TypeError, AttributeError) as e:
             raise InputError(f"camera record: expected position and view, got {d!r} ({e})") from None

@@ -19,6 +19,7 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
+from cpo.atomic import publish_mode
 from cpo.errors import DataUnavailableError
 from cpo.paths import cache_dir, data_search_path
 from cpo.progress import progress
@@ -338,6 +339,7 @@ class DataStore:
                     f"the download of {name} from {entry.url} does not match the published checksum "
                     f"{entry.checksum}; nothing was kept"
                 )
+            publish_mode(tmp)
             os.replace(tmp, target)
         finally:
             with contextlib.suppress(FileNotFoundError):

@@ -287,6 +287,7 @@ class Instance:
                     source="instance",
                     yaw_deg=r.get("yaw_deg"),
                     pitch_deg=r.get("pitch_deg"),
+                    yaw_offset_deg=r.get("yaw_offset_deg"),
                 )
             )
         return tuple(out)

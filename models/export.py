@@ -8,7 +8,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from cpo.atomic import atomic_write_text
+from cpo.atomic import atomic_write_text, publish_mode
 from cpo.errors import InputError
 
 from .paths import choose_path
@@ -59,6 +59,7 @@ def export_model(
             if "c" in mm.blocks:
                 a, b = mm.blocks["c"]
                 c_names = {names[a + j]: int(red.point_ids[j]) for j in range(b - a)}
+        publish_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

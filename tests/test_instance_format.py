@@ -130,3 +130,16 @@ def test_unknown_names_and_parameters(tmp_path):
     with pytest.raises(InputError):
         build_instance("car-S", out_dir=tmp_path, overrides={"camera.hfov_deg": -5})
     assert list(tmp_path.iterdir()) == []
+
+
+def test_written_files_have_the_usual_modes(small, tmp_path):
+    """Atomic writes go through private temporary files; what they publish is not private."""
+    import os
+    import stat
+
+    from cpo.atomic import _UMASK, atomic_write_text
+
+    f = atomic_write_text(tmp_path / "x.json", "{}")
+    assert stat.S_IMODE(os.stat(f).st_mode) == 0o666 & ~_UMASK
+    assert stat.S_IMODE(os.stat(small.folder).st_mode) == 0o777 & ~_UMASK
+    assert stat.S_IMODE(os.stat(small.folder / "meta.json").st_mode) == 0o666 & ~_UMASK

@@ -1,0 +1,271 @@
+"""Pictures of results (matplotlib): a top view and a 3-D view of a design, two designs side
+by side, and the coverage / camera-count front.
+
+Top view: the vehicle's surface seen from above, the control points coloured by the number
+of cameras that see them (0 grey, 1 green, 2 or more blue; evaluated from the cameras' own
+geometry with the instance's rule), each camera's position, its field of view on the ground
+(the view's boundary rays cut by the ground or the camera's range), and the coverage,
+instance, profile and method in the title. 3-D view: the surface, the points and the
+cameras with their viewing directions.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+GREY, GREEN, BLUE = "#c8c8c8", "#1a9e3a", "#1f5fd1"
+CAMERA = "#d62728"
+MAX_FACES = 20_000
+
+
+def _axes_of(instance) -> tuple[int, int, int]:
+    """(horizontal a, horizontal b, up) coordinate indices of the instance's frame."""
+    up = (instance.meta.get("frame") or {}).get("up_axis", "z")
+    return (0, 2, 1) if up == "y" else (0, 1, 2)
+
+
+def _boundary_rays(instance, cam, samples: int = 10) -> tuple[np.ndarray, np.ndarray, float]:
+    """(origin (3,), unit directions (K, 3) around the edge of the camera's view, range)."""
+    from .scene import camera_frame
+
+    p, d, r, u = camera_frame(instance, cam)
+    rule = instance.rule
+    if rule.kind == "physical-raycast":
+        model = rule.camera
+        if model.model == "fisheye":
+            half = math.radians(min(model.hfov_deg / 2, 89.0))
+            a = np.linspace(0, 2 * math.pi, 4 * samples, endpoint=False)
+            dn = d / np.linalg.norm(d)
+            dirs = math.cos(half) * dn + math.sin(half) * (np.cos(a)[:, None] * r + np.sin(a)[:, None] * u)
+            return p, dirs, model.far_m
+        lft, rgt, dwn, upp = model.tangent_bounds()
+        far = model.far_m
+        dn = d / np.linalg.norm(d)
+    else:  # the thesis's pyramid: its far rectangle at z_f |d|, half sizes h_far, v_far
+        z_f, h_far, v_far = rule.frustum
+        dn = d / np.linalg.norm(d)
+        depth = z_f * np.linalg.norm(d)
+        lft = rgt = h_far / depth
+        dwn = upp = v_far / depth
+        far = depth * math.sqrt(1 + lft**2 + upp**2)
+    t = np.linspace(0, 1, samples, endpoint=False)
+    edges = [
+        (-lft + (lft + rgt) * t, np.full(samples, upp)),
+        (np.full(samples, rgt), upp - (upp + dwn) * t),
+        (rgt - (lft + rgt) * t, np.full(samples, -dwn)),
+        (np.full(samples, -lft), -dwn + (upp + dwn) * t),
+    ]
+    a = np.concatenate([e[0] for e in edges])
+    b = np.concatenate([e[1] for e in edges])
+    dirs = dn[None, :] + a[:, None] * r[None, :] + b[:, None] * u[None, :]
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    return p, dirs, far
+
+
+def ground_footprint(instance, cam) -> np.ndarray:
+    """(K, 2) polygon of the camera's view on the ground (in the top view's axes)."""
+    ia, ib, iu = _axes_of(instance)
+    p, dirs, far = _boundary_rays(instance, cam)
+    ground = float(np.min(instance.column("points", "xyz"[iu]))) if instance.n_points else 0.0
+    h = p[iu] - ground
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dirs[:, iu] < -1e-9, h / -dirs[:, iu], np.inf)
+    t = np.minimum(t, far)
+    hit = p[None, :] + t[:, None] * dirs
+    return np.stack([hit[:, ia], hit[:, ib]], axis=1)
+
+
+def _views(instance, cameras) -> np.ndarray:
+    if not cameras:
+        return np.zeros(instance.n_points, np.int64)
+    return instance.rule.evaluate(cameras).views
+
+
+def _point_colours(views: np.ndarray) -> list[str]:
+    return [GREY if v == 0 else GREEN if v == 1 else BLUE for v in views]
+
+
+def _faces(instance):
+    if instance.vehicle is None:
+        return None, None
+    v, f = instance.vehicle
+    if len(f) > MAX_FACES:
+        f = f[:: math.ceil(len(f) / MAX_FACES)]
+    return v, f
+
+
+def draw_top(ax, instance, cameras, views, title: str = "") -> None:
+    from matplotlib.collections import PolyCollection
+    from matplotlib.patches import Polygon
+
+    ia, ib, _ = _axes_of(instance)
+    v, f = _faces(instance)
+    if v is not None:
+        ax.add_collection(PolyCollection(v[f][:, :, [ia, ib]], facecolor="#555555", edgecolor="none", alpha=0.35))
+    pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)
+    size = 60.0 / math.sqrt(max(len(pts), 1)) + 2.0
+    ax.scatter(pts[:, ia], pts[:, ib], c=_point_colours(views), s=size, linewidths=0)
+    for k, cam in enumerate(cameras):
+        poly = ground_footprint(instance, cam)
+        ax.add_patch(Polygon(poly, closed=True, facecolor=CAMERA, edgecolor=CAMERA, alpha=0.12, lw=0.8))
+        ax.plot(cam.position[ia], cam.position[ib], marker="^", color=CAMERA, ms=7, mec="black", mew=0.5)
+        ax.annotate(
+            str(k + 1),
+            (cam.position[ia], cam.position[ib]),
+            xytext=(4, 4),
+            textcoords="offset points",
+            fontsize=8,
+            color="black",
+        )
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    names = "xyz"
+    ax.set_xlabel(names[ia])
+    ax.set_ylabel(names[ib])
+    ax.set_title(title, fontsize=9)
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D([], [], ls="", marker="o", color=c, label=lab)
+        for c, lab in ((GREY, "not seen"), (GREEN, "seen once"), (BLUE, "seen 2+ times"))
+    ]
+    handles.append(Line2D([], [], ls="", marker="^", color=CAMERA, mec="black", label="camera"))
+    ax.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.8)
+
+
+def draw_3d(ax, instance, cameras, views) -> None:
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    ia, ib, iu = _axes_of(instance)
+    order = [ia, ib, iu]
+    v, f = _faces(instance)
+    if v is not None:
+        ax.add_collection3d(Poly3DCollection(v[f][:, :, order], facecolor="#8a8a8a", edgecolor="none", alpha=0.5))
+    pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)[:, order]
+    ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=_point_colours(views), s=3, depthshade=False)
+    span = np.ptp(pts, axis=0).max() if len(pts) else 1.0
+    for cam in cameras:
+        p = np.array(cam.position)[order]
+        d = np.array(cam.view)[order]
+        d = d / np.linalg.norm(d) * 0.15 * span
+        ax.scatter(*p, color=CAMERA, s=25)
+        ax.quiver(*p, *d, color=CAMERA, linewidth=1.5)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    c = (lo + hi) / 2
+    h = (hi - lo).max() / 2
+    ax.set_xlim(c[0] - h, c[0] + h)
+    ax.set_ylim(c[1] - h, c[1] + h)
+    ax.set_zlim(max(lo[2], c[2] - h), c[2] + h)
+    ax.view_init(elev=28, azim=-60)
+    ax.set_box_aspect((1, 1, 0.5))
+
+
+def _title(instance, result) -> str:
+    prov = result.provenance or {}
+    return (
+        f"{instance.name} ({prov.get('profile', instance.meta.get('profile'))}) · {result.method} · "
+        f"{len(result.cameras)} cameras · {result.coverage_pct:.2f} % covered · {result.status.value}"
+    )
+
+
+def result_picture(instance, result, path: str | os.PathLike) -> Path:
+    """Write the top view and the 3-D view of a Result's cameras to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cpo.atomic import atomic_write_bytes
+
+    cams = list(result.cameras)
+    views = _views(instance, cams)
+    fig = plt.figure(figsize=(14, 6.5))
+    ax = fig.add_subplot(1, 2, 1)
+    draw_top(ax, instance, cams, views, _title(instance, result))
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    draw_3d(ax3, instance, cams, views)
+    fig.tight_layout()
+    return _save(fig, path, atomic_write_bytes)
+
+
+def _save(fig, path, writer) -> Path:
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return writer(path, buf.getvalue())
+
+
+def compare_picture(instance, a, b, path: str | os.PathLike) -> Path:
+    """Two designs side by side (top views), with what only one of them covers marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cpo.atomic import atomic_write_bytes
+
+    va, vb = _views(instance, list(a.cameras)), _views(instance, list(b.cameras))
+    fig, axes = plt.subplots(1, 2, figsize=(14, 6.5))
+    ia, ib, _ = _axes_of(instance)
+    pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)
+    for ax, r, mine, other, label in ((axes[0], a, va, vb, "A"), (axes[1], b, vb, va, "B")):
+        draw_top(ax, instance, list(r.cameras), mine, f"{label}: " + _title(instance, r))
+        only = (mine > 0) & (other == 0)
+        ax.scatter(
+            pts[only, ia],
+            pts[only, ib],
+            facecolors="none",
+            edgecolors="#ff8c00",
+            s=40,
+            linewidths=1.2,
+            label=f"only {label} covers ({int(only.sum())})",
+        )
+        ax.legend(fontsize=7, loc="lower right", framealpha=0.8)
+    fig.tight_layout()
+    return _save(fig, path, atomic_write_bytes)
+
+
+def front_picture(front, path: str | os.PathLike) -> Path:
+    """The coverage / camera-count front: coverage against n, with the proven bound."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cpo.atomic import atomic_write_bytes
+
+    rows = front.rows()
+    n = [r["n"] for r in rows]
+    total = front.results[0].covered_weight * 100 / max(front.results[0].coverage_pct, 1e-9) if rows else 1.0
+    cov = [r["coverage_pct"] for r in rows]
+    bound = [100 * r["bound"] / total if r["bound"] is not None else np.nan for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(n, cov, "o-", color=GREEN, label="best coverage found")
+    ax.plot(n, bound, "v--", color=BLUE, label="proven bound")
+    for x, y, r in zip(n, cov, rows, strict=True):
+        ax.annotate(
+            "opt" if r["status"] == "optimal" else f"gap {100 * (r['gap'] or 0):.2f} %",
+            (x, y),
+            xytext=(0, -14),
+            textcoords="offset points",
+            ha="center",
+            fontsize=7,
+        )
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("cameras n")
+    ax.set_ylabel("coverage (% of the point weight)")
+    ax.set_title(f"{front.results[0].instance}: coverage against the number of cameras", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path, atomic_write_bytes)

@@ -1,0 +1,465 @@
+"""``cpo design``: the camera designer in the browser, a view of :class:`cpo.design.Design`.
+
+A local web app served on 127.0.0.1 by viser (its prebuilt three.js client is in the wheel:
+nothing is loaded from the internet). The vehicle in 3-D, the control points coloured by
+how many cameras see them (grey 0, green 1, blue 2+), every camera with its viewing
+frustum (the selected one orange, locked ones dark); orbit and zoom with the mouse.
+
+* Click the vehicle to add a camera at the nearest candidate mount; drag the selected
+  camera's gizmo to move it along the surface (it snaps to the nearest mount on release);
+  turn it with the yaw and pitch sliders (physical instances: continuous angles in the
+  mount's range) or the orientation slider (thesis instances: the grid's orientations);
+  delete or lock it.
+* Coverage %, the points seen 0 / 1 / 2+ times, the k-coverage value (f(1) = 1, f(2) = 1.5)
+  and the time the update took are shown live.
+* "Optimize the rest" keeps the locked cameras and lets a method (swap local search, the
+  exact MIP warm-started from the design, or the certified continuous refinement) fill or
+  improve the others, with progress and a stop button; "Optimize all" frees every camera.
+* Undo and redo; save the design as a verified Result JSON (``cpo solve --start`` and
+  ``cpo design --result`` open it), load one, export the picture of ``cpo show``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cpo.design import Design
+
+COLOURS = np.array([[190, 190, 190], [26, 158, 58], [31, 95, 209]], dtype=np.uint8)
+
+
+def _wxyz(right: np.ndarray, up: np.ndarray, view: np.ndarray) -> tuple[float, float, float, float]:
+    """The quaternion of a camera frame in viser's OpenCV convention (+x right, +y down, +z forward)."""
+    R = np.stack([right, -up, view], axis=1)
+    w = math.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    if w > 1e-6:
+        return (w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w))
+    i = int(np.argmax(np.diag(R)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = math.sqrt(max(0.0, 1.0 + R[i, i] - R[j, j] - R[k, k])) * 2
+    q = [0.0, 0.0, 0.0, 0.0]
+    q[0] = (R[k, j] - R[j, k]) / s
+    q[1 + i] = s / 4
+    q[1 + j] = (R[j, i] + R[i, j]) / s
+    q[1 + k] = (R[k, i] + R[i, k]) / s
+    return tuple(q)
+
+
+MAX_DISPLAY_FACES = 6_000
+
+
+def display_mesh(vertices: np.ndarray, faces: np.ndarray, max_faces: int = MAX_DISPLAY_FACES):
+    """The vehicle as the browser draws it: (V, 3) vertices and (F, 3) faces with shared
+    vertices, quadric-decimated (open3d) to at most ``max_faces`` faces. A voxel surface at
+    128³ has 75,000 faces, most of them coplanar; drawing them all makes every update of the
+    page wait for the frame. Clicks are still cast against the full surface."""
+    import trimesh
+
+    m = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64), process=True)
+    v, f = np.asarray(m.vertices), np.asarray(m.faces)
+    if len(f) <= max_faces:
+        return v, f
+    import open3d as o3d
+
+    om = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(v), o3d.utility.Vector3iVector(f))
+    om = om.simplify_quadric_decimation(target_number_of_triangles=int(max_faces))
+    return np.asarray(om.vertices), np.asarray(om.triangles)
+
+
+class Designer:
+    """The web app of one design (see the module docstring)."""
+
+    def __init__(self, design: Design, port: int = 8080, out_dir: Path | None = None):
+        import viser
+
+        self.design = design
+        self.inst = design.instance
+        self.out_dir = Path(out_dir) if out_dir else Path.cwd() / "results" / (self.inst.name or "design")
+        self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+        self.selected: int | None = None
+        self._busy = False
+        self._stop = threading.Event()
+        self._handles: list = []
+        self._lock = threading.RLock()
+        self.timeline: dict[int, tuple[float, float]] = {}  # revision -> (turn received, refresh sent), epoch s
+        self._build_scene()
+        self._build_gui()
+        self.refresh()
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server.get_port()}"
+
+    # -- the scene -----------------------------------------------------------------------
+    def _build_scene(self) -> None:
+        s = self.server.scene
+        up = (self.inst.meta.get("frame") or {}).get("up_axis", "z")
+        s.set_up_direction("+y" if up == "y" else "+z")
+        pts = np.stack([self.inst.column("points", c) for c in "xyz"], axis=1).astype(np.float32)
+        self.points = pts
+        span = float(np.ptp(pts, axis=0).max()) if len(pts) else 10.0
+        self.span = span
+        if self.inst.vehicle is not None:
+            v, f = self.inst.vehicle
+            dv, df = display_mesh(v, f)
+            self.vehicle = s.add_mesh_simple(
+                "/vehicle",
+                vertices=dv.astype(np.float32),
+                faces=df.astype(np.uint32),
+                color=(140, 140, 150),
+                flat_shading=True,
+            )
+            centre = (v.min(axis=0) + v.max(axis=0)) / 2
+            from cpo.generators.raycast import RayCaster
+
+            self.caster = RayCaster(v, f)
+        else:
+            centre = pts.mean(axis=0)
+            self.caster = None
+        self.centre = centre
+        self.cloud = s.add_point_cloud(
+            "/points", points=pts, colors=COLOURS[0], point_size=span / 250, point_shape="circle"
+        )
+        cam = self.server.initial_camera
+        offset = np.array([0.9, -1.1, 0.8]) if up == "z" else np.array([0.9, 0.8, 1.1])
+        cam.position = tuple(centre + offset * span * 0.55)
+        cam.look_at = tuple(centre)
+        self.gizmo = None
+
+        @s.on_click()
+        def _(event):
+            self.on_click(np.asarray(event.ray_origin), np.asarray(event.ray_direction))
+
+    def on_click(self, origin: np.ndarray, direction: np.ndarray) -> None:
+        """A click on the scene: add a camera where the ray meets the vehicle."""
+        if self.caster is None or self._busy:
+            return
+        t = self.caster.first_hit(origin[None], direction[None])[0]
+        if not np.isfinite(t):
+            self.status.content = "click the vehicle to add a camera there"
+            return
+        with self._lock:
+            self.selected = self.design.add(origin + t * direction)
+        self.refresh()
+
+    def _frustum_shape(self) -> tuple[float, float]:
+        """(vertical fov in radians, aspect) of the instance's camera."""
+        rule = self.inst.rule
+        if rule.kind == "physical-raycast":
+            cm = rule.camera
+            lft, rgt, dwn, upp = cm.tangent_bounds() if cm.model == "pinhole" else (1.0, 1.0, 1.0, 1.0)
+            return 2 * math.atan((dwn + upp) / 2), (lft + rgt) / (dwn + upp)
+        z_f, h_far, v_far = rule.frustum
+        return 2 * math.atan(v_far / z_f), h_far / v_far
+
+    def _pose_of(self, k: int):
+        from cpo.analysis.scene import camera_frame
+
+        p, d, r, u = camera_frame(self.inst, self.design.camera(self.design.cameras[k]))
+        return _wxyz(r, u, d / np.linalg.norm(d)), tuple(p)
+
+    def _colour(self, k: int) -> tuple[int, int, int]:
+        if k == self.selected:
+            return (255, 140, 0)
+        return (60, 60, 60) if self.design.cameras[k].locked else (214, 39, 40)
+
+    def _draw_cameras(self, full: bool = True) -> None:
+        """Redraw the frusta (``full``), or only move the ones that exist to their cameras."""
+        s = self.server.scene
+        cams = self.design.cameras
+        if not full and len(self._handles) == len(cams):
+            for k, h in enumerate(self._handles):
+                h.wxyz, h.position = self._pose_of(k)
+            return
+        for h in self._handles:
+            h.remove()
+        self._handles = []
+        fov, aspect = self._frustum_shape()
+        for k in range(len(cams)):
+            wxyz, pos = self._pose_of(k)
+            h = s.add_camera_frustum(
+                f"/cameras/{k}",
+                fov=fov,
+                aspect=aspect,
+                scale=self.span / 12,
+                color=self._colour(k),
+                wxyz=wxyz,
+                position=pos,
+                variant="filled",
+            )
+            h.on_click(lambda _e, k=k: self.select(k))
+            self._handles.append(h)
+        if self.gizmo is not None:
+            self.gizmo.remove()
+            self.gizmo = None
+        if self.selected is not None and self.selected < len(cams):
+            m = cams[self.selected].mount
+            self.gizmo = s.add_transform_controls(
+                "/move", scale=self.span / 10, position=tuple(self.design.mounts[m]), disable_rotations=True
+            )
+
+            @self.gizmo.on_update
+            def _(event, gizmo=self.gizmo):
+                if event.phase == "end" and self.selected is not None:
+                    self.design.move(self.selected, np.asarray(gizmo.position))
+                    self.refresh()
+
+    def select(self, k: int) -> None:
+        self.selected = k
+        self.refresh()
+
+    # -- the panel -----------------------------------------------------------------------
+    def _build_gui(self) -> None:
+        g = self.server.gui
+        d = self.design
+        g.add_markdown(f"**{self.inst.name}** ({self.inst.meta.get('profile')}) — click the vehicle to add a camera")
+        self.stats = g.add_markdown("")
+        self.status = g.add_markdown("")
+        with g.add_folder("Camera"):
+            self.which = g.add_dropdown("selected", options=("none",), initial_value="none")
+            if d.physical:
+                m = d.model
+                self.yaw = g.add_slider("yaw (deg)", -m.yaw_range, m.yaw_range, 0.5, 0.0)
+                self.pitch = g.add_slider("pitch (deg)", m.pitch_min, m.pitch_max, 0.5, m.pitch_min)
+                self.orient = None
+            else:
+                self.orient = g.add_slider("orientation", 0, d.orientations.count - 1, 1, 0)
+                self.yaw = self.pitch = None
+            self.locked = g.add_checkbox("locked", False)
+            self.delete = g.add_button("Delete camera")
+        with g.add_folder("Optimize"):
+            methods = ("local-search", "highs", "refine") if d.physical else ("local-search", "highs")
+            self.method = g.add_dropdown("method", options=methods, initial_value="local-search")
+            self.n = g.add_number("cameras n", initial_value=5, min=1, max=50, step=1)
+            self.limit = g.add_number("time limit (s)", initial_value=60.0, min=1.0, max=3600.0, step=1.0)
+            self.opt_rest = g.add_button("Optimize the rest")
+            self.opt_all = g.add_button("Optimize all")
+            self.stop = g.add_button("Stop")
+            self.progress_md = g.add_markdown("")
+        with g.add_folder("Design"):
+            self.undo = g.add_button("Undo")
+            self.redo = g.add_button("Redo")
+            self.path = g.add_text("file", initial_value=str(self.out_dir / "design.json"))
+            self.save = g.add_button("Save design")
+            self.load = g.add_button("Load design")
+            self.png = g.add_button("Export picture")
+
+        self._wire()
+
+    def _wire(self) -> None:
+        d = self.design
+
+        @self.which.on_update
+        def _(_e):
+            if self._syncing:
+                return
+            v = self.which.value
+            self.selected = None if v == "none" else int(v.split()[1]) - 1
+            self.refresh(scene=True)
+
+        def turned(_e):
+            if self.selected is None or self._syncing:
+                return
+            self.received = time.time()
+            if d.physical:
+                d.turn(self.selected, yaw=self.yaw.value, pitch=self.pitch.value)
+            else:
+                d.turn(self.selected, orientation=int(self.orient.value))
+            self.refresh(scene="move")
+
+        for h in (self.yaw, self.pitch, self.orient):
+            if h is not None:
+                h.on_update(turned)
+
+        @self.locked.on_update
+        def _(_e):
+            if self.selected is not None and not self._syncing:
+                d.set_locked(self.selected, self.locked.value)
+                self.refresh()
+
+        @self.delete.on_click
+        def _(_e):
+            if self.selected is not None:
+                d.delete(self.selected)
+                self.selected = None
+                self.refresh()
+
+        @self.undo.on_click
+        def _(_e):
+            d.undo()
+            self.selected = None
+            self.refresh()
+
+        @self.redo.on_click
+        def _(_e):
+            d.redo()
+            self.selected = None
+            self.refresh()
+
+        @self.save.on_click
+        def _(_e):
+            self.save_to(Path(self.path.value))
+
+        @self.load.on_click
+        def _(_e):
+            from cpo.solvers.result import load_result
+
+            try:
+                d.load(load_result(self.path.value))
+                self.status.content = f"loaded {self.path.value}"
+            except Exception as e:  # shown to the user, the app goes on
+                self.status.content = f"cannot load: {e}"
+            self.selected = None
+            self.refresh()
+
+        @self.png.on_click
+        def _(_e):
+            from cpo.analysis.pictures import result_picture
+
+            out = Path(self.path.value).with_suffix(".png")
+            result_picture(self.inst, d.to_result(), out)
+            self.status.content = f"picture written: {out}"
+
+        self.opt_rest.on_click(lambda _e: self.start_optimize(keep_locked=True))
+        self.opt_all.on_click(lambda _e: self.start_optimize(keep_locked=False))
+        self.stop.on_click(lambda _e: self._stop.set())
+
+    _syncing = False
+    revision = 0  # counts the refreshes; shown with the update time
+    received = 0.0  # epoch time the last turn arrived from the page
+
+    def save_to(self, path: Path) -> Path:
+        r = self.design.to_result()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        r.to_json(path)
+        self.status.content = f"saved {path} ({r.coverage_pct:.2f} %, verified {r.verified})"
+        return path
+
+    def start_optimize(self, keep_locked: bool) -> None:
+        if self._busy:
+            return
+        self._busy = True
+        self._stop.clear()
+        threading.Thread(target=self._optimize, args=(keep_locked,), daemon=True).start()
+
+    def _optimize(self, keep_locked: bool) -> None:
+        from cpo.progress import SolveProgress
+
+        designer = self
+
+        class Panel(SolveProgress):
+            def _print(self, elapsed):
+                inc = "-" if self.incumbent is None else f"{self.incumbent:.6g}"
+                bnd = "-" if self.bound is None else f"{self.bound:.6g}"
+                designer.progress_md.content = f"{elapsed:.1f} s — incumbent {inc}, bound {bnd} {self.note}"
+
+        deadline = StoppableDeadline(float(self.limit.value), stop=self._stop)
+        self.progress_md.content = f"optimizing with {self.method.value} ..."
+        try:
+            r = self.design.optimize(
+                self.method.value,
+                int(self.n.value),
+                keep_locked,
+                float(self.limit.value),
+                deadline=deadline,
+                progress=Panel("", show=True, every=0.5),
+            )
+            self.progress_md.content = (
+                f"done: {r.method} {r.status.value}, {r.coverage_pct:.2f} %, bound "
+                f"{r.bound if r.bound is None else round(r.bound, 2)} in {r.time_s:.1f} s"
+            )
+        except Exception as e:  # shown to the user, the app goes on
+            self.progress_md.content = f"optimization failed: {e}"
+        finally:
+            self._busy = False
+            self.selected = None
+            self.refresh()
+
+    # -- refresh -------------------------------------------------------------------------
+    def refresh(self, scene: bool | str = True) -> dict:
+        """Update the numbers, the points' colours and the cameras (``scene``: True redraws
+        the frusta, "move" only turns them, False leaves them)."""
+        with self._lock:
+            t = time.perf_counter()
+            self.revision += 1
+            st = self.design.stats()
+            self.cloud.colors = COLOURS[np.minimum(st["views"], 2)]
+            self.stats.content = (
+                f"**coverage {st['coverage_pct']:.2f} %** with {st['cameras']} cameras  \n"
+                f"points seen 0 / 1 / 2+ times: {st['seen_0']} / {st['seen_1']} / {st['seen_2plus']}  \n"
+                f"k-coverage value: {st['k_coverage']:.1f}  \n"
+                f"update {self.revision}: {st['eval_ms']:.1f} ms evaluation, "
+                f"{1000 * (time.perf_counter() - t):.1f} ms with colours"
+            )
+            options = ["none"] + [
+                f"camera {k + 1}" + (" (locked)" if c.locked else "") for k, c in enumerate(self.design.cameras)
+            ]
+            if self.selected is not None and self.selected >= len(self.design.cameras):
+                self.selected = None
+            self._syncing = True
+            try:
+                self.which.options = tuple(options)
+                self.which.value = options[0] if self.selected is None else options[self.selected + 1]
+                if self.selected is not None:
+                    c = self.design.cameras[self.selected]
+                    if self.design.physical:
+                        self.yaw.value, self.pitch.value = round(c.yaw, 3), round(c.pitch, 3)
+                    else:
+                        self.orient.value = c.orientation
+                    self.locked.value = c.locked
+            finally:
+                self._syncing = False
+            if scene:
+                self._draw_cameras(full=scene is True)
+            self.timeline[self.revision] = (self.received, time.time())
+            if len(self.timeline) > 1000:
+                self.timeline.pop(min(self.timeline))
+            return st
+
+    def serve_forever(self) -> None:
+        self.server.sleep_forever()
+
+
+class StoppableDeadline:
+    """A deadline a stop button can end early (the solvers ask ``expired``)."""
+
+    def __init__(self, limit: float, stop: threading.Event):
+        from cpo.timing import Deadline
+
+        self._d = Deadline(limit)
+        self._stop = stop
+        self.limit, self.start = self._d.limit, self._d.start
+
+    def elapsed(self) -> float:
+        return self._d.elapsed()
+
+    def expired(self) -> bool:
+        return self._stop.is_set() or self._d.expired()
+
+    def remaining(self, floor: float = 0.0):
+        return floor if self._stop.is_set() else self._d.remaining(floor)
+
+    def share(self, fraction: float, floor: float = 0.0):
+        left = self.remaining()
+        return max(left * fraction, floor)
+
+    def sub(self, limit):
+        return self if limit is None else StoppableDeadline(min(limit, self.remaining()), self._stop)
+
+
+def run(instance, result=None, port: int = 8080, open_browser: bool = True, out_dir=None) -> Designer:
+    """Start the designer on an instance (optionally opening a Result) and return it."""
+    design = Design(instance)
+    if result is not None:
+        design.load(result)
+    app = Designer(design, port, out_dir)
+    if open_browser:
+        import webbrowser
+
+        webbrowser.open(app.url)
+    return app
