@@ -15,7 +15,7 @@ GAP      ?=
 ARGS     ?=
 
 .PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-scale bench-continuous bench-tables bench-smoke tables help
+	bench-rwls bench-mr bench-scale bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -23,6 +23,7 @@ help:
 	@echo "make solve [INSTANCE=NAME]       build if needed and solve (SOLVER, N, MODEL, TIME_LIMIT, GAP, ARGS)"
 	@echo "make export INSTANCE=NAME OUT=F  write the model as MPS/LP (MODEL, N)"
 	@echo "make instance INSTANCE=NAME      build an instance (PROFILE=thesis|physical, ARGS=...)"
+	@echo "make design [INSTANCE=NAME]      the camera designer in the browser (RESULT=R.json opens a result)"
 	@echo "make bench                       all benchmark scripts (long; not tests)"
 	@echo "make bench-instances             time the thesis-profile generator on the 12 thesis grids"
 
@@ -50,11 +51,14 @@ solve: $(STAMP)
 	$(CPO) solve $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --solver $(SOLVER) --n $(N) --model $(MODEL) \
 		--time-limit $(TIME_LIMIT) $(if $(GAP),--gap $(GAP)) $(ARGS)
 
+design: $(STAMP)
+	$(CPO) design $(or $(INSTANCE),dozer) $(if $(PROFILE),--profile $(PROFILE)) $(if $(RESULT),--result $(RESULT)) $(ARGS)
+
 OUT ?= model.mps
 export: $(STAMP)
 	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --model $(MODEL) --n $(N) --out $(OUT) $(ARGS)
 
-bench: bench-instances bench-exact bench-scale bench-continuous bench-orlib bench-models bench-rwls bench-tables
+bench: bench-instances bench-exact bench-scale bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
 
 tables: $(STAMP)
 	$(CPO) tables $(ARGS)
@@ -63,6 +67,7 @@ bench-tables: $(STAMP)
 	$(CPO) bench analysis/grids/pub2-simulated.toml
 	$(CPO) bench analysis/grids/pub2-real.toml
 	$(CPO) bench analysis/grids/pub1.toml
+	$(CPO) bench analysis/grids/pub1-proven.toml
 	$(CPO) tables
 
 bench-smoke: $(STAMP)
@@ -83,6 +88,12 @@ bench-scale: $(STAMP)
 
 bench-continuous: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_continuous $(ARGS)
+
+bench-dask: $(STAMP)
+	$(BIN)/python -m cpo.analysis.bench_dask $(ARGS)
+
+bench-designer: $(STAMP)
+	$(BIN)/python -m cpo.analysis.bench_designer $(ARGS)
 
 bench-mr: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_mr $(ARGS)

@@ -17,7 +17,9 @@ A grid is a TOML or JSON file:
 
 Methods are method specs of the registry (``cpo methods``): ``highs``, ``greedy``,
 ``multires:highs``, ``multires:greedy@rules=thesis``, ...; ``biobjective:<exact method>``
-runs Pub1's lexicographic method. ``[params.<method spec>]`` tables give method options.
+runs Pub1's lexicographic method; ``@gap=0.05`` (and ``@p=0.95`` for the bi-objective) sets
+the call's gap, so ``highs@gap=0.05`` and ``highs`` are two methods of one grid.
+``[params.<method spec>]`` tables give method options.
 Each line holds instance, profile, parameter digest, method, parameters, seed, status,
 objective, bound, gap, time, coverage %, cameras, package versions, git revision and a run
 key; a rerun skips the keys already in the file (a line cut by an interruption is ignored
@@ -45,7 +47,7 @@ def is_stochastic(method: str) -> bool:
 
     if method.partition(":")[0] == "biobjective":
         return False
-    m, values = registry.parse(method)
+    m, values = registry.parse(split_common(method)[0])
     if "inner" in values:
         return registry.parse(values["inner"])[0].stochastic
     return m.stochastic
@@ -133,18 +135,48 @@ def done_keys(path: Path) -> set[str]:
     return keys
 
 
-def run_method(instance, method: str, n: int, seed: int, time_limit: float | None, params: dict):
-    """One run of a method spec on an instance: a verified Result (through the Python API)."""
+def run_method(
+    instance, method: str, n: int, seed: int, time_limit: float | None, params: dict, threads: int | None = None
+):
+    """One run of a method spec on an instance: a verified Result (through the Python API).
+    threads: the solver's threads (None: its default)."""
     from cpo import api
     from cpo.models.specs import Biobjective, MaxCoverage
 
+    if threads is not None:
+        params = {**params, method: {"threads": int(threads), **params.get(method, {})}}
     options = dict(params.get(method, {}))
-    kind, _, inner = method.partition(":")
+    spec, common = split_common(method)
+    options.update(common)
+    kind, _, inner = spec.partition(":")
     if kind == "biobjective":
         p = float(options.pop("p", 0.95))
         return api.solve(instance, Biobjective(p=p), inner or "highs", time_limit=time_limit, seed=seed, **options)
     gap = float(options.pop("gap", 1e-4))
-    return api.solve(instance, MaxCoverage(n=n), method, time_limit=time_limit, seed=seed, gap=gap, **options)
+    return api.solve(instance, MaxCoverage(n=n), spec, time_limit=time_limit, seed=seed, gap=gap, **options)
+
+
+COMMON = {"gap": float, "p": float}  # keywords of every call (not method options) a grid's spec may carry
+
+
+def split_common(method: str) -> tuple[str, dict]:
+    """'highs@gap=0.05' -> ('highs', {'gap': 0.05}): a grid's method spec may carry the
+    call's relative gap (and the bi-objective's p) beside the method's own options, so that
+    one grid holds the same method at two gaps as two labelled methods."""
+    head, at, rest = method.partition("@")
+    if not at:
+        return method, {}
+    keep, common = [], {}
+    for item in rest.split(","):
+        k, eq, v = item.partition("=")
+        if eq and k.strip() in COMMON:
+            try:
+                common[k.strip()] = COMMON[k.strip()](v)
+            except ValueError:
+                raise InputError(f"method spec {method!r}: {k.strip()} must be a number, got {v!r}") from None
+        else:
+            keep.append(item)
+    return head + ("@" + ",".join(keep) if keep else ""), common
 
 
 def result_row(r) -> dict:
@@ -232,31 +264,80 @@ def prepare_output(grid: Grid, out) -> Path:
     return path
 
 
+def run_cell(grid: Grid, inst_name: str, inst, method: str, seed: int, tl, threads: int | None = None) -> dict:
+    """One cell of a grid: its JSON line (a run that raises is recorded as status=error)."""
+    started = datetime.now(UTC).isoformat(timespec="seconds")
+    try:
+        row = result_row(run_method(inst, method, grid.n, seed, tl, grid.params, threads))
+    except Exception as e:  # a failing run is recorded, the grid goes on
+        row = error_row(e)
+    return grid_line(grid, inst_name, inst, method, seed, tl, row, started)
+
+
+def failed_line(grid: Grid, inst_name: str, method: str, seed: int, tl, e: BaseException, what: str) -> dict:
+    """The line of a cell that could not run (its instance failed to build, its worker died)."""
+    from cpo.provenance import git_revision, package_versions
+
+    row = error_row(e)
+    row["error"] = f"{what}: {row['error']}"
+    return {
+        "run_key": run_key(grid, inst_name, method, seed, tl),
+        "grid": grid.name,
+        "instance": inst_name,
+        "profile": grid.profile,
+        "variant": None,
+        "params_digest": None,
+        "source_sha256": None,
+        "method": method,
+        "parameters": {"n": grid.n, "time_limit": tl, **grid.params.get(method, {})},
+        "seed": seed,
+        **row,
+        "versions": package_versions(),
+        "git_revision": git_revision(),
+        "started_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+
+
+def pending_runs(grid: Grid, path: Path, max_runs: int | None = None) -> list[tuple]:
+    """The grid's cells not yet in the results file, in grid order."""
+    done = done_keys(path)
+    todo = [r for r in grid.runs() if run_key(grid, *r) not in done]
+    return todo if max_runs is None else todo[:max_runs]
+
+
 def run_grid(
-    grid: Grid, out: str | os.PathLike | None = None, max_runs: int | None = None, show_progress: bool | None = None
+    grid: Grid,
+    out: str | os.PathLike | None = None,
+    max_runs: int | None = None,
+    show_progress: bool | None = None,
+    threads: int | None = None,
 ) -> Path:
-    """Run (or resume) a grid serially; returns the results file."""
+    """Run (or resume) a grid serially; returns the results file. threads: solver threads
+    per cell (None: the solvers' defaults)."""
     from cpo.progress import progress
 
     path = prepare_output(grid, out)
-    done = done_keys(path)
-    todo = [r for r in grid.runs() if run_key(grid, *r) not in done]
-    if max_runs is not None:
-        todo = todo[:max_runs]
+    todo = pending_runs(grid, path, max_runs)
     cache: dict[str, object] = {}
+    failures = 0
     with progress(f"bench {grid.name}", len(todo), show_progress) as bar:
         for inst_name, method, seed, tl in todo:
             if inst_name not in cache:
                 cache.clear()
-                cache[inst_name] = open_grid_instance(inst_name, grid.profile)
+                try:
+                    cache[inst_name] = open_grid_instance(inst_name, grid.profile)
+                except Exception as e:  # recorded per cell, as on Dask
+                    cache[inst_name] = e
             inst = cache[inst_name]
-            started = datetime.now(UTC).isoformat(timespec="seconds")
-            try:
-                row = result_row(run_method(inst, method, grid.n, seed, tl, grid.params))
-            except Exception as e:  # a failing run is recorded, the grid goes on
-                row = error_row(e)
-            append_line(path, grid_line(grid, inst_name, inst, method, seed, tl, row, started))
+            if isinstance(inst, Exception):
+                line = failed_line(grid, inst_name, method, seed, tl, inst, "building the instance")
+            else:
+                line = run_cell(grid, inst_name, inst, method, seed, tl, threads)
+            append_line(path, line)
+            failures += line["status"] == "error"
             bar.advance(1)
+            if failures:
+                bar.describe(f"bench {grid.name} ({failures} failed)")
     return path
 
 
@@ -273,3 +354,28 @@ def read_results(*paths: str | os.PathLike) -> list[dict]:
             except json.JSONDecodeError:
                 continue
     return rows
+
+
+def _untimed(v):
+    """A line's value with every timing (keys ending in _s, "seconds") left out, recursively."""
+    if isinstance(v, dict):
+        return {k: _untimed(x) for k, x in v.items() if not (k.endswith("_s") or k in ("seconds", "started_utc"))}
+    if isinstance(v, list):
+        return [_untimed(x) for x in v]
+    return v
+
+
+def same_results(a: list[dict], b: list[dict]) -> list[str]:
+    """What differs between two runs of one grid (lines matched by run key), timings aside
+    (every key ending in _s, and the start time): [] when both hold the same cells with the
+    same values."""
+    ka = {r["run_key"]: _untimed(r) for r in a}
+    kb = {r["run_key"]: _untimed(r) for r in b}
+    out = [f"only in the first: {k}" for k in sorted(ka.keys() - kb.keys())]
+    out += [f"only in the second: {k}" for k in sorted(kb.keys() - ka.keys())]
+    for k in sorted(ka.keys() & kb.keys()):
+        ra, rb = ka[k], kb[k]
+        for f in sorted(ra.keys() | rb.keys()):
+            if ra.get(f) != rb.get(f):
+                out.append(f"{ra['instance']} {ra['method']} seed {ra['seed']}: {f} {ra.get(f)!r} != {rb.get(f)!r}")
+    return out

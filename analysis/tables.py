@@ -234,16 +234,37 @@ def _table5(idx, out: Path):
     )
 
 
+PUB1_VEHICLE = {
+    "bulldozer": "pub1-bulldozer",
+    "excavator": "pub1-excavator",
+    "lift-crane": "pub1-lift-truck",
+    "mining-truck": "pub1-mining-truck",
+    "tractor-scraper": "pub1-tractor-scraper",
+}
+
+
+def pub1_method(table: str, method: str) -> str:
+    """The grid's method spec behind a published Pub1 row."""
+    if table == "1":
+        return "highs@gap=0.05"
+    if table == "2":
+        return "greedy-position"
+    if table == "4":
+        return "highs" if "single" in method else "biobjective:highs"
+    return "biobjective:highs@gap=0.06"  # Tables 3 and 5: the thesis's ~6 % gap
+
+
+def _inside(pub: float, lo: float, hi: float) -> str:
+    if lo - 1e-9 <= pub <= hi + 1e-9:
+        return "yes"
+    return f"no: {pub - hi:+.2f} above the max" if pub > hi else f"no: {lo - pub:.2f} below the min"
+
+
 def _pub1_tables(idx, out: Path):
+    """Pub1 Tables 1-5 against cpo's distribution over the sampling seeds (instances
+    NAME@seed=k): the original's clock-seeded draws cannot be repeated, so each row shows
+    the mean, min and max over the seeds and whether the published value lies in that range."""
     pub = read_table("pub1_tables.csv")
-    name = {
-        "bulldozer": "pub1-bulldozer",
-        "excavator": "pub1-excavator",
-        "lift-crane": "pub1-lift-truck",
-        "mining-truck": "pub1-mining-truck",
-        "tractor-scraper": "pub1-tractor-scraper",
-    }
-    method = {"1": "highs", "2": "greedy-position", "3": "biobjective:highs", "4": "highs", "5": "biobjective:highs"}
     header = [
         "table",
         "vehicle",
@@ -251,36 +272,49 @@ def _pub1_tables(idx, out: Path):
         "thesis cameras",
         "thesis %",
         "thesis s",
+        "cpo method",
+        "seeds",
         "cpo cameras",
-        "cpo %",
-        "cpo s",
+        "cpo % mean",
+        "cpo % min",
+        "cpo % max",
+        "thesis in range",
+        "cpo proven",
+        "cpo s mean",
         "note",
     ]
     lines = []
     for pr in pub:
-        inst = name.get(pr["vehicle"], pr["vehicle"])
-        m = method.get(pr["table"])
-        note = pr.get("note", "")
-        if pr["table"] == "5":
-            # mean over the random subsamples (instances NAME@seed=k)
-            runs = [v for (i, mm), v in idx.items() if mm == m and (i == inst or i.startswith(inst + "@"))]
-            mean = sum(v["best"] for v in runs) / len(runs) if runs else None
-            best = max((v["best"] for v in runs), default=None)
-            note += f"; cpo: mean of {len(runs)} subsamples" + (f", best {best:.2f}" if best is not None else "")
-            cams, cov, secs = "", mean, None
+        inst = PUB1_VEHICLE.get(pr["vehicle"], pr["vehicle"])
+        m = pub1_method(pr["table"], pr["method"])
+        runs = [v for (i, mm), v in sorted(idx.items()) if mm == m and (i == inst or i.startswith(inst + "@"))]
+        covs = [v["best"] for v in runs]
+        cams = sorted({len(v["row"].get("selected") or v["row"].get("cameras") or []) for v in runs})
+        times = [v["time"] for v in runs if v["time"] is not None]
+        proven = sum(1 for v in runs if v["row"].get("status") == "optimal")
+        row = [pr["table"], pr["vehicle"], pr["method"], pr["n_cameras"], pr["coverage_pct"], pr["time_s"], m]
+        if covs:
+            lo, hi = min(covs), max(covs)
+            inside = _inside(float(pr["coverage_pct"]), lo, hi) if pr["coverage_pct"] not in ("", None) else ""
+            cam = "" if not cams else (str(cams[0]) if len(cams) == 1 else f"{cams[0]}-{cams[-1]}")
+            row += [len(covs), cam, _fmt(sum(covs) / len(covs), 2), _fmt(lo, 2), _fmt(hi, 2), inside]
+            row += [f"{proven}/{len(runs)}", _fmt(sum(times) / len(times) if times else None, 1)]
         else:
-            ours = idx.get((inst, m)) if m else None
-            cams = "" if ours is None else len(ours["row"].get("selected", []))
-            cov, secs = (None, None) if ours is None else (ours["best"], ours["time"])
-        published = [pr["table"], pr["vehicle"], pr["method"], pr["n_cameras"], pr["coverage_pct"], pr["time_s"]]
-        lines.append(published + [cams, _fmt(cov, 2), _fmt(secs, 2), note])
+            row += [0, "", "", "", "", "", "", ""]
+        row.append(pr.get("note", ""))
+        lines.append(row)
     return _write(
         "pub1_tables",
         header,
         lines,
-        "Pub1 Tables 1-5 — binvox models, 9 orientations",
+        "Pub1 Tables 1-5 — binvox models, the Pub1 code's rules (spec section 13)",
         out,
-        "Pub1's sampling is random (5 % of the shell, 1 % of the background): values are comparable, not identical.",
+        "cpo: one instance per sampling seed (NAME@seed=k: Bernoulli 5 % of the boundary entries, 1 % of the "
+        "background voxels), each solved once; mean, min and max over the seeds. Tables 1: HiGHS stopped at a "
+        "5 % gap (as the thesis's BIP); 2: the Pub1 greedy (position-major first maximum, the chosen entry "
+        "removed); 3 and 5: the lexicographic bi-objective (fewest cameras reaching 95 %, then the best coverage "
+        "with that count) at a 6 % gap, as the thesis; 4: HiGHS and the bi-objective proven optimal. "
+        "The thesis's Table 5 is a mean over 5 subsamples, cpo's over all its seeds.",
     )
 
 

@@ -6,7 +6,7 @@
     print(res.status, res.coverage_pct, [c.position for c in res.cameras])
 
 The public names: :func:`instance`, :func:`solve`, :func:`pareto`, :func:`export`,
-:func:`methods`, :func:`catalog`, :func:`presets`, :func:`load_result`; the models
+:func:`bench`, :func:`methods`, :func:`catalog`, :func:`presets`, :func:`load_result`; the models
 :class:`MaxCoverage`, :class:`SetCover`, :class:`KCoverage`, :class:`Biobjective`; the types
 :class:`Instance`, :class:`Result`, :class:`Camera`, :class:`Status`; :class:`Design` (an
 editable design, the model behind ``cpo design``); the errors
@@ -26,6 +26,7 @@ _LAZY = {
     "solve": "cpo.api",
     "pareto": "cpo.api",
     "export": "cpo.api",
+    "bench": "cpo.api",
     "methods": "cpo.api",
     "catalog": "cpo.api",
     "presets": "cpo.api",

@@ -30,6 +30,7 @@ def instance(
     folder: str | None = None,
     force: bool = False,
     max_memory: str | int | None = None,
+    client=None,
     **params: Any,
 ):
     """Build or load an instance.
@@ -37,7 +38,9 @@ def instance(
     name: a catalog name (``cpo.catalog()``), the path of an instance folder, or the name of
     an instance built earlier; or mesh / voxels: a file of your own. profile: "thesis" or
     "physical"; preset: a named parameter set (``cpo.presets()``); folder: the instance
-    folder's name; force: rebuild; max_memory: refuse builds estimated above this ("8G").
+    folder's name; force: rebuild; max_memory: refuse builds estimated above this ("8G");
+    client: a distributed.Client on which a physical build computes its poses in blocks of
+    mounts (the same instance as a serial build).
     params: generator parameters by short name (length, up, unit, spacing, hfov, far, ...;
     see :data:`cpo.instances.parameters.SHORTCUTS`) or dotted key as a dict entry
     (``**{"camera.far_m": 15}``)."""
@@ -56,11 +59,24 @@ def instance(
 
         if str(name) in CATALOG:
             return build_instance(
-                str(name), profile=profile, overrides=overrides, preset=preset, instance_name=folder, force=force
+                str(name),
+                profile=profile,
+                overrides=overrides,
+                preset=preset,
+                instance_name=folder,
+                force=force,
+                client=client,
             ).instance
         return open_instance(name, profile=profile, overrides=overrides, preset=preset).instance
     return build_instance(
-        mesh=mesh, voxels=voxels, profile=profile, overrides=overrides, preset=preset, instance_name=folder, force=force
+        mesh=mesh,
+        voxels=voxels,
+        profile=profile,
+        overrides=overrides,
+        preset=preset,
+        instance_name=folder,
+        force=force,
+        client=client,
     ).instance
 
 
@@ -167,6 +183,45 @@ def export(inst, path: str | os.PathLike, model=None, format: str | None = None,
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
     return export_model(inst, as_spec(model or MaxCoverage()), Path(path), format, modelling)
+
+
+def bench(
+    grid,
+    out: str | os.PathLike | None = None,
+    *,
+    client=None,
+    dask: str | None = None,
+    workers: int | None = None,
+    share: str = "folder",
+    max_runs: int | None = None,
+    threads: int | None = None,
+    progress: bool | None = None,
+) -> Path:
+    """Run (or resume) a benchmark grid (a file or a loaded Grid) and return its JSONL file.
+
+    Serially by default (``threads``: solver threads per cell); on Dask with ``client`` (a
+    distributed.Client), ``dask=ADDRESS`` (a scheduler) or ``dask="local"`` (a LocalCluster
+    of ``workers`` single-threaded workers, default one per core); see
+    :mod:`cpo.analysis.dask_grid`."""
+    from cpo.analysis.harness import Grid, load_grid, run_grid
+
+    g = grid if isinstance(grid, Grid) else load_grid(grid)
+    if client is None and dask is None:
+        if workers is not None:
+            raise InputError("workers sizes the LocalCluster of a Dask run: give dask='local' too")
+        return run_grid(g, out, max_runs, show_progress=progress, threads=threads)
+    from cpo.analysis.dask_grid import run_grid_dask
+
+    return run_grid_dask(
+        g,
+        out,
+        address=None if dask in (None, "local") else dask,
+        client=client,
+        n_workers=workers,
+        max_runs=max_runs,
+        show_progress=progress,
+        share=share,
+    )
 
 
 def methods(family: str | None = None) -> list[dict]:

@@ -205,6 +205,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for instances (default: CPO_INSTANCE_DIR or ~/.cache/cpo/instances)")
     p.add_argument("--force", action="store_true", help="regenerate even if the cached instance matches")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument(
+        "--dask",
+        nargs="?",
+        const="local",
+        metavar="ADDRESS",
+        help="build the physical profile's poses on Dask: a scheduler ADDRESS, or a LocalCluster",
+    )
+    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
     _add_instance_options(p)
     p.set_defaults(func=c.cmd_instance)
 
@@ -223,7 +231,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("export", help="write a model as MPS or LP for any MIP solver")
     _add_source(p, orlib=True)
     p.add_argument("--out", dest="out_file", required=True, help="model file (.mps or .lp)")
-    p.add_argument("--format", dest="fmt", choices=["mps", "lp"], help="model file format (default: from --out)")
+    p.add_argument(
+        "--format",
+        dest="fmt",
+        choices=["mps", "lp", "nl"],
+        help="model file format (default: from --out; nl: the continuous MINLP)",
+    )
     p.add_argument(
         "--path",
         choices=["auto", "pyomo", "matrix"],
@@ -239,6 +252,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="results file (default: results/bench/<grid name>.jsonl)")
     p.add_argument("--max-runs", type=int, help="stop after this many new runs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--dask",
+        nargs="?",
+        const="local",
+        metavar="ADDRESS",
+        help="run the cells on Dask: a scheduler ADDRESS, or without one a LocalCluster (one worker per core)",
+    )
+    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
+    p.add_argument(
+        "--share",
+        choices=["folder", "dask"],
+        default="folder",
+        help="how instances reach Dask workers: the instance directory (shared filesystem) or Dask itself",
+    )
+    p.add_argument("--solver-threads", type=int, dest="solver_threads", help="solver threads per cell (serial runs)")
     p.set_defaults(func=c.cmd_bench)
 
     p = sub.add_parser("tables", help="rebuild the thesis's tables from benchmark results")

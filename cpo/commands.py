@@ -79,8 +79,9 @@ def _method_values(args) -> dict:
     return v
 
 
-def _open(args):
-    """(instance, folder or None, cache hit, seconds) of the command's source."""
+def _open(args, client=None):
+    """(instance, folder or None, cache hit, seconds) of the command's source (client: a
+    distributed.Client for a physical build)."""
     import time
 
     from cpo.instances.build import build_instance, open_instance
@@ -108,6 +109,7 @@ def _open(args):
                 instance_name=args.instance_name,
                 force=getattr(args, "force", False),
                 out_dir=getattr(args, "out", None) if args.command == "instance" else None,
+                client=client,
             )
         else:
             res = open_instance(args.name, profile=args.profile, overrides=over, preset=preset)
@@ -121,6 +123,7 @@ def _open(args):
             instance_name=args.instance_name,
             force=getattr(args, "force", False),
             out_dir=getattr(args, "out", None) if args.command == "instance" else None,
+            client=client,
         )
     return res.instance, res.folder, res.cache_hit, time.perf_counter() - t
 
@@ -128,7 +131,15 @@ def _open(args):
 def cmd_instance(args) -> int:
     from .report import instance_summary
 
-    inst, folder, hit, _ = _open(args)
+    if args.dask is None:
+        if args.workers is not None:
+            raise InputError("--workers sizes the LocalCluster of --dask")
+        inst, folder, hit, _ = _open(args)
+    else:
+        from cpo.analysis.dask_grid import dask_client
+
+        with dask_client(None if args.dask == "local" else args.dask, args.workers) as client:
+            inst, folder, hit, _ = _open(args, client)
     if args.json:
         print(
             json.dumps(
@@ -343,10 +354,22 @@ def cmd_export(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from cpo.analysis.harness import load_grid, read_results, run_grid
+    from cpo import api
+    from cpo.analysis.harness import load_grid, read_results
 
     grid = load_grid(args.grid)
-    path = run_grid(grid, args.out, args.max_runs, show_progress=False if args.quiet else None)
+    if args.workers is not None and args.dask is None:
+        raise InputError("--workers sizes the LocalCluster of --dask")
+    path = api.bench(
+        grid,
+        args.out,
+        dask=args.dask,
+        workers=args.workers,
+        share=args.share,
+        max_runs=args.max_runs,
+        threads=args.solver_threads,
+        progress=False if args.quiet else None,
+    )
     rows = [r for r in read_results(path) if r.get("grid") == grid.name]
     bad = [r for r in rows if r.get("status") == "error" or (r.get("objective") is not None and not r.get("verified"))]
     print(f"{len(rows)} runs in {path}" + (f"; {len(bad)} failed or unverified" if bad else ""))

@@ -336,12 +336,21 @@ def nearest_pose(instance, mount: int, yaw: float | None, pitch: float | None, o
 def start_poses(instance, result) -> tuple[int, ...]:
     """Instance pose ids to start a method from: each camera of a Result (its pose, or the
     nearest pose at its mount)."""
-    out = []
-    for c in result.cameras:
+    out, off = [], []
+    for k, c in enumerate(result.cameras):
+        p = None
         if c.pose_id is not None:
-            out.append(int(c.pose_id))
+            p = int(c.pose_id)
         elif c.position_id is not None:
             p = nearest_pose(instance, c.position_id, c.yaw_offset_deg, c.pitch_deg, c.orientation)
-            if p is not None:
-                out.append(p)
+        if p is None:
+            off.append(f"camera {k} ({c.source})")
+        else:
+            out.append(p)
+    if off:
+        raise InputError(
+            "a start needs cameras at the instance's mounts; these are not: "
+            + ", ".join(off)
+            + " (a multiresolution cluster-centre camera, or another instance's)"
+        )
     return tuple(dict.fromkeys(out))

@@ -12,9 +12,14 @@ from typing import Protocol
 class Progress(Protocol):
     def advance(self, n: float = 1) -> None: ...
 
+    def describe(self, text: str) -> None: ...
+
 
 class _Silent:
     def advance(self, n: float = 1) -> None:
+        pass
+
+    def describe(self, text: str) -> None:
         pass
 
 
@@ -25,6 +30,9 @@ class _Rich:
 
     def advance(self, n: float = 1) -> None:
         self._bar.advance(self._task, n)
+
+    def describe(self, text: str) -> None:
+        self._bar.update(self._task, description=text)
 
 
 def enabled() -> bool:

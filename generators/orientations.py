@@ -3,6 +3,7 @@ the physical profile's yaw/pitch grid. Pure numpy, vectorized over positions."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,22 +83,6 @@ def thesis_pick(d0: np.ndarray, k: np.ndarray, step_deg: float = 5.0, steps: int
     return out
 
 
-def pub1_directions(d0: np.ndarray, angles_deg: tuple[float, ...] = (25.75, 51.5)) -> np.ndarray:
-    """Pub1's nine orientations: the primary direction, then rotations by -a2, -a1, +a1, +a2
-    about the world vertical axis (yaw) and about the horizontal axis perpendicular to the
-    view (pitch). d0: (N, 3) unit directions. Returns (9, N, 3) for the default two angles."""
-    d0 = normalize(d0)
-    right0, _ = camera_frame(d0)
-    signed = [-a for a in reversed(angles_deg)] + list(angles_deg)
-    out = [d0]
-    vertical = np.broadcast_to(Y_UP, d0.shape)
-    for a in signed:
-        out.append(rodrigues(d0, vertical, np.deg2rad(a)))
-    for a in signed:
-        out.append(rodrigues(d0, right0, np.deg2rad(a)))
-    return np.stack(out)
-
-
 class ThesisCross:
     """The thesis's rotation cross as an orientation set (see :func:`thesis_directions`)."""
 
@@ -116,21 +101,59 @@ class ThesisCross:
         return {"kind": "thesis-cross", "step_deg": self.step_deg, "steps": self.steps}
 
 
-class Pub1Nine:
-    """Pub1's nine orientations as an orientation set (see :func:`pub1_directions`)."""
+class Pub1CodeNine:
+    """Pub1's nine orientations exactly as its code built them (spec section 13.3).
 
-    def __init__(self, angles_deg: tuple[float, ...] = (25.75, 51.5)):
-        self.angles_deg = tuple(angles_deg)
-        self.count = 1 + 4 * len(self.angles_deg)
+    The unit normal n, then n rotated by v * beta for v = -2, -1, 1, 2 about ``axis1``, then
+    about ``axis2``, with beta = (90 - alpha) / 2 (25.75 degrees for alpha = 38.5). The axes
+    are global: x >= y and x >= z (signed components): axis1 = y, axis2 = z; x >= y, x < z:
+    x, y; x < y, y >= z: x, z; else x, y. So a normal facing -x or -z is rotated about
+    itself (four identical copies), as in the code. The rotation is Qt's row vector times
+    the matrix (v' = v M, i.e. by -angle), everything in float32. Returns (9, N, 3)."""
+
+    count = 9
+
+    def __init__(self, fov_half_deg: float = 38.5):
+        self.fov_half_deg = float(fov_half_deg)
+
+    def _angles(self) -> np.ndarray:
+        f32 = np.float32
+        alpha = f32(self.fov_half_deg) * f32(math.pi / 180)
+        beta = (f32(90) - alpha * f32(180 / math.pi)) / f32(2)
+        return np.array([f32(v) * beta * f32(math.pi / 180) for v in (-2, -1, 1, 2)], np.float32)
+
+    @staticmethod
+    def _rotate(v: np.ndarray, axis: np.ndarray, angle: np.float32) -> np.ndarray:
+        c, s = np.cos(angle, dtype=np.float32), np.sin(angle, dtype=np.float32)
+        x, y, z = v[:, 0], v[:, 1], v[:, 2]
+        # v M for the code's matrices (rows): about x [[1,0,0],[0,c,-s],[0,s,c]],
+        # about y [[c,0,s],[0,1,0],[-s,0,c]], about z [[c,-s,0],[s,c,0],[0,0,1]]
+        rx = np.stack([x, y * c + z * s, y * -s + z * c], axis=1)
+        ry = np.stack([x * c + z * -s, y, x * s + z * c], axis=1)
+        rz = np.stack([x * c + y * s, x * -s + y * c, z], axis=1)
+        out = np.where((axis == 1)[:, None], rx, np.where((axis == 2)[:, None], ry, rz))
+        return out.astype(np.float32)
+
+    @staticmethod
+    def axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(axis1, axis2) per row: 1 = x, 2 = y, 3 = z, by the code's signed comparisons."""
+        x, y, z = n[:, 0], n[:, 1], n[:, 2]
+        a1 = np.where(x >= y, np.where(x >= z, 2, 1), 1)
+        a2 = np.where(x >= y, np.where(x >= z, 3, 2), np.where(y >= z, 3, 2))
+        return a1, a2
 
     def all(self, d0: np.ndarray) -> np.ndarray:
-        return pub1_directions(d0, self.angles_deg)
+        n = np.asarray(d0, dtype=np.float32).reshape(-1, 3)
+        a1, a2 = self.axes(n)
+        angles = self._angles()
+        out = [n] + [self._rotate(n, a1, t) for t in angles] + [self._rotate(n, a2, t) for t in angles]
+        return np.stack(out).astype(np.float64)
 
     def pick(self, d0: np.ndarray, k: np.ndarray) -> np.ndarray:
         return self.all(d0)[np.asarray(k), np.arange(len(d0))]
 
     def describe(self) -> dict:
-        return {"kind": "pub1-nine", "angles_deg": list(self.angles_deg)}
+        return {"kind": "pub1-code-nine", "fov_half_deg": self.fov_half_deg}
 
 
 def orientation_set(description: dict):
@@ -138,8 +161,8 @@ def orientation_set(description: dict):
     kind = description.get("kind")
     if kind == "thesis-cross":
         return ThesisCross(float(description["step_deg"]), int(description["steps"]))
-    if kind == "pub1-nine":
-        return Pub1Nine(tuple(float(a) for a in description["angles_deg"]))
+    if kind == "pub1-code-nine":
+        return Pub1CodeNine(float(description["fov_half_deg"]))
     raise InputError(f"unknown orientation set {description!r}")
 
 

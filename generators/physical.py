@@ -28,8 +28,9 @@ from .control_points import PointsSpec, control_points
 from .field_of_view import count_in_view, list_in_view
 from .filters import cov_min_rule
 from .mounts import Mounts, MountSpec, Orientations, mount_orientations, shell_mounts
-from .occlusion import mount_point_visibility, self_occlusion_fraction
+from .occlusion import self_occlusion_fraction
 from .orientations import OrientationSpec, normalize
+from .pose_blocks import pose_block
 from .raycast import RayCaster
 from .tables import points_table, poses_table, positions_table
 
@@ -125,12 +126,15 @@ def physical_instance(
     params: PhysicalParams = PhysicalParams(),
     timer: StepTimer | None = None,
     extra_meta: dict | None = None,
+    client=None,
 ):
     """Build a physical-profile instance.
 
     mesh_vertices (V, 3), mesh_faces (F, 3): the vehicle surface in metres (z up, ground
     z = 0); occupancy: [z, y, x] bool grid of the vehicle with voxel (0, 0, 0) centred at
-    ``grid_origin`` and voxel size ``pitch`` (the mount spacing).
+    ``grid_origin`` and voxel size ``pitch`` (the mount spacing). client: a
+    distributed.Client to build the line of sight and the poses as Dask tasks of mount
+    blocks (:mod:`cpo.generators.pose_blocks`; the same instance as the serial build).
     """
     from cpo.instances.instance import Instance
 
@@ -148,21 +152,26 @@ def physical_instance(
     timer.lap("control_points")
     orient = mount_orientations(mounts, params.orientations)
     timer.lap("orientations")
-    los, occ_counts = mount_point_visibility(
-        mounts.positions,
-        mounts.normals,
-        points,
-        params.camera,
-        params.orientations.max_view_to_normal_deg,
-        caster if params.occlusion else None,
-    )
-    timer.lap("occlusion")
     cov_min = (
         params.cov_min
         if params.cov_min is not None
         else cov_min_rule(len(points), params.n_cameras, params.cov_min_factor)
     )
-    kept = _poses(mounts, orient, los, points, params, caster, cov_min)
+    dask_report = None
+    if client is None:
+        kept = pose_block(mounts, orient, points, params, caster, cov_min, 0, len(mounts.positions))
+    else:
+        import tempfile
+
+        from cpo.paths import instance_dir
+
+        from .pose_blocks import blocks_on_dask
+
+        root = instance_dir()
+        root.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(prefix=".visibility-parts-", dir=root) as parts:
+            kept, dask_report = blocks_on_dask(client, verts, faces, mounts, orient, points, params, cov_min, parts)
+    occ_counts = {k: kept.counts.pop(k) for k in ("n_pairs_in_range", "n_pairs_occluded")}
     timer.lap("visibility")
     p, k = kept.pos_ids, kept.ks
     cols = {
@@ -214,6 +223,8 @@ def physical_instance(
         "counts": counts,
         "timings_s": dict(timer.times),
     }
+    if dask_report is not None:
+        meta["built_on_dask"] = dask_report
     meta.update(extra_meta or {})
     return Instance(
         poses_table(cols, kept.matrix, extra),
@@ -225,8 +236,9 @@ def physical_instance(
     )
 
 
-def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_meta: dict | None = None):
-    """Physical-profile instance of a normalized vehicle mesh (metres, z up, ground z = 0)."""
+def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_meta: dict | None = None, client=None):
+    """Physical-profile instance of a normalized vehicle mesh (metres, z up, ground z = 0);
+    client: build the poses on Dask (see :func:`physical_instance`)."""
     from .mesh_io import voxelize
 
     timer = StepTimer()
@@ -236,5 +248,5 @@ def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_me
         raise InputError("the mesh voxelizes to an empty grid; is the mount spacing larger than the vehicle?")
     timer.lap("voxelize")
     return physical_instance(
-        np.asarray(mesh.vertices), np.asarray(mesh.faces), occ, origin, pitch, params, timer, extra_meta
+        np.asarray(mesh.vertices), np.asarray(mesh.faces), occ, origin, pitch, params, timer, extra_meta, client
     )

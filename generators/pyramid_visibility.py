@@ -74,7 +74,7 @@ def pyramid_visibility(
     occluders: np.ndarray | PointTree,
     points: np.ndarray,
     *,
-    self_limit: int,
+    self_limit: int | None,
     cov_min: int,
     tol: float = DEFAULT_TOL,
     chunk: int = 256,
@@ -84,8 +84,11 @@ def pyramid_visibility(
 
     n_positions: number of candidate positions; planes_for(first, stop) gives the
     pyramids of all orientations at positions [first, stop) and their candidate ids.
-    occluders: (V, 3) vehicle points for cov_self (or a prebuilt tree); points: (J, 3).
+    occluders: (V, 3) vehicle points for cov_self (or a prebuilt tree); points: (J, 3);
+    self_limit: occluders allowed inside a pyramid (None: no test).
     """
+    if self_limit is None:  # no self-occlusion test (Pub1): nothing to count
+        occluders, self_limit = np.zeros((0, 3)), 0
     occ_tree = occluders if isinstance(occluders, PointTree) else build_tree(occluders)
     pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     pts_tree = build_tree(pts)

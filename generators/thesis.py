@@ -91,7 +91,7 @@ class PyramidModel:
     """Everything the pyramid visibility step needs.
 
     positions, normals: (N, 3) candidate positions and primary directions; orientations:
-    an orientation set (``ThesisCross``, ``Pub1Nine``: ``count``, ``all(d0)`` -> (K, n, 3),
+    an orientation set (``ThesisCross``, ``Pub1CodeNine``: ``count``, ``all(d0)`` -> (K, n, 3),
     ``pick(d0, k)`` -> (n, 3)); occluders: (V, 3) vehicle points for cov_self; points:
     (J, 3) control points; frustum: (z_far, h_far, v_far); self_limit, cov_min: the
     filters; tol: signed plane tolerance. Pose (k, i) has candidate id k * N + i.

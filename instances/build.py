@@ -38,6 +38,8 @@ from .presets import PRESETS, preset_overrides
 
 # bump when a generator's output changes for the same parameters
 GENERATOR_VERSION = "2"
+# bump one variant's entry when only that variant's output changes (other digests stay)
+VARIANT_VERSIONS = {"pub1": "code-1"}  # code-1: the Pub1 code's rules (spec section 13)
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
@@ -143,6 +145,7 @@ def build_instance(
     instance_name: str | None = None,
     force: bool = False,
     store: DataStore | None = None,
+    client=None,
 ) -> BuildResult:
     """Build (or load from the cache) an instance.
 
@@ -150,7 +153,9 @@ def build_instance(
     "physical" (default: the entry's or the preset's, physical for user files). overrides:
     dotted parameter keys ({"camera.far_m": 15, "source.length_m": 7.5}); preset: a named
     set of overrides (:mod:`cpo.instances.presets`). out_dir: where the instance folder
-    goes (default :func:`cpo.paths.instance_dir`). force: regenerate.
+    goes (default :func:`cpo.paths.instance_dir`). force: regenerate. client: a
+    distributed.Client on which the physical profile builds its poses in blocks of mounts
+    (:mod:`cpo.generators.pose_blocks`; the same instance, so the same cache entry).
     """
     given = [x is not None for x in (name, voxels, mesh)]
     if sum(given) != 1:
@@ -204,16 +209,17 @@ def build_instance(
         src_path = None
         source = {"kind": e.kind, "shape": e.source, "size": e.size}
     locate_s = time.perf_counter() - t0
-    key = _digest(
-        {
-            "generator": GENERATOR_VERSION,
-            "profile": profile,
-            "variant": variant,
-            "source": source,
-            "params": to_dict(params),
-            "source_params": to_dict(source_params),
-        }
-    )
+    identity = {
+        "generator": GENERATOR_VERSION,
+        "profile": profile,
+        "variant": variant,
+        "source": source,
+        "params": to_dict(params),
+        "source_params": to_dict(source_params),
+    }
+    if variant in VARIANT_VERSIONS:
+        identity["variant_version"] = VARIANT_VERSIONS[variant]
+    key = _digest(identity)
     if instance_name:
         folder = sanitize(instance_name)
     elif over:
@@ -245,7 +251,7 @@ def build_instance(
             )
         _remove_stale(root, folder)
         t1 = time.perf_counter()
-        inst, load_s, report = _generate(e, profile, variant, params, source_params, src_path)
+        inst, load_s, report = _generate(e, profile, variant, params, source_params, src_path, client)
         meta_extra = {
             "name": folder,
             "catalog_entry": e.name if name is not None else None,
@@ -307,7 +313,7 @@ def _mesh_vehicle(path: Path, profile: str, sp: SourceParams):
     return mesh, rep.as_dict()
 
 
-def _physical(mesh, params, extra_meta=None):
+def _physical(mesh, params, extra_meta=None, client=None):
     """The physical-profile (or pub4-profile) instance of a vehicle mesh, after the memory
     estimate."""
     from cpo.generators.pub4 import Pub4Params
@@ -327,10 +333,12 @@ def _physical(mesh, params, extra_meta=None):
         memory_budget(),
         "use a coarser --spacing, fewer orientations, a coarser --point-spacing, or --max-memory",
     )
-    return physical_from_mesh(mesh, params, extra_meta)
+    return physical_from_mesh(mesh, params, extra_meta, client=client)
 
 
-def _generate(e: CatalogEntry, profile: str, variant: str, params, sp: SourceParams, src_path: Path | None):
+def _generate(
+    e: CatalogEntry, profile: str, variant: str, params, sp: SourceParams, src_path: Path | None, client=None
+):
     """Load the source and run the profile's generator. Returns (instance, load seconds, mesh report)."""
     from cpo.generators import mesh_io
 
@@ -353,7 +361,7 @@ def _generate(e: CatalogEntry, profile: str, variant: str, params, sp: SourcePar
                 "the physical profile needs the vehicle's length for a voxel grid: give source.length_m (--length)"
             )
         mesh, _ = mesh_io.grid_to_vehicle_mesh(occ, sp.length_m)
-        return _physical(mesh, params), load_s, None
+        return _physical(mesh, params, client=client), load_s, None
     report = None
     if e.kind == "simulated" and profile == "thesis":
         from cpo.generators.simulated import simulated_thesis_instance
@@ -370,7 +378,7 @@ def _generate(e: CatalogEntry, profile: str, variant: str, params, sp: SourcePar
         from cpo.generators.thesis import thesis_from_grid
 
         return thesis_from_grid(mesh_io.voxelize_to_cube(mesh, sp.cube_size), params), load_s, report
-    return _physical(mesh, params), load_s, report
+    return _physical(mesh, params, client=client), load_s, report
 
 
 def _built_folder(target: str, root: Path) -> Path | None:

@@ -15,7 +15,7 @@ from .paths import choose_path
 from .problem import ModelSpec
 from .reductions import reduce_problem
 
-FORMATS = ("mps", "lp")
+FORMATS = ("mps", "lp")  # and "nl" for the continuous-orientation MINLP
 
 
 def export_model(
@@ -28,8 +28,14 @@ def export_model(
     for solving (:func:`cpo.models.paths.choose_path`)."""
     path = Path(path)
     fmt = (fmt or path.suffix.lstrip(".")).lower()
+    if spec.kind == "max-coverage-continuous":
+        if fmt != "nl":
+            raise InputError(f"the continuous model is a MINLP: export it as nl (AMPL), got {fmt!r}")
+        return _export_minlp(instance, spec, path)
     if fmt not in FORMATS:
-        raise InputError(f"export format must be mps or lp, got {fmt!r} (from {path.name})")
+        raise InputError(
+            f"export format must be mps or lp (nl for the continuous model), got {fmt!r} (from {path.name})"
+        )
     red = reduce_problem(instance, spec)
     layer = choose_path(modelling, red, spec)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -84,6 +90,56 @@ def export_model(
                 "reductions": red.report,
                 "note": "the objective of the file equals the model's objective on the instance: reductions are exact; "
                 "merged points carry summed weights",
+            },
+            indent=1,
+        )
+        + "\n",
+    )
+    return path, sidecar
+
+
+def _export_minlp(instance, spec: ModelSpec, path: Path) -> tuple[Path, Path]:
+    """The continuous-orientation MINLP (:mod:`cpo.models.minlp`) as an AMPL .nl file, with
+    a sidecar naming its mount variables (x[m]: camera at mount m; psi[m], theta[m]: its yaw
+    offset from the mount's heading and its pitch, radians)."""
+    from cpo.generators.continuous import continuous_model
+
+    from .minlp import build, write_nl
+
+    model = continuous_model(instance)
+    m = build(model, spec.n)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".cpo-export-", suffix=".nl", dir=path.parent)
+    os.close(fd)
+    try:
+        write_nl(m, tmp)
+        publish_mode(tmp)
+        os.replace(tmp, path)
+        row = Path(tmp).with_suffix(".row")
+        col = Path(tmp).with_suffix(".col")
+        for f, ext in ((row, ".row"), (col, ".col")):  # Pyomo's symbolic names beside the .nl
+            if f.exists():
+                publish_mode(f)
+                os.replace(f, path.with_suffix(ext))
+    except BaseException:
+        for f in (Path(tmp), Path(tmp).with_suffix(".row"), Path(tmp).with_suffix(".col")):
+            f.unlink(missing_ok=True)
+        raise
+    sidecar = path.with_name(path.name + ".json")
+    atomic_write_text(
+        sidecar,
+        json.dumps(
+            {
+                "instance": instance.name,
+                "provenance": instance.provenance(),
+                "model": spec.kind,
+                "n": spec.n,
+                "sense": "maximize",
+                "format": "nl",
+                "mounts": [int(k) for k in m.M],
+                "variables": "x[m] binary: a camera at mount m; psi[m], theta[m]: its yaw offset from the mount's "
+                "heading and its pitch (radians); z[m,j]: m sees point j; c[j]: point j covered",
+                "pairs": len(m._pairs[0]),
             },
             indent=1,
         )

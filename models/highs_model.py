@@ -28,10 +28,32 @@ def _quiet_stdout():
         os.close(saved)
 
 
-def new_highs():
-    """A silent highspy.Highs."""
+_scheduler_threads: int | None = None  # what HiGHS's process-wide thread scheduler was started with
+
+
+def use_threads(threads: int | None) -> None:
+    """Make the next HiGHS run in this process use ``threads`` (None or 0: HiGHS's default).
+
+    HiGHS starts one thread scheduler per process, with the thread count of the first run,
+    and refuses a later run that asks for another count ("the scheduler has already been
+    initialized"): a grid worker that ran a heuristic (whose LP bound uses the default)
+    and then an exact method with threads=1 got no solution. So the scheduler is reset
+    whenever the count changes."""
+    global _scheduler_threads
+    want = int(threads or 0)
+    if _scheduler_threads is not None and _scheduler_threads != want:
+        import highspy
+
+        highspy.Highs.resetGlobalScheduler(True)
+    _scheduler_threads = want
+
+
+def new_highs(threads: int | None = None):
+    """A silent highspy.Highs for a run with ``threads`` (see :func:`use_threads`)."""
     global _banner_shown
     import highspy
+
+    use_threads(threads)
 
     if _banner_shown:
         h = highspy.Highs()

@@ -110,8 +110,8 @@ def _run_fstpso(ev: _Evaluations, opts: FstPsoOptions, lo, hi) -> None:
             if ev.ctx.deadline.expired():
                 break
             random.seed(ev.ctx.seed * 1000 + run)
-            pso = FuzzyPSO()
-            with contextlib.redirect_stdout(io.StringIO()):
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+                pso = FuzzyPSO()  # prints its banner
                 pso.set_search_space(np.stack([lo, hi], axis=1).tolist())
                 pso.set_fitness(fitness, skip_test=True)
                 pso.set_swarm_size(opts.swarm)

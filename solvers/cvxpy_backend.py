@@ -86,7 +86,7 @@ def solve(
     if backend == "HIGHS":
         from cpo.models.highs_model import new_highs
 
-        new_highs()  # the first Highs of a process prints a banner: take it here, silently
+        new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
     try:
         prob.solve(solver=backend, **kw)
     except cp.error.SolverError as e:

@@ -127,21 +127,30 @@ def greedy_set_cover(
     return sorted(chosen)
 
 
-def greedy_thesis(A: sp.csc_matrix, weights: np.ndarray, n: int, positions: np.ndarray | None = None) -> list[int]:
+def greedy_thesis(
+    A: sp.csc_matrix,
+    weights: np.ndarray,
+    n: int,
+    positions: np.ndarray | None = None,
+    order: np.ndarray | None = None,
+) -> list[int]:
     """The thesis's greedy (spec section 9): rank every pose by the weight of the
     still-uncovered points it sees, take the first maximum (lowest pose id, i.e. k-major
     order), remove only that pose, repeat n times. With ``positions`` (Pub1's greedy, and
-    cpo's one-camera-per-position variant), the whole position is removed after a pick."""
+    cpo's one-camera-per-position variant), the whole position is removed after a pick.
+    order: (P,) the poses in the order in which "first" is judged (Pub1's code scans
+    position-major: position, then orientation); default pose id order."""
     A = sp.csc_matrix(A, dtype=np.float64)
     AT = A.T.tocsr()
     w = np.asarray(weights, dtype=np.float64)
     covered = np.zeros(A.shape[0], bool)
     available = np.ones(A.shape[1], bool)
+    scan = np.arange(A.shape[1]) if order is None else np.asarray(order, np.int64)
     chosen: list[int] = []
     for _ in range(min(n, A.shape[1])):
         gains = AT @ (w * ~covered)
         gains[~available] = -1.0
-        p = int(np.argmax(gains))  # the first maximum
+        p = int(scan[np.argmax(gains[scan])])  # the first maximum in scan order
         if gains[p] < 0:
             break
         chosen.append(p)

@@ -113,8 +113,10 @@ def _search(instance, method: str, n: int, opts, ctx: Context) -> tuple[list[int
     limit = ctx.deadline.remaining() if ctx.deadline.limit is not None else DEFAULT_LIMIT
     if method == "greedy":
         return greedy_thesis(A, w, n), {}
-    if method == "greedy-position":
-        return greedy_thesis(A, w, n, pos), {}
+    if method == "greedy-position":  # Pub1's code scans position-major
+        names = instance.poses.column_names
+        orient = instance.poses.column("orientation").to_numpy() if "orientation" in names else np.zeros(len(pos))
+        return greedy_thesis(A, w, n, pos, order=np.lexsort((orient, pos))), {}
     if method == "greedy-lazy":
         return greedy_max_coverage(A, w, n, pos), {}
     if method == "metropolis":

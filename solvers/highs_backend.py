@@ -24,6 +24,9 @@ def configure(h, ctx: Context, opts: ExactOptions) -> None:
     h.setOptionValue("mip_rel_gap", float(ctx.gap))
     h.setOptionValue("random_seed", int(ctx.seed))
     if ctx.threads:
+        from cpo.models.highs_model import use_threads
+
+        use_threads(ctx.threads)
         h.setOptionValue("threads", int(ctx.threads))
     remaining = ctx.deadline.remaining(floor=0.01)
     if remaining is not None:

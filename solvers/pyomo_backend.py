@@ -131,7 +131,7 @@ def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | 
     if solver == "highs":
         from cpo.models.highs_model import new_highs
 
-        new_highs()  # the first Highs of a process prints a banner: take it here, silently
+        new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
         s = SolverFactory("highs")
         opts_ = {
             "random_seed": int(ctx.seed),

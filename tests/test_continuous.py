@@ -1,6 +1,8 @@
 """Continuous camera orientation: the inflated-FoV relaxation, exact ascent, the MINLP and
 the certified refine method agreeing on toys, and continuous never below discrete."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -80,12 +82,17 @@ def test_minlp_export_and_size_guard(car_s_physical, tmp_path):
 
     from cpo.models import minlp
 
-    model = continuous_model(car_s_physical.cut(range(6), range(40)))
-    m = minlp.build(model, 2)
-    minlp.write_nl(m, tmp_path / "toy.nl")
+    toy = car_s_physical.cut(range(6), range(40))
+    m = minlp.build(continuous_model(toy), 2)
+    out, sidecar = cpo.export(toy, tmp_path / "toy.nl", model=cpo.MaxCoverage(n=2, continuous=True))
     s = pyscipopt.Model()
     s.hideOutput()
-    s.readProblem(str(tmp_path / "toy.nl"))
+    s.readProblem(str(out))
     assert s.getNVars() == len(list(m.component_data_objects(ctype=__import__("pyomo.environ").environ.Var)))
+    side = json.loads(sidecar.read_text())
+    assert side["format"] == "nl" and side["model"] == "max-coverage-continuous" and side["mounts"] == list(m.M)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["toy.col", "toy.nl", "toy.nl.json", "toy.row"]
+    with pytest.raises(cpo.InputError, match="export it as nl"):
+        cpo.export(toy, tmp_path / "toy.mps", model=cpo.MaxCoverage(n=2, continuous=True))
     with pytest.raises(cpo.InputError, match="refine method"):
         cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "minlp", time_limit=60)

@@ -1,8 +1,11 @@
 """The designer: its design model without a browser, and the web app in a real headless
 Chromium (Debian's, driven by Selenium with Debian's chromedriver)."""
 
+import dataclasses
+import shutil
 import socket
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +13,7 @@ import pytest
 
 import cpo
 from cpo.analysis.browser import binaries, chromium
-from cpo.design import Design, DesignCamera
+from cpo.design import Design, DesignCamera, start_poses
 
 CHROMIUM, DRIVER = binaries()
 
@@ -56,6 +59,14 @@ def test_a_solver_result_opens_as_the_same_design():
     cam = d.camera(d.cameras[0])
     assert cam.yaw_deg == pytest.approx(g.cameras[0].yaw_deg) and cam.yaw_offset_deg == g.cameras[0].yaw_offset_deg
     assert np.allclose(cam.view, g.cameras[0].view)
+    assert start_poses(inst, g) == tuple(g.selected)
+    off = types.SimpleNamespace(
+        cameras=[
+            dataclasses.replace(g.cameras[1], pose_id=None, position_id=None, source="mr level-1 cluster centre 3")
+        ]
+    )
+    with pytest.raises(cpo.InputError, match="camera 0 \\(mr level-1 cluster centre 3\\)"):
+        start_poses(inst, off)
 
 
 def test_thesis_designs_use_grid_orientations():
@@ -150,6 +161,9 @@ def test_the_designer_in_a_real_browser(tmp_path):
         # the 3-D view was drawn: the vehicle's shading, the points' colours and the frustum
         assert len(np.unique(pixels, axis=0)) > 200
         assert (np.abs(pixels.astype(int) - [26, 158, 58]).sum(axis=1) < 60).sum() > 50  # green: seen once
+        keep = Path(__file__).resolve().parents[1] / "results"  # the issue asks for it under results/
+        keep.mkdir(exist_ok=True)
+        shutil.copyfile(shot, keep / "designer-e2e.png")
     finally:
         drv.quit()
         app.server.stop()

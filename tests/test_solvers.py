@@ -245,3 +245,12 @@ def test_lp_fixing_on_a_physical_instance(dozer):
     assert r.status == Status.OPTIMAL and r.verified and r.bound == r.objective
     fixing = r.extra["reductions"]["lp_fixing"]
     assert fixing["kept_poses"] < 0.2 * dozer.n_poses and fixing["lp_bound"] >= r.objective - 1e-6
+
+
+def test_highs_runs_with_any_thread_count_after_another_run(car_s):
+    """HiGHS keeps one thread scheduler per process: a run with threads=1 after a heuristic
+    whose LP bound used the default count used to get no solution at all."""
+    cpo.solve(car_s, n=5, method="metropolis", progress=False)
+    for threads in (1, None, 2, 1):
+        r = cpo.solve(car_s, n=5, method="highs", threads=threads, time_limit=60, progress=False)
+        assert r.status == cpo.Status.OPTIMAL and r.extra.get("fallback") is None
