@@ -72,6 +72,8 @@ def _run(name: str, n: int, limit: float, gap: float, fixing: str) -> dict:
 
 def _row(name, n, a, b) -> str:
     def cell(x):
+        if x is None:
+            return "not run (--no-baseline) | | | "
         if "error" in x:
             return "error | | | "
         g = "-" if x["gap"] is None else f"{100 * x['gap']:.3f}"
@@ -85,7 +87,16 @@ def main(argv=None) -> int:
     ap.add_argument("--parts", nargs="*", default=["headline", "grids", "ten", "pareto"])
     ap.add_argument("--time-limit", type=float, default=600.0)
     ap.add_argument("--grids", nargs="*", default=GRIDS)
+    ap.add_argument(
+        "--no-baseline",
+        action="store_true",
+        help="skip the runs without fixing (the algorithm before; they take the longest)",
+    )
     args = ap.parse_args(argv)
+
+    def off(name, n, gap):
+        return None if args.no_baseline else _run(name, n, args.time_limit, gap, "off")
+
     os.environ.setdefault("CPO_PROGRESS", "0")
     import cpo
 
@@ -102,7 +113,7 @@ def main(argv=None) -> int:
             _row(
                 "bulldozer-128",
                 5,
-                _run("bulldozer-128", 5, args.time_limit, 1e-4, "off"),
+                off("bulldozer-128", 5, 1e-4),
                 _run("bulldozer-128", 5, args.time_limit, 1e-4, "auto"),
             ),
             flush=True,
@@ -112,7 +123,7 @@ def main(argv=None) -> int:
         for g in args.grids:
             cpo.instance(g)
             print(
-                _row(g, 5, _run(g, 5, args.time_limit, 1e-4, "off"), _run(g, 5, args.time_limit, 1e-4, "auto")),
+                _row(g, 5, off(g, 5, 1e-4), _run(g, 5, args.time_limit, 1e-4, "auto")),
                 flush=True,
             )
     if "ten" in args.parts:
@@ -120,7 +131,7 @@ def main(argv=None) -> int:
         for g in ("bulldozer-128", "mining-truck-128"):
             cpo.instance(g)
             print(
-                _row(g, 10, _run(g, 10, args.time_limit, 0.01, "off"), _run(g, 10, args.time_limit, 0.01, "auto")),
+                _row(g, 10, off(g, 10, 0.01), _run(g, 10, args.time_limit, 0.01, "auto")),
                 flush=True,
             )
     if "pareto" in args.parts:

@@ -92,6 +92,17 @@ def instance_values(args) -> dict:
     return out
 
 
+def _add_dask_options(p, what: str) -> None:
+    p.add_argument(
+        "--dask",
+        nargs="?",
+        const="local",
+        metavar="ADDRESS",
+        help=f"{what}: a scheduler ADDRESS, or without one a LocalCluster (one 1-thread worker per core)",
+    )
+    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
+
+
 def _add_instance_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=["thesis", "physical", "pub4"], help="generator profile (default: the entry's)")
     p.add_argument("--preset", help="a named parameter set (`cpo presets`), e.g. thesis-gmatrix-95")
@@ -205,14 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for instances (default: CPO_INSTANCE_DIR or ~/.cache/cpo/instances)")
     p.add_argument("--force", action="store_true", help="regenerate even if the cached instance matches")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument(
-        "--dask",
-        nargs="?",
-        const="local",
-        metavar="ADDRESS",
-        help="build the physical profile's poses on Dask: a scheduler ADDRESS, or a LocalCluster",
-    )
-    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
+    _add_dask_options(p, "build the physical profile's poses on Dask")
     _add_instance_options(p)
     p.set_defaults(func=c.cmd_instance)
 
@@ -252,14 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="results file (default: results/bench/<grid name>.jsonl)")
     p.add_argument("--max-runs", type=int, help="stop after this many new runs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument(
-        "--dask",
-        nargs="?",
-        const="local",
-        metavar="ADDRESS",
-        help="run the cells on Dask: a scheduler ADDRESS, or without one a LocalCluster (one worker per core)",
-    )
-    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
+    _add_dask_options(p, "run the cells on Dask")
     p.add_argument(
         "--share",
         choices=["folder", "dask"],

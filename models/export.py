@@ -70,32 +70,24 @@ def export_model(
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    sidecar = path.with_name(path.name + ".json")
-    atomic_write_text(
-        sidecar,
-        json.dumps(
-            {
-                "instance": instance.name,
-                "provenance": instance.provenance(),
-                "model": spec.kind,
-                "n": spec.n,
-                "exact_n": spec.exact_n,
-                "one_per_position": spec.one_per_position,
-                "sense": "maximize" if spec.maximize else "minimize",
-                "format": fmt,
-                "path": layer,
-                "pose_variables": x_names,
-                "point_variables": c_names,
-                "uncoverable_points": [int(u) for u in red.uncoverable],
-                "reductions": red.report,
-                "note": "the objective of the file equals the model's objective on the instance: reductions are exact; "
-                "merged points carry summed weights",
-            },
-            indent=1,
-        )
-        + "\n",
+    return path, _sidecar(
+        path,
+        instance,
+        spec,
+        {
+            "exact_n": spec.exact_n,
+            "one_per_position": spec.one_per_position,
+            "sense": "maximize" if spec.maximize else "minimize",
+            "format": fmt,
+            "path": layer,
+            "pose_variables": x_names,
+            "point_variables": c_names,
+            "uncoverable_points": [int(u) for u in red.uncoverable],
+            "reductions": red.report,
+            "note": "the objective of the file equals the model's objective on the instance: reductions are exact; "
+            "merged points carry summed weights",
+        },
     )
-    return path, sidecar
 
 
 def _export_minlp(instance, spec: ModelSpec, path: Path) -> tuple[Path, Path]:
@@ -125,24 +117,23 @@ def _export_minlp(instance, spec: ModelSpec, path: Path) -> tuple[Path, Path]:
         for f in (Path(tmp), Path(tmp).with_suffix(".row"), Path(tmp).with_suffix(".col")):
             f.unlink(missing_ok=True)
         raise
-    sidecar = path.with_name(path.name + ".json")
-    atomic_write_text(
-        sidecar,
-        json.dumps(
-            {
-                "instance": instance.name,
-                "provenance": instance.provenance(),
-                "model": spec.kind,
-                "n": spec.n,
-                "sense": "maximize",
-                "format": "nl",
-                "mounts": [int(k) for k in m.M],
-                "variables": "x[m] binary: a camera at mount m; psi[m], theta[m]: its yaw offset from the mount's "
-                "heading and its pitch (radians); z[m,j]: m sees point j; c[j]: point j covered",
-                "pairs": len(m._pairs[0]),
-            },
-            indent=1,
-        )
-        + "\n",
+    return path, _sidecar(
+        path,
+        instance,
+        spec,
+        {
+            "sense": "maximize",
+            "format": "nl",
+            "mounts": [int(k) for k in m.M],
+            "variables": "x[m] binary: a camera at mount m; psi[m], theta[m]: its yaw offset from the mount's "
+            "heading and its pitch (radians); z[m,j]: m sees point j; c[j]: point j covered",
+            "pairs": len(m._pairs[0]),
+        },
     )
-    return path, sidecar
+
+
+def _sidecar(path: Path, instance, spec: ModelSpec, fields: dict) -> Path:
+    """The JSON beside a model file: the instance, its provenance, the model and ``fields``."""
+    sidecar = path.with_name(path.name + ".json")
+    head = {"instance": instance.name, "provenance": instance.provenance(), "model": spec.kind, "n": spec.n}
+    return atomic_write_text(sidecar, json.dumps(head | fields, indent=1) + "\n")

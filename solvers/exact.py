@@ -268,6 +268,16 @@ def _settle_exact(
     if raw.x is None and start_cols is not None and raw.status in (Status.TIME_LIMIT, Status.ERROR):
         cols, fallback = np.asarray(start_cols, dtype=np.int64), True
         note += "; the solver returned no solution: the warm start is reported"
+    elif (
+        raw.x is not None
+        and start_cols is not None
+        and _feasible(red, spec, start_cols)
+        and _value(red, spec, start_cols) > _value(red, spec, cols) + 1e-9
+    ):
+        # a solver stopped at its gap (or one that ignores warm starts) may hold a worse
+        # incumbent than the start it was given: never report less than what is known
+        cols = np.asarray(start_cols, dtype=np.int64)
+        note += "; the warm start beats the solver's incumbent and is reported"
     solved = raw.x is not None or fallback
     status = raw.status if not fallback else Status.TIME_LIMIT
     selected = red.to_original(cols)

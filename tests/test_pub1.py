@@ -142,3 +142,12 @@ def test_pub1_tables_show_the_range_over_seeds(tmp_path):
     p = rows["4", "bulldozer", "BIP single-objective (gap 0)"]
     assert p["cpo method"] == "highs" and p["cpo proven"] == "1/1" and p["thesis in range"].startswith("no")
     assert rows["1", "bulldozer", "BIP single-objective"]["seeds"] == "0"
+
+
+def test_a_solver_stopped_at_its_gap_never_reports_less_than_its_start(data_file):
+    """HiGHS stopped at a 6 % gap held an incumbent (605) below the bi-objective's stage-1
+    selection it was started from (611): the Result must be the better of the two."""
+    data_file("voxels/Wheel_Tractor_Scraper.binvox")
+    inst = cpo.instance("pub1-tractor-scraper", seed=0)
+    r = cpo.solve(inst, cpo.Biobjective(p=0.95), method="highs", gap=0.06, time_limit=120, progress=False)
+    assert r.verified and r.coverage_pct >= r.extra["stage1"]["coverage_pct"] - 1e-9 >= 95.0
