@@ -332,6 +332,7 @@ def main(argv: list[str] | None = None) -> int:
         import numba
 
         numba.set_num_threads(max(1, min(int(args.threads), numba.config.NUMBA_NUM_THREADS)))
+    restore = _stop_on_ctrl_c()
     try:
         return int(args.func(args) or 0)
     except Error as e:
@@ -340,6 +341,43 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    finally:
+        restore()
+
+
+INTERRUPT_GRACE_S = 3.0
+
+
+def _stop_on_ctrl_c():
+    """Ctrl-C raises KeyboardInterrupt as usual (the command stops, prints `interrupted`
+    and exits 130); if the process is still alive after INTERRUPT_GRACE_S, because a
+    solver's C code does not look at its interrupt flag in the phase it is in (HiGHS in
+    some MIP phases), it prints `interrupted` and exits 130 at once. Every file cpo writes
+    is written to a temporary name and renamed, so nothing half-written is left. Returns a
+    function that puts the previous handler back."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.default_int_handler:
+        return lambda: None  # ignored (a background job) or handled by an embedding program
+
+    def force() -> None:
+        import os
+
+        print("interrupted", file=sys.stderr, flush=True)
+        os._exit(130)
+
+    def on_sigint(signum, frame):
+        t = threading.Timer(INTERRUPT_GRACE_S, force)
+        t.daemon = True
+        t.start()
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
+    return lambda: signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":

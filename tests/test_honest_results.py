@@ -219,12 +219,25 @@ def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path):
         stderr=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
+        env={**os.environ, "CPO_PROGRESS": "1"},
     )
-    time.sleep(6)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 130 and "interrupted" in err
-    assert not out.exists() and not [f for f in tmp_path.iterdir() if f.name.startswith(".")]
+    try:
+        # wait until the warm start is done, so that Ctrl-C lands in the LP / HiGHS phase,
+        # where HiGHS's C code may not look at its interrupt flag for a long time
+        seen = []
+        deadline = time.time() + 60
+        while time.time() < deadline and not any("warm start" in line for line in seen):
+            seen.append(p.stderr.readline())
+        time.sleep(3)
+        t = time.time()
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        assert p.returncode == 130 and "interrupted" in err
+        assert time.time() - t < 15  # the cli's grace period is 3 s
+        assert not out.exists() and not [f for f in tmp_path.iterdir() if f.name.startswith(".")]
+    finally:
+        if p.poll() is None:
+            p.kill()
 
 
 _SCIP_LOG = """
