@@ -210,6 +210,13 @@ def test_progress_lines_report_incumbent_and_bound(car_m):
     assert all(b is None or i is None or b >= i for i, b in lines)
 
 
+def _as_from_a_terminal() -> None:
+    """The child gets SIGINT as a shell started from a terminal would give it: default
+    disposition, not blocked (whatever this test process's threads left behind)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.thesis_data
 def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path):
     subprocess.run([*CPO, "instance", "bulldozer-64"], check=True, capture_output=True)
@@ -220,6 +227,7 @@ def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path):
         stdout=subprocess.PIPE,
         text=True,
         env={**os.environ, "CPO_PROGRESS": "1"},
+        preexec_fn=_as_from_a_terminal,
     )
     try:
         # wait until the warm start is done, so that Ctrl-C lands in the LP / HiGHS phase,
