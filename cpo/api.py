@@ -54,30 +54,15 @@ def instance(
     overrides = overrides_from(params)
     if sum(x is not None for x in (name, mesh, voxels)) != 1:
         raise InputError("cpo.instance: give exactly one of a name, mesh=FILE or voxels=FILE")
+    common = {"profile": profile, "overrides": overrides, "preset": preset}
+    build = {**common, "instance_name": folder, "force": force, "client": client}
     if name is not None:
         from cpo.instances.catalog import CATALOG
 
         if str(name) in CATALOG:
-            return build_instance(
-                str(name),
-                profile=profile,
-                overrides=overrides,
-                preset=preset,
-                instance_name=folder,
-                force=force,
-                client=client,
-            ).instance
-        return open_instance(name, profile=profile, overrides=overrides, preset=preset).instance
-    return build_instance(
-        mesh=mesh,
-        voxels=voxels,
-        profile=profile,
-        overrides=overrides,
-        preset=preset,
-        instance_name=folder,
-        force=force,
-        client=client,
-    ).instance
+            return build_instance(str(name), **build).instance
+        return open_instance(name, **common).instance
+    return build_instance(mesh=mesh, voxels=voxels, **build).instance
 
 
 def _context(time_limit, gap, seed, threads, progress, maximize=True, label=""):

@@ -228,6 +228,17 @@ class Cells:
         )
 
 
+def cells_by_mount(model: ContinuousModel, cells: Cells):
+    """(mount, the cells' indices at it, the points in its line of sight) for every mount
+    with cells and with points in sight."""
+    order = np.argsort(cells.mount, kind="stable")
+    bounds = np.searchsorted(cells.mount[order], np.arange(model.n_mounts + 1))
+    for m in np.flatnonzero(np.diff(bounds)):
+        idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
+        if len(idx):
+            yield int(m), order[bounds[m] : bounds[m + 1]], idx
+
+
 def cell_matrix(model: ContinuousModel, cells: Cells, inflated: bool) -> tuple[sp.csc_matrix, np.ndarray]:
     """(J, C) CSC bool: the points each cell's centre orientation sees (exact), or that any
     orientation of the cell can see (inflated); and (C,) whether the cell can hold a valid
@@ -235,13 +246,7 @@ def cell_matrix(model: ContinuousModel, cells: Cells, inflated: bool) -> tuple[s
     yc, pc = cells.centre
     rows, cols = [], []
     slack = model.cell_slack(*cells.size) if inflated else np.zeros(len(cells))
-    order = np.argsort(cells.mount, kind="stable")
-    bounds = np.searchsorted(cells.mount[order], np.arange(model.n_mounts + 1))
-    for m in np.flatnonzero(np.diff(bounds)):
-        ids = order[bounds[m] : bounds[m + 1]]
-        idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
-        if len(idx) == 0:
-            continue
+    for m, ids, idx in cells_by_mount(model, cells):
         ok = model.seen(int(m), yc[ids], pc[ids], slack[ids])
         k, l_ = np.nonzero(ok)
         rows.append(idx[l_])

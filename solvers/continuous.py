@@ -237,18 +237,12 @@ def _silent():
 
 def _mount_best(model, need: np.ndarray, step: float, mounts) -> list[tuple[int, float, float]]:
     """Each mount's best orientation on a grid of ``step`` for the ``need``-weighted points."""
-    from cpo.generators.continuous import Cells
+    from cpo.generators.continuous import Cells, cells_by_mount
 
     cells = Cells.grid(model, step, step, mounts)
     yc, pc = cells.centre
     out = []
-    order = np.argsort(cells.mount, kind="stable")
-    bounds = np.searchsorted(cells.mount[order], np.arange(model.n_mounts + 1))
-    for m in np.flatnonzero(np.diff(bounds)):
-        ids = order[bounds[m] : bounds[m + 1]]
-        idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
-        if len(idx) == 0:
-            continue
+    for m, ids, idx in cells_by_mount(model, cells):
         ok = model.valid(np.full(len(ids), m), yc[ids], pc[ids])
         if not ok.any():
             continue

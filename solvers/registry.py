@@ -89,9 +89,16 @@ def _load() -> None:
 
 
 def methods(family: str | None = None) -> list[Method]:
-    """Every registered method (of one family), in registration order."""
+    """Every registered method (of one family): by module in ``_MODULES`` order, then in
+    registration order (so the listing does not depend on which module was imported first)."""
     _load()
-    return [m for m in _REGISTRY.values() if family is None or m.family == family]
+
+    def rank(m: Method) -> int:
+        mod = getattr(m.run, "__module__", "").rsplit(".", 1)[-1]
+        return _MODULES.index(mod) if mod in _MODULES else len(_MODULES)
+
+    ms = sorted(_REGISTRY.values(), key=rank)  # stable: registration order within a module
+    return [m for m in ms if family is None or m.family == family]
 
 
 def get(name: str) -> Method:
