@@ -8,14 +8,14 @@ CPO    := $(BIN)/cpo
 INSTANCE ?=
 PROFILE  ?=
 SOLVER   ?= highs
-N        ?= 5
-MODEL    ?= max-coverage
+N        ?=
+MODEL    ?=
 TIME_LIMIT ?= 600
 GAP      ?=
 ARGS     ?=
 
 .PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-scale bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
+	bench-rwls bench-mr bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -48,7 +48,7 @@ instance: $(STAMP)
 	$(CPO) instance $(or $(INSTANCE),dozer) $(if $(PROFILE),--profile $(PROFILE)) $(ARGS)
 
 solve: $(STAMP)
-	$(CPO) solve $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --solver $(SOLVER) --n $(N) --model $(MODEL) \
+	$(CPO) solve $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --solver $(SOLVER) $(if $(N),--n $(N)) $(if $(MODEL),--model $(MODEL)) \
 		--time-limit $(TIME_LIMIT) $(if $(GAP),--gap $(GAP)) $(ARGS)
 
 design: $(STAMP)
@@ -56,9 +56,9 @@ design: $(STAMP)
 
 OUT ?= model.mps
 export: $(STAMP)
-	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --model $(MODEL) --n $(N) --out $(OUT) $(ARGS)
+	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) $(if $(MODEL),--model $(MODEL)) $(if $(N),--n $(N)) --out $(OUT) $(ARGS)
 
-bench: bench-instances bench-exact bench-scale bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
+bench: bench-instances bench-exact bench-scale bench-scenes bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
 
 tables: $(STAMP)
 	$(CPO) tables $(ARGS)
@@ -85,6 +85,9 @@ readme-methods: $(STAMP)
 
 bench-scale: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_scale $(ARGS)
+
+bench-scenes: $(STAMP)
+	$(BIN)/python -m cpo.analysis.bench_scenes $(ARGS)
 
 bench-continuous: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_continuous $(ARGS)

@@ -1,12 +1,12 @@
 """Pictures of results (matplotlib): a top view and a 3-D view of a design, two designs side
 by side, and the coverage / camera-count front.
 
-Top view: the vehicle's surface seen from above, the control points coloured by the number
-of cameras that see them (0 grey, 1 green, 2 or more blue; evaluated from the cameras' own
-geometry with the instance's rule), each camera's position, its field of view on the ground
-(the view's boundary rays cut by the ground or the camera's range), and the coverage,
-instance, profile and method in the title. 3-D view: the surface, the points and the
-cameras with their viewing directions.
+Top view: the vehicle's surface (a scene: what stands inside its area of interest) seen
+from above, the control points coloured by the number of cameras that see them (0 grey, 1
+green, 2 or more blue; evaluated from the cameras' own geometry with the instance's rule),
+each camera's position, its field of view on the ground (the view's boundary rays cut by
+the ground or the camera's range), and the coverage, instance, profile and method in the
+title. 3-D view: the surface, the points and the cameras with their viewing directions.
 """
 
 from __future__ import annotations
@@ -93,6 +93,13 @@ def _faces(instance):
     if instance.vehicle is None:
         return None, None
     v, f = instance.vehicle
+    if instance.meta.get("profile") == "scene" and instance.n_points:
+        # an environment: only what stands inside the area of interest (no ceiling, walls or
+        # beams in front of it), so the top view is a floor plan and the 3-D view looks in
+        pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        cen = v[f].mean(axis=1)
+        f = f[np.all((cen >= lo - 1e-9) & (cen <= hi + 1e-9), axis=1) | (np.abs(cen[:, 2]) < 1e-9)]
     if len(f) > MAX_FACES:
         f = f[:: math.ceil(len(f) / MAX_FACES)]
     return v, f

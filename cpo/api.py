@@ -25,6 +25,7 @@ def instance(
     *,
     mesh: str | os.PathLike | None = None,
     voxels: str | os.PathLike | None = None,
+    scene: str | os.PathLike | None = None,
     profile: str | None = None,
     preset: str | None = None,
     folder: str | None = None,
@@ -36,8 +37,9 @@ def instance(
     """Build or load an instance.
 
     name: a catalog name (``cpo.catalog()``), the path of an instance folder, or the name of
-    an instance built earlier; or mesh / voxels: a file of your own. profile: "thesis" or
-    "physical"; preset: a named parameter set (``cpo.presets()``); folder: the instance
+    an instance built earlier; or mesh / voxels: a file of your own; or scene: a scene
+    description (TOML/JSON, the scene profile). profile: "thesis", "physical", "pub4" or
+    "scene"; preset: a named parameter set (``cpo.presets()``); folder: the instance
     folder's name; force: rebuild; max_memory: refuse builds estimated above this ("8G");
     client: a distributed.Client on which a physical build computes its poses in blocks of
     mounts (the same instance as a serial build).
@@ -52,8 +54,8 @@ def instance(
 
         os.environ["CPO_MAX_MEMORY"] = str(parse_size(max_memory))
     overrides = overrides_from(params)
-    if sum(x is not None for x in (name, mesh, voxels)) != 1:
-        raise InputError("cpo.instance: give exactly one of a name, mesh=FILE or voxels=FILE")
+    if sum(x is not None for x in (name, mesh, voxels, scene)) != 1:
+        raise InputError("cpo.instance: give exactly one of a name, mesh=FILE, voxels=FILE or scene=FILE")
     common = {"profile": profile, "overrides": overrides, "preset": preset}
     build = {**common, "instance_name": folder, "force": force, "client": client}
     if name is not None:
@@ -62,7 +64,7 @@ def instance(
         if str(name) in CATALOG:
             return build_instance(str(name), **build).instance
         return open_instance(name, **common).instance
-    return build_instance(mesh=mesh, voxels=voxels, **build).instance
+    return build_instance(mesh=mesh, voxels=voxels, scene=scene, **build).instance
 
 
 def _context(time_limit, gap, seed, threads, progress, maximize=True, label=""):
@@ -77,6 +79,23 @@ def _context(time_limit, gap, seed, threads, progress, maximize=True, label=""):
     else:
         prog = SolveProgress(label, show=progress, maximize=maximize)
     return Context(deadline=Deadline.of(time_limit), seed=int(seed), threads=threads, gap=float(gap), progress=prog)
+
+
+def scene_model(inst, n: int | None = None, quality=None, view_values=None, **kw):
+    """The k-coverage model of a scene instance: its number of cameras and quality
+    function (see :mod:`cpo.models.quality`), unless ``n``, ``quality`` (a Quality or its
+    text, e.g. "at-least:2") or ``view_values`` say otherwise; kw: other KCoverage fields."""
+    from cpo.models.quality import Quality, parse
+    from cpo.models.specs import KCoverage
+
+    scene = inst.meta.get("scene") or {}
+    if not scene:
+        raise InputError(f"instance {inst.name!r} is not a scene; give the model explicitly")
+    if quality is not None:
+        view_values = (quality if isinstance(quality, Quality) else parse(str(quality))).values
+    elif view_values is None:
+        view_values = parse(scene["quality"]).values
+    return KCoverage(n=int(scene["n_cameras"] if n is None else n), view_values=tuple(view_values), **kw)
 
 
 def solve(
@@ -94,7 +113,8 @@ def solve(
     deadline=None,
     **method_options: Any,
 ):
-    """Solve ``model`` (default: cpo.MaxCoverage(n=5), or with ``n`` cameras) on ``inst``
+    """Solve ``model`` (default: cpo.MaxCoverage(n=5), or with ``n`` cameras; on a scene, its
+    k-coverage, :func:`scene_model`) on ``inst``
     (an Instance or anything :func:`instance` takes) with a registered ``method`` (a name or
     a method spec like "multires:highs"). time_limit covers the whole call; gap: the
     relative gap at which a result is optimal; seed, threads: for stochastic methods and
@@ -112,7 +132,7 @@ def solve(
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
     if model is None:
-        model = MaxCoverage(n=5 if n is None else n)
+        model = scene_model(inst, n=n) if inst.meta.get("profile") == "scene" else MaxCoverage(n=5 if n is None else n)
     elif n is not None:
         raise InputError("give the number of cameras either as n= or in the model, not both")
     m, values = registry.parse(method)

@@ -104,7 +104,9 @@ def _add_dask_options(p, what: str) -> None:
 
 
 def _add_instance_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--profile", choices=["thesis", "physical", "pub4"], help="generator profile (default: the entry's)")
+    p.add_argument(
+        "--profile", choices=["thesis", "physical", "pub4", "scene"], help="generator profile (default: the entry's)"
+    )
     p.add_argument("--preset", help="a named parameter set (`cpo presets`), e.g. thesis-gmatrix-95")
     p.add_argument(
         "--set",
@@ -137,6 +139,7 @@ def _add_source(p: argparse.ArgumentParser, orlib: bool) -> None:
     )
     p.add_argument("--voxels", help="a voxel file of your own (VTK or binvox)")
     p.add_argument("--mesh", help="a mesh file of your own (OBJ, PLY, STL, GLB/GLTF, OFF)")
+    p.add_argument("--scene", help="a scene description of your own (TOML or JSON; the scene profile)")
     p.add_argument("--name", dest="instance_name", help="name of the instance folder")
     if orlib:
         p.add_argument("--orlib", help="an OR-Library (or rail, GECCO-2020 OCP) set-cover file: solved as set cover")
@@ -151,8 +154,12 @@ def _add_source(p: argparse.ArgumentParser, orlib: bool) -> None:
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("model")
-    g.add_argument("--model", default="max-coverage", choices=MODELS, help="what to optimize (default max-coverage)")
-    g.add_argument("--n", type=int, default=5, help="number of cameras (default 5)")
+    g.add_argument(
+        "--model",
+        choices=MODELS,
+        help="what to optimize (default max-coverage; on a scene, k-coverage with the scene's quality)",
+    )
+    g.add_argument("--n", type=int, help="number of cameras (default 5; on a scene, the scene's)")
     g.add_argument("--at-most", action="store_true", help="at most n cameras instead of exactly n")
     g.add_argument(
         "--allow-shared-positions", action="store_true", help="allow several orientations at one mount position"
@@ -161,6 +168,10 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--budget", type=float, help="largest total camera cost")
     g.add_argument("--p", type=float, help="set cover / biobjective: share of the point weight to cover")
     g.add_argument("--view-values", help="k-coverage: f(1),f(2),... e.g. 1,1.5 (default)")
+    g.add_argument(
+        "--quality",
+        help="k-coverage by a quality function: at-least:K, clipped:K, random:SEED[:K] or marginals 0.5,0.3,0.2",
+    )
     g.add_argument("--n-max", type=int, default=10, help="pareto: largest n (default 10)")
     g.add_argument("--max-products", type=int, help="linearized form: most product variables allowed")
     g.add_argument(
@@ -300,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", help="summarize a built instance (name or folder)")
     p.add_argument("target")
-    p.add_argument("--profile", choices=["thesis", "physical", "pub4"])
+    p.add_argument("--profile", choices=["thesis", "physical", "pub4", "scene"])
     p.set_defaults(func=c.cmd_info)
 
     p = sub.add_parser("data", help="where the thesis data is, or download it")
@@ -313,9 +324,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
-    if args.command == "instance" and not (args.name or args.voxels or args.mesh):
-        ap.error("instance: give a catalog NAME, --voxels FILE or --mesh FILE")
-    if args.command in ("solve", "export") and not (args.name or args.voxels or args.mesh or args.orlib):
+    if args.command == "instance" and not (args.name or args.voxels or args.mesh or args.scene):
+        ap.error("instance: give a catalog NAME, --voxels FILE, --mesh FILE or --scene FILE")
+    if args.command in ("solve", "export") and not (args.name or args.voxels or args.mesh or args.scene or args.orlib):
         from cpo.instances.catalog import DEFAULT_INSTANCE
 
         args.name = DEFAULT_INSTANCE

@@ -16,13 +16,16 @@ def _model_from(args, orlib: bool):
     from cpo.models.specs import Biobjective, KCoverage, MaxCoverage, SetCover
 
     opp = not args.allow_shared_positions and not orlib
-    kind = args.model
+    if args.quality and args.view_values:
+        raise InputError("give either --quality or --view-values, not both")
+    kind = args.model or ("k-coverage" if (args.quality or args.view_values) else "max-coverage")
     if orlib and kind == "max-coverage":
         kind = "set-cover"
+    n = 5 if args.n is None else args.n
     cost = args.cost_column or ("cost" if orlib and not args.unicost else None)
     if kind in ("max-coverage", "max-coverage-linearized", "max-coverage-continuous", "pareto"):
         kw = {
-            "n": args.n,
+            "n": n,
             "exact_n": not args.at_most,
             "one_per_position": opp,
             "cost_column": cost,
@@ -40,7 +43,11 @@ def _model_from(args, orlib: bool):
             p=1.0 if args.p is None else args.p, one_per_position=opp, cost_column=cost, reduce=not args.no_reduce
         )
     elif kind == "k-coverage":
-        kw = {"n": args.n, "exact_n": not args.at_most, "one_per_position": opp, "reduce": not args.no_reduce}
+        kw = {"n": n, "exact_n": not args.at_most, "one_per_position": opp, "reduce": not args.no_reduce}
+        if args.quality:
+            from cpo.models.quality import parse
+
+            kw["view_values"] = parse(args.quality).values
         if args.view_values:
             try:
                 kw["view_values"] = tuple(float(v) for v in args.view_values.split(","))
@@ -117,6 +124,7 @@ def _open(args, client=None):
         res = build_instance(
             voxels=args.voxels,
             mesh=args.mesh,
+            scene=args.scene,
             profile=args.profile,
             overrides=over,
             preset=preset,
@@ -219,6 +227,16 @@ def cmd_solve(args) -> int:
         from .report import instance_summary
 
         print(instance_summary(inst, folder, False))
+    if args.model is None and inst.meta.get("profile") == "scene":
+        model = api.scene_model(
+            inst,
+            n=args.n,
+            quality=args.quality,
+            view_values=model.view_values if args.view_values else None,
+            exact_n=not args.at_most,
+            one_per_position=not args.allow_shared_positions,
+        )
+        registry.check_model(method, "k-coverage")
     progress = None if not args.quiet else False
     if args.model == "pareto":
         front = api.pareto(

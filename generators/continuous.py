@@ -126,9 +126,22 @@ class ContinuousModel:
         return float(self.weights[seen].sum())
 
 
+def scene_orientation_box(o: dict) -> dict:
+    """The orientation box of a scene's mounts (a scene's OrientationSampling as a dict):
+    any yaw, the pitches the sampling draws from (random: its pitch range; grid: its lowest
+    to its highest pitch, 90 with nadir), and no cone around the mount normal (a ceiling
+    camera may look sideways)."""
+    if o.get("kind") == "random":
+        lo, hi = (float(x) for x in o["pitch_range_deg"])
+    else:
+        pitches = [float(x) for x in o.get("pitches_deg", ())] + ([90.0] if o.get("nadir") else [])
+        lo, hi = min(pitches), max(pitches)
+    return {"yaw_range_deg": 180.0, "pitch_min_deg": lo, "pitch_max_deg": hi, "max_view_to_normal_deg": 180.0}
+
+
 def continuous_model(instance) -> ContinuousModel:
-    """The continuous-orientation model of a physical-profile instance (its mounts, camera,
-    orientation box and lines of sight; the lines of sight are cast here)."""
+    """The continuous-orientation model of a physical-profile (or scene) instance (its mounts,
+    camera, orientation box and lines of sight; the lines of sight are cast here)."""
     from .mounts import mount_headings
     from .occlusion import mount_point_visibility
 
@@ -142,7 +155,11 @@ def continuous_model(instance) -> ContinuousModel:
     pos = instance.positions
     positions = np.stack([pos.column(c).to_numpy() for c in ("x", "y", "z")], axis=1).astype(np.float64)
     normals = np.stack([pos.column(c).to_numpy() for c in ("nx", "ny", "nz")], axis=1).astype(np.float64)
-    o = meta["params"]["orientations"]
+    o = (
+        scene_orientation_box(meta["params"]["orientations"])
+        if meta.get("profile") == "scene"
+        else meta["params"]["orientations"]
+    )
     los, _ = mount_point_visibility(
         positions,
         normals,

@@ -93,3 +93,26 @@ def cameras_in_view(positions, views, rights, ups, points, cam) -> np.ndarray:
         out,
     )
     return out
+
+
+@nb.njit(parallel=True, cache=True)
+def count_all_in_view(positions, views, rights, ups, points, cam, counts):
+    """counts[p] = points (J, 3) in view of camera p (positions, views, rights, ups (P, 3))."""
+    for p in nb.prange(positions.shape[0]):
+        c = 0
+        for j in range(points.shape[0]):
+            if _test(cam, positions[p], rights[p], ups[p], views[p], points[j]):
+                c += 1
+        counts[p] = c
+
+
+@nb.njit(parallel=True, cache=True)
+def list_all_in_view(positions, views, rights, ups, points, cam, indptr, indices):
+    """Write the points in view of camera p to indices[indptr[p]:indptr[p + 1]] (sized by
+    :func:`count_all_in_view`)."""
+    for p in nb.prange(positions.shape[0]):
+        n = indptr[p]
+        for j in range(points.shape[0]):
+            if _test(cam, positions[p], rights[p], ups[p], views[p], points[j]):
+                indices[n] = j
+                n += 1

@@ -114,6 +114,43 @@ class RayCaster:
         t = self.first_hit(start, d)
         return t < (1.0 - 2 * eps)
 
+    def inside(self, points: np.ndarray, samples: int = 3) -> np.ndarray:
+        """(Q,) bool: each point (Q, 3) lies inside the mesh's closed solids, by the side of
+        the first surface a ray meets: its back (normal along the ray) from inside a solid,
+        its front from free space; the majority over ``samples`` fixed oblique directions.
+        Unlike ray parity this holds where solids touch (a wall standing on a floor slab
+        shares a face with it). Needs outward face normals; no hit counts as outside."""
+        q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(q) == 0:
+            return np.zeros(0, bool)
+        tri = self.vertices[self.faces].astype(np.float64)
+        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        dirs = np.array([[0.5377, 0.3012, 0.7876], [-0.4183, 0.7291, -0.5417], [0.6712, -0.6045, -0.4292]])
+        votes = np.zeros(len(q), np.int64)
+        for d in dirs[: max(1, samples)]:
+            d = d / np.linalg.norm(d)
+            face = self.first_face(q, np.broadcast_to(d, q.shape))
+            hit = face >= 0
+            votes[hit] += (normals[face[hit]] @ d > 0).astype(np.int64)
+        return votes * 2 > max(1, samples)
+
+    def first_face(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(R,) index of the first face each ray meets, -1 if none."""
+        origins = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
+        directions = np.asarray(directions, dtype=np.float32).reshape(-1, 3)
+        if self.backend == "open3d":
+            import open3d as o3d
+
+            rays = np.concatenate([origins, directions], axis=1)
+            ids = self._scene.cast_rays(o3d.core.Tensor(rays), nthreads=self.threads)["primitive_ids"].numpy()
+            return np.where(ids == o3d.t.geometry.RaycastingScene.INVALID_ID, -1, ids.astype(np.int64))
+        out = np.full(len(origins), -1, np.int64)
+        tri, ray = self._embree.intersects_id(
+            origins.astype(np.float64), directions.astype(np.float64), multiple_hits=False
+        )[:2]
+        out[ray] = tri
+        return out
+
     def closest_points(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest surface point (Q, 3) and triangle index (Q,) of each query point (Q, 3)."""
         q = np.asarray(queries, dtype=np.float32).reshape(-1, 3)

@@ -71,7 +71,17 @@ class BuildResult:
     cache_hit: bool
 
 
-def _profile_params(profile: str, variant: str, kind: str):
+def _profile_params(profile: str, variant: str, kind: str, source: str = ""):
+    if (profile == "scene") != (kind == "scene"):
+        raise InputError(
+            "the scene profile builds scenes (office, crane, --scene FILE) and scenes build only with it; "
+            f"got profile {profile!r} for a {kind} source"
+        )
+    if profile == "scene":
+        from cpo.generators.scene import load_scene
+        from cpo.generators.scenes import BUILTINS, builtin_spec
+
+        return builtin_spec(source) if source in BUILTINS else load_scene(source)
     if profile == "pub4":
         from cpo.generators.pub4 import Pub4Params
 
@@ -138,6 +148,7 @@ def build_instance(
     *,
     voxels: str | Path | None = None,
     mesh: str | Path | None = None,
+    scene: str | Path | None = None,
     profile: str | None = None,
     overrides: dict[str, Any] | None = None,
     preset: str | None = None,
@@ -149,17 +160,18 @@ def build_instance(
 ) -> BuildResult:
     """Build (or load from the cache) an instance.
 
-    name: a catalog entry; or voxels / mesh: a user's file. profile: "thesis" or
-    "physical" (default: the entry's or the preset's, physical for user files). overrides:
+    name: a catalog entry; or voxels / mesh: a user's file; or scene: a scene description
+    (TOML/JSON, :func:`cpo.generators.scene.load_scene`). profile: "thesis", "physical",
+    "pub4" or "scene" (default: the entry's or the preset's, physical for user files). overrides:
     dotted parameter keys ({"camera.far_m": 15, "source.length_m": 7.5}); preset: a named
     set of overrides (:mod:`cpo.instances.presets`). out_dir: where the instance folder
     goes (default :func:`cpo.paths.instance_dir`). force: regenerate. client: a
     distributed.Client on which the physical profile builds its poses in blocks of mounts
     (:mod:`cpo.generators.pose_blocks`; the same instance, so the same cache entry).
     """
-    given = [x is not None for x in (name, voxels, mesh)]
+    given = [x is not None for x in (name, voxels, mesh, scene)]
     if sum(given) != 1:
-        raise InputError("give exactly one of an instance name, --voxels FILE or --mesh FILE")
+        raise InputError("give exactly one of an instance name, --voxels FILE, --mesh FILE or --scene FILE")
     store = store or DataStore()
     over = dict(overrides or {})
     if preset is not None:
@@ -175,11 +187,11 @@ def build_instance(
         if e.kind == "synthetic" and e.size:
             src_defaults["cube_size"] = int(e.size)
     else:
-        path = Path(voxels if voxels is not None else mesh)
+        path = Path(next(x for x in (voxels, mesh, scene) if x is not None))
         if not path.is_file():
             raise InputError(f"{path}: no such file")
-        kind = "voxels" if voxels is not None else "mesh"
-        profile = profile or "physical"
+        kind = "voxels" if voxels is not None else "mesh" if mesh is not None else "scene"
+        profile = profile or ("scene" if kind == "scene" else "physical")
         e = CatalogEntry(
             sanitize(instance_name or path.stem), kind, str(path.resolve()), profile, f"user {kind} file {path.name}"
         )
@@ -189,7 +201,7 @@ def build_instance(
         raise InputError(f"unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
     source_params = apply_overrides(apply_overrides(SourceParams(), src_defaults), src_over)
     variant = e.variant if profile == "thesis" else profile
-    params = _profile_params(profile, variant, e.kind)
+    params = _profile_params(profile, variant, e.kind, e.source)
     if profile == "physical":
         entry_defaults = dict(e.physical)
         if e.kind == "voxels":
@@ -198,7 +210,16 @@ def build_instance(
     params = apply_overrides(params, prof_over)
 
     t0 = time.perf_counter()
-    if e.kind in ("voxels", "mesh"):
+    if e.kind == "scene" and params.mesh is not None:  # a user's scene: its file and its mesh
+        src_path = Path(e.source)
+        source = {
+            "kind": "scene",
+            "file": str(src_path),
+            "sha256": sha256_of(src_path),
+            "mesh": params.mesh,
+            "mesh_sha256": sha256_of(Path(params.mesh)),
+        }
+    elif e.kind in ("voxels", "mesh"):
         src_path = store.path(e.source) if name is not None else Path(e.source)
         source = {
             "kind": e.kind,
@@ -343,6 +364,12 @@ def _generate(
     from cpo.generators import mesh_io
 
     t = time.perf_counter()
+    if profile == "scene":
+        from cpo.generators.scene import scene_instance, scene_mesh
+
+        mesh = scene_mesh(params)
+        load_s = time.perf_counter() - t
+        return scene_instance(params, mesh), load_s, None
     if e.kind == "voxels":
         from cpo.generators.voxel_io import grid_to_y_up, read_voxels
 

@@ -8,10 +8,12 @@
 * synthetic vehicles from cpo's own code, nothing to download: ``car``, ``van``, ``truck``,
   ``bus`` in sizes S / M / L / H (``car-M``; the thesis profile builds the thesis's exact
   simulated vehicles, the physical profile a metric mesh meshed at the size's resolution)
-  and ``dozer``, a crawler dozer, the embedded default.
+  and ``dozer``, a crawler dozer, the embedded default;
+* scenes built by cpo from primitives (the ``scene`` profile, :mod:`cpo.generators.scenes`):
+  ``bogaerts-office`` and ``bogaerts-crane``, the two experiments of Bogaerts et al. 2019.
 
-Every entry has a default profile (``thesis`` for the thesis data, ``physical`` for the
-rest); any entry can be built with either profile.
+Every vehicle entry has a default profile (``thesis`` for the thesis data, ``physical``
+for the rest) and can be built with either; scenes have only the ``scene`` profile.
 """
 
 from __future__ import annotations
@@ -20,14 +22,15 @@ from dataclasses import dataclass, field
 
 from cpo.errors import InputError
 
-PROFILES = ("thesis", "physical", "pub4")
+PROFILES = ("thesis", "physical", "pub4", "scene")
 DEFAULT_INSTANCE = "dozer"
 
 
 @dataclass(frozen=True)
 class CatalogEntry:
     """kind: "voxels" (a data file), "mesh" (a data file), "simulated" (thesis
-    simulated vehicle: shape + size) or "synthetic" (parametric mesh: shape).
+    simulated vehicle: shape + size), "synthetic" (parametric mesh: shape) or "scene" (a
+    built-in scene, or a user's scene file: source).
     source: data file name or shape; size: grid size or S/M/L/H; variant: thesis
     variant for voxel files ("pub2" or "pub1"); length_m: nominal vehicle length for
     the physical profile; up_axis: of a mesh or voxel file; physical: overrides of the
@@ -123,6 +126,11 @@ def _entries() -> dict[str, CatalogEntry]:
         "synthetic crawler dozer with tracks, blade, cab and ripper (embedded default)",
         size=64,
     )
+    for name, desc in (
+        ("bogaerts-office", "furnished office, 40,000 ceiling viewpoints, free space seen twice (Bogaerts 2019)"),
+        ("bogaerts-crane", "container yard under a gantry crane, 2 beams x 20 mounts x 15 views (Bogaerts 2019)"),
+    ):
+        out[name] = CatalogEntry(name, "scene", name.split("-", 1)[1], "scene", desc)
     return out
 
 

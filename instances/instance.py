@@ -460,6 +460,26 @@ def read_meta(folder: str | os.PathLike) -> dict:
         raise InputError(f"{path}: corrupt metadata ({e})") from None
 
 
+def _read_visibility(vt: pa.Table, n_pts: int, n_poses: int, folder: Path) -> sp.csc_matrix:
+    """The (n_pts, n_poses) CSC matrix of a visibility table. save_instance writes it
+    pose-major with sorted points: then the columns are the CSC arrays as they are (int32,
+    no sort, no int64 copies; the largest instances load in a fraction of the memory of a
+    COO conversion); any other order goes through COO."""
+    pt = vt.column("point_id").to_numpy()
+    po = vt.column("pose_id").to_numpy()
+    if len(pt) and (pt.min() < 0 or pt.max() >= n_pts or po.min() < 0 or po.max() >= n_poses):
+        raise InputError(f"{folder}: visibility.parquet refers to points or poses that do not exist")
+    if len(po) == 0 or bool(np.all(po[:-1] <= po[1:])):
+        indptr = np.zeros(n_poses + 1, np.int64)
+        np.cumsum(np.bincount(po, minlength=n_poses), out=indptr[1:])
+        vis = sp.csc_matrix((np.ones(len(pt), bool), np.array(pt, dtype=np.int32), indptr), shape=(n_pts, n_poses))
+        vis.sum_duplicates()  # sorts the points of each pose if needed (a no-op for cpo's files)
+        return vis
+    return sp.csc_matrix(
+        (np.ones(len(pt), dtype=bool), (pt.astype(np.int64), po.astype(np.int64))), shape=(n_pts, n_poses)
+    )
+
+
 def load_instance_folder(folder: str | os.PathLike) -> Instance:
     """Read an instance folder written by :func:`save_instance`."""
     folder = Path(folder)
@@ -479,12 +499,8 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
         vt = pq.read_table(folder / "visibility.parquet")
     except (OSError, pa.ArrowException) as e:
         raise InputError(f"{folder}: unreadable parquet file ({e})") from None
-    pt = vt.column("point_id").to_numpy().astype(np.int64)
-    po = vt.column("pose_id").to_numpy().astype(np.int64)
-    n_pts, n_poses = points.num_rows, poses.num_rows
-    if len(pt) and (pt.min() < 0 or pt.max() >= n_pts or po.min() < 0 or po.max() >= n_poses):
-        raise InputError(f"{folder}: visibility.parquet refers to points or poses that do not exist")
-    vis = sp.csc_matrix((np.ones(len(pt), dtype=bool), (pt, po)), shape=(n_pts, n_poses))
+    vis = _read_visibility(vt, points.num_rows, poses.num_rows, folder)
+    del vt
     vehicle = None
     if (folder / "vehicle.ply").is_file():
         try:

@@ -205,10 +205,18 @@ def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
         marg = spec.marginal_values
         K = len(marg)
         b.var("x", P, 0.0, 0.0, 1.0, True)
-        # y[k * J + j]: the (k+1)-th view of point j, worth w_j * marg[k]
-        b.var("y", K * J, np.concatenate([red.weights * m for m in marg]), 0.0, 1.0, False)
+        # y[k * J + j]: the (k+1)-th view of point j, worth w_j * marg[k]; for a concave f
+        # an optimum fills y_j1, y_j2, ... in order by itself; otherwise the views are
+        # binary and ordered (y_j(k+1) <= y_jk), so that sum_k marg[k] y_jk = f(views_j)
+        b.var("y", K * J, np.concatenate([red.weights * m for m in marg]), 0.0, 1.0, not spec.concave)
         Y = sp.hstack([sp.identity(J, format="csr")] * K, format="csr")
         b.row("views", {"y": Y, "x": -G}, -np.inf, 0.0)
+        if not spec.concave and K > 1:
+            eye = sp.identity((K - 1) * J, format="csr")
+            order = sp.hstack([-eye, sp.csr_matrix(((K - 1) * J, J))], format="csr") + sp.hstack(
+                [sp.csr_matrix(((K - 1) * J, J)), eye], format="csr"
+            )
+            b.row("view_order", {"y": order}, -np.inf, 0.0)
         _cardinality(b, spec, P)
     else:  # pragma: no cover - ModelSpec validates the kind
         raise InputError(spec.kind)

@@ -4,8 +4,9 @@ max-coverage             maximize the weight of the points seen by n cameras (co
 max-coverage-linearized  the same, in the thesis's linearized-product form (small instances)
 set-cover                fewest cameras (or least cost) seeing every coverable point, or a
                          fraction of the point weight
-k-coverage               maximize sum_j w_j f(views_j) for a concave, increasing f given by
-                         its values f(1), f(2), ... (Bogaerts et al.: reward the second view)
+k-coverage               maximize sum_j w_j f(views_j) for a non-decreasing f given by its
+                         values f(1), f(2), ... (Bogaerts et al.: reward the second view;
+                         concave f is submodular, others such as "seen by >= 2" are not)
 max-coverage-continuous  max coverage with each camera's yaw and pitch free in its mount's
                          box (the MINLP of cpo.models.minlp; solved by the continuous methods)
 """
@@ -28,10 +29,11 @@ class ModelSpec:
     <= n); one_per_position: at most one orientation per mount position; cost_column: a
     poses column holding camera costs (None: every camera costs 1); budget: largest total
     cost; cover_fraction: set cover: share of the total point weight to cover (1: every
-    coverable point); view_values: k-coverage f(1), f(2), ... (concave, increasing; f(0) =
-    0, constant after the last); max_products: the linearized form refuses to build more
-    product variables than this; products: the linearized form's products, "all" (one per
-    (point, pose) pair, J * P, as the thesis built it) or "seen" (only the pairs with
+    coverable point); view_values: k-coverage f(1), f(2), ... (non-decreasing, f(0) = 0,
+    constant after the last; concave for a submodular objective); max_products: the
+    linearized form refuses to build more product variables than this; products: the
+    linearized form's products, "all" (one per (point, pose) pair, J * P, as the thesis
+    built it) or "seen" (only the pairs with
     g_jp = 1; the others have coefficient 0 in every cover row, so the optimum is the same);
     reduce: apply the exact reductions before solving."""
 
@@ -59,17 +61,21 @@ class ModelSpec:
         if self.budget is not None and self.budget < 0:
             raise InputError(f"budget must be >= 0, got {self.budget}")
         v = np.asarray(self.view_values, dtype=float)
-        if len(v) == 0 or v[0] <= 0 or np.any(np.diff(np.concatenate([[0.0], v])) < 0):
-            raise InputError(f"view_values must be positive and non-decreasing, got {self.view_values}")
-        marg = np.diff(np.concatenate([[0.0], v]))
-        if np.any(np.diff(marg) > 1e-12):
+        if len(v) == 0 or not np.all(np.isfinite(v)) or v[-1] <= 0 or np.any(np.diff(np.concatenate([[0.0], v])) < 0):
             raise InputError(
-                f"view_values must be concave (each extra view worth no more than the last), got {self.view_values}"
+                f"view_values must be non-negative, non-decreasing and end above 0, got {self.view_values}"
             )
 
     @property
     def maximize(self) -> bool:
         return self.kind != "set-cover"
+
+    @property
+    def concave(self) -> bool:
+        """k-coverage: whether f is concave (the objective monotone submodular; the MIP's
+        views need no binary variables). A non-concave f (e.g. "seen by >= 2") is solved
+        with ordered binary views."""
+        return bool(np.all(np.diff(self.marginal_values) <= 1e-12))
 
     @property
     def marginal_values(self) -> np.ndarray:

@@ -4,7 +4,7 @@
     cpo.MaxCoverage(n=5)                       best coverage with n cameras (compact form)
     cpo.MaxCoverage(n=5, form="linearized")    the thesis's linearized-product form
     cpo.SetCover(p=0.95)                       fewest cameras covering a share p of the weight
-    cpo.KCoverage(n=5, view_values=(1, 1.5))   reward second views (concave in the views)
+    cpo.KCoverage(n=5, view_values=(1, 1.5))   reward second views (f of the number of views)
     cpo.Biobjective(p=0.95)                    Pub1's lexicographic method
 """
 
@@ -82,7 +82,9 @@ class SetCover:
 @dataclass(frozen=True)
 class KCoverage:
     """n cameras maximizing sum_j w_j f(views_j) for f(1), f(2), ... = view_values
-    (increasing and concave; constant after the last)."""
+    (non-decreasing, constant after the last; concave for a submodular objective, e.g.
+    :func:`cpo.models.quality.random_decreasing`; non-concave such as
+    :func:`cpo.models.quality.at_least` (2) is solved exactly with binary views)."""
 
     n: int = 5
     view_values: tuple[float, ...] = (1.0, 1.5)

@@ -1,5 +1,6 @@
 """Cheap upper bounds for heuristic results: the LP relaxation of the compact model when it
-is small enough, and the greedy certificate.
+is small enough, else a Lagrangian (LP dual) bound by subgradient steps, and the greedy
+certificate.
 
 Greedy is within 1 - (1 - 1/n)^n of the optimum of any n poses (Nemhauser, Wolsey and
 Fisher 1978; the position rule only lowers the optimum), so greedy / (1 - (1 - 1/n)^n)
@@ -15,15 +16,25 @@ from cpo.models.problem import ModelSpec
 from cpo.timing import Deadline
 
 LP_BOUND_MAX_NNZ = 1_500_000
+LAGRANGIAN_S = 5.0  # seconds of subgradient steps for the Lagrangian bound of a heuristic result
 _cache: dict[tuple, dict] = {}
 
 
-def greedy_certificate(instance, n: int) -> float:
-    """Upper bound on the best coverage of any n poses, from the greedy's guarantee."""
+def greedy_certificate(instance, n: int, spec: ModelSpec | None = None) -> float | None:
+    """Upper bound on the best objective of any n poses, from the greedy's guarantee: max
+    coverage, or k-coverage with a concave f (monotone submodular); None for a non-concave
+    f, where greedy has no guarantee."""
     from .greedy import greedy_thesis
 
-    sel = greedy_thesis(instance.visibility, instance.weights, n)
     ratio = 1.0 - (1.0 - 1.0 / n) ** n
+    if spec is not None and spec.kind == "k-coverage":
+        if not spec.concave:
+            return None
+        from cpo.models.problem import objective_value
+
+        sel = greedy_thesis(instance.visibility, instance.weights, n, view_marginals=spec.marginal_values)
+        return objective_value(instance, spec, sel) / ratio
+    sel = greedy_thesis(instance.visibility, instance.weights, n)
     return instance.coverage(sel) / ratio
 
 
@@ -53,23 +64,93 @@ def lp_relaxation(instance, spec: ModelSpec, deadline: Deadline | None = None) -
     return float(h.getInfo().objective_function_value)
 
 
+def lagrangian_bound(
+    A, weights, marginals, n: int, start, time_limit: float = 5.0, iterations: int = 400
+) -> tuple[float, dict]:
+    """An upper bound on sum_j w_j f(views_j) over any n columns of A (J, P), from the LP
+    dual: for multipliers pi >= 0 (J,) on the rows "views_j <= sum_p a_jp x_p",
+
+        UB(pi) = sum_j sum_k max(0, w_j m_k - pi_j) + (sum of the n largest of A^T pi)
+
+    bounds the LP relaxation of the k-coverage (max coverage: m = (1,)) model, hence every
+    selection; one camera per position and "at most n" only lower the optimum. A
+    non-concave f is bounded through its least concave majorant (>= f). pi starts at the
+    marginal value of one more view under ``start`` (the submodular "value plus the n best
+    gains" bound) and is improved by projected subgradient steps (Polyak steps towards the
+    start's value) within ``time_limit`` seconds. Returns (bound, stats)."""
+    import time
+
+    import scipy.sparse as sp
+
+    from cpo.models.quality import Quality
+
+    t0 = time.perf_counter()
+    q = Quality(tuple(float(v) for v in (marginals if marginals is not None else (1.0,))))
+    m = np.asarray(q.concave_majorant().marginals, dtype=np.float64)
+    K = len(m)
+    A = sp.csc_matrix(A, dtype=np.float64)
+    AT = A.T.tocsr()
+    w = np.asarray(weights, dtype=np.float64)
+    n = min(int(n), A.shape[1])
+    sel = list(start)
+    views = np.asarray(A[:, sel].sum(axis=1)).ravel().astype(np.int64) if sel else np.zeros(A.shape[0], np.int64)
+    f = np.concatenate([[0.0], np.cumsum(m)])
+    low = float((w * f[np.minimum(views, K)]).sum())  # the start's value under the majorant
+    C = w[:, None] * m[None, :]  # (J, K)
+    pi = w * np.concatenate([m, [0.0]])[np.minimum(views, K)]
+
+    def evaluate(pi):
+        g = AT @ pi
+        top = np.argpartition(-g, n - 1)[:n] if n < len(g) else np.arange(len(g))
+        value = float(np.maximum(C - pi[:, None], 0.0).sum() + g[top].sum())
+        sub = np.asarray(A[:, top].sum(axis=1)).ravel() - (pi[:, None] < C).sum(axis=1)
+        return value, sub
+
+    best, theta, stale, it = np.inf, 1.0, 0, 0
+    while it < iterations and time.perf_counter() - t0 < time_limit:
+        it += 1
+        value, sub = evaluate(pi)
+        if value < best - 1e-9 * max(1.0, abs(best) if np.isfinite(best) else 1.0):
+            best, stale = value, 0
+        else:
+            stale += 1
+            if stale >= 10:
+                theta, stale = theta / 2, 0
+        norm = float(sub @ sub)
+        if norm == 0 or best <= low + 1e-9 or theta < 1e-6:
+            break
+        pi = np.maximum(pi - theta * max(value - low, 1e-9) / norm * sub, 0.0)
+    if not np.isfinite(best):
+        best = evaluate(pi)[0]
+    return best, {"iterations": it, "time_s": round(time.perf_counter() - t0, 4), "majorant": not q.submodular}
+
+
 def _key(instance, spec: ModelSpec):
     key = instance.meta.get("cache_key")
     if key is None:
         return None  # only built instances have a stable identity
-    return (key, spec.kind, spec.n, spec.one_per_position, spec.cover_fraction, spec.cost_column)
+    return (key, spec.kind, spec.n, spec.one_per_position, spec.cover_fraction, spec.cost_column, spec.view_values)
 
 
 def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None) -> dict[str, float | None]:
-    """{"LP relaxation": ..., "greedy certificate": ...} for a max-coverage ``spec``."""
+    """{"LP relaxation": ..., "greedy certificate": ...} for a max-coverage or k-coverage ``spec``."""
     key = _key(instance, spec)
     if key in _cache:
         return dict(_cache[key])
     out = {
-        "greedy certificate": greedy_certificate(instance, spec.n),
+        "greedy certificate": greedy_certificate(instance, spec.n, spec),
         "LP relaxation": lp_relaxation(instance, spec, deadline),
     }
-    if key is not None and out["LP relaxation"] is not None:
+    if out["LP relaxation"] is None and spec.budget is None and spec.cost_column is None:
+        from .greedy import greedy_thesis
+        from .heuristics import greedy_marginals
+
+        A, w = instance.visibility, instance.weights
+        start = greedy_thesis(A, w, spec.n, view_marginals=greedy_marginals(spec))
+        marg = spec.marginal_values if spec.kind == "k-coverage" else None
+        limit = LAGRANGIAN_S if deadline is None or deadline.limit is None else min(LAGRANGIAN_S, deadline.share(0.1))
+        out["Lagrangian (LP dual)"] = lagrangian_bound(A, w, marg, spec.n, start, time_limit=limit)[0]
+    if key is not None and (out["LP relaxation"] is not None or "Lagrangian (LP dual)" in out):
         _cache[key] = out
     return dict(out)
 

@@ -19,6 +19,7 @@ from cpo.models.paths import choose_path
 from cpo.models.problem import ModelSpec
 from cpo.models.reductions import Reduced, reduce_problem
 
+from .bounds import lagrangian_bound
 from .greedy import greedy_max_coverage, greedy_set_cover
 from .local_search import iterated_swap_search, swap_local_search
 from .options import Context, ExactOptions, RawSolution
@@ -56,8 +57,11 @@ def warm_start(red: Reduced, spec: ModelSpec, time_limit: float | None, given=No
     None: greedy, then (max coverage without a budget) swap search within ``time_limit``;
     ``given`` (reduced columns) is completed greedily, improved and used when better;
     ``fixed`` columns are in every candidate."""
+    from .heuristics import greedy_marginals
+
     pos = red.positions if spec.one_per_position else None
-    swap = spec.kind in ("max-coverage", "max-coverage-linearized") and spec.budget is None
+    swap = spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage") and spec.budget is None
+    true = spec.marginal_values if spec.kind == "k-coverage" else None  # what the swaps optimize
     fixed = [int(c) for c in fixed]
     best = None
     if not fixed:
@@ -65,18 +69,20 @@ def warm_start(red: Reduced, spec: ModelSpec, time_limit: float | None, given=No
             need = None if spec.cover_fraction >= 1.0 else spec.cover_fraction * red.total_weight
             cols = greedy_set_cover(red.A, red.weights, red.costs, need, pos)
         else:
-            marg = spec.marginal_values if spec.kind == "k-coverage" else None
+            marg = greedy_marginals(spec)
             cols = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg)
             if swap and cols:
-                cols, _ = iterated_swap_search(red.A, red.weights, cols, pos, time_limit=time_limit or 10.0)
+                cols, _ = iterated_swap_search(
+                    red.A, red.weights, cols, pos, time_limit=time_limit or 10.0, marginals=true
+                )
         best = cols if _feasible(red, spec, cols) else None
     if given is not None and len(given):
         g = list(given)
         if spec.kind != "set-cover" and len(g) < spec.n:
-            marg = spec.marginal_values if spec.kind == "k-coverage" else None
+            marg = greedy_marginals(spec)
             g = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g)
         if swap and g:
-            g, _ = swap_local_search(red.A, red.weights, g, pos, time_limit=time_limit, fixed=fixed)
+            g, _ = swap_local_search(red.A, red.weights, g, pos, time_limit=time_limit, fixed=fixed, marginals=true)
         if (
             set(fixed) <= set(g)
             and _feasible(red, spec, g)
@@ -154,7 +160,24 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
     timings["warm_start"] = round(time.perf_counter() - t, 4)
     if start_cols is not None:
         ctx.progress.update(incumbent=_value(red, spec, start_cols) * (1 if spec.maximize else -1), note="warm start")
-    lp_bound = None
+    lp_bound, extra_bounds = None, {}
+    if start_cols is not None and spec.kind == "k-coverage" and spec.budget is None and spec.cost_column is None:
+        # the LP of a large k-coverage model can outlast the limit: a Lagrangian (LP dual)
+        # bound first, which may prove the warm start optimal without the MIP
+        t = time.perf_counter()
+        limit = 5.0 if ctx.deadline.limit is None else min(5.0, ctx.deadline.share(0.05))
+        lag, _ = lagrangian_bound(red.A, red.weights, spec.marginal_values, spec.n, start_cols, limit)
+        timings["lagrangian_bound"] = round(time.perf_counter() - t, 4)
+        extra_bounds["Lagrangian (LP dual)"] = lag
+        value = _value(red, spec, start_cols)
+        ctx.progress.update(incumbent=value, bound=lag, note="Lagrangian bound")
+        if lag - value <= ctx.gap * max(abs(value), 1e-9):
+            raw = RawSolution(
+                Status.OPTIMAL, _x_of(red, start_cols), value, lag, "the Lagrangian bound proves the warm start optimal"
+            )
+            size = {"n_vars": 0, "n_constraints": 0}
+            args = (instance, spec, red, raw, solver, "lagrangian", opts, ctx, t0, timings, size, start_cols)
+            return _settle_exact(*args, None, extra_bounds)
     if start_cols is not None and _fixing_applies(red, spec, opts, fixed):
         t = time.perf_counter()
         red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings)
@@ -196,7 +219,9 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
         raw = _backend(solver, path)(model, ctx, opts, x0 if (opts.warm_start and start_cols is not None) else None)
     timings["solve"] = round(time.perf_counter() - t, 4)
     ctx.progress.close()
-    return _settle_exact(instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound)
+    return _settle_exact(
+        instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound, extra_bounds
+    )
 
 
 FIXING_MIN_NNZ = 1_000_000
@@ -262,7 +287,20 @@ def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict)
 
 
 def _settle_exact(
-    instance, spec, red, raw: RawSolution, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound=None
+    instance,
+    spec,
+    red,
+    raw: RawSolution,
+    solver,
+    path,
+    opts,
+    ctx,
+    t0,
+    timings,
+    size,
+    start_cols,
+    lp_bound=None,
+    extra_bounds=None,
 ):
     cols, note, fallback = raw.columns, raw.message, False
     if raw.x is None and start_cols is not None and raw.status in (Status.TIME_LIMIT, Status.ERROR):
@@ -291,6 +329,10 @@ def _settle_exact(
         "uncoverable_points": [int(u) for u in red.uncoverable],
         **raw.stats,
     }
+    if spec.kind == "k-coverage":
+        from .heuristics import quality_check
+
+        extra |= quality_check(spec)
     if fallback:
         extra["fallback"] = "warm start"
     params = {
@@ -313,7 +355,7 @@ def _settle_exact(
         cameras=instance.cameras(selected),
         status=status,
         solved=solved,
-        bounds={"solver": raw.bound, "LP relaxation": lp_bound},
+        bounds={"solver": raw.bound, "LP relaxation": lp_bound, **(extra_bounds or {})},
         claimed_objective=None if fallback else raw.objective,
         gap=ctx.gap,
         started=t0,

@@ -133,28 +133,32 @@ def greedy_thesis(
     n: int,
     positions: np.ndarray | None = None,
     order: np.ndarray | None = None,
+    view_marginals: np.ndarray | None = None,
 ) -> list[int]:
     """The thesis's greedy (spec section 9): rank every pose by the weight of the
     still-uncovered points it sees, take the first maximum (lowest pose id, i.e. k-major
     order), remove only that pose, repeat n times. With ``positions`` (Pub1's greedy, and
     cpo's one-camera-per-position variant), the whole position is removed after a pick.
     order: (P,) the poses in the order in which "first" is judged (Pub1's code scans
-    position-major: position, then orientation); default pose id order."""
+    position-major: position, then orientation); default pose id order. view_marginals:
+    rank by the k-coverage gain sum_j w_j (f(v_j + 1) - f(v_j)) instead (every gain
+    recomputed at every step: the plain greedy of Bogaerts et al.)."""
     A = sp.csc_matrix(A, dtype=np.float64)
     AT = A.T.tocsr()
     w = np.asarray(weights, dtype=np.float64)
-    covered = np.zeros(A.shape[0], bool)
+    marg = np.concatenate([[1.0] if view_marginals is None else np.asarray(view_marginals, float), [0.0]])
+    views = np.zeros(A.shape[0], np.int64)
     available = np.ones(A.shape[1], bool)
     scan = np.arange(A.shape[1]) if order is None else np.asarray(order, np.int64)
     chosen: list[int] = []
     for _ in range(min(n, A.shape[1])):
-        gains = AT @ (w * ~covered)
+        gains = AT @ (w * marg[np.minimum(views, len(marg) - 1)])
         gains[~available] = -1.0
         p = int(scan[np.argmax(gains[scan])])  # the first maximum in scan order
         if gains[p] < 0:
             break
         chosen.append(p)
-        covered[_cols(A, p)] = True
+        views[_cols(A, p)] += 1
         available[p] = False
         if positions is not None:
             available[positions == positions[p]] = False

@@ -1,5 +1,8 @@
-"""The heuristic methods for max coverage, registered with their options, and their set-cover
-uses (``rwls``, ``greedy-lazy``). Each returns the same settled Result as the exact methods,
+"""The heuristic methods for max coverage, registered with their options, their set-cover
+uses (``rwls``, ``greedy-lazy``) and their k-coverage uses (``greedy``, ``greedy-lazy``,
+``local-search``, ``ils``: gains and swaps by the quality's marginal values; a non-concave
+quality is ranked by its concave majorant in the greedy step, see
+:func:`greedy_marginals`). Each returns the same settled Result as the exact methods,
 honours the seed and the deadline, and carries an upper bound (:mod:`cpo.solvers.bounds`).
 
 | method          | what (the thesis's rules where marked *)                                      |
@@ -105,20 +108,43 @@ def _complete(A, w, sel: list[int], n: int, positions=None) -> list[int]:
     return greedy_max_coverage(A, w, n, positions, initial=sel)
 
 
-def _search(instance, method: str, n: int, opts, ctx: Context) -> tuple[list[int], dict]:
-    """Run max-coverage heuristic ``method``; (pose ids, stats)."""
+def greedy_marginals(spec: ModelSpec) -> np.ndarray | None:
+    """The marginal values a greedy ranks by: None for max coverage; k-coverage: f's own, or
+    for a non-concave f (no 1 - 1/e guarantee) those of its least concave majorant, whose
+    gains are never all zero (with f = "seen by >= 2" every first camera would gain 0)."""
+    if spec.kind != "k-coverage":
+        return None
+    from cpo.models.quality import Quality
+
+    return np.asarray(Quality(tuple(spec.marginal_values)).concave_majorant().marginals)
+
+
+def quality_check(spec: ModelSpec) -> dict:
+    """{"quality": {"monotone", "submodular", "why"}} for a k-coverage model, else {}."""
+    if spec.kind != "k-coverage":
+        return {}
+    from cpo.models.quality import Quality
+
+    return {"quality": Quality(tuple(float(v) for v in spec.marginal_values)).check()}
+
+
+def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple[list[int], dict]:
+    """Run heuristic ``method`` on a max-coverage or k-coverage model; (pose ids, stats)."""
     A, w = instance.visibility, instance.weights
+    n = spec.n
     pos = instance.position_of_pose
     seed = ctx.seed
     limit = ctx.deadline.remaining() if ctx.deadline.limit is not None else DEFAULT_LIMIT
+    rank = greedy_marginals(spec)  # what greedy ranks by
+    true = None if spec.kind != "k-coverage" else spec.marginal_values  # what the search optimizes
     if method == "greedy":
-        return greedy_thesis(A, w, n), {}
+        return greedy_thesis(A, w, n, view_marginals=rank), {}
     if method == "greedy-position":  # Pub1's code scans position-major
         names = instance.poses.column_names
         orient = instance.poses.column("orientation").to_numpy() if "orientation" in names else np.zeros(len(pos))
         return greedy_thesis(A, w, n, pos, order=np.lexsort((orient, pos))), {}
     if method == "greedy-lazy":
-        return greedy_max_coverage(A, w, n, pos), {}
+        return greedy_max_coverage(A, w, n, pos, view_marginals=rank), {}
     if method == "metropolis":
         from .metropolis import metropolis_sampling
 
@@ -144,9 +170,9 @@ def _search(instance, method: str, n: int, opts, ctx: Context) -> tuple[list[int
 
     fixed = [int(p) for p in opts.fixed]
     start = list(opts.start) if opts.start is not None else []
-    start = greedy_max_coverage(A, w, n, pos, initial=list(dict.fromkeys(fixed + start)))
+    start = greedy_max_coverage(A, w, n, pos, view_marginals=rank, initial=list(dict.fromkeys(fixed + start)))
     if method == "local-search":
-        return swap_local_search(A, w, start, pos, time_limit=limit, fixed=fixed)
+        return swap_local_search(A, w, start, pos, time_limit=limit, fixed=fixed, marginals=true)
     return iterated_swap_search(
         A,
         w,
@@ -157,20 +183,25 @@ def _search(instance, method: str, n: int, opts, ctx: Context) -> tuple[list[int
         kick=opts.kick,
         patience=opts.patience,
         fixed=fixed,
+        marginals=true,
     )
 
 
 def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Context) -> Result:
     """One heuristic run on a max-coverage model; settled with its cheap bound."""
     t = time.perf_counter()
-    sel, stats = _search(instance, method.name, spec.n, opts, ctx)
+    sel, stats = _search(instance, method.name, spec, opts, ctx)
     t_solve = time.perf_counter() - t
     ctx.progress.update(incumbent=instance.coverage(sel), note=method.name)
+    if spec.kind == "k-coverage" and not spec.concave:
+        stats["greedy_ranked_by"] = [float(v) for v in greedy_marginals(spec)]
+    quality = quality_check(spec)
     rule_spec = dataclasses.replace(spec, one_per_position=method.one_per_position)
     t = time.perf_counter()
     bounds = heuristic_bounds(instance, rule_spec, ctx.deadline)
     params = {
         "n": spec.n,
+        **({"view_values": list(spec.view_values)} if spec.kind == "k-coverage" else {}),
         "one_per_position": method.one_per_position,
         "time_limit": ctx.deadline.limit,
         **dataclasses.asdict(opts),
@@ -187,7 +218,7 @@ def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Conte
         started=ctx.deadline.start,
         seed=ctx.seed,
         params=params,
-        extra={"stats": {k: v for k, v in stats.items() if k != "history"}},
+        extra={"stats": {k: v for k, v in stats.items() if k != "history"}, **quality},
         timings={"solve": round(t_solve, 4), "bound": round(time.perf_counter() - t, 4)},
     )
 
@@ -253,16 +284,18 @@ def _runner(name: str):
 
 
 _MC = ("max-coverage",)
+_KC = ("max-coverage", "k-coverage")
 _SC = ("max-coverage", "set-cover")
+_ALL = ("max-coverage", "set-cover", "k-coverage")
 for _name, _models, _opts, _stoch, _opp, _summary in (
-    ("greedy", _MC, NoOptions, False, False, "the thesis's greedy: first maximum in k-major order, one pose per pick"),
+    ("greedy", _KC, NoOptions, False, False, "the thesis's greedy: first maximum in k-major order, one pose per pick"),
     ("greedy-position", _MC, NoOptions, False, True, "greedy removing the whole position per pick (Pub1)"),
-    ("greedy-lazy", _SC, NoOptions, False, True, "lazy greedy, one camera per position; set cover by ratio"),
+    ("greedy-lazy", _ALL, NoOptions, False, True, "lazy greedy, one camera per position; set cover by ratio"),
     ("metropolis", _MC, NoOptions, True, False, "the thesis's Metropolis sampling (every pose tried once)"),
     ("annealing", _MC, AnnealingOptions, True, True, "simulated annealing over swaps from greedy-position"),
     ("rwls", _SC, RwlsOptions, True, False, "the thesis's fixed-n RWLS; unicost set cover: Gao et al.'s RWLS"),
     ("lh-rpso", _MC, PsoOptions, True, False, "Latin-hypercube resampling PSO (w 0.8, c1 0.6, c2 1.2)"),
-    ("local-search", _MC, SwapOptions, False, True, "best-improvement swap search from lazy greedy"),
-    ("ils", _MC, SwapOptions, True, True, "iterated swap search with random kicks from lazy greedy"),
+    ("local-search", _KC, SwapOptions, False, True, "best-improvement swap search from lazy greedy"),
+    ("ils", _KC, SwapOptions, True, True, "iterated swap search with random kicks from lazy greedy"),
 ):
     register(Method(_name, "heuristic", _models, _opts, _runner(_name), _summary, _stoch, _opp))

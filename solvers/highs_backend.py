@@ -2,8 +2,9 @@
 
 The solve reports progress and honours the deadline through HiGHS's interrupt callbacks
 (simplex, interior point and branch and bound all call them), so a long phase stops soon
-after the limit; Ctrl-C interrupts it too. The log goes to a file or nowhere, never into
-a pipe that could fill up.
+after the limit; a few percent of the limit are kept back for the phases that do not call
+them and for verifying the result (:func:`reserve`). Ctrl-C interrupts it too. The log goes
+to a file or nowhere, never into a pipe that could fill up.
 """
 
 from __future__ import annotations
@@ -19,6 +20,13 @@ from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
 
+def reserve(remaining: float) -> float:
+    """Seconds of a limit kept back from HiGHS: its phases that do not poll the interrupt
+    callback (presolve, crossover) can overrun, and the result must still be verified
+    within the whole command's limit (3 % of the time left, at most 20 s)."""
+    return min(0.03 * remaining, 20.0)
+
+
 def configure(h, ctx: Context, opts: ExactOptions) -> None:
     """Gap, seed, threads, time limit and logging of a Highs from the context."""
     h.setOptionValue("mip_rel_gap", float(ctx.gap))
@@ -30,7 +38,7 @@ def configure(h, ctx: Context, opts: ExactOptions) -> None:
         h.setOptionValue("threads", int(ctx.threads))
     remaining = ctx.deadline.remaining(floor=0.01)
     if remaining is not None:
-        h.setOptionValue("time_limit", float(remaining))
+        h.setOptionValue("time_limit", float(max(remaining - reserve(remaining), 0.01)))
     h.setOptionValue("output_flag", bool(opts.verbose or opts.log_file))
     h.setOptionValue("log_to_console", bool(opts.verbose))
     if opts.log_file:
@@ -43,6 +51,8 @@ def run_watched(h, ctx: Context) -> None:
     """h.run() with progress reports and a deadline check in HiGHS's interrupt callbacks."""
     deadline, progress = ctx.deadline, ctx.progress
     last = [0.0]
+    left = deadline.remaining()
+    keep = 0.0 if left is None else reserve(left)
 
     def on_interrupt(e):
         now = time.perf_counter()
@@ -51,7 +61,7 @@ def run_watched(h, ctx: Context) -> None:
             out = e.data_out
             if e.callback_type == mip:
                 progress.update(incumbent=out.mip_primal_bound, bound=out.mip_dual_bound)
-            if deadline.expired():
+            if deadline.limit is not None and deadline.remaining() <= keep:
                 e.interrupt()
 
     import highspy._core.cb as cb_types

@@ -1,12 +1,15 @@
-"""Swap local search for max coverage: starting from a selection (greedy by default),
-repeatedly make the best exchange of one selected pose for one unselected pose, until no
-exchange improves the covered weight.
+"""Swap local search for max coverage and k-coverage: starting from a selection (greedy by
+default), repeatedly make the best exchange of one selected pose for one unselected pose,
+until no exchange improves the objective sum_j w_j f(v_j) (v_j: selected poses seeing point
+j; max coverage: f = [v > 0]).
 
-A whole neighbourhood (every selected p against every candidate q) costs n + 1 sparse
-matrix-vector products: with v the number of selected poses seeing each point,
-  gain(q) = sum of w_j over q's points with v_j = 0  (A^T (w [v = 0])), and
-  the points only p sees that q also sees are regained when swapping p for q
-  (A^T (w [v = 1] [p sees j])).
+With the marginal values m(k) = f(k + 1) - f(k) (0 beyond the last), a whole neighbourhood
+(every selected p against every candidate q) costs n + 1 sparse matrix-vector products:
+  adding q gains A^T (w m(v)), and
+  removing p first loses sum over p's points of w_j m(v_j - 1) and changes the gain of q on
+  p's points by w_j (m(v_j - 1) - m(v_j))  (A^T of that, masked to p's points).
+For max coverage that is the weight q sees uncovered, plus the points only p covered.
+Any monotone f works (submodular or not): the deltas are exact.
 """
 
 from __future__ import annotations
@@ -17,6 +20,20 @@ import numpy as np
 import scipy.sparse as sp
 
 
+def _marginal_table(marginals) -> np.ndarray:
+    """m(k) for k = 0 .. K (m(K) = 0): max coverage when ``marginals`` is None."""
+    m = np.asarray((1.0,) if marginals is None else marginals, dtype=np.float64)
+    return np.concatenate([m, [0.0]])
+
+
+def objective(A: sp.csc_matrix, w: np.ndarray, sel, marginals=None) -> float:
+    """sum_j w_j f(v_j) of the columns ``sel`` (max coverage when ``marginals`` is None)."""
+    m = _marginal_table(marginals)
+    f = np.concatenate([[0.0], np.cumsum(m)])
+    views = np.asarray(A[:, list(sel)].sum(axis=1)).ravel().astype(np.int64) if len(sel) else np.zeros(A.shape[0], int)
+    return float((w * f[np.minimum(views, len(f) - 1)]).sum())
+
+
 def swap_local_search(
     A: sp.csc_matrix,
     weights: np.ndarray,
@@ -25,35 +42,42 @@ def swap_local_search(
     time_limit: float | None = None,
     max_rounds: int = 10_000,
     fixed=(),
+    marginals=None,
 ) -> tuple[list[int], dict]:
     """Best-improvement 1-swap local search. Returns (selection, stats).
 
     A: (J, P) point x pose; weights: (J,); start: initial columns; positions: forbid two
-    selected poses at one position (None: no such rule); fixed: columns never swapped out."""
+    selected poses at one position (None: no such rule); fixed: columns never swapped out;
+    marginals: k-coverage m(0), m(1), ... = f(1) - f(0), f(2) - f(1), ... (None: max
+    coverage)."""
     t0 = time.perf_counter()
     A = sp.csc_matrix(A, dtype=np.float64)
     AT = A.T.tocsr()
     w = np.asarray(weights, dtype=np.float64)
+    m = _marginal_table(marginals)
+    top = len(m) - 1
     sel = list(dict.fromkeys(int(s) for s in start))
     keep = {int(f) for f in fixed}
-    views = np.asarray(A[:, sel].sum(axis=1)).ravel() if sel else np.zeros(A.shape[0])
-    value = float(w[views > 0].sum())
+    views = np.asarray(A[:, sel].sum(axis=1)).ravel().astype(np.int64) if sel else np.zeros(A.shape[0], np.int64)
+    value = objective(A, w, sel, marginals)
     rounds = improvements = 0
     while rounds < max_rounds:
         rounds += 1
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
             break
-        gain = AT @ (w * (views == 0))  # (P,)
-        only = w * (views == 1)
+        now = w * m[np.minimum(views, top)]  # w_j m(v_j)
+        before = w * m[np.clip(views - 1, 0, top)]  # w_j m(v_j - 1), used on points some p sees
+        gain = AT @ now  # (P,)
+        corr = before - now
         best = (1e-9, None, None)
         used_pos = None if positions is None else positions[np.asarray(sel, dtype=np.int64)]
         for k, p in enumerate(sel):
             if p in keep:
                 continue
             col = A.indices[A.indptr[p] : A.indptr[p + 1]]
-            loss = float(only[col].sum())
+            loss = float(before[col].sum())
             mask = np.zeros(A.shape[0])
-            mask[col] = only[col]
+            mask[col] = corr[col]
             delta = gain + AT @ mask - loss
             delta[sel] = -np.inf
             if positions is not None:
@@ -69,7 +93,7 @@ def swap_local_search(
         views[A.indices[A.indptr[p] : A.indptr[p + 1]]] -= 1
         views[A.indices[A.indptr[q] : A.indptr[q + 1]]] += 1
         sel[k] = q
-        value = float(w[views > 0].sum())
+        value = objective(A, w, sel, marginals)
         improvements += 1
     return sorted(sel), {
         "rounds": rounds,
@@ -89,21 +113,23 @@ def iterated_swap_search(
     kick: int = 2,
     patience: int = 40,
     fixed=(),
+    marginals=None,
 ) -> tuple[list[int], dict]:
     """Iterated local search: swap search, then repeatedly replace ``kick`` random selected
     poses by random poses among the best single additions and search again; keep the best.
     Stops at the time limit or after ``patience`` restarts without improvement.
-    Deterministic for a given seed (up to the time limit). fixed: columns that stay."""
+    Deterministic for a given seed (up to the time limit). fixed: columns that stay;
+    marginals: k-coverage (see :func:`swap_local_search`)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A = sp.csc_matrix(A, dtype=np.float64)
     w = np.asarray(weights, dtype=np.float64)
 
     def value(sel):
-        return float(w[np.asarray(A[:, sel].sum(axis=1)).ravel() > 0].sum())
+        return objective(A, w, sel, marginals)
 
     keep = {int(f) for f in fixed}
-    best, _st = swap_local_search(A, w, start, positions, time_limit=time_limit, fixed=keep)
+    best, _st = swap_local_search(A, w, start, positions, time_limit=time_limit, fixed=keep, marginals=marginals)
     best_v = value(best)
     gain0 = np.asarray(A.T @ w).ravel()
     pool = np.argsort(-gain0)[: max(50, 20 * len(best))]
@@ -124,7 +150,7 @@ def iterated_swap_search(
         remaining = time_limit - (time.perf_counter() - t0)
         if remaining <= 0:
             break
-        cur, _ = swap_local_search(A, w, cur, positions, time_limit=remaining, fixed=keep)
+        cur, _ = swap_local_search(A, w, cur, positions, time_limit=remaining, fixed=keep, marginals=marginals)
         v = value(cur)
         if v > best_v + 1e-9:
             best, best_v = cur, v

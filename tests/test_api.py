@@ -61,8 +61,8 @@ def test_method_specs_and_options(car_s):
         registry.parse("highs:greedy")
     with pytest.raises(cpo.InputError, match="its options: iterations, tabu, target"):
         cpo.solve(car_s, n=5, method="rwls", particles=3)
-    with pytest.raises(cpo.InputError, match="solves max-coverage"):
-        cpo.solve(car_s, cpo.KCoverage(n=3), method="greedy")
+    with pytest.raises(cpo.InputError, match="solves max-coverage, set-cover, not k-coverage"):
+        cpo.solve(car_s, cpo.KCoverage(n=3), method="rwls")
     r = cpo.solve(car_s, n=5, method="rwls@iterations=20")
     assert r.params["iterations"] == 20 and r.method == "rwls"
 
@@ -103,6 +103,6 @@ def test_typed_models_validate():
         cpo.MaxCoverage(n=0).spec()
     with pytest.raises(cpo.InputError, match="form"):
         cpo.MaxCoverage(form="dense").spec()
-    with pytest.raises(cpo.InputError, match="concave"):
-        cpo.KCoverage(view_values=(1, 3)).spec()
+    with pytest.raises(cpo.InputError, match="non-decreasing"):
+        cpo.KCoverage(view_values=(1, 0.5)).spec()
     assert cpo.SetCover(p=0.9).spec().cover_fraction == 0.9

@@ -222,7 +222,9 @@ def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path):
     subprocess.run([*CPO, "instance", "bulldozer-64"], check=True, capture_output=True)
     out = tmp_path / "r.json"
     p = subprocess.Popen(
-        [*CPO, "solve", "bulldozer-64", "--n", "12", "--gap", "0", "--json", str(out), "--out", str(tmp_path)],
+        # without LP fixing, which may prove a lucky warm start optimal at once: HiGHS must run
+        [*CPO, "solve", "bulldozer-64", "--n", "12", "--gap", "0", "--option", "fixing=off"]
+        + ["--json", str(out), "--out", str(tmp_path)],
         stderr=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,

@@ -143,3 +143,19 @@ def test_written_files_have_the_usual_modes(small, tmp_path):
     assert stat.S_IMODE(os.stat(f).st_mode) == 0o666 & ~_UMASK
     assert stat.S_IMODE(os.stat(small.folder).st_mode) == 0o777 & ~_UMASK
     assert stat.S_IMODE(os.stat(small.folder / "meta.json").st_mode) == 0o666 & ~_UMASK
+
+
+def test_the_visibility_loads_the_same_in_any_row_order(tmp_path):
+    import scipy.sparse as sp
+
+    from cpo.instances.instance import Instance
+
+    rng = np.random.default_rng(0)
+    A = sp.csc_matrix(rng.random((50, 30)) < 0.2)
+    save_instance(Instance.from_matrix(A), tmp_path / "m")
+    fast = load_instance_folder(tmp_path / "m").visibility  # pose-major, as written
+    t = pq.read_table(tmp_path / "m" / "visibility.parquet")
+    pq.write_table(t.take(rng.permutation(t.num_rows)), tmp_path / "m" / "visibility.parquet")
+    shuffled = load_instance_folder(tmp_path / "m").visibility  # through COO
+    for v in (fast, shuffled):
+        assert v.shape == A.shape and (v != A).nnz == 0 and v.has_canonical_format

@@ -123,12 +123,14 @@ def test_bad_specs():
         {"kind": "best"},
         {"n": 0},
         {"cover_fraction": 0},
-        {"view_values": (1.0, 3.0)},
         {"view_values": (1.0, 0.5)},
+        {"view_values": (0.0,)},
         {"budget": -1},
     ):
         with pytest.raises(InputError):
             ModelSpec(**bad)
+    # a convex f is a valid (non-submodular) k-coverage model, solved with binary views
+    assert not ModelSpec(kind="k-coverage", view_values=(1.0, 3.0)).concave
     with pytest.raises(InputError, match="unknown method"):
         solve(tiny(BASE, 6), ModelSpec(), "gurobi")
 

@@ -1,0 +1,617 @@
+"""The ``scene`` profile: cameras placed in an environment (a room, a site, a machine) to see
+an area of interest in 3-D (Bogaerts et al. 2019), rather than the ground around a vehicle.
+
+A scene (:class:`SceneSpec`, from code or a TOML/JSON file, :func:`load_scene`) is:
+* an environment mesh in metres, z up, made of closed, non-overlapping solids (walls and
+  floors as slabs) so that "inside an obstacle" is well defined;
+* mount regions (:class:`MountRegion`): plane patches (a ceiling), line segments (the beams
+  of a crane) or surfaces of the mesh (faces inside a box, facing a direction), sampled
+  regularly or at random; a mount sits ``offset_m`` off its surface along its normal;
+* orientations (:class:`OrientationSampling`): a grid of yaw x pitch (plus nadir), or
+  random directions uniform over the directions not pointing upward (pitch within a range),
+  a fresh draw at every mount; cameras are level (no roll);
+* a camera (:class:`~cpo.generators.camera_model.CameraModel`; the paper: 90 deg, 2:1);
+* the area of interest (:class:`AoiBox`): boxes sampled on a grid or at random in 3-D,
+  each with a weight per point (denser boxes weigh more in total); samples inside the
+  environment's solids are dropped when ``free_space``;
+* a separate, denser evaluation sampling (``evaluation_spacing_m``; the paper evaluates on
+  0.1 m samples), on which :func:`evaluate_dense` scores a design.
+
+The visibility matrix: a pose sees a point when the point is in its field of view and range
+and the segment between them does not hit the environment (ray cast only for the pairs in
+view, in blocks of poses). The instance records the physical rule (same kernels), so every
+Result is re-evaluated from its cameras' geometry.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from cpo.errors import InputError
+from cpo.timing import StepTimer
+
+from .camera_model import CameraModel
+from .orientations import normalize, view_from_yaw_pitch
+
+__all__ = [
+    "AoiBox",
+    "MountRegion",
+    "OrientationSampling",
+    "SceneSpec",
+    "evaluate_dense",
+    "evaluation_points",
+    "load_scene",
+    "scene_instance",
+]
+
+MOUNT_KINDS = ("patch", "segment", "surface")
+SAMPLINGS = ("regular", "random")
+PAIRS_PER_BLOCK = 4_000_000  # in-view (pose, point) pairs ray cast at once
+
+
+def _vec(v, name: str, n: int = 3) -> tuple[float, ...]:
+    try:
+        out = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected {n} numbers, got {v!r}") from None
+    if len(out) != n or not all(math.isfinite(x) for x in out):
+        raise InputError(f"{name}: expected {n} finite numbers, got {v!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class MountRegion:
+    """Where cameras can be mounted.
+
+    kind "patch": points origin + a u + b v (a, b in [0, 1]); "segment": start + t (end -
+    start); "surface": the mesh faces whose centroid lies in the box lo..hi and whose normal
+    is within max_angle_deg of ``normal``. sampling "regular": a grid of about
+    ``spacing_m`` (patch, segment) or ``count`` evenly spread samples (surface); "random":
+    ``count`` uniform samples. normal: the side the cameras are on (patch, segment; a
+    surface's own face normals otherwise); offset_m: distance off the surface."""
+
+    kind: str = "patch"
+    sampling: str = "random"
+    count: int = 100
+    spacing_m: float | None = None
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    u: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    v: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    end: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    lo: tuple[float, float, float] = (-1e9, -1e9, -1e9)
+    hi: tuple[float, float, float] = (1e9, 1e9, 1e9)
+    normal: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    max_angle_deg: float = 30.0
+    offset_m: float = 0.05
+    name: str = ""
+
+    def __post_init__(self):
+        if self.kind not in MOUNT_KINDS:
+            raise InputError(f"mount region kind must be one of {', '.join(MOUNT_KINDS)}, got {self.kind!r}")
+        if self.sampling not in SAMPLINGS:
+            raise InputError(f"mount sampling must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
+        for f in ("origin", "u", "v", "start", "end", "lo", "hi", "normal"):
+            object.__setattr__(self, f, _vec(getattr(self, f), f"mount region {self.name!r}: {f}"))
+        regular_grid = self.sampling == "regular" and self.kind != "surface"
+        if regular_grid and (self.spacing_m is None or self.spacing_m <= 0):
+            raise InputError(f"mount region {self.name!r}: regular sampling needs spacing_m > 0")
+        if not regular_grid and self.count < 1:
+            raise InputError(f"mount region {self.name!r}: count must be >= 1, got {self.count}")
+        if np.linalg.norm(self.normal) == 0:
+            raise InputError(f"mount region {self.name!r}: the normal must not be zero")
+
+
+@dataclass(frozen=True)
+class OrientationSampling:
+    """kind "grid": every yaw in yaws_deg x pitch in pitches_deg (degrees below the horizon,
+    90 = straight down), plus straight down when ``nadir``; "random": ``count`` directions
+    per mount, uniform over the sphere's zone with pitch in pitch_range_deg (the default
+    0..90: any direction not pointing upward), yaw uniform."""
+
+    kind: str = "random"
+    yaws_deg: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)
+    pitches_deg: tuple[float, ...] = (45.0,)
+    nadir: bool = False
+    count: int = 1
+    pitch_range_deg: tuple[float, float] = (0.0, 90.0)
+
+    def __post_init__(self):
+        if self.kind not in ("grid", "random"):
+            raise InputError(f"orientation sampling must be grid or random, got {self.kind!r}")
+        object.__setattr__(self, "yaws_deg", tuple(float(x) for x in self.yaws_deg))
+        object.__setattr__(self, "pitches_deg", tuple(float(x) for x in self.pitches_deg))
+        object.__setattr__(self, "pitch_range_deg", _vec(self.pitch_range_deg, "pitch_range_deg", 2))
+        lo, hi = self.pitch_range_deg
+        if not (-90 <= lo <= hi <= 90):
+            raise InputError(f"pitch_range_deg must satisfy -90 <= low <= high <= 90, got {self.pitch_range_deg}")
+        if self.kind == "grid" and not ((self.yaws_deg and self.pitches_deg) or self.nadir):
+            raise InputError("a grid of orientations needs yaws and pitches (or nadir)")
+        if self.kind == "random" and self.count < 1:
+            raise InputError(f"random orientations need count >= 1, got {self.count}")
+
+    @property
+    def per_mount(self) -> int:
+        if self.kind == "random":
+            return self.count
+        return len(self.yaws_deg) * len(self.pitches_deg) + int(self.nadir)
+
+
+@dataclass(frozen=True)
+class AoiBox:
+    """A box lo..hi of the area of interest, sampled on a grid of ``spacing_m`` (cell
+    centres) or at ``count`` random points; every sample weighs ``weight``."""
+
+    lo: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hi: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    spacing_m: float | None = 0.5
+    count: int | None = None
+    weight: float = 1.0
+    name: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "lo", _vec(self.lo, f"aoi {self.name!r}: lo"))
+        object.__setattr__(self, "hi", _vec(self.hi, f"aoi {self.name!r}: hi"))
+        if not all(a < b for a, b in zip(self.lo, self.hi, strict=True)):
+            raise InputError(f"aoi {self.name!r}: lo must be below hi on every axis, got {self.lo} .. {self.hi}")
+        if (self.spacing_m is None) == (self.count is None):
+            raise InputError(f"aoi {self.name!r}: give exactly one of spacing_m and count")
+        if self.spacing_m is not None and self.spacing_m <= 0:
+            raise InputError(f"aoi {self.name!r}: spacing_m must be > 0, got {self.spacing_m}")
+        if self.count is not None and self.count < 1:
+            raise InputError(f"aoi {self.name!r}: count must be >= 1, got {self.count}")
+        if not (self.weight > 0 and math.isfinite(self.weight)):
+            raise InputError(f"aoi {self.name!r}: weight must be > 0, got {self.weight}")
+
+
+PAPER_VFOV_DEG = 2 * math.degrees(math.atan(0.5))  # 90 deg horizontal, a 2:1 image: tan(v / 2) = tan(45 deg) / 2
+
+
+def _paper_camera() -> CameraModel:
+    return CameraModel(hfov_deg=90.0, vfov_deg=PAPER_VFOV_DEG, near_m=0.1, far_m=50.0)
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A scene (see the module docstring). builtin: the name of a scene cpo builds from
+    primitives (``office``, ``crane``; :mod:`cpo.generators.scenes`), else ``mesh`` names
+    the environment mesh file. quality: the scene's default quality (see
+    :func:`cpo.models.quality.parse`); n_cameras: the default number of cameras; seed:
+    every random draw (mounts, orientations, samples)."""
+
+    name: str = "scene"
+    builtin: str | None = None
+    mesh: str | None = None
+    camera: CameraModel = field(default_factory=_paper_camera)
+    mounts: tuple[MountRegion, ...] = ()
+    orientations: OrientationSampling = field(default_factory=OrientationSampling)
+    aoi: tuple[AoiBox, ...] = ()
+    free_space: bool = True
+    evaluation_spacing_m: float | None = None
+    n_cameras: int = 10
+    quality: str = "at-least:1"
+    occlusion: bool = True
+    ray_backend: str = "auto"
+    seed: int = 0
+    max_pairs: int = 2_000_000_000
+
+    def __post_init__(self):
+        if (self.builtin is None) == (self.mesh is None):
+            raise InputError("a scene needs exactly one of builtin (a scene cpo builds) or mesh (a mesh file)")
+        if not self.mounts:
+            raise InputError(f"scene {self.name!r}: give at least one mount region")
+        if not self.aoi:
+            raise InputError(f"scene {self.name!r}: give at least one area-of-interest box")
+        if self.evaluation_spacing_m is not None and self.evaluation_spacing_m <= 0:
+            raise InputError(f"evaluation_spacing_m must be > 0, got {self.evaluation_spacing_m}")
+        if self.n_cameras < 1:
+            raise InputError(f"n_cameras must be >= 1, got {self.n_cameras}")
+        from cpo.models.quality import parse
+
+        parse(self.quality)
+
+
+# ---------------------------------------------------------------- reading scene files
+
+
+def scene_from_dict(data: dict, base: Path | None = None) -> SceneSpec:
+    """A SceneSpec from a parsed scene description (every key checked; ``mesh`` relative to
+    ``base``)."""
+    from cpo.params import from_dict
+
+    if not isinstance(data, dict):
+        raise InputError(f"a scene description must be a table of keys, got {type(data).__name__}")
+    d = dict(data)
+    if d.get("mesh") is not None and base is not None and not os.path.isabs(d["mesh"]):
+        d["mesh"] = str((base / d["mesh"]).resolve())
+    return from_dict(SceneSpec, d)
+
+
+def load_scene(path: str | os.PathLike) -> SceneSpec:
+    """A scene description file (.toml or .json); see the module docstring and README."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: no such scene file")
+    text = p.read_bytes()
+    try:
+        if p.suffix.lower() == ".toml":
+            import tomllib
+
+            data = tomllib.loads(text.decode())
+        elif p.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            raise InputError(f"{p}: a scene file must be .toml or .json, got {p.suffix or 'no suffix'}")
+    except (ValueError, UnicodeDecodeError) as e:
+        raise InputError(f"{p}: cannot parse the scene description ({e})") from None
+    spec = scene_from_dict(data, p.parent)
+    if spec.mesh is None:
+        raise InputError(f'{p}: a scene file needs mesh = "FILE" (the environment mesh)')
+    if not Path(spec.mesh).is_file():
+        raise InputError(f"{p}: its mesh {spec.mesh} does not exist")
+    return spec
+
+
+def scene_mesh(spec: SceneSpec):
+    """The environment mesh (trimesh.Trimesh, metres, z up) of a scene."""
+    if spec.builtin is not None:
+        from .scenes import builtin_mesh
+
+        return builtin_mesh(spec.builtin)
+    import trimesh
+
+    try:
+        loaded = trimesh.load(spec.mesh, force="mesh", process=False)
+    except Exception as e:
+        raise InputError(f"{spec.mesh}: cannot read the environment mesh ({e})") from None
+    if len(getattr(loaded, "faces", ())) == 0:
+        raise InputError(f"{spec.mesh}: the environment mesh has no faces")
+    return loaded
+
+
+# ---------------------------------------------------------------- sampling
+
+
+def _grid_1d(length: float, spacing: float) -> np.ndarray:
+    """Cell centres in [0, 1] of a regular sampling of a length."""
+    n = max(1, round(length / spacing))
+    return (np.arange(n) + 0.5) / n
+
+
+def mount_points(region: MountRegion, mesh, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) mount positions (already offset) and (N, 3) unit normals of a region."""
+    nrm = normalize(np.asarray(region.normal, float))
+    if region.kind == "patch":
+        o, u, v = (np.asarray(x, float) for x in (region.origin, region.u, region.v))
+        if region.sampling == "regular":
+            a = _grid_1d(np.linalg.norm(u), region.spacing_m)
+            b = _grid_1d(np.linalg.norm(v), region.spacing_m)
+            aa, bb = np.meshgrid(a, b, indexing="ij")
+            a, b = aa.ravel(), bb.ravel()
+        else:
+            a, b = rng.uniform(size=region.count), rng.uniform(size=region.count)
+        pts = o + a[:, None] * u + b[:, None] * v
+        normals = np.broadcast_to(nrm, pts.shape).copy()
+    elif region.kind == "segment":
+        s, e = np.asarray(region.start, float), np.asarray(region.end, float)
+        t = _grid_1d(np.linalg.norm(e - s), region.spacing_m) if region.sampling == "regular" else None
+        if t is None:
+            t = np.sort(rng.uniform(size=region.count))
+        pts = s + t[:, None] * (e - s)
+        normals = np.broadcast_to(nrm, pts.shape).copy()
+    else:
+        tri = np.asarray(mesh.vertices, float)[np.asarray(mesh.faces)]
+        cent = tri.mean(axis=1)
+        fn = normalize(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
+        lo, hi = np.asarray(region.lo), np.asarray(region.hi)
+        ok = np.all((cent >= lo) & (cent <= hi), axis=1) & (fn @ nrm >= math.cos(math.radians(region.max_angle_deg)))
+        faces = np.flatnonzero(ok)
+        if len(faces) == 0:
+            raise InputError(
+                f"mount region {region.name!r}: no mesh face lies in the box {region.lo} .. {region.hi} facing "
+                f"{region.normal} within {region.max_angle_deg} deg"
+            )
+        area = 0.5 * np.linalg.norm(np.cross(tri[faces, 1] - tri[faces, 0], tri[faces, 2] - tri[faces, 0]), axis=1)
+        if region.sampling == "regular":  # stratified: counts per face by area, then random inside
+            quota = np.floor(area / area.sum() * region.count + rng.uniform(size=len(faces))).astype(int)
+            pick = np.repeat(faces, quota)
+        else:
+            pick = rng.choice(faces, size=region.count, p=area / area.sum())
+        r1, r2 = rng.uniform(size=len(pick)), rng.uniform(size=len(pick))
+        s1 = np.sqrt(r1)
+        t3 = tri[pick]
+        pts = (1 - s1)[:, None] * t3[:, 0] + (s1 * (1 - r2))[:, None] * t3[:, 1] + (s1 * r2)[:, None] * t3[:, 2]
+        normals = fn[pick]
+    return pts + region.offset_m * normals, normals
+
+
+def orientation_frames(spec: OrientationSampling, n_mounts: int, rng: np.random.Generator):
+    """views, rights, ups (N, K, 3) unit vectors of every mount's orientations; yaw and
+    pitch (N, K) degrees."""
+    if spec.kind == "grid":
+        yaw = [y for y in spec.yaws_deg for _ in spec.pitches_deg]
+        pitch = [p for _ in spec.yaws_deg for p in spec.pitches_deg]
+        if spec.nadir:
+            yaw.append(0.0)
+            pitch.append(90.0)
+        yaw = np.broadcast_to(np.asarray(yaw, float), (n_mounts, len(yaw)))
+        pitch = np.broadcast_to(np.asarray(pitch, float), yaw.shape)
+    else:
+        lo, hi = np.radians(spec.pitch_range_deg)
+        # uniform over the zone of the sphere: sin(pitch) uniform
+        sinp = rng.uniform(math.sin(lo), math.sin(hi), size=(n_mounts, spec.count))
+        pitch = np.degrees(np.arcsin(sinp))
+        yaw = rng.uniform(0.0, 360.0, size=(n_mounts, spec.count))
+    view, right, up = view_from_yaw_pitch(np.radians(yaw), np.radians(pitch))
+    return view, right, up, np.asarray(yaw), np.asarray(pitch)
+
+
+def _guard(count: int, what: str, per_item: int) -> None:
+    """Refuse, before allocating, a sampling whose arrays would exceed the memory budget."""
+    from cpo.guards import check_memory, memory_budget
+
+    check_memory(count * per_item, what, f"{count:,} samples", memory_budget(), "use a coarser sampling")
+
+
+def _box_samples(box: AoiBox, spacing: float | None, rng: np.random.Generator) -> np.ndarray:
+    lo, hi = np.asarray(box.lo), np.asarray(box.hi)
+    if spacing is None and box.count is not None:
+        _guard(box.count, f"area-of-interest box {box.name!r}", 24 * 4)
+        return lo + rng.uniform(size=(box.count, 3)) * (hi - lo)
+    step = spacing if spacing is not None else box.spacing_m
+    sizes = [max(1, round((hi[i] - lo[i]) / step)) for i in range(3)]
+    _guard(int(np.prod(sizes, dtype=np.int64)), f"area-of-interest box {box.name!r}", 24 * 4)
+    axes = [lo[i] + _grid_1d(hi[i] - lo[i], step) * (hi[i] - lo[i]) for i in range(3)]
+    g = np.meshgrid(*axes, indexing="ij")
+    return np.stack([a.ravel() for a in g], axis=1)
+
+
+def sample_aoi(spec: SceneSpec, caster, spacing: float | None = None, seed_offset: int = 0):
+    """The area of interest's samples (J, 3) and weights (J,); ``spacing`` resamples every
+    box on that grid (the evaluation sampling), else each box's own sampling. Samples
+    inside the environment's solids are dropped when ``spec.free_space``."""
+    rng = np.random.default_rng([spec.seed, 2, seed_offset])
+    pts, wts = [], []
+    for box in spec.aoi:
+        q = _box_samples(box, spacing, rng)
+        pts.append(q)
+        wts.append(np.full(len(q), box.weight))
+    points, weights = np.concatenate(pts), np.concatenate(wts)
+    if spec.free_space and len(points):
+        free = ~caster.inside(points)
+        points, weights = points[free], weights[free]
+    if len(points) == 0:
+        raise InputError(f"scene {spec.name!r}: no area-of-interest sample lies in free space")
+    return np.ascontiguousarray(points), weights
+
+
+def evaluation_points(spec: SceneSpec, caster) -> tuple[np.ndarray, np.ndarray]:
+    """The dense evaluation sampling (every AoI box on a grid of evaluation_spacing_m)."""
+    if spec.evaluation_spacing_m is None:
+        raise InputError(f"scene {spec.name!r} has no evaluation sampling (evaluation_spacing_m)")
+    return sample_aoi(spec, caster, spec.evaluation_spacing_m, seed_offset=1)
+
+
+# ---------------------------------------------------------------- visibility
+
+
+def visibility(
+    positions, views, rights, ups, points, camera: CameraModel, caster, occlusion=True, progress=None, budget=None
+):
+    """(J, P) CSC bool: pose p sees point j (in view and range, free line of sight).
+
+    positions, views, rights, ups: (P, 3); points: (J, 3). The field-of-view test runs over
+    all pairs (compiled, counting first); before anything is listed, the memory the pairs in
+    view need is checked against ``budget`` (bytes; default :func:`cpo.guards.memory_budget`).
+    Rays are cast only for the pairs in view, in blocks of poses of about PAIRS_PER_BLOCK
+    pairs. Returns the matrix and counts of the pairs."""
+    from cpo.guards import check_memory, memory_budget
+
+    from .field_of_view import count_all_in_view, list_all_in_view
+
+    f = np.float64
+    P = len(positions)
+    cam = camera.as_array()
+    arrs = [np.ascontiguousarray(a, f) for a in (positions, views, rights, ups, points)]
+    counts = np.empty(P, np.int64)
+    count_all_in_view(*arrs[:4], arrs[4], cam, counts)
+    in_view = int(counts.sum())
+    # 4 B per kept index, twice (blocks, then the joined array), and ~120 B per pair of a block
+    need = 8 * in_view + 120 * min(in_view, PAIRS_PER_BLOCK)
+    check_memory(
+        need,
+        "the visibility matrix",
+        f"{P:,} poses x {len(points):,} points, {in_view:,} pairs in view",
+        memory_budget() if budget is None else budget,
+        "use fewer mounts or orientations, or a coarser area-of-interest sampling",
+    )
+    indptr_parts, index_parts = [np.zeros(1, np.int64)], []
+    total = 0
+    a = 0
+    cum = np.cumsum(counts)
+    while a < P:
+        base = cum[a - 1] if a else 0
+        b = int(np.searchsorted(cum, base + PAIRS_PER_BLOCK, side="right"))
+        b = min(max(b, a + 1), P)
+        c = counts[a:b]
+        ptr = np.zeros(b - a + 1, np.int64)
+        np.cumsum(c, out=ptr[1:])
+        idx = np.empty(int(ptr[-1]), np.int64)
+        list_all_in_view(*(x[a:b] for x in arrs[:4]), arrs[4], cam, ptr, idx)
+        if occlusion and len(idx):
+            owner = np.repeat(np.arange(b - a), c)
+            free = ~caster.segment_blocked(arrs[0][a:b][owner], arrs[4][idx])
+            kept = np.bincount(owner[free], minlength=b - a)
+            idx = idx[free]
+        else:
+            kept = c
+        index_parts.append(idx.astype(np.int32))
+        indptr_parts.append(total + np.cumsum(kept))
+        total += int(kept.sum())
+        if progress is not None:
+            progress(b, P)
+        a = b
+    indptr = np.concatenate(indptr_parts)
+    indices = np.concatenate(index_parts) if index_parts else np.zeros(0, np.int32)
+    A = sp.csc_matrix((np.ones(len(indices), bool), indices, indptr), shape=(len(points), P))
+    return A, {"n_pairs_in_view": in_view, "n_pairs_occluded": in_view - int(A.nnz)}
+
+
+# ---------------------------------------------------------------- the instance
+
+
+def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, progress=None):
+    """The instance of a scene: every (mount, orientation) a candidate pose; points: the
+    area of interest's optimization sampling. mesh: the environment (default: the spec's)."""
+    from cpo.instances.instance import Instance
+
+    from .raycast import RayCaster
+    from .tables import points_table, poses_table, positions_table
+
+    timer = timer or StepTimer()
+    mesh = scene_mesh(spec) if mesh is None else mesh
+    verts = np.asarray(mesh.vertices, np.float64)
+    faces = np.asarray(mesh.faces, np.int64)
+    caster = RayCaster(verts, faces, backend=spec.ray_backend)
+    rng = np.random.default_rng([spec.seed, 1])
+    pos, nrm, region_of = [], [], []
+    for region in spec.mounts:
+        if region.sampling == "random" or region.kind == "surface":
+            _guard(region.count * spec.orientations.per_mount, f"mount region {region.name!r}", 8 * 3 * 8)
+    for i, region in enumerate(spec.mounts):
+        p, n = mount_points(region, mesh, rng)
+        pos.append(p)
+        nrm.append(n)
+        region_of.append(np.full(len(p), i, np.int32))
+    positions, normals, region_of = np.concatenate(pos), np.concatenate(nrm), np.concatenate(region_of)
+    timer.lap("mounts")
+    view, right, up, yaw, pitch = orientation_frames(spec.orientations, len(positions), rng)
+    timer.lap("orientations")
+    points, weights = sample_aoi(spec, caster)
+    timer.lap("points")
+    N, K = view.shape[:2]
+    P = N * K
+    if P * len(points) > spec.max_pairs:
+        raise InputError(
+            f"scene {spec.name!r}: {P:,} poses x {len(points):,} points = {P * len(points):,} pairs to test, more "
+            f"than max_pairs = {spec.max_pairs:,}; use fewer mounts or a coarser area-of-interest sampling"
+        )
+    # pose p = mount p // K, orientation p % K (mount-major)
+    mount = np.repeat(np.arange(N), K)
+    kk = np.tile(np.arange(K), N)
+    A, pair_counts = visibility(
+        positions[mount],
+        view.reshape(-1, 3),
+        right.reshape(-1, 3),
+        up.reshape(-1, 3),
+        points,
+        spec.camera,
+        caster,
+        spec.occlusion,
+        progress,
+    )
+    timer.lap("visibility")
+    cols = {
+        "candidate_id": np.arange(P),
+        "position_id": mount,
+        "orientation": kk,
+        "pos": positions[mount],
+        "view": view.reshape(-1, 3),
+        "up": up.reshape(-1, 3),
+        "right": right.reshape(-1, 3),
+        "normal": normals[mount],
+    }
+    extra = {"yaw_deg": yaw.reshape(-1), "pitch_deg": pitch.reshape(-1), "region": region_of[mount]}
+    from cpo.instances.data import sha256_of
+
+    source = {"builtin": spec.builtin} if spec.builtin else {"mesh": spec.mesh, "sha256": sha256_of(Path(spec.mesh))}
+    meta = {
+        "profile": "scene",
+        "variant": "scene",
+        "params": asdict(spec),
+        "scene": {
+            "name": spec.name,
+            "quality": spec.quality,
+            "n_cameras": spec.n_cameras,
+            "regions": [r.name or f"{r.kind} {i}" for i, r in enumerate(spec.mounts)],
+            "source": source,
+        },
+        "rule": {
+            "kind": "physical-raycast",
+            "camera": asdict(spec.camera),
+            "occlusion": bool(spec.occlusion),
+            "ray_backend": caster.backend,
+        },
+        "frame": {"units": "m", "up_axis": "z", "metres_per_unit": 1.0, "ray_backend": caster.backend},
+        "counts": {
+            "n_positions": int(N),
+            "n_orientations": int(K),
+            "n_candidate_poses": int(P),
+            "n_poses": int(P),
+            "n_points": len(points),
+            "nnz": int(A.nnz),
+            "n_coverable_points": int((np.diff(A.tocsr().indptr) > 0).sum()),
+            "total_weight": float(weights.sum()),
+            **pair_counts,
+        },
+        "timings_s": dict(timer.times),
+    }
+    return Instance(
+        poses_table(cols, A, extra),
+        points_table(points, weights),
+        A,
+        positions_table(positions, normals),
+        meta,
+        (verts, faces),
+    )
+
+
+def spec_of(instance) -> SceneSpec:
+    """The SceneSpec a scene instance was built from (its metadata)."""
+    meta = instance.meta
+    if meta.get("profile") != "scene":
+        raise InputError(f"instance {instance.name!r} is not a scene (profile {meta.get('profile')!r})")
+    from cpo.instances.instance import _thaw
+
+    d = _thaw(meta["params"])
+    d = {k: v for k, v in d.items() if k in {f.name for f in fields(SceneSpec)}}
+    return scene_from_dict(d)
+
+
+def evaluate_dense(instance, cameras, quality=None, points=None) -> dict:
+    """A design's score on the scene's dense evaluation sampling, with the instance's rule
+    (same camera model, same ray casts): the quality's value as a share of its maximum
+    (every sample at f(K)), and the shares seen by >= 1 and >= 2 cameras.
+
+    quality: a :class:`cpo.models.quality.Quality` (default: the scene's); points: a
+    precomputed (points, weights) pair from :func:`evaluation_points` (reused across designs)."""
+    from cpo.models.quality import parse
+
+    from .rules import PhysicalRule
+
+    spec = spec_of(instance)
+    q = parse(spec.quality) if quality is None else quality
+    rule = instance.rule
+    if points is None:
+        points = evaluation_points(spec, rule.caster)
+    pts, w = points
+    dense = PhysicalRule(rule.camera, pts, instance.vehicle, rule.occlusion, rule.ray_backend)
+    ev = dense.evaluate(list(cameras))
+    views = ev.views
+    top = float(q.value(np.array([len(q.marginals)]))[0])
+    total = float(w.sum())
+    return {
+        "n_points": len(pts),
+        "spacing_m": spec.evaluation_spacing_m,
+        "quality": q.name,
+        "value_pct": round(100.0 * float((w * q.value(views)).sum()) / (top * total), 4),
+        "seen_1_pct": round(100.0 * float(w[views >= 1].sum()) / total, 4),
+        "seen_2_pct": round(100.0 * float(w[views >= 2].sum()) / total, 4),
+    }
