@@ -23,8 +23,9 @@ from .result import Status
 def reserve(remaining: float) -> float:
     """Seconds of a limit kept back from HiGHS: its phases that do not poll the interrupt
     callback (presolve, crossover) can overrun, and the result must still be verified
-    within the whole command's limit (3 % of the time left, at most 20 s)."""
-    return min(0.03 * remaining, 20.0)
+    within the whole command's limit (5 % of the time left, at most 30 s: on a 600 s office
+    MIP HiGHS overran by 28 s, on a 120 s one by 3 s, with no reserve)."""
+    return min(0.05 * remaining, 30.0)
 
 
 def configure(h, ctx: Context, opts: ExactOptions) -> None:
