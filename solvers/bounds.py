@@ -20,10 +20,10 @@ LAGRANGIAN_S = 5.0  # seconds of subgradient steps for the Lagrangian bound of a
 _cache: dict[tuple, dict] = {}
 
 
-def greedy_certificate(instance, n: int, spec: ModelSpec | None = None) -> float | None:
+def greedy_certificate(instance, n: int, spec: ModelSpec | None = None, sel=None) -> float | None:
     """Upper bound on the best objective of any n poses, from the greedy's guarantee: max
     coverage, or k-coverage with a concave f (monotone submodular); None for a non-concave
-    f, where greedy has no guarantee."""
+    f, where greedy has no guarantee. sel: the greedy's picks when already made."""
     from .greedy import greedy_thesis
 
     ratio = 1.0 - (1.0 - 1.0 / n) ** n
@@ -32,9 +32,11 @@ def greedy_certificate(instance, n: int, spec: ModelSpec | None = None) -> float
             return None
         from cpo.models.problem import objective_value
 
-        sel = greedy_thesis(instance.visibility, instance.weights, n, view_marginals=spec.marginal_values)
+        if sel is None:
+            sel = greedy_thesis(instance.visibility, instance.weights, n, view_marginals=spec.marginal_values)
         return objective_value(instance, spec, sel) / ratio
-    sel = greedy_thesis(instance.visibility, instance.weights, n)
+    if sel is None:
+        sel = greedy_thesis(instance.visibility, instance.weights, n)
     return instance.coverage(sel) / ratio
 
 
@@ -137,16 +139,16 @@ def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None
     key = _key(instance, spec)
     if key in _cache:
         return dict(_cache[key])
+    from .greedy import greedy_thesis
+    from .heuristics import greedy_marginals
+
+    A, w = instance.visibility, instance.weights
+    start = greedy_thesis(A, w, spec.n, view_marginals=greedy_marginals(spec))  # one greedy for both bounds
     out = {
-        "greedy certificate": greedy_certificate(instance, spec.n, spec),
+        "greedy certificate": greedy_certificate(instance, spec.n, spec, start),
         "LP relaxation": lp_relaxation(instance, spec, deadline),
     }
     if out["LP relaxation"] is None and spec.budget is None and spec.cost_column is None:
-        from .greedy import greedy_thesis
-        from .heuristics import greedy_marginals
-
-        A, w = instance.visibility, instance.weights
-        start = greedy_thesis(A, w, spec.n, view_marginals=greedy_marginals(spec))
         marg = spec.marginal_values if spec.kind == "k-coverage" else None
         limit = LAGRANGIAN_S if deadline is None or deadline.limit is None else min(LAGRANGIAN_S, deadline.share(0.1))
         out["Lagrangian (LP dual)"] = lagrangian_bound(A, w, marg, spec.n, start, time_limit=limit)[0]
