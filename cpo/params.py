@@ -38,6 +38,17 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
         if len(items) != len(args):
             raise InputError(f"{key}: expected {len(args)} values, got {len(items)} ({value!r})")
         return tuple(_coerce(v, a, key) for v, a in zip(items, args, strict=True))
+    if hint is dict or origin is dict:
+        # a JSON object ('{"time_limit": 5}') or dotted keys (params.time_limit=5); values
+        # given as text are read as JSON where they parse (5 -> 5, true -> True, abc -> 'abc')
+        if isinstance(value, str):
+            try:
+                value = json.loads(value)
+            except json.JSONDecodeError:
+                raise InputError(f'{key}: expected a JSON object such as {{"name": 1}}, got {value!r}') from None
+        if not isinstance(value, dict):
+            raise InputError(f"{key}: expected a mapping of names to values, got {value!r}")
+        return {str(k): _scalar(v) for k, v in value.items()}
     if dataclasses.is_dataclass(hint):
         if isinstance(value, hint):
             return value
@@ -66,6 +77,15 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
             return str(value)
     except (TypeError, ValueError):
         raise InputError(f"{key}: expected {getattr(hint, '__name__', hint)}, got {value!r}") from None
+    return value
+
+
+def _scalar(value: Any) -> Any:
+    if isinstance(value, str):
+        try:
+            return json.loads(value)
+        except json.JSONDecodeError:
+            return value
     return value
 
 
@@ -113,6 +133,8 @@ def apply_overrides(obj, overrides: dict[str, Any] | None):
                 raise InputError(f"{head}: {e}") from None
         else:
             changes[head] = _coerce(value, hints[head], head)
+            if isinstance(current, dict) and isinstance(changes[head], dict):
+                changes[head] = {**current, **changes[head]}  # params.KEY=VALUE adds to the mapping
     try:
         return dataclasses.replace(obj, **changes)
     except TypeError as e:

@@ -501,6 +501,9 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
         raise InputError(f"{folder}: unreadable parquet file ({e})") from None
     vis = _read_visibility(vt, points.num_rows, poses.num_rows, folder)
     del vt
+    # Arrow's allocator keeps the freed read buffers (about 130 MB for bulldozer-128's
+    # visibility) for reuse; hand them back before the solvers need the memory
+    pa.default_memory_pool().release_unused()
     vehicle = None
     if (folder / "vehicle.ply").is_file():
         try:

@@ -10,8 +10,10 @@ from .reductions import Reduced
 
 PATHS = ("auto", "pyomo", "matrix")
 # the automatic choice builds Pyomo models up to this many nonzeros, the matrix path above
-# (Pyomo needs tens of seconds to minutes for millions of nonzeros, the matrix path under two)
-PYOMO_MAX_NNZ = 400_000
+# (Pyomo needs tens of seconds to minutes for millions of nonzeros, the matrix path under two;
+# on bulldozer-128's MIP after the fixing, 236,000 nonzeros, Pyomo's build and hand-over to
+# HiGHS took 5.5 s more than the matrix path: 35.9 s against 25.3 s for the whole command)
+PYOMO_MAX_NNZ = 100_000
 
 
 def nnz_estimate(red: Reduced, spec: ModelSpec) -> int:

@@ -13,6 +13,12 @@ Rules (each is optimality-preserving for the model it is applied to):
   neighbours (not for k-coverage);
 * set cover with every point required: a point is dropped when every pose seeing another
   point also sees it (row domination), where that is cheap to establish.
+
+After reduced-cost fixing has left a few thousand poses (max coverage only):
+* points the kept poses cannot tell apart are merged and points none of them sees are
+  dropped (:meth:`Reduced.merge_points`);
+* a pose is dropped when a pose alone at its position sees all its points
+  (:meth:`Reduced.drop_dominated`).
 """
 
 from __future__ import annotations
@@ -72,6 +78,78 @@ class Reduced:
             report,
         )
 
+    def merge_points(self) -> Reduced:
+        """This problem with the points its columns cannot tell apart merged (weights
+        summed) and the points none of its columns sees dropped: exact for the coverage
+        objectives (max and k-coverage), whose value counts a point's weight by the poses
+        that see it; not for set cover, which must still cover a dropped point. After
+        reduced-cost fixing keeps a few thousand of 67,000 poses, about half of
+        bulldozer-128's points are seen by the same kept poses as another point."""
+        seen = np.diff(self.A.tocsr().indptr) > 0
+        A = self.A[seen, :].tocsc()
+        groups = _row_groups(A)
+        first = np.unique(groups, return_index=True)[1]
+        dropped, merged = int((~seen).sum()), int(A.shape[0] - len(first))
+        if not dropped and not merged:
+            return self
+        weights = np.bincount(groups, weights=self.weights[seen])[groups[first]]
+        A = A[first, :].tocsc()
+        A.sort_indices()
+        report = dict(self.report) | {
+            "after_fixing": {"points_unseen": dropped, "points_merged": merged, "n_points_out": int(A.shape[0])}
+        }
+        return Reduced(
+            A,
+            weights,
+            self.costs,
+            self.pose_ids,
+            self.positions,
+            self.point_ids[seen][first],
+            self.uncoverable,
+            self.total_weight,
+            report,
+        )
+
+    def drop_dominated(self, spec: ModelSpec, keep=()) -> Reduced:
+        """This problem without the poses another pose dominates across positions, for
+        compact max coverage (no costs or budget): pose a goes when some pose b sees every
+        point a sees (and more, or the same points at a lower index) and b is free whenever
+        a is used, i.e. b is the only pose at its position (any pose without the
+        one-per-position rule). Exact: in an optimal solution that uses a, put b in a's
+        place, or, when b is used already, any pose at a free position (a adds nothing
+        beside b); the dominating poses that remain form a partial order's maximal
+        elements, so every dropped pose keeps one. ``keep``: columns never dropped (a
+        start). Skipped (the problem returned as it is) when fewer than n positions would
+        remain. Each pose is compared only with the poses that see its least-seen point."""
+        if spec.kind != "max-coverage" or spec.budget is not None or spec.cost_column is not None:
+            return self
+        A = self.A
+        P = A.shape[1]
+        if spec.one_per_position:
+            _, inv, counts = np.unique(self.positions, return_inverse=True, return_counts=True)
+            single = np.flatnonzero(counts[inv.ravel()] == 1)
+        else:
+            single = np.arange(P)
+        if len(single) == 0:
+            return self
+        S = A[:, single].tocsr()  # point -> the single poses that see it
+        S.sort_indices()
+        drop = _dominated_by_singles(
+            A.indptr.astype(np.int64),
+            A.indices.astype(np.int64),
+            S.indptr.astype(np.int64),
+            single[S.indices].astype(np.int64),
+        )
+        drop[np.asarray(list(keep), dtype=np.int64)] = False
+        if not drop.any():
+            return self
+        kept = np.flatnonzero(~drop)
+        n_pos = len(np.unique(self.positions[kept])) if spec.one_per_position else len(kept)
+        if spec.exact_n and n_pos < spec.n:
+            return self
+        note = {"dominated_across_positions": int(drop.sum())}
+        return self.subset(kept, {"after_fixing": dict(self.report.get("after_fixing", {})) | note})
+
     def to_original(self, columns) -> list[int]:
         """Original pose ids of reduced column indices."""
         return sorted(int(self.pose_ids[c]) for c in columns)
@@ -100,6 +178,48 @@ def _intersections(indptr, indices, a, b):
             else:
                 j += 1
         out[k] = c
+    return out
+
+
+@nb.njit(cache=True)
+def _dominated_by_singles(indptr, indices, s_indptr, s_cols):
+    """(P,) bool: pose a is dominated by a pose b of the candidate set (its points a
+    superset of a's, strictly larger or equal with b < a). indptr/indices: the sorted CSC
+    of the (J, P) matrix; s_indptr/s_cols: for each point, the candidates that see it
+    (ascending pose ids)."""
+    P = len(indptr) - 1
+    out = np.zeros(P, np.bool_)
+    for a in range(P):
+        lo, hi = indptr[a], indptr[a + 1]
+        if lo == hi:
+            continue
+        best, best_deg = -1, 1 << 62
+        for k in range(lo, hi):  # the point of a that the fewest candidates see
+            j = indices[k]
+            d = s_indptr[j + 1] - s_indptr[j]
+            if d < best_deg:
+                best, best_deg = j, d
+        size_a = hi - lo
+        for t in range(s_indptr[best], s_indptr[best + 1]):
+            b = s_cols[t]
+            if b == a:
+                continue
+            size_b = indptr[b + 1] - indptr[b]
+            if size_b < size_a or (size_b == size_a and b > a):
+                continue
+            i, e = lo, indptr[b]
+            eb = indptr[b + 1]
+            while i < hi and e < eb:  # every point of a in b?
+                if indices[i] == indices[e]:
+                    i += 1
+                    e += 1
+                elif indices[i] > indices[e]:
+                    e += 1
+                else:
+                    break
+            if i == hi:
+                out[a] = True
+                break
     return out
 
 

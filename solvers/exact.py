@@ -183,6 +183,7 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
         red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings)
         timings["lp_fixing"] = round(time.perf_counter() - t, 4)
         path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
+        opts = _after_fixing(solver, opts)
         if proven:
             raw = RawSolution(
                 Status.OPTIMAL,
@@ -235,6 +236,25 @@ def _fixing_applies(red: Reduced, spec: ModelSpec, opts: ExactOptions, fixed) ->
     return opts.fixing == "on" or red.A.nnz > FIXING_MIN_NNZ
 
 
+# HiGHS's large-neighbourhood heuristics (RINS, RENS and the root reduced-cost sub-MIP)
+# hunt for better solutions; after the fixing the start has already been improved over the
+# LP's most promising poses and is usually optimal, and on bulldozer-128 (n = 5, 2,102 poses
+# kept) the sub-MIPs took 10 of 37 s and 160 of 420 MB of the solve. Branch and bound still
+# finds every better solution, so the optimum and its proof are unchanged; a user's own
+# params win.
+AFTER_FIXING_HIGHS = {
+    "mip_heuristic_run_rins": False,
+    "mip_heuristic_run_rens": False,
+    "mip_heuristic_run_root_reduced_cost": False,
+}
+
+
+def _after_fixing(solver: str, opts: ExactOptions) -> ExactOptions:
+    if solver != "highs":
+        return opts
+    return dataclasses.replace(opts, params=AFTER_FIXING_HIGHS | dict(opts.params or {}))
+
+
 def _x_of(red: Reduced, cols) -> np.ndarray:
     x = np.zeros(red.n_poses)
     x[np.asarray(list(cols), dtype=np.int64)] = 1.0
@@ -280,7 +300,9 @@ def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict)
             "core": prices.core,
         }
     }
-    sub = red.subset(keep, note)
+    sub = red.subset(keep, note).merge_points()
+    if value < lp_bound - 1e-9:
+        sub = sub.drop_dominated(spec, keep=sub.from_original(red.to_original(best)))
     if value >= lp_bound - 1e-9:
         return sub, list(sub.from_original(red.to_original(best))), lp_bound, True
     return sub, list(sub.from_original(red.to_original(best))), lp_bound, False
@@ -347,6 +369,7 @@ def _settle_exact(
         "gap": ctx.gap,
         "threads": ctx.threads,
         "path": path,
+        "solver_params": dict(opts.params or {}),
     }
     return settle(
         instance,

@@ -168,3 +168,63 @@ def test_pyomo_and_matrix_paths_agree(seed):
         assert a.status == b.status
         if a.has_solution:
             assert a.objective == pytest.approx(b.objective) and a.verified and b.verified
+
+
+def _best_coverage(red, n, exact_n, one_per_position):
+    """Brute force over the reduced columns: the best weight covered by n (or <= n) poses."""
+    import itertools
+
+    A = red.A.toarray()
+    best = 0.0
+    sizes = [n] if exact_n else range(1, n + 1)
+    for k in sizes:
+        for cols in itertools.combinations(range(red.n_poses), k):
+            if one_per_position and len(set(red.positions[list(cols)])) < k:
+                continue
+            best = max(best, float(red.weights[A[:, list(cols)].any(axis=1)].sum()))
+    return best
+
+
+def test_reductions_after_fixing_keep_the_optimum():
+    """Merging the points the kept poses cannot tell apart and dropping the poses a pose
+    alone at its position dominates keep the best coverage, with and without exactly n,
+    with and without one camera per position; and the start's columns stay."""
+    from cpo.models.reductions import reduce_problem
+
+    dropped = shrunk = 0
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        J, P = 18, 16
+        A = rng.random((J, P)) < rng.uniform(0.1, 0.4)
+        for a in rng.choice(P, 5, replace=False):  # some poses inside others
+            A[:, a] &= A[:, int(rng.integers(P))]
+        # positions: some alone, some shared by two or three poses
+        positions = np.sort(rng.integers(0, 10, size=P))
+        inst = Instance.from_matrix(A, positions=positions, weights=rng.integers(1, 4, J).astype(float))
+        for exact_n, one in ((True, True), (False, True), (True, False)):
+            spec = ModelSpec(n=3, exact_n=exact_n, one_per_position=one)
+            red = reduce_problem(inst, spec)
+            if (len(np.unique(red.positions)) if one else red.n_poses) < 3:
+                continue
+            # after a fixing: fewer poses, points they cannot tell apart merged
+            part = red.subset(np.flatnonzero(np.arange(red.n_poses) % 3 != 1))
+            merged = part.merge_points()
+            shrunk += merged.n_points < part.n_points
+            if (len(np.unique(part.positions)) if one else part.n_poses) >= 3:
+                assert _best_coverage(merged, 3, exact_n, one) == _best_coverage(part, 3, exact_n, one)
+            after = red.merge_points().drop_dominated(spec, keep=[0])
+            assert after.n_points <= red.n_points and after.n_poses <= red.n_poses
+            assert red.pose_ids[0] in after.pose_ids
+            assert _best_coverage(after, 3, exact_n, one) == _best_coverage(red, 3, exact_n, one)
+            dropped += after.n_poses < red.n_poses
+    assert dropped >= 10 and shrunk >= 10  # both rules had something to do in many of the 30 cases
+    # a pose inside another is kept when that other shares its position with a pose the
+    # optimum needs: c (position 0) and a (position 1) cover 6; b (also position 0) holds a
+    from conftest import tiny
+
+    inst = tiny([[0, 1, 2, 3], [0, 4, 5], [4, 5], [0], [6]], 7, positions=[0, 0, 1, 2, 3])
+    spec = ModelSpec(n=2)
+    red = reduce_problem(inst, spec).merge_points()
+    after = red.drop_dominated(spec)
+    assert 2 in after.pose_ids and _best_coverage(after, 2, True, True) == 6
+    assert cpo.solve(inst, n=2, fixing="on", path="matrix").objective == 6

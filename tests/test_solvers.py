@@ -241,10 +241,37 @@ def test_lp_fixing_keeps_the_optimum_and_its_proof(seed):
 
 
 def test_lp_fixing_on_a_physical_instance(dozer):
+    from cpo.solvers.exact import AFTER_FIXING_HIGHS
+
     r = cpo.solve(dozer, n=3, time_limit=300)
     assert r.status == Status.OPTIMAL and r.verified and r.bound == r.objective
     fixing = r.extra["reductions"]["lp_fixing"]
     assert fixing["kept_poses"] < 0.2 * dozer.n_poses and fixing["lp_bound"] >= r.objective - 1e-6
+    if r.extra["model_size"]["n_vars"]:  # the MIP ran after the fixing: without the sub-MIP heuristics
+        assert r.params["solver_params"] == AFTER_FIXING_HIGHS
+    # the user's own HiGHS parameters win over those the fixed MIP is given, and the same
+    # optimum is proven with the heuristics
+    mine = cpo.solve(dozer, n=3, time_limit=300, params={"mip_heuristic_run_rins": True})
+    assert mine.params["solver_params"]["mip_heuristic_run_rins"] is True
+    assert mine.status == Status.OPTIMAL and mine.objective == r.objective
+
+
+def test_solver_params_from_text():
+    """--option params.KEY=VALUE and --option params='{...}' reach the solver as typed values."""
+    from cpo.solvers import registry
+
+    highs = registry.get("highs")
+    assert highs.make_options({"params.time_limit": "5", "params.presolve": "off"}).params == {
+        "time_limit": 5,
+        "presolve": "off",
+    }
+    assert highs.make_options({"params": '{"mip_heuristic_run_rins": true}'}).params == {"mip_heuristic_run_rins": True}
+    base = highs.make_options({"params.a": "1"})
+    assert highs.make_options({"params.b": "x"}, base=base).params == {"a": 1, "b": "x"}
+    with pytest.raises(cpo.InputError, match="params: expected a mapping"):
+        highs.make_options({"params": "5"})
+    with pytest.raises(cpo.InputError, match="expected a JSON object"):
+        highs.make_options({"params": "{oops"})
 
 
 def test_highs_runs_with_any_thread_count_after_another_run(car_s):
