@@ -67,6 +67,7 @@ def _run(name: str, n: int, limit: float, gap: float, fixing: str) -> dict:
         "bound": r["bound"],
         "gap": r["gap"],
         "kept": (r["extra"].get("reductions", {}).get("lp_fixing") or {}).get("kept_poses"),
+        "mip_poses": r["extra"].get("reductions", {}).get("n_poses_out"),
     }
 
 
@@ -79,7 +80,8 @@ def _row(name, n, a, b) -> str:
         g = "-" if x["gap"] is None else f"{100 * x['gap']:.3f}"
         return f"{x['objective']:.0f} / {x['bound']:.0f} | {g} | {x['status']} | {x['wall_s']} s, {x['peak_mb']} MB"
 
-    return f"| {name} | {n} | {cell(a)} | {cell(b)} | {b.get('kept') or '-'} |"
+    kept = "-" if not b.get("kept") else f"{b['kept']} ({b.get('mip_poses')} in the MIP)"
+    return f"| {name} | {n} | {cell(a)} | {cell(b)} | {kept} |"
 
 
 def main(argv=None) -> int:
@@ -103,7 +105,7 @@ def main(argv=None) -> int:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores; HiGHS; limit {args.time_limit:g} s per solve")
     head = (
         "| instance | n | without fixing: found / bound | gap % | status | wall, peak | with fixing: found / bound "
-        "| gap % | status | wall, peak | poses kept |"
+        "| gap % | status | wall, peak | poses kept by the fixing |"
     )
     sep = "|---|---|---|---|---|---|---|---|---|---|---|"
     if "headline" in args.parts:

@@ -84,9 +84,13 @@ def result_summary(inst, r) -> str:
             if fix
             else ""
         )
+        after = red.get("after_fixing") or {}
+        if after.get("dominated_across_positions"):
+            how += f", {after['dominated_across_positions']} of them dominated by a pose alone at its position"
+        points_out = after.get("n_points_out", red.get("n_points_out"))
         lines.append(
             f"  reductions: poses {red.get('n_poses_in')} -> {red.get('n_poses_out')}, points "
-            f"{red.get('n_points_in')} -> {red.get('n_points_out')} ({red.get('uncoverable_points', 0)} "
+            f"{red.get('n_points_in')} -> {points_out} ({red.get('uncoverable_points', 0)} "
             f"uncoverable){how}"
         )
     lines.append("  time (s): " + ", ".join(f"{k}={v:.3f}" for k, v in r.timings_s.items()) + f", total={r.time_s:.3f}")
