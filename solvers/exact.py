@@ -183,7 +183,6 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
         red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings)
         timings["lp_fixing"] = round(time.perf_counter() - t, 4)
         path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
-        opts = _after_fixing(solver, opts)
         if proven:
             raw = RawSolution(
                 Status.OPTIMAL,
@@ -196,6 +195,7 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
             return _settle_exact(
                 instance, spec, red, raw, solver, "lp", opts, ctx, t0, timings, size, start_cols, lp_bound
             )
+        opts = _after_fixing(solver, opts)
     t = time.perf_counter()
     if path == "pyomo":
         from cpo.models import pyomo_model
@@ -238,10 +238,10 @@ def _fixing_applies(red: Reduced, spec: ModelSpec, opts: ExactOptions, fixed) ->
 
 # HiGHS's large-neighbourhood heuristics (RINS, RENS and the root reduced-cost sub-MIP)
 # hunt for better solutions; after the fixing the start has already been improved over the
-# LP's most promising poses and is usually optimal, and on bulldozer-128 (n = 5, 2,102 poses
-# kept) the sub-MIPs took 10 of 37 s and 160 of 420 MB of the solve. Branch and bound still
-# finds every better solution, so the optimum and its proof are unchanged; a user's own
-# params win.
+# LP's most promising poses and is usually optimal, and on bulldozer-128 (n = 5, 2,102
+# poses kept; HiGHS alone on the MIP written out) they took 13.6 of 36.8 s and 160 of
+# 420 MB. Branch and bound still finds every better solution, so the optimum and its proof
+# are unchanged; a user's own params win.
 AFTER_FIXING_HIGHS = {
     "mip_heuristic_run_rins": False,
     "mip_heuristic_run_rens": False,

@@ -247,8 +247,8 @@ def test_lp_fixing_on_a_physical_instance(dozer):
     assert r.status == Status.OPTIMAL and r.verified and r.bound == r.objective
     fixing = r.extra["reductions"]["lp_fixing"]
     assert fixing["kept_poses"] < 0.2 * dozer.n_poses and fixing["lp_bound"] >= r.objective - 1e-6
-    if r.extra["model_size"]["n_vars"]:  # the MIP ran after the fixing: without the sub-MIP heuristics
-        assert r.params["solver_params"] == AFTER_FIXING_HIGHS
+    # the MIP after the fixing runs without the sub-MIP heuristics; none runs when the LP proves the start
+    assert r.params["solver_params"] == (AFTER_FIXING_HIGHS if r.extra["model_size"]["n_vars"] else {})
     # the user's own HiGHS parameters win over those the fixed MIP is given, and the same
     # optimum is proven with the heuristics
     mine = cpo.solve(dozer, n=3, time_limit=300, params={"mip_heuristic_run_rins": True})
