@@ -130,6 +130,11 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
         )
     ax.set_aspect("equal")
     ax.autoscale_view()
+    if instance.meta.get("profile") == "scene" and instance.vehicle is not None:
+        # a floor plan ends at the environment's walls: a footprint past them is not seen
+        env = np.asarray(instance.vehicle[0])
+        ax.set_xlim(env[:, ia].min(), env[:, ia].max())
+        ax.set_ylim(env[:, ib].min(), env[:, ib].max())
     names = "xyz"
     ax.set_xlabel(names[ia])
     ax.set_ylabel(names[ib])
@@ -141,7 +146,10 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
         for c, lab in ((GREY, "not seen"), (GREEN, "seen once"), (BLUE, "seen 2+ times"))
     ]
     handles.append(Line2D([], [], ls="", marker="^", color=CAMERA, mec="black", label="camera"))
-    ax.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.8)
+    if instance.meta.get("profile") == "scene":  # cameras reach the plan's corners: the legend goes below
+        ax.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4)
+    else:
+        ax.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.8)
 
 
 def draw_3d(ax, instance, cameras, views) -> None:
@@ -149,6 +157,7 @@ def draw_3d(ax, instance, cameras, views) -> None:
 
     ia, ib, iu = _axes_of(instance)
     order = [ia, ib, iu]
+    ax.computed_zorder = False  # drawn in call order: the cameras stay in front of the points
     v, f = _faces(instance)
     if v is not None:
         ax.add_collection3d(Poly3DCollection(v[f][:, :, order], facecolor="#8a8a8a", edgecolor="none", alpha=0.5))
@@ -166,7 +175,11 @@ def draw_3d(ax, instance, cameras, views) -> None:
     h = (hi - lo).max() / 2
     ax.set_xlim(c[0] - h, c[0] + h)
     ax.set_ylim(c[1] - h, c[1] + h)
-    ax.set_zlim(max(lo[2], c[2] - h), c[2] + h)
+    top = c[2] + h
+    if instance.meta.get("profile") == "scene" and cameras:
+        # a room is flat: up to the highest camera, not a cube around the area of interest
+        top = max(hi[2], max(float(np.array(cam.position)[iu]) for cam in cameras)) + 0.05 * span
+    ax.set_zlim(max(lo[2], c[2] - h), top)
     ax.view_init(elev=28, azim=-60)
     ax.set_box_aspect((1, 1, 0.5))
 

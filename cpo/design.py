@@ -37,7 +37,9 @@ class DesignCamera:
 class Design:
     """The editable design of one instance (see the module docstring)."""
 
-    def __init__(self, instance, view_values=(1.0, 1.5)):
+    def __init__(self, instance, view_values=None):
+        """view_values: the k-coverage f(1), f(2), ... the stats report (default: a scene's
+        own quality, else (1, 1.5))."""
         self.instance = instance
         self.rule = instance.rule
         self.physical = self.rule.kind == "physical-raycast"
@@ -61,6 +63,14 @@ class Design:
             from cpo.generators.orientations import orientation_set
 
             self.orientations = orientation_set(self.rule.orientations)
+        if view_values is None:
+            scene = instance.meta.get("scene") or {}
+            if scene.get("quality"):
+                from cpo.models.quality import parse
+
+                view_values = parse(scene["quality"]).values
+            else:
+                view_values = (1.0, 1.5)
         self.view_values = np.asarray(view_values, dtype=float)
         self.cameras: list[DesignCamera] = []
         self._undo: list[list[DesignCamera]] = []
@@ -280,8 +290,10 @@ class Design:
         """Let a method fill or improve the design: the locked cameras stay (when
         ``keep_locked``), the others are free; n cameras in all (default: as many as now).
         Methods: local-search (swap search from the current design), highs (the exact MIP
-        warm-started from it), refine (continuous orientation, physical instances)."""
+        warm-started from it), refine (continuous orientation, physical instances). On a
+        scene, local-search and highs optimize the scene's k-coverage model."""
         import cpo
+        from cpo.api import scene_model
         from cpo.models.specs import MaxCoverage
 
         n = n or max(len(self.cameras), 1)
@@ -299,7 +311,9 @@ class Design:
         start = [self._nearest_pose(c) for c in self.cameras]
         fixed = tuple(self._nearest_pose(c) for c in locked)
         opts = {"start": tuple(p for p in start if p is not None), "fixed": tuple(p for p in fixed if p is not None)}
-        r = cpo.solve(self.instance, MaxCoverage(n=n), method, **kw, **opts)
+        scene = self.instance.meta.get("profile") == "scene"
+        model = scene_model(self.instance, n=n) if scene else MaxCoverage(n=n)
+        r = cpo.solve(self.instance, model, method, **kw, **opts)
         new = list(locked)
         for c in r.cameras:
             if c.pose_id in opts["fixed"]:

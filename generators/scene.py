@@ -528,7 +528,18 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
         "right": right.reshape(-1, 3),
         "normal": normals[mount],
     }
-    extra = {"yaw_deg": yaw.reshape(-1), "pitch_deg": pitch.reshape(-1), "region": region_of[mount]}
+    from .mounts import mount_headings
+
+    # yaw from the mount's heading, as physical poses and the continuous model measure it
+    # (the designer and the refine method turn cameras by it)
+    heading = np.degrees(mount_headings(positions, normals))[mount]
+    offset = (yaw.reshape(-1) - heading + 180.0) % 360.0 - 180.0
+    extra = {
+        "yaw_deg": yaw.reshape(-1),
+        "yaw_offset_deg": offset,
+        "pitch_deg": pitch.reshape(-1),
+        "region": region_of[mount],
+    }
     from cpo.instances.data import sha256_of
 
     source = {"builtin": spec.builtin} if spec.builtin else {"mesh": spec.mesh, "sha256": sha256_of(Path(spec.mesh))}

@@ -39,7 +39,8 @@ from .presets import PRESETS, preset_overrides
 # bump when a generator's output changes for the same parameters
 GENERATOR_VERSION = "2"
 # bump one variant's entry when only that variant's output changes (other digests stay)
-VARIANT_VERSIONS = {"pub1": "code-1"}  # code-1: the Pub1 code's rules (spec section 13)
+# code-1: the Pub1 code's rules (spec section 13); scene-2: scene poses carry yaw_offset_deg
+VARIANT_VERSIONS = {"pub1": "code-1", "scene": "scene-2"}
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 

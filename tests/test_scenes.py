@@ -295,6 +295,18 @@ def test_the_designer_model_works_on_a_scene(scene_file):
     r = d.to_result()
     assert r.verified and r.objective > 0
     assert d.stats()["seen_1"] + d.stats()["seen_2plus"] > 0
+    # a solved design opens in the designer with the same cameras and the same coverage
+    # (scene poses used to open as yaw 0, pitch 30 everywhere: no yaw_offset_deg column)
+    solved = cpo.solve(inst, method="local-search", time_limit=10)
+    d.load(solved)
+    views = np.stack([np.asarray(d.camera(c).view) for c in d.cameras])
+    assert np.allclose(views, [c.view for c in solved.cameras], atol=1e-9)
+    assert d.stats()["coverage_pct"] == pytest.approx(solved.coverage_pct, abs=1e-9)
+    assert d.stats()["k_coverage"] == pytest.approx(solved.objective)  # by the scene's own quality
+    # optimizing in the designer solves the scene's model, from the design
+    r = d.optimize("local-search", n=3, time_limit=10)
+    assert r.model == "k-coverage" and r.verified
+    assert d.stats()["k_coverage"] == pytest.approx(r.objective) and len(d.cameras) == 3
 
 
 def test_a_huge_scene_sampling_is_refused_before_allocation(scene_file, monkeypatch):
