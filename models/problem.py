@@ -75,7 +75,9 @@ class ModelSpec:
         """k-coverage: whether f is concave (the objective monotone submodular; the MIP's
         views need no binary variables). A non-concave f (e.g. "seen by >= 2") is solved
         with ordered binary views."""
-        return bool(np.all(np.diff(self.marginal_values) <= 1e-12))
+        from .quality import Quality
+
+        return Quality(tuple(float(v) for v in self.marginal_values)).submodular
 
     @property
     def marginal_values(self) -> np.ndarray:

@@ -96,8 +96,7 @@ def lagrangian_bound(
     n = min(int(n), A.shape[1])
     sel = list(start)
     views = np.asarray(A[:, sel].sum(axis=1)).ravel().astype(np.int64) if sel else np.zeros(A.shape[0], np.int64)
-    f = np.concatenate([[0.0], np.cumsum(m)])
-    low = float((w * f[np.minimum(views, K)]).sum())  # the start's value under the majorant
+    low = float((w * q.concave_majorant().value(views)).sum())  # the start's value under the majorant
     C = w[:, None] * m[None, :]  # (J, K)
     pi = w * np.concatenate([m, [0.0]])[np.minimum(views, K)]
 

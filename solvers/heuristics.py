@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.errors import InputError
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelSpec, objective_value
 
 from .bounds import heuristic_bounds, set_cover_bounds
 from .greedy import greedy_max_coverage, greedy_set_cover, greedy_thesis
@@ -192,7 +192,7 @@ def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Conte
     t = time.perf_counter()
     sel, stats = _search(instance, method.name, spec, opts, ctx)
     t_solve = time.perf_counter() - t
-    ctx.progress.update(incumbent=instance.coverage(sel), note=method.name)
+    ctx.progress.update(incumbent=objective_value(instance, spec, sel), note=method.name)
     if spec.kind == "k-coverage" and not spec.concave:
         stats["greedy_ranked_by"] = [float(v) for v in greedy_marginals(spec)]
     quality = quality_check(spec)

@@ -28,10 +28,11 @@ def _marginal_table(marginals) -> np.ndarray:
 
 def objective(A: sp.csc_matrix, w: np.ndarray, sel, marginals=None) -> float:
     """sum_j w_j f(v_j) of the columns ``sel`` (max coverage when ``marginals`` is None)."""
-    m = _marginal_table(marginals)
-    f = np.concatenate([[0.0], np.cumsum(m)])
+    from cpo.models.quality import Quality
+
+    q = Quality((1.0,) if marginals is None else tuple(float(v) for v in marginals))
     views = np.asarray(A[:, list(sel)].sum(axis=1)).ravel().astype(np.int64) if len(sel) else np.zeros(A.shape[0], int)
-    return float((w * f[np.minimum(views, len(f) - 1)]).sum())
+    return float((w * q.value(views)).sum())
 
 
 def swap_local_search(
