@@ -66,6 +66,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from cpo.instances.orlib import read_set_cover
     from cpo.solvers.rwls_set_cover import rwls_set_cover
+    from cpo.timing import Deadline
 
     from .bench_orlib import orlib_dir
 
@@ -83,8 +84,10 @@ def main(argv=None) -> int:
         row = known[name]
         inst = read_set_cover(folder / row["file"], unicost=True)
         bk = int(float(row["unicost_best_known"]))
-        _cols, st = rwls_set_cover(inst.visibility, time_limit=args.budget, seed=args.seed, target=bk)
-        ttb = st["history"][-1][0] if st["history"] else None
+        _cols, st = rwls_set_cover(
+            inst.visibility, max_steps=10**12, seed=args.seed, target=bk, deadline=Deadline(args.budget)
+        )
+        ttb = st["history"][-1][2] if st["history"] else None
         ok = st["size"] is not None and st["size"] <= bk
         if name in TARGET:
             total += 1

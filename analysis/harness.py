@@ -39,6 +39,7 @@ from pathlib import Path
 
 from cpo.errors import InputError
 from cpo.paths import results_dir
+from cpo.solvers.result import untimed
 
 
 def is_stochastic(method: str) -> bool:
@@ -356,21 +357,12 @@ def read_results(*paths: str | os.PathLike) -> list[dict]:
     return rows
 
 
-def _untimed(v):
-    """A line's value with every timing (keys ending in _s, "seconds") left out, recursively."""
-    if isinstance(v, dict):
-        return {k: _untimed(x) for k, x in v.items() if not (k.endswith("_s") or k in ("seconds", "started_utc"))}
-    if isinstance(v, list):
-        return [_untimed(x) for x in v]
-    return v
-
-
 def same_results(a: list[dict], b: list[dict]) -> list[str]:
     """What differs between two runs of one grid (lines matched by run key), timings aside
     (every key ending in _s, and the start time): [] when both hold the same cells with the
     same values."""
-    ka = {r["run_key"]: _untimed(r) for r in a}
-    kb = {r["run_key"]: _untimed(r) for r in b}
+    ka = {r["run_key"]: untimed(r) for r in a}
+    kb = {r["run_key"]: untimed(r) for r in b}
     out = [f"only in the first: {k}" for k in sorted(ka.keys() - kb.keys())]
     out += [f"only in the second: {k}" for k in sorted(kb.keys() - ka.keys())]
     for k in sorted(ka.keys() & kb.keys()):

@@ -260,11 +260,12 @@ def _inside(pub: float, lo: float, hi: float) -> str:
     return f"no: {pub - hi:+.2f} above the max" if pub > hi else f"no: {lo - pub:.2f} below the min"
 
 
-def _pub1_tables(idx, out: Path):
+def _pub1_tables(idx, out: Path, published: list[dict] | None = None):
     """Pub1 Tables 1-5 against cpo's distribution over the sampling seeds (instances
     NAME@seed=k): the original's clock-seeded draws cannot be repeated, so each row shows
-    the mean, min and max over the seeds and whether the published value lies in that range."""
-    pub = read_table("pub1_tables.csv")
+    the mean, min and max over the seeds and whether the published value lies in that range.
+    published: the rows of pub1_tables.csv (default: read from the thesis results folder)."""
+    pub = published if published is not None else read_table("pub1_tables.csv")
     header = [
         "table",
         "vehicle",

@@ -314,9 +314,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", choices=["thesis", "physical", "pub4", "scene"])
     p.set_defaults(func=c.cmd_info)
 
-    p = sub.add_parser("data", help="where the thesis data is, or download it")
+    p = sub.add_parser("data", help="where the public data (thesis grids and meshes, OR-Library) is, or download it")
     p.add_argument("action", choices=["where", "fetch"])
-    p.add_argument("files", nargs="*", help="data files, e.g. voxels/bulldoser_256.vtk")
+    p.add_argument(
+        "files", nargs="*", help="data files (voxels/bulldoser_256.vtk, orlib-scp/scp41.txt) or collections (orlib-scp)"
+    )
     p.set_defaults(func=c.cmd_data)
     return ap
 

@@ -452,7 +452,12 @@ def cmd_data(args) -> int:
     store = DataStore(download=args.action == "fetch")
     names = args.files or (sorted(FILES) if args.action == "where" else [])
     if args.action == "fetch" and not names:
-        raise InputError("name the files to fetch, e.g. `cpo data fetch voxels/bulldoser_256.vtk`")
+        raise InputError(
+            "name the files to fetch, e.g. `cpo data fetch voxels/bulldoser_256.vtk`, or a collection: "
+            "voxels, meshes, orlib-scp"
+        )
+    # a collection's name stands for every file in it
+    names = [f for n in names for f in (sorted(k for k in FILES if k.startswith(n.rstrip("/") + "/")) or [n])]
     for n in names:
         if args.action == "where":
             p = store.find(n)

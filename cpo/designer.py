@@ -434,6 +434,7 @@ class StoppableDeadline:
         self._d = Deadline(limit)
         self._stop = stop
         self.limit, self.start = self._d.limit, self._d.start
+        self.user_limit = self.limit
 
     def elapsed(self) -> float:
         return self._d.elapsed()
@@ -449,7 +450,11 @@ class StoppableDeadline:
         return max(left * fraction, floor)
 
     def sub(self, limit):
-        return self if limit is None else StoppableDeadline(min(limit, self.remaining()), self._stop)
+        if limit is None:
+            return self
+        part = StoppableDeadline(min(limit, self.remaining()), self._stop)
+        part.user_limit = self.user_limit
+        return part
 
 
 def run(instance, result=None, port: int = 8080, open_browser: bool = True, out_dir=None) -> Designer:

@@ -35,7 +35,7 @@ def data_search_path() -> list[Path]:
     out.append(cache_dir() / "data")
     root = checkout_root()
     if root is not None:
-        out.append(root.parent / "shared" / "thesis-data")
+        out += [root.parent / "shared" / "thesis-data", root.parent / "shared" / "benchmarks"]
     return out
 
 

@@ -11,7 +11,7 @@ class StepTimer:
     """Wall time per named step, in seconds: ``lap(name)`` adds the time since the last lap."""
 
     times: dict[str, float] = field(default_factory=dict)
-    _t: float = field(default_factory=time.perf_counter)
+    _t: float = field(default_factory=lambda: time.perf_counter())
 
     def lap(self, name: str) -> None:
         now = time.perf_counter()
@@ -28,7 +28,14 @@ class Deadline:
     build, solve and verification. ``limit`` None means no limit."""
 
     limit: float | None
-    start: float = field(default_factory=time.perf_counter)
+    start: float = field(default_factory=lambda: time.perf_counter())  # looked up at call time (clock hooks)
+    outer: float | None = None  # the whole call's limit when this is a part of it (see :meth:`sub`)
+
+    @property
+    def user_limit(self) -> float | None:
+        """The limit the user gave for the whole call (what a Result records), not the part
+        of it that a phase was given."""
+        return self.outer if self.outer is not None else self.limit
 
     @classmethod
     def of(cls, limit: float | None) -> Deadline:
@@ -55,5 +62,5 @@ class Deadline:
         """A deadline starting now that ends at ``limit`` seconds or at this one, whichever is first."""
         left = self.remaining()
         if limit is None:
-            return Deadline(left)
-        return Deadline(float(limit) if left is None else min(float(limit), left))
+            return Deadline(left, outer=self.user_limit)
+        return Deadline(float(limit) if left is None else min(float(limit), left), outer=self.user_limit)

@@ -66,13 +66,17 @@ def lexicographic(
         ctx,
     )
     status = s2.status
+    extra = s2.extra | {"stage1": stage1}
     if s1.status != Status.OPTIMAL and status == Status.OPTIMAL:
         status = Status.FEASIBLE  # the camera count itself is not proven minimal
+    if s1.status == Status.TIME_LIMIT:  # stage 1 had half the time limit and was stopped by it
+        status = Status.TIME_LIMIT
+        extra["time_limit_cut"] = ["stage 1 (set cover)", *extra.get("time_limit_cut", [])]
     return s2.with_(
         model="biobjective",
         status=status,
         params=s2.params | {"p": p, "stage1_cameras": n_star},
-        extra=s2.extra | {"stage1": stage1},
+        extra=extra,
         time_s=round(ctx.deadline.elapsed(), 4),
     )
 

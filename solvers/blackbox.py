@@ -85,7 +85,7 @@ class _Evaluations:
         self.count += 1
         if v > self.best_v:
             self.best_v, self.best_x = v, x.copy()
-            self.trace.append((round(self.ctx.deadline.elapsed(), 3), self.count, v))
+            self.trace.append({"evaluation": self.count, "value": v, "t_s": round(self.ctx.deadline.elapsed(), 3)})
             self.ctx.progress.update(incumbent=v, note=f"{self.count} evaluations")
         return v
 
@@ -188,22 +188,20 @@ def _runner(name: str):
         validity = opts.validity or model.params.validity
         if validity not in ("literal", "drop", "repair"):
             raise InputError(f"{name}: validity must be literal, drop or repair, got {validity!r}")
-        if ctx.deadline.limit is None and name == "bo":
-            ctx = ctx.limited(1800.0)  # the GP fits take minutes per 150 steps: bound them
         t = time.perf_counter()
         ev = _Evaluations(model, validity, ctx, spec.n)
         lo, hi = _bounds(model, spec.n)
         RUNNERS[name](ev, opts, lo, hi)
         t_opt = time.perf_counter() - t
         cspec = dataclasses.replace(spec, kind="max-coverage-continuous", exact_n=validity == "literal")
-        params = {"n": spec.n, **dataclasses.asdict(opts), "validity": validity, "time_limit": ctx.deadline.limit}
+        params = {"n": spec.n, **dataclasses.asdict(opts), "validity": validity, "time_limit": ctx.deadline.user_limit}
         extra = {
             "evaluations": ev.count,
             "trace": ev.trace,
             "best_score": ev.best_v,
             "r": model.r,
-            "stopped_by_deadline": ctx.deadline.expired(),
         }
+        cut = [f"evaluations ({ev.count} made)"] if ctx.deadline.expired() else []
         if ev.best_x is None or ev.best_v <= 0:
             return settle(
                 instance,
@@ -216,6 +214,7 @@ def _runner(name: str):
                 seed=ctx.seed,
                 params=params,
                 extra=extra | {"solver_message": f"no valid configuration in {ev.count} evaluations"},
+                cut=cut,
             )
         cams = model.cameras(ev.best_x, validity, ctx.seed)
         return settle(
@@ -231,6 +230,7 @@ def _runner(name: str):
             extra=extra,
             claimed_objective=ev.best_v,
             timings={"optimize": round(t_opt, 3)},
+            cut=cut,
         )
 
     return run

@@ -16,7 +16,9 @@ from cpo.models.problem import ModelSpec
 from cpo.timing import Deadline
 
 LP_BOUND_MAX_NNZ = 1_500_000
-LAGRANGIAN_S = 5.0  # seconds of subgradient steps for the Lagrangian bound of a heuristic result
+# Subgradient steps of the Lagrangian bound of a heuristic result: a work budget (never
+# seconds), so that the same result carries the same bound on any machine.
+LAGRANGIAN_ITERATIONS = 400
 _cache: dict[tuple, dict] = {}
 
 
@@ -67,7 +69,7 @@ def lp_relaxation(instance, spec: ModelSpec, deadline: Deadline | None = None) -
 
 
 def lagrangian_bound(
-    A, weights, marginals, n: int, start, time_limit: float = 5.0, iterations: int = 400
+    A, weights, marginals, n: int, start, iterations: int = LAGRANGIAN_ITERATIONS, deadline: Deadline | None = None
 ) -> tuple[float, dict]:
     """An upper bound on sum_j w_j f(views_j) over any n columns of A (J, P), from the LP
     dual: for multipliers pi >= 0 (J,) on the rows "views_j <= sum_p a_jp x_p",
@@ -79,7 +81,9 @@ def lagrangian_bound(
     non-concave f is bounded through its least concave majorant (>= f). pi starts at the
     marginal value of one more view under ``start`` (the submodular "value plus the n best
     gains" bound) and is improved by projected subgradient steps (Polyak steps towards the
-    start's value) within ``time_limit`` seconds. Returns (bound, stats)."""
+    start's value), at most ``iterations`` of them; ``deadline`` is only the caller's outer
+    cap (stats["time_limit_hit"]: it stopped the steps; every step's value is a valid bound,
+    so the bound stays valid, only weaker). Returns (bound, stats)."""
     import time
 
     import scipy.sparse as sp
@@ -107,8 +111,11 @@ def lagrangian_bound(
         sub = np.asarray(A[:, top].sum(axis=1)).ravel() - (pi[:, None] < C).sum(axis=1)
         return value, sub
 
-    best, theta, stale, it = np.inf, 1.0, 0, 0
-    while it < iterations and time.perf_counter() - t0 < time_limit:
+    best, theta, stale, it, hit = np.inf, 1.0, 0, 0, False
+    while it < iterations:
+        if deadline is not None and deadline.expired() and np.isfinite(best):
+            hit = True
+            break
         it += 1
         value, sub = evaluate(pi)
         if value < best - 1e-9 * max(1.0, abs(best) if np.isfinite(best) else 1.0):
@@ -123,7 +130,12 @@ def lagrangian_bound(
         pi = np.maximum(pi - theta * max(value - low, 1e-9) / norm * sub, 0.0)
     if not np.isfinite(best):
         best = evaluate(pi)[0]
-    return best, {"iterations": it, "time_s": round(time.perf_counter() - t0, 4), "majorant": not q.submodular}
+    return best, {
+        "iterations": it,
+        "time_limit_hit": hit,
+        "time_s": round(time.perf_counter() - t0, 4),
+        "majorant": not q.submodular,
+    }
 
 
 def _key(instance, spec: ModelSpec):
@@ -133,9 +145,14 @@ def _key(instance, spec: ModelSpec):
     return (key, spec.kind, spec.n, spec.one_per_position, spec.cover_fraction, spec.cost_column, spec.view_values)
 
 
-def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None) -> dict[str, float | None]:
-    """{"LP relaxation": ..., "greedy certificate": ...} for a max-coverage or k-coverage ``spec``."""
-    key = _key(instance, spec)
+def heuristic_bounds(
+    instance, spec: ModelSpec, deadline: Deadline | None = None, iterations: int = LAGRANGIAN_ITERATIONS
+) -> dict[str, float | None]:
+    """{"LP relaxation": ..., "greedy certificate": ...} (and, where the LP is too large,
+    "Lagrangian (LP dual)" after ``iterations`` subgradient steps) for a max-coverage or
+    k-coverage ``spec``. The key "time_limit_cut" is present (True) when the whole call's
+    deadline stopped a bound's computation (such a bound is valid but not cached)."""
+    key = None if iterations != LAGRANGIAN_ITERATIONS else _key(instance, spec)
     if key in _cache:
         return dict(_cache[key])
     from .greedy import greedy_thesis
@@ -147,10 +164,13 @@ def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None
         "greedy certificate": greedy_certificate(instance, spec.n, spec, start),
         "LP relaxation": lp_relaxation(instance, spec, deadline),
     }
+    cut = out["LP relaxation"] is None and deadline is not None and deadline.expired()
     if out["LP relaxation"] is None and spec.budget is None and spec.cost_column is None:
         marg = spec.marginal_values if spec.kind == "k-coverage" else None
-        limit = LAGRANGIAN_S if deadline is None or deadline.limit is None else min(LAGRANGIAN_S, deadline.share(0.1))
-        out["Lagrangian (LP dual)"] = lagrangian_bound(A, w, marg, spec.n, start, time_limit=limit)[0]
+        out["Lagrangian (LP dual)"], st = lagrangian_bound(A, w, marg, spec.n, start, iterations, deadline)
+        cut = cut or st["time_limit_hit"]
+    if cut:
+        return out | {"time_limit_cut": True}
     if key is not None and (out["LP relaxation"] is not None or "Lagrangian (LP dual)" in out):
         _cache[key] = out
     return dict(out)

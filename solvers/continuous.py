@@ -262,26 +262,29 @@ def _coverage_mask(model, cams) -> np.ndarray:
 
 
 def lower_bound(
-    instance, model, n: int, start, opts: RefineOptions, ctx, history: list
+    instance, model, n: int, start, opts: RefineOptions, ctx, history: list, cut: list
 ) -> list[tuple[int, float, float]]:
-    """The pose pool of the module docstring from a start of n cameras (mount, yaw, pitch)."""
+    """The pose pool of the module docstring from a start of n cameras (mount, yaw, pitch):
+    at most ``opts.pool_rounds`` rounds (work); the deadline is only the outer cap (a round
+    it stops is named in ``cut``)."""
     best = ascend(model, start)
     best_v = model.coverage(best)
-    history.append({"t": round(ctx.deadline.elapsed(), 2), "lower": best_v, "step": "ascent"})
+    history.append({"t_s": round(ctx.deadline.elapsed(), 2), "lower": best_v, "step": "ascent"})
     pool = list(start) + list(best)
     for _ in range(opts.pool_rounds):
         if ctx.deadline.expired():
+            cut.append("pool rounds")
             break
         need = (~_coverage_mask(model, best)).astype(float)
         pool += _mount_best(model, need, opts.scan_step, None)  # every mount's best view of what is missed
-        chosen = _solve_pool(instance, model, pool, n, best, opts.inner, ctx.limited(ctx.deadline.share(0.3)))
+        chosen = _solve_pool(instance, model, pool, n, best, opts.inner, ctx)
         cand = ascend(model, chosen)
         v = model.coverage(cand)
         pool += cand
         if v <= best_v + 1e-9:
             break
         best, best_v = cand, v
-        history.append({"t": round(ctx.deadline.elapsed(), 2), "lower": best_v, "step": "pool"})
+        history.append({"t_s": round(ctx.deadline.elapsed(), 2), "lower": best_v, "step": "pool"})
     return best
 
 
@@ -294,10 +297,11 @@ def _centre_candidates(instance, model, cells, n, best, inner, ctx):
     return ascend(model, chosen)
 
 
-def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: list, integral: bool):
+def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: list, integral: bool, cut: list):
     """The upper bound of the module docstring, improving the lower bound on the way:
     every round also solves the MIP over the centres of the most promising cells. Returns
-    (best cameras, their weight, the bound, cells left)."""
+    (best cameras, their weight, the bound, cells left). Rounds end when the gap closes or
+    the cells reach ``opts.min_cell`` (work); the deadline only caps them (``cut``)."""
     from cpo.generators.continuous import Cells, cell_matrix
     from cpo.models.reductions import Reduced
 
@@ -325,16 +329,18 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
         )
         prices = lp_prices(red, spec, None, ctx.deadline)
         if prices.value is None:
+            if ctx.deadline.expired():
+                cut.append("cell refinement")
             return best, lower, bound, len(cells)
         bound = min(bound, math.floor(prices.value + 1e-6) if integral else prices.value)
         ctx.progress.update(incumbent=lower, bound=bound, note=f"refine: {len(cells)} cells")
         if bound - lower <= ctx.gap * max(lower, 1e-9) or ctx.deadline.expired():
-            history.append({"t": round(ctx.deadline.elapsed(), 2), "upper": bound, "cells": len(cells)})
+            if bound - lower > ctx.gap * max(lower, 1e-9):
+                cut.append("cell refinement")
+            history.append({"t_s": round(ctx.deadline.elapsed(), 2), "upper": bound, "cells": len(cells)})
             return best, lower, bound, len(cells)
         order = np.argsort(-prices.potential, kind="stable")[: opts.centres]
-        cand = _centre_candidates(
-            instance, model, cells.take(order), n, best, opts.inner, ctx.limited(ctx.deadline.share(0.25))
-        )
+        cand = _centre_candidates(instance, model, cells.take(order), n, best, opts.inner, ctx)
         value = model.coverage(cand)
         if value > lower + 1e-9:
             best, lower = cand, value
@@ -342,7 +348,7 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
         alive = prices.potential >= cut
         history.append(
             {
-                "t": round(ctx.deadline.elapsed(), 2),
+                "t_s": round(ctx.deadline.elapsed(), 2),
                 "upper": bound,
                 "lower": lower,
                 "cells": len(cells),
@@ -372,16 +378,19 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
         instance,
         ModelSpec(n=spec.n),
         inner.make_options(),
-        dataclasses.replace(ctx.limited(ctx.deadline.share(0.15)), progress=_silent()),
+        dataclasses.replace(ctx, progress=_silent()),
     )
+    cut: list = ["discrete optimum"] if discrete.status == Status.TIME_LIMIT else []
     start = []
     for c in discrete.cameras:
         r = instance.pose(c.pose_id)
         start.append((int(r["position_id"]), float(r["yaw_offset_deg"]), float(r["pitch_deg"])))
-    history: list = [{"t": round(ctx.deadline.elapsed(), 2), "lower": discrete.objective, "step": "discrete optimum"}]
-    best = lower_bound(instance, model, spec.n, start, opts, ctx.limited(ctx.deadline.share(0.2)), history)
+    history: list = [{"t_s": round(ctx.deadline.elapsed(), 2), "lower": discrete.objective, "step": "discrete optimum"}]
+    best = lower_bound(instance, model, spec.n, start, opts, ctx, history, cut)
     integral = bool(np.all(model.weights == np.round(model.weights)))
-    best, lower, ub, cells_left = bracket(instance, model, spec.n, best, opts, ctx, history, integral)
+    best, lower, ub, cells_left = bracket(instance, model, spec.n, best, opts, ctx, history, integral, cut)
+    if ctx.deadline.expired() and not cut:
+        cut.append("refine (the deadline passed inside a MIP of the pool or the cell centres)")
     cams = [model.camera_of(m, y, p) for m, y, p in best]
     problems = [
         f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} outside its mount's box"
@@ -399,7 +408,7 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
         gap=ctx.gap,
         started=ctx.deadline.start,
         seed=ctx.seed,
-        params={"n": spec.n, **dataclasses.asdict(opts), "time_limit": ctx.deadline.limit},
+        params={"n": spec.n, **dataclasses.asdict(opts), "time_limit": ctx.deadline.user_limit},
         extra={
             "discrete_optimum": discrete.objective,
             "discrete_status": discrete.status.value,
@@ -410,6 +419,7 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
             "time_model_s": round(t_model, 3),
         },
         problems=problems,
+        cut=cut,
     )
 
 

@@ -52,18 +52,28 @@ def _feasible(red: Reduced, spec: ModelSpec, cols) -> bool:
     return len(cols) == spec.n or (not spec.exact_n and len(cols) <= spec.n)
 
 
-def warm_start(red: Reduced, spec: ModelSpec, time_limit: float | None, given=None, fixed=()) -> list[int] | None:
+def warm_start(
+    red: Reduced,
+    spec: ModelSpec,
+    restarts: int,
+    given=None,
+    fixed=(),
+    deadline=None,
+    seed: int = 0,
+) -> tuple[list[int] | None, dict]:
     """A feasible heuristic solution of the reduced problem (reduced column indices), or
-    None: greedy, then (max coverage without a budget) swap search within ``time_limit``;
-    ``given`` (reduced columns) is completed greedily, improved and used when better;
-    ``fixed`` columns are in every candidate."""
+    None, and what the search did: greedy, then (max coverage without a budget) iterated
+    swap search with a budget of ``restarts`` restarts (work, not seconds: the same start
+    on any machine); ``given`` (reduced columns) is completed greedily, improved and used
+    when better; ``fixed`` columns are in every candidate. ``deadline``: the whole call's
+    cap only (stats["time_limit_hit"] says whether it cut the search)."""
     from .heuristics import greedy_marginals
 
     pos = red.positions if spec.one_per_position else None
     swap = spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage") and spec.budget is None
     true = spec.marginal_values if spec.kind == "k-coverage" else None  # what the swaps optimize
     fixed = [int(c) for c in fixed]
-    best = None
+    best, stats = None, {"restarts": 0, "time_limit_hit": False}
     if not fixed:
         if spec.kind == "set-cover":
             need = None if spec.cover_fraction >= 1.0 else spec.cover_fraction * red.total_weight
@@ -72,9 +82,10 @@ def warm_start(red: Reduced, spec: ModelSpec, time_limit: float | None, given=No
             marg = greedy_marginals(spec)
             cols = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg)
             if swap and cols:
-                cols, _ = iterated_swap_search(
-                    red.A, red.weights, cols, pos, time_limit=time_limit or 10.0, marginals=true
+                cols, st = iterated_swap_search(
+                    red.A, red.weights, cols, pos, restarts=restarts, seed=seed, marginals=true, deadline=deadline
                 )
+                stats = {"restarts": st["restarts"], "stopped": st["stopped"], "time_limit_hit": st["time_limit_hit"]}
         best = cols if _feasible(red, spec, cols) else None
     if given is not None and len(given):
         g = list(given)
@@ -82,14 +93,15 @@ def warm_start(red: Reduced, spec: ModelSpec, time_limit: float | None, given=No
             marg = greedy_marginals(spec)
             g = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g)
         if swap and g:
-            g, _ = swap_local_search(red.A, red.weights, g, pos, time_limit=time_limit, fixed=fixed, marginals=true)
+            g, st = swap_local_search(red.A, red.weights, g, pos, deadline=deadline, fixed=fixed, marginals=true)
+            stats["time_limit_hit"] = stats["time_limit_hit"] or st["time_limit_hit"]
         if (
             set(fixed) <= set(g)
             and _feasible(red, spec, g)
             and (best is None or _value(red, spec, g) > _value(red, spec, best))
         ):
             best = g
-    return best
+    return best, stats
 
 
 PACKAGES = {"highs": "highspy", "scip": "pyscipopt", "cbc": "pulp", "cvxpy-highs": "cvxpy", "cvxpy-scip": "cvxpy"}
@@ -152,11 +164,12 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
     path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
     require(solver, path)
     t = time.perf_counter()
-    ls_limit = 10.0 if ctx.deadline.limit is None else min(max(0.05 * ctx.deadline.limit, 0.5), 30.0)
-    if _fixing_applies(red, spec, opts, fixed):
-        ls_limit = min(ls_limit, 3.0)  # the LP-guided search after the LP improves the start more cheaply
+    fixing = _fixing_applies(red, spec, opts, fixed)
+    # the LP-guided search after the LP improves the start more cheaply: fewer restarts first
+    restarts = opts.warm_restarts_fixing if fixing else opts.warm_restarts
     given = red.from_original(list(fixed) + list(opts.start or ())) if (opts.start or fixed) else None
-    start_cols = warm_start(red, spec, ls_limit, given, fixed_cols)
+    start_cols, ws = warm_start(red, spec, restarts, given, fixed_cols, ctx.deadline, ctx.seed)
+    work = {"warm_start": ws}
     timings["warm_start"] = round(time.perf_counter() - t, 4)
     if start_cols is not None:
         ctx.progress.update(incumbent=_value(red, spec, start_cols) * (1 if spec.maximize else -1), note="warm start")
@@ -165,8 +178,10 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
         # the LP of a large k-coverage model can outlast the limit: a Lagrangian (LP dual)
         # bound first, which may prove the warm start optimal without the MIP
         t = time.perf_counter()
-        limit = 5.0 if ctx.deadline.limit is None else min(5.0, ctx.deadline.share(0.05))
-        lag, _ = lagrangian_bound(red.A, red.weights, spec.marginal_values, spec.n, start_cols, limit)
+        lag, lst = lagrangian_bound(
+            red.A, red.weights, spec.marginal_values, spec.n, start_cols, opts.lagrangian_iterations, ctx.deadline
+        )
+        work["lagrangian"] = {k: lst[k] for k in ("iterations", "time_limit_hit")}
         timings["lagrangian_bound"] = round(time.perf_counter() - t, 4)
         extra_bounds["Lagrangian (LP dual)"] = lag
         value = _value(red, spec, start_cols)
@@ -177,10 +192,10 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
             )
             size = {"n_vars": 0, "n_constraints": 0}
             args = (instance, spec, red, raw, solver, "lagrangian", opts, ctx, t0, timings, size, start_cols)
-            return _settle_exact(*args, None, extra_bounds)
+            return _settle_exact(*args, None, extra_bounds, work)
     if start_cols is not None and _fixing_applies(red, spec, opts, fixed):
         t = time.perf_counter()
-        red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings)
+        red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings, opts, work)
         timings["lp_fixing"] = round(time.perf_counter() - t, 4)
         path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
         if proven:
@@ -193,7 +208,7 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
             )
             size = {"n_vars": 0, "n_constraints": 0}
             return _settle_exact(
-                instance, spec, red, raw, solver, "lp", opts, ctx, t0, timings, size, start_cols, lp_bound
+                instance, spec, red, raw, solver, "lp", opts, ctx, t0, timings, size, start_cols, lp_bound, None, work
             )
         opts = _after_fixing(solver, opts)
     t = time.perf_counter()
@@ -221,11 +236,12 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
     timings["solve"] = round(time.perf_counter() - t, 4)
     ctx.progress.close()
     return _settle_exact(
-        instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound, extra_bounds
+        instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound, extra_bounds, work
     )
 
 
 FIXING_MIN_NNZ = 1_000_000
+WORK_BUDGETS = ("warm_restarts", "warm_restarts_fixing", "lp_search_restarts", "lagrangian_iterations")
 
 
 def _fixing_applies(red: Reduced, spec: ModelSpec, opts: ExactOptions, fixed) -> bool:
@@ -261,7 +277,7 @@ def _x_of(red: Reduced, cols) -> np.ndarray:
     return x
 
 
-def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict):
+def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict, opts: ExactOptions, work: dict):
     """LP reduced-cost fixing (:mod:`cpo.solvers.lp_fixing`): returns (the reduced problem
     over the poses a better solution may use, the start in it, the LP bound, whether the
     start is proven optimal). A local search over the LP's most promising poses first tries
@@ -282,9 +298,10 @@ def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict)
         sub = red.subset(np.union1d(promising, best))
         local = list(sub.from_original(red.to_original(best)))
         pos = sub.positions if spec.one_per_position else None
-        cand, _ = iterated_swap_search(
-            sub.A, sub.weights, local, pos, time_limit=min(5.0, ctx.deadline.share(0.05) or 5), seed=ctx.seed
+        cand, st = iterated_swap_search(
+            sub.A, sub.weights, local, pos, restarts=opts.lp_search_restarts, seed=ctx.seed, deadline=ctx.deadline
         )
+        work["lp_guided_search"] = {k: st[k] for k in ("restarts", "stopped", "time_limit_hit")}
         cand = list(red.from_original(sub.to_original(cand)))
         if _value(red, spec, cand) > value:
             best, value = cand, _value(red, spec, cand)
@@ -323,8 +340,11 @@ def _settle_exact(
     start_cols,
     lp_bound=None,
     extra_bounds=None,
+    work=None,
 ):
     cols, note, fallback = raw.columns, raw.message, False
+    work = dict(work or {})
+    cut = [k for k, v in work.items() if v.get("time_limit_hit")]
     if raw.x is None and start_cols is not None and raw.status in (Status.TIME_LIMIT, Status.ERROR):
         cols, fallback = np.asarray(start_cols, dtype=np.int64), True
         note += "; the solver returned no solution: the warm start is reported"
@@ -365,11 +385,12 @@ def _settle_exact(
         "cover_fraction": spec.cover_fraction,
         "cost_column": spec.cost_column,
         "view_values": list(spec.view_values),
-        "time_limit": ctx.deadline.limit,
+        "time_limit": ctx.deadline.user_limit,
         "gap": ctx.gap,
         "threads": ctx.threads,
         "path": path,
         "solver_params": dict(opts.params or {}),
+        "budgets": {k: getattr(opts, k) for k in WORK_BUDGETS},
     }
     return settle(
         instance,
@@ -384,8 +405,9 @@ def _settle_exact(
         started=t0,
         seed=ctx.seed,
         params=params,
-        extra=extra,
+        extra=extra | {"work": work},
         timings=timings,
+        cut=cut,
     )
 
 

@@ -34,6 +34,7 @@ from cpo.models.problem import ModelSpec, objective_value
 
 from .bounds import heuristic_bounds, set_cover_bounds
 from .greedy import greedy_max_coverage, greedy_set_cover, greedy_thesis
+from .local_search import ILS_PATIENCE, ILS_RESTARTS
 from .options import Context
 from .registry import Method, register
 from .result import Result, Status, settle
@@ -53,19 +54,35 @@ class AnnealingOptions:
     t_end: float | None = None
 
 
+def _whole(method: str, **values) -> None:
+    """Refuse work budgets that are not whole numbers >= 1."""
+    for k, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise InputError(f"{method}: {k} must be a whole number >= 1 (a work budget), got {v!r}")
+
+
+def _no_seconds(method: str, value, instead: str) -> None:
+    if value is not None:
+        raise InputError(
+            f"{method}: time (seconds) is no longer an option: the search is bounded by work ({instead}), "
+            "so that it gives the same result on any machine; the call's time limit (--time-limit) caps it"
+        )
+
+
 @dataclass(frozen=True)
 class RwlsOptions:
     """iterations: steps of the fixed-n RWLS (the thesis's code: 250); tabu: length of the
     tabu list; target: set cover only, stop as soon as a cover of at most this many cameras
-    is found (otherwise RWLS runs to the time limit)."""
+    is found; steps: set cover only, the work budget of RWLS's local-search steps (the
+    time limit only caps it)."""
 
     iterations: int = 250
     tabu: int = 2
     target: int | None = None
+    steps: int = 1_000_000
 
     def __post_init__(self):
-        if self.iterations < 1 or self.tabu < 1:
-            raise InputError(f"rwls: iterations and tabu must be >= 1, got {self.iterations}, {self.tabu}")
+        _whole("rwls", iterations=self.iterations, tabu=self.tabu, steps=self.steps)
         if self.target is not None and self.target < 1:
             raise InputError(f"rwls: target must be a positive number of cameras, got {self.target}")
 
@@ -78,7 +95,8 @@ class PsoOptions:
     iterations: int = 500
 
     def __post_init__(self):
-        if self.particles < 2 or self.iterations < 1:
+        _whole("lh-rpso", particles=self.particles, iterations=self.iterations)
+        if self.particles < 2:
             raise InputError(
                 f"lh-rpso: need >= 2 particles and >= 1 iteration, got {self.particles}, {self.iterations}"
             )
@@ -87,17 +105,21 @@ class PsoOptions:
 @dataclass(frozen=True)
 class SwapOptions:
     """start: pose ids to start from (default: lazy greedy); fixed: pose ids that stay (the
-    designer's locked cameras); time: seconds of iterated search (ils; within the deadline);
-    kick: poses replaced per restart (ils); patience: restarts without improvement (ils)."""
+    designer's locked cameras); restarts: the work budget of the iterated search (ils: kicks,
+    each followed by a swap search); kick: poses replaced per restart (ils); patience:
+    restarts without improvement before it stops (ils). The swap search itself runs to a
+    local optimum. No budget is in seconds: the call's time limit only caps them."""
 
     start: tuple[int, ...] | None = None
     fixed: tuple[int, ...] = ()
-    time: float = 10.0
+    restarts: int = ILS_RESTARTS
     kick: int = 2
-    patience: int = 40
+    patience: int = ILS_PATIENCE
+    time: float | None = None  # refused: the budget is restarts (kept to say so clearly)
 
-
-DEFAULT_LIMIT = 60.0  # seconds for heuristics with loops when the call has no time limit
+    def __post_init__(self):
+        _no_seconds("ils", self.time, "restarts=N, patience=N")
+        _whole("ils", restarts=self.restarts, kick=self.kick, patience=self.patience)
 
 
 def _complete(A, w, sel: list[int], n: int, positions=None) -> list[int]:
@@ -134,7 +156,7 @@ def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple
     n = spec.n
     pos = instance.position_of_pose
     seed = ctx.seed
-    limit = ctx.deadline.remaining() if ctx.deadline.limit is not None else DEFAULT_LIMIT
+    deadline = ctx.deadline
     rank = greedy_marginals(spec)  # what greedy ranks by
     true = None if spec.kind != "k-coverage" else spec.marginal_values  # what the search optimizes
     if method == "greedy":
@@ -161,7 +183,7 @@ def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple
     if method == "lh-rpso":
         from .pso import lh_rpso
 
-        sel, stats = lh_rpso(A, w, n, opts.particles, opts.iterations, seed=seed, time_limit=limit)
+        sel, stats = lh_rpso(A, w, n, opts.particles, opts.iterations, seed=seed, deadline=deadline)
         if len(sel) < n:
             stats["completed_greedily"] = n - len(sel)
             sel = _complete(A, w, sel, n)
@@ -172,13 +194,14 @@ def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple
     start = list(opts.start) if opts.start is not None else []
     start = greedy_max_coverage(A, w, n, pos, view_marginals=rank, initial=list(dict.fromkeys(fixed + start)))
     if method == "local-search":
-        return swap_local_search(A, w, start, pos, time_limit=limit, fixed=fixed, marginals=true)
+        return swap_local_search(A, w, start, pos, deadline=deadline, fixed=fixed, marginals=true)
     return iterated_swap_search(
         A,
         w,
         start,
         pos,
-        time_limit=min(limit, opts.time),
+        restarts=opts.restarts,
+        deadline=deadline,
         seed=seed,
         kick=opts.kick,
         patience=opts.patience,
@@ -199,11 +222,12 @@ def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Conte
     rule_spec = dataclasses.replace(spec, one_per_position=method.one_per_position)
     t = time.perf_counter()
     bounds = heuristic_bounds(instance, rule_spec, ctx.deadline)
+    cut = (["search"] if stats.get("time_limit_hit") else []) + (["bound"] if bounds.pop("time_limit_cut", 0) else [])
     params = {
         "n": spec.n,
         **({"view_values": list(spec.view_values)} if spec.kind == "k-coverage" else {}),
         "one_per_position": method.one_per_position,
-        "time_limit": ctx.deadline.limit,
+        "time_limit": ctx.deadline.user_limit,
         **dataclasses.asdict(opts),
     }
     return settle(
@@ -218,9 +242,16 @@ def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Conte
         started=ctx.deadline.start,
         seed=ctx.seed,
         params=params,
-        extra={"stats": {k: v for k, v in stats.items() if k != "history"}, **quality},
+        extra={"stats": _work_stats(stats), **quality},
         timings={"solve": round(t_solve, 4), "bound": round(time.perf_counter() - t, 4)},
+        cut=cut,
     )
+
+
+def _work_stats(stats: dict) -> dict:
+    """A method's stats without what depends on the machine's speed (its own clock readings
+    go to the Result's timings, not its extra)."""
+    return {k: v for k, v in stats.items() if k not in ("history", "time_s")}
 
 
 def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context) -> Result:
@@ -242,9 +273,10 @@ def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context)
     coverable = np.flatnonzero(np.diff(A.indptr) > 0)
     sub = A[coverable].tocsc()
     stats: dict = {}
-    limit = ctx.deadline.remaining() if ctx.deadline.limit is not None else 10.0
     if method.name == "rwls":
-        sel, stats = rwls_set_cover(sub, time_limit=limit, seed=ctx.seed, target=opts.target, progress=ctx.progress)
+        sel, stats = rwls_set_cover(
+            sub, max_steps=opts.steps, seed=ctx.seed, target=opts.target, progress=ctx.progress, deadline=ctx.deadline
+        )
     elif spec.cover_fraction >= 1.0:
         sel = greedy_set_cover(sub, np.ones(sub.shape[0]), np.ones(sub.shape[1]))
     else:
@@ -262,12 +294,13 @@ def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context)
         gap=ctx.gap,
         started=ctx.deadline.start,
         seed=ctx.seed,
-        params={"time_limit": ctx.deadline.limit, "unicost": True, **dataclasses.asdict(opts)},
+        params={"time_limit": ctx.deadline.user_limit, "unicost": True, **dataclasses.asdict(opts)},
         extra={
-            "stats": {k: v for k, v in stats.items() if k != "history"},
+            "stats": _work_stats(stats),
             "uncoverable_points": [int(j) for j in np.flatnonzero(np.diff(A.indptr) == 0)],
         },
         timings={"solve": round(t_solve, 4)},
+        cut=["search"] if stats.get("time_limit_hit") else [],
     )
 
 

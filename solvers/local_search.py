@@ -19,6 +19,13 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from cpo.timing import Deadline
+
+# Work budgets of the iterated swap search (restarts, never seconds), chosen from
+# measurements (README, "Work budgets"): a restart is one kick and one swap search.
+ILS_RESTARTS = 200
+ILS_PATIENCE = 40
+
 
 def _marginal_table(marginals) -> np.ndarray:
     """m(k) for k = 0 .. K (m(K) = 0): max coverage when ``marginals`` is None."""
@@ -40,17 +47,22 @@ def swap_local_search(
     weights: np.ndarray,
     start: list[int],
     positions: np.ndarray | None = None,
-    time_limit: float | None = None,
+    deadline: Deadline | None = None,
     max_rounds: int = 10_000,
     fixed=(),
     marginals=None,
+    ceiling: float | None = None,
 ) -> tuple[list[int], dict]:
     """Best-improvement 1-swap local search. Returns (selection, stats).
 
     A: (J, P) point x pose; weights: (J,); start: initial columns; positions: forbid two
     selected poses at one position (None: no such rule); fixed: columns never swapped out;
     marginals: k-coverage m(0), m(1), ... = f(1) - f(0), f(2) - f(1), ... (None: max
-    coverage)."""
+    coverage). The search is bounded by work: at most ``max_rounds`` exchanges (it usually
+    ends at a local optimum long before). ``deadline`` is the caller's outer cap only:
+    when it stops the search, stats["time_limit_hit"] is True (and only then may the
+    result depend on the machine's speed). ``ceiling``: stop once the value reaches it
+    (an upper bound: nothing better exists)."""
     t0 = time.perf_counter()
     A = sp.csc_matrix(A, dtype=np.float64)
     AT = A.T.tocsr()
@@ -62,10 +74,18 @@ def swap_local_search(
     views = np.asarray(A[:, sel].sum(axis=1)).ravel().astype(np.int64) if sel else np.zeros(A.shape[0], np.int64)
     value = objective(A, w, sel, marginals)
     rounds = improvements = 0
-    while rounds < max_rounds:
-        rounds += 1
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+    stopped = "local optimum"
+    while True:
+        if ceiling is not None and value >= ceiling - 1e-9:
+            stopped = "bound reached"
             break
+        if rounds >= max_rounds:
+            stopped = "round budget"
+            break
+        if deadline is not None and deadline.expired():
+            stopped = "time limit"
+            break
+        rounds += 1
         now = w * m[np.minimum(views, top)]  # w_j m(v_j)
         before = w * m[np.clip(views - 1, 0, top)]  # w_j m(v_j - 1), used on points some p sees
         gain = AT @ now  # (P,)
@@ -100,6 +120,8 @@ def swap_local_search(
         "rounds": rounds,
         "improvements": improvements,
         "value": value,
+        "stopped": stopped,
+        "time_limit_hit": stopped == "time limit",
         "time_s": round(time.perf_counter() - t0, 4),
     }
 
@@ -109,18 +131,22 @@ def iterated_swap_search(
     weights: np.ndarray,
     start: list[int],
     positions: np.ndarray | None = None,
-    time_limit: float = 5.0,
+    restarts: int = ILS_RESTARTS,
     seed: int = 0,
     kick: int = 2,
-    patience: int = 40,
+    patience: int = ILS_PATIENCE,
     fixed=(),
     marginals=None,
+    deadline: Deadline | None = None,
+    ceiling: float | None = None,
 ) -> tuple[list[int], dict]:
     """Iterated local search: swap search, then repeatedly replace ``kick`` random selected
     poses by random poses among the best single additions and search again; keep the best.
-    Stops at the time limit or after ``patience`` restarts without improvement.
-    Deterministic for a given seed (up to the time limit). fixed: columns that stay;
-    marginals: k-coverage (see :func:`swap_local_search`)."""
+    A work budget: at most ``restarts`` restarts, and it stops after ``patience`` restarts
+    without improvement, so the result is the same for a given seed on any machine.
+    ``deadline`` is only the caller's outer cap (stats["time_limit_hit"] says whether it
+    stopped the search); ``ceiling``: stop at this value (an upper bound). fixed: columns
+    that stay; marginals: k-coverage (see :func:`swap_local_search`)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A = sp.csc_matrix(A, dtype=np.float64)
@@ -130,30 +156,50 @@ def iterated_swap_search(
         return objective(A, w, sel, marginals)
 
     keep = {int(f) for f in fixed}
-    best, _st = swap_local_search(A, w, start, positions, time_limit=time_limit, fixed=keep, marginals=marginals)
+    kw = {"fixed": keep, "marginals": marginals, "deadline": deadline, "ceiling": ceiling}
+    best, st = swap_local_search(A, w, start, positions, **kw)
+    hit = st["time_limit_hit"]
     best_v = value(best)
     gain0 = np.asarray(A.T @ w).ravel()
     pool = np.argsort(-gain0)[: max(50, 20 * len(best))]
-    restarts = stale = 0
-    while time.perf_counter() - t0 < time_limit and len(best) > 1 and stale < patience:
-        restarts += 1
-        stale += 1
+    done = stale = 0
+    stopped = "bound reached" if st["stopped"] == "bound reached" else "patience"
+    while stopped != "bound reached" and len(best) > 1:
+        if done >= restarts:
+            stopped = "restart budget"
+            break
+        if stale >= patience:
+            stopped = "patience"
+            break
+        if hit or (deadline is not None and deadline.expired()):
+            hit, stopped = True, "time limit"
+            break
         cur = list(best)
         free = [k for k, c in enumerate(cur) if c not in keep]
         if not free:
             break
+        done += 1
+        stale += 1
         for k in rng.choice(free, size=min(kick, len(free)), replace=False):
             taken = set(cur)
             used = set() if positions is None else {int(positions[c]) for c in cur}
             cands = [int(q) for q in pool if q not in taken and (positions is None or int(positions[q]) not in used)]
             if cands:
                 cur[k] = int(rng.choice(cands))
-        remaining = time_limit - (time.perf_counter() - t0)
-        if remaining <= 0:
-            break
-        cur, _ = swap_local_search(A, w, cur, positions, time_limit=remaining, fixed=keep, marginals=marginals)
+        cur, st = swap_local_search(A, w, cur, positions, **kw)
+        if st["time_limit_hit"]:
+            hit, stopped = True, "time limit"
+            break  # a search cut short is not compared: the result stays the last complete one
         v = value(cur)
         if v > best_v + 1e-9:
             best, best_v = cur, v
             stale = 0
-    return sorted(best), {"value": best_v, "restarts": restarts, "time_s": round(time.perf_counter() - t0, 4)}
+        if st["stopped"] == "bound reached":
+            stopped = "bound reached"
+    return sorted(best), {
+        "value": best_v,
+        "restarts": done,
+        "stopped": stopped,
+        "time_limit_hit": hit,
+        "time_s": round(time.perf_counter() - t0, 4),
+    }

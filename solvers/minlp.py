@@ -154,7 +154,7 @@ def run_minlp(instance, spec: ModelSpec, opts: MinlpOptions, ctx: Context) -> Re
         gap=ctx.gap,
         started=ctx.deadline.start,
         seed=ctx.seed,
-        params={"n": spec.n, **dataclasses.asdict(opts), "time_limit": ctx.deadline.limit},
+        params={"n": spec.n, **dataclasses.asdict(opts), "time_limit": ctx.deadline.user_limit},
         extra={
             "solver_message": tc,
             "minlp_objective": v["objective"],

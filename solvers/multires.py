@@ -142,6 +142,7 @@ class _Run:
         self.pose_pos = instance.position_of_pose
         self.best: _Level | None = None
         self.trace: list[dict] = []
+        self.cut = False  # whether the whole call's deadline stopped a level
 
     # -- candidates of a level ----------------------------------------------------------
     def _poses_at(self, positions: np.ndarray) -> np.ndarray:
@@ -212,6 +213,7 @@ class _Run:
         }
         if sub.n_poses == 0 or self.ctx.deadline.expired():
             row["status"] = "no candidate pose" if sub.n_poses == 0 else "time limit"
+            self.cut = self.cut or sub.n_poses > 0
             self.trace.append(row)
             return None, np.zeros(0, np.int64)
         n_groups = len(np.unique(sub.position_of_pose))
@@ -222,6 +224,7 @@ class _Run:
             self.ctx, gap=self.opts.gap, deadline=self.ctx.deadline.sub(None), progress=SolveProgress.silent()
         )
         r = self.inner.run(sub, spec, self.inner.make_options(), ctx)
+        self.cut = self.cut or r.status == Status.TIME_LIMIT or bool(r.extra.get("time_limit_cut"))
         chosen = [cams[c.pose_id] for c in r.cameras]
         lvl = _Level(tag, tuple(chosen), r.objective, row)
         row.update(
@@ -245,7 +248,10 @@ class _Run:
         has_pose[np.unique(self.pose_pos)] = True
         working = np.arange(len(self.xyz)) if thesis else np.flatnonzero(has_pose)
         for depth in range(1, self.opts.max_levels + 1):
-            if len(working) <= self.opts.l or self.ctx.deadline.expired():
+            if len(working) <= self.opts.l:
+                break
+            if self.ctx.deadline.expired():
+                self.cut = True
                 break
             tag = f"level-{depth}"
             t = time.perf_counter()
@@ -276,7 +282,9 @@ class _Run:
             if len(nxt) >= len(working) or len(nxt) == 0:
                 break
             working = nxt
-        if not self.ctx.deadline.expired() or self.best is None:
+        if self.ctx.deadline.expired() and self.best is not None:
+            self.cut = True
+        else:
             self.level("raw", pose_ids=self._poses_at(working[has_pose[working]]))
             self.trace[-1]["working_set"] = len(working)
 
@@ -319,7 +327,8 @@ def _with_cameras(sub, cameras):
 
 
 def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context) -> Result:
-    """The multiresolution method: every (K, m) of the sweep shares the deadline; the best
+    """The multiresolution method: the (K, m) of the sweep run in turn under the whole call's
+    deadline (an outer cap: when it stops the sweep, the Result says so); the best
     run's best level wins. extra["levels"] holds its per-level trace, extra["sweep"] every
     run's coverage and time."""
     from .bounds import heuristic_bounds
@@ -338,16 +347,16 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
     if min(opts.k) < spec.n:
         raise InputError(f"K = {min(opts.k)} clusters cannot hold n = {spec.n} cameras")
     runs = [(k, m) for k in opts.k for m in opts.m]
-    best, sweep = None, []
-    for i, (k, m) in enumerate(runs):
-        left = ctx.deadline.remaining()
-        typical = float(np.mean([s["time_s"] for s in sweep])) if sweep else 0.0
-        if left is not None and best is not None and (left <= 0 or left < typical):
-            break  # another run would most likely end past the limit
+    best, sweep, cut = None, [], []
+    for k, m in runs:
+        if best is not None and ctx.deadline.expired():
+            cut.append(f"sweep: {len(runs) - len(sweep)} of {len(runs)} (K, m) runs not made")
+            break
         t = time.perf_counter()
-        share = None if left is None else max(left / (len(runs) - i), 0.5)
-        r = _Run(instance, spec, inner, opts, k, m, ctx.limited(share))
+        r = _Run(instance, spec, inner, opts, k, m, ctx)
         r.run()
+        if r.cut:
+            cut.append(f"levels of K={k}, m={m}")
         sweep.append(
             {
                 "K": k,
@@ -363,6 +372,8 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
         raise InputError("no level of the multiresolution method produced a camera placement")
     rule_spec = dataclasses.replace(spec, one_per_position=inner.one_per_position)
     bounds = heuristic_bounds(instance, rule_spec, ctx.deadline)
+    if bounds.pop("time_limit_cut", False):
+        cut.append("bound")
     params = {
         "n": spec.n,
         "inner": inner.name,
@@ -373,7 +384,7 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
         "carry": opts.carry,
         "gap": opts.gap,
         "neighbours": opts.neighbours,
-        "time_limit": ctx.deadline.limit,
+        "time_limit": ctx.deadline.user_limit,
         "one_per_position": inner.one_per_position,
     }
     extra = {
@@ -397,6 +408,7 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
         seed=ctx.seed,
         params=params,
         extra=extra,
+        cut=cut,
     )
 
 

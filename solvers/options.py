@@ -62,8 +62,16 @@ class ExactOptions:
     verbose: bool = False
     params: dict | None = None
     fixing: str = "auto"
+    warm_restarts: int = 100
+    warm_restarts_fixing: int = 30
+    lp_search_restarts: int = 50
+    lagrangian_iterations: int = 400
 
     def __post_init__(self):
+        for k in ("warm_restarts", "warm_restarts_fixing", "lp_search_restarts", "lagrangian_iterations"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise InputError(f"{k} must be a whole number >= 0 (a work budget), got {v!r}")
         if self.path not in PATHS:
             raise InputError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
         if self.fixing not in ("auto", "on", "off"):

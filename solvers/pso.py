@@ -59,12 +59,12 @@ def lh_rpso(
     c2: float = 1.2,
     diversity: float = 0.01,
     seed: int = 0,
-    time_limit: float | None = None,
+    deadline=None,
 ):
-    """Returns (pose ids of the best particle, stats); stops early at ``time_limit`` seconds."""
-    import time
-
-    t0 = time.perf_counter()
+    """Returns (pose ids of the best particle, stats). The budget is ``iterations``;
+    ``deadline`` (a :class:`cpo.timing.Deadline`) is only the caller's outer cap
+    (stats["time_limit_hit"])."""
+    hit = False
     A = sp.csc_matrix(A)
     rng = np.random.default_rng(seed)
     P = A.shape[1]
@@ -82,7 +82,8 @@ def lh_rpso(
     vmax = P / n
     done = 0
     for _ in range(iterations):
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+        if deadline is not None and deadline.expired():
+            hit = True
             break
         done += 1
         r1, r2 = rng.random(X.shape), rng.random(X.shape)
@@ -103,4 +104,10 @@ def lh_rpso(
             X, V = fresh, np.zeros_like(X)
             resamples += 1
     sel = sorted({min(max(int(v + 0.5), 0), P - 1) for v in gbest})
-    return sel, {"value": gbest_f, "resamples": resamples, "particles": particles, "iterations": done}
+    return sel, {
+        "value": gbest_f,
+        "resamples": resamples,
+        "particles": particles,
+        "iterations": done,
+        "time_limit_hit": hit,
+    }

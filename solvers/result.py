@@ -22,6 +22,18 @@ import numpy as np
 from cpo.errors import InputError
 from cpo.instances.camera import Camera
 
+TIMING_KEYS = ("seconds", "started_utc")
+
+
+def untimed(v):
+    """A value (a Result's dict, a grid line) with every timing left out, recursively: keys
+    ending in ``_s``, "seconds" and the start time."""
+    if isinstance(v, dict):
+        return {k: untimed(x) for k, x in v.items() if not (k.endswith("_s") or k in TIMING_KEYS)}
+    if isinstance(v, list):
+        return [untimed(x) for x in v]
+    return v
+
 
 class Status(StrEnum):
     """OPTIMAL: proved within the requested gap; FEASIBLE: a solution without that proof;
@@ -106,6 +118,13 @@ class Result:
         d["cameras"] = [c.to_dict() for c in self.cameras]
         d["selected"] = list(self.selected)
         return json.loads(json.dumps(d, default=_json_default))
+
+    def untimed(self) -> dict[str, Any]:
+        """The Result as a dict without what a clock measured (``time_s``, ``timings_s`` and
+        every key ending in ``_s`` at any depth): what must be identical when the same call
+        runs again with the same seed, on a fast or a slow machine, unless a time limit cut it
+        (then ``extra["time_limit_cut"]`` says so)."""
+        return untimed(self.to_dict())
 
     def to_json(self, path: str | os.PathLike | None = None) -> str:
         """The Result as JSON text; with ``path``, also written there (atomically)."""
@@ -290,6 +309,7 @@ def settle(
     extra: dict | None = None,
     timings: dict | None = None,
     problems: list[str] | None = None,
+    cut: list[str] | tuple[str, ...] = (),
 ) -> Result:
     """The verified Result of ``cameras`` found by ``method`` on ``instance`` for ``spec``.
 
@@ -299,7 +319,10 @@ def settle(
     ..., "LP relaxation": ...}); claimed_objective: the method's own value, which must not
     beat what the cameras achieve; started: perf_counter time the call began; problems:
     what the method itself found wrong with the cameras (e.g. an orientation outside its
-    mount's range), reported with the rest."""
+    mount's range), reported with the rest; cut: the phases of the method that the whole
+    call's time limit stopped before their work budget was spent (the only way a result
+    may differ between a fast and a slow machine): a result that is not proven optimal
+    then has status ``time-limit`` and ``extra["time_limit_cut"]`` names them."""
     import time
 
     from cpo.provenance import result_provenance
@@ -344,6 +367,10 @@ def settle(
                 else "not verified, so not reported as optimal"
             )
     ext = dict(extra or {})
+    if cut:
+        ext["time_limit_cut"] = list(dict.fromkeys(cut))
+        if solved and status in (Status.FEASIBLE,):
+            status = Status.TIME_LIMIT
     if notes:
         ext["status_note"] = "; ".join(notes)
     msg = (

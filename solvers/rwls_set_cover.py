@@ -233,43 +233,44 @@ def _seed(seed):
 
 def rwls_set_cover(
     A: sp.csc_matrix,
-    time_limit: float = 10.0,
-    max_steps: int = 10**12,
+    max_steps: int = 1_000_000,
     seed: int = 0,
     target: int | None = None,
     progress=None,
+    deadline=None,
 ):
-    """Unicost set cover of the (J, P) matrix by RWLS within ``time_limit`` seconds (or
-    ``max_steps`` steps), stopping early once a cover of ``target`` columns is found.
-    Returns (columns, stats); columns is empty when some row cannot be covered.
-    progress: a :class:`cpo.progress.SolveProgress` told each new best size."""
+    """Unicost set cover of the (J, P) matrix by RWLS: ``max_steps`` local-search steps (a
+    work budget: the same cover for a seed on any machine), stopping early once a cover of
+    ``target`` columns is found. ``deadline`` (a :class:`cpo.timing.Deadline`) is only the
+    caller's outer cap; stats["time_limit_hit"] says whether it stopped the steps. Returns
+    (columns, stats); columns is empty when some row cannot be covered. progress: a
+    :class:`cpo.progress.SolveProgress` told each new best size."""
     t0 = time.perf_counter()
     s = new_state(A)
     _seed(int(seed) % (2**31 - 1))
     if not _greedy(s):
-        return [], {"size": None, "steps": 0, "time_s": round(time.perf_counter() - t0, 4)}
+        return [], {"size": None, "steps": 0, "time_limit_hit": False, "time_s": round(time.perf_counter() - t0, 4)}
     _record(s)
     greedy_size = int(s.ints[BEST_SIZE])
-    history = [(round(time.perf_counter() - t0, 3), greedy_size)]
+    history = [(0, greedy_size, round(time.perf_counter() - t0, 3))]  # (step, size, seconds)
     tgt = -1 if target is None else int(target)
-    chunk = 1000
-    while s.ints[STEP] < max_steps and time.perf_counter() - t0 < time_limit and s.ints[BEST_SIZE] > tgt:
+    chunk, hit = 20_000, False  # steps between looks at the deadline (not a budget: results do not depend on it)
+    while s.ints[STEP] < max_steps and s.ints[BEST_SIZE] > tgt:
+        if deadline is not None and deadline.expired():
+            hit = True
+            break
         before = int(s.ints[BEST_SIZE])
-        t1 = time.perf_counter()
         _run(s, int(min(chunk, max_steps - s.ints[STEP])), tgt)
         if s.ints[BEST_SIZE] < before:
-            history.append((round(time.perf_counter() - t0, 3), int(s.ints[BEST_SIZE])))
+            history.append((int(s.ints[STEP]), int(s.ints[BEST_SIZE]), round(time.perf_counter() - t0, 3)))
             if progress is not None:
                 progress.update(incumbent=float(s.ints[BEST_SIZE]))
-        dt = time.perf_counter() - t1
-        left = time_limit - (time.perf_counter() - t0)
-        if dt > 0:  # aim at chunks of about 0.2 s, never past the limit
-            chunk = int(max(100, min(chunk * 4, chunk * min(0.2, max(left, 0.0)) / dt)))
     cols = np.flatnonzero(s.best)
     return [int(c) for c in cols], {
         "size": len(cols),
         "greedy_size": greedy_size,
         "steps": int(s.ints[STEP]),
         "history": history,
+        "time_limit_hit": hit,
         "time_s": round(time.perf_counter() - t0, 4),
     }

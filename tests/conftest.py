@@ -1,10 +1,12 @@
-"""Shared fixtures: the thesis data and benchmarks (../shared beside the checkout, else
-downloaded by cpo's own data store), small instances, and temporary instance and result
-folders so that tests never write into the checkout or the user's cache.
+"""Shared fixtures: the public data (the thesis's grids and meshes, the OR-Library files:
+../shared beside the checkout, a CPO_DATA_DIR folder or cpo's cache, else downloaded by
+cpo's own data store), small instances, and temporary instance and result folders so that
+tests never write into the checkout or the user's cache.
 
-Tests that read the thesis data or the shared benchmarks are marked ``thesis_data``
-(automatically when they use a fixture below that needs them): ``pytest -m "not
-thesis_data"`` runs everywhere.
+Tests that read the public data are marked ``thesis_data`` (automatically when they use a
+fixture below that needs them): ``pytest -m "not thesis_data"`` runs everywhere. Offline
+and without a local copy such a test is skipped with a one-line reason naming the file and
+``cpo data fetch``; with CPO_REQUIRE_DATA=1 (CI sets it) that skip is a failure instead.
 """
 
 from __future__ import annotations
@@ -19,8 +21,20 @@ import scipy.sparse as sp
 os.environ.setdefault("CPO_PROGRESS", "0")
 
 SHARED = Path(__file__).resolve().parent.parent.parent / "shared"
-ORLIB = SHARED / "benchmarks" / "orlib-scp"
-DATA_FIXTURES = {"data_file", "thesis_grid", "orlib", "bulldozer_32"}
+DATA_FIXTURES = {"data_file", "thesis_grid", "orlib", "bulldozer_32", "shared_file"}
+
+
+def require_data() -> bool:
+    """CPO_REQUIRE_DATA=1: a test that cannot get its data fails instead of skipping."""
+    return os.environ.get("CPO_REQUIRE_DATA", "") not in ("", "0")
+
+
+def missing_data(what: str, how: str) -> None:
+    """Skip (or, under CPO_REQUIRE_DATA=1, fail) a test whose data is not to be had."""
+    msg = f"needs {what}, which is not here and could not be downloaded; {how}"
+    if require_data():
+        pytest.fail(msg + " (CPO_REQUIRE_DATA=1 turns this skip into a failure)")
+    pytest.skip(msg)
 
 
 def pytest_collection_modifyitems(config, items):
@@ -30,12 +44,24 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(mark)
 
 
+@pytest.fixture(scope="session")
+def worker_id(request):
+    """The pytest-xdist worker ("gw0", ...), or "master" without xdist."""
+    return getattr(request.config, "workerinput", {}).get("workerid", "master")
+
+
 @pytest.fixture(autouse=True, scope="session")
-def _isolated_dirs(tmp_path_factory):
+def _isolated_dirs(tmp_path_factory, worker_id):
+    """Results and caches in a temporary folder of this run; the built instances in one
+    folder shared by every pytest-xdist worker of the run (each instance is built once per
+    run: builders of the same folder take turns under its lock, and the cache key holds the
+    generator version), never in the user's cache."""
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if worker_id != "master" else base  # the run's folder above the workers'
     root = tmp_path_factory.mktemp("cpo")
     keys = ("CPO_INSTANCE_DIR", "CPO_RESULTS_DIR", "CPO_CACHE_DIR")
     old = {k: os.environ.get(k) for k in keys}
-    os.environ["CPO_INSTANCE_DIR"] = str(root / "instances")
+    os.environ["CPO_INSTANCE_DIR"] = str(shared / "shared-instances")
     os.environ["CPO_RESULTS_DIR"] = str(root / "results")
     if old["CPO_CACHE_DIR"] is None:
         os.environ["CPO_CACHE_DIR"] = str(root / "cache")
@@ -49,11 +75,36 @@ def _isolated_dirs(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def data_file():
-    """Path of a thesis data file, e.g. data_file('voxels/JCP_32.vtk')."""
+    """Path of a public data file, e.g. data_file('voxels/JCP_32.vtk') or
+    data_file('orlib-scp/scp41.txt'): found locally or downloaded and verified, else the
+    test is skipped naming the file (see :func:`missing_data`)."""
+    from cpo.errors import DataUnavailableError
     from cpo.instances.data import DataStore
 
-    store = DataStore()
-    return store.path
+    store = DataStore(timeout_s=20.0)
+
+    def get(name: str) -> Path:
+        try:
+            return store.path(name)
+        except DataUnavailableError as e:
+            first = str(e).splitlines()[0]
+            missing_data(name, f"`cpo data fetch {name}` downloads it, or set CPO_DATA_DIR ({first})")
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def shared_file():
+    """A file that only ../shared has (no public origin cpo downloads from), e.g. the thesis
+    data's MANIFEST.csv: its path, else the test is skipped naming it."""
+
+    def get(rel: str) -> Path:
+        p = SHARED / rel
+        if not p.is_file():
+            missing_data(str(p), "it exists only in the project's shared folder beside the checkout")
+        return p
+
+    return get
 
 
 @pytest.fixture(scope="session")
@@ -72,10 +123,9 @@ def thesis_grid(data_file):
 
 
 @pytest.fixture(scope="session")
-def orlib():
-    """The folder of the OR-Library set-cover files."""
-    assert (ORLIB / "scp41.txt").is_file(), f"the shared OR-Library files are missing: {ORLIB}"
-    return ORLIB
+def orlib(data_file):
+    """An OR-Library set-cover file by name: orlib('scp41.txt') (through cpo's data store)."""
+    return lambda name: data_file(f"orlib-scp/{name}")
 
 
 @pytest.fixture(scope="session")

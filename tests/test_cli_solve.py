@@ -43,8 +43,8 @@ def test_default_instance_needs_no_download(tmp_path, capsys, monkeypatch):
 
 
 def test_orlib_from_the_command_line(orlib, tmp_path, capsys):
-    f = orlib / "scp41.txt"
-    rc = main(["solve", "--orlib", str(f), "--time-limit", "60", "--json", str(tmp_path / "s.json")])
+    f = orlib("scp41.txt")
+    rc = main(["solve", "--orlib", str(f), "--json", str(tmp_path / "s.json")])
     assert rc == 0
     r = json.loads((tmp_path / "s.json").read_text())
     assert r["objective"] == 429 and r["status"] == "optimal" and r["model"] == "set-cover"
@@ -88,7 +88,7 @@ def test_solve_errors(tmp_path, capsys):
 
 
 def test_rwls_set_cover_from_the_command_line(orlib, tmp_path):
-    f = orlib / "scp41.txt"
+    f = orlib("scp41.txt")
     out = tmp_path / "rw.json"
     rc = main(
         [

@@ -62,8 +62,8 @@ def test_minlp_and_refine_prove_the_same_continuous_optimum_on_toys(car_s_physic
         rng.choice(car_s_physical.positions.num_rows, 10, replace=False),
         rng.choice(car_s_physical.n_points, 60, replace=False),
     )
-    exact = cpo.solve(toy, cpo.MaxCoverage(n=2), "minlp", time_limit=120)
-    refined = cpo.solve(toy, cpo.MaxCoverage(n=2), "refine", time_limit=120)
+    exact = cpo.solve(toy, cpo.MaxCoverage(n=2), "minlp")
+    refined = cpo.solve(toy, cpo.MaxCoverage(n=2), "refine")
     discrete = cpo.solve(toy, n=2)
     assert exact.status == refined.status == Status.OPTIMAL and exact.verified and refined.verified
     assert exact.objective == refined.objective >= discrete.objective
@@ -71,7 +71,7 @@ def test_minlp_and_refine_prove_the_same_continuous_optimum_on_toys(car_s_physic
 
 
 def test_refine_certifies_the_continuous_optimum_of_car_s(car_s_physical):
-    r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", time_limit=300, gap=0.01)
+    r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", gap=0.01)
     assert r.verified and r.status == Status.OPTIMAL and r.gap <= 0.01
     assert r.objective >= r.extra["discrete_optimum"]  # continuous is never below the default grid
     assert r.bound_source == "inflated-FoV relaxation"
@@ -95,4 +95,4 @@ def test_minlp_export_and_size_guard(car_s_physical, tmp_path):
     with pytest.raises(cpo.InputError, match="export it as nl"):
         cpo.export(toy, tmp_path / "toy.mps", model=cpo.MaxCoverage(n=2, continuous=True))
     with pytest.raises(cpo.InputError, match="refine method"):
-        cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "minlp", time_limit=60)
+        cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "minlp")

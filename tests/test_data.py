@@ -98,18 +98,29 @@ def test_git_blob_checksum(tmp_path):
     assert checksum_of(p, "gitblob") == "gitblob:ce013625030ba8dba906f756967f9e9ca394464a"
 
 
-def test_manifest_of_the_shared_copy_matches():
+def test_manifest_of_the_shared_copy_matches(shared_file):
     """Every file the shared copy lists in its MANIFEST has the checksum cpo expects."""
     import csv
 
-    manifest = SHARED_DATA / "MANIFEST.csv"
-    if not manifest.is_file():
-        pytest.skip("no ../shared/thesis-data beside the checkout")
+    manifest = shared_file("thesis-data/MANIFEST.csv")
     rows = list(csv.DictReader(manifest.open()))
     assert len(rows) >= 21
     for r in rows:
         assert FILES[r["file"]].checksum == "sha256:" + r["sha256"]
         assert FILES[r["file"]].size == int(r["bytes"])
-    for r in csv.DictReader((SHARED_DATA / "NOT_INCLUDED.csv").open()):
+    for r in csv.DictReader(shared_file("thesis-data/NOT_INCLUDED.csv").open()):
         entry = next(f for f in FILES.values() if f.path == r["origin_path"])
         assert entry.checksum == "gitblob:" + r["git_blob_sha1"]
+
+
+def test_orlib_checksums_match_the_shared_table(shared_file):
+    """The OR-Library entries carry the sizes and sha256 of the published files."""
+    import csv
+
+    rows = [r for r in csv.DictReader(shared_file("benchmarks/orlib-scp/known_values.csv").open())]
+    plain = [r for r in rows if not r["file"].endswith(".gz")]
+    assert len(plain) >= 50
+    for r in plain:
+        e = FILES[f"orlib-scp/{r['file']}"]
+        assert (e.checksum, e.size) == ("sha256:" + r["sha256_uncompressed"], int(r["bytes_uncompressed"]))
+        assert e.url.endswith(f"/{e.ref}/OR-Library/{r['file']}") and len(e.ref) == 40

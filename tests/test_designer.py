@@ -35,7 +35,7 @@ def test_design_model_edits_evaluates_and_saves(tmp_path):
     assert d.redo() and d.cameras[0].yaw == 20.0
     d.set_locked(0, True)
     d.add(d.mounts[d.usable[-1]])
-    opt = d.optimize("local-search", n=4, keep_locked=True, time_limit=20)
+    opt = d.optimize("local-search", n=4, keep_locked=True)
     assert (
         opt.verified and len(d.cameras) == 4 and d.cameras[0].locked and d.cameras[0].mount == r.cameras[0].position_id
     )

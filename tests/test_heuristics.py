@@ -59,8 +59,8 @@ def test_greedy_certificate_bounds_the_optimum(seed):
 @pytest.mark.parametrize("method", HEURISTICS)
 def test_every_heuristic_is_verified_bounded_and_deterministic(car_m, method):
     kw = {"iterations": 50} if method == "lh-rpso" else {}
-    a = cpo.solve(car_m, n=5, method=method, seed=3, time_limit=20, **kw)
-    b = cpo.solve(car_m, n=5, method=method, seed=3, time_limit=20, **kw)
+    a = cpo.solve(car_m, n=5, method=method, seed=3, **kw)
+    b = cpo.solve(car_m, n=5, method=method, seed=3, **kw)
     assert a.verified, a.verification
     assert len(a.selected) == 5 and a.selected == b.selected and a.objective == b.objective
     assert a.bound >= 458 and a.objective <= 458  # 458 is the proven optimum of car-M
@@ -71,15 +71,15 @@ def test_rwls_set_cover_on_orlib(orlib):
     from cpo.instances.orlib import read_set_cover
     from cpo.solvers.rwls_set_cover import rwls_set_cover
 
-    inst = read_set_cover(orlib / "scp41.txt", unicost=True)
-    cols, st = rwls_set_cover(inst.visibility, time_limit=20, seed=0, target=38)
+    inst = read_set_cover(orlib("scp41.txt"), unicost=True)
+    cols, st = rwls_set_cover(inst.visibility, seed=0, target=38)
     A = inst.visibility.tocsc()
     assert (np.asarray(A[:, cols].sum(axis=1)).ravel() > 0).all()
     assert len(cols) == st["size"] <= 39 and st["greedy_size"] >= st["size"]
-    again, _ = rwls_set_cover(inst.visibility, time_limit=20, seed=0, max_steps=500)
-    again2, _ = rwls_set_cover(inst.visibility, time_limit=20, seed=0, max_steps=500)
+    again, _ = rwls_set_cover(inst.visibility, seed=0, max_steps=500)
+    again2, _ = rwls_set_cover(inst.visibility, seed=0, max_steps=500)
     assert again == again2
-    r = cpo.solve(inst, cpo.SetCover(one_per_position=False), "rwls", time_limit=20, target=38)
+    r = cpo.solve(inst, cpo.SetCover(one_per_position=False), "rwls", target=38)
     assert r.verified and r.objective <= 39 and r.bound == 33  # the LP bound, rounded up
 
 

@@ -51,11 +51,10 @@ def _box_mesh(path: Path, extents) -> Path:
 
 def test_implausible_extents_are_refused_before_any_work(tmp_path, capsys):
     crane = _box_mesh(tmp_path / "crane.obj", (743.0, 153.0, 150.0))  # a crane in centimetres
-    t = time.perf_counter()
     assert main(["instance", "--mesh", str(crane), "--up", "z", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "743 x 153 x 150" in err and "--length" in err and "--unit cm" in err
-    assert time.perf_counter() - t < 5
+    assert not any((tmp_path / "o").rglob("*.parquet"))  # refused before any work: nothing was built
     assert (
         main(
             [
@@ -83,13 +82,12 @@ def test_implausible_extents_are_refused_before_any_work(tmp_path, capsys):
 
 def test_memory_estimates_refuse_blown_up_builds(tmp_path, capsys):
     van = _box_mesh(tmp_path / "van.stl", (4.0, 1.8, 2.0))
-    t = time.perf_counter()
     rc = main(
         ["instance", "--mesh", str(van), "--up", "z", "--set", "mounts.spacing_m=0.001", "--out", str(tmp_path / "o")]
     )
     err = capsys.readouterr().err
     assert rc == 2 and "of memory" in err and "voxel grid" in err and "--max-memory" in err
-    assert time.perf_counter() - t < 5
+    assert not any((tmp_path / "o").rglob("*.parquet"))  # refused before any work: nothing was built
     rc = main(
         [
             "instance",
@@ -132,8 +130,11 @@ def test_a_kept_ground_plane_is_reported(tmp_path):
     assert rep.removed_ground_faces >= 2 and max(m.extents[:2]) < 5
 
 
+@pytest.mark.timing
 @pytest.mark.thesis_data
 def test_the_time_limit_covers_the_whole_command(tmp_path):
+    """End to end, on the real clock: the command ends soon after its limit (the margins hold
+    with the machine at a quarter of its speed: two CPU hogs beside the suite's workers)."""
     args = [
         "solve",
         "bulldozer-64",
@@ -155,16 +156,43 @@ def test_the_time_limit_covers_the_whole_command(tmp_path):
     wall = time.perf_counter() - t
     assert p.returncode == 0, p.stderr
     r = json.loads((tmp_path / "r.json").read_text())
-    assert wall < 6 + 3.5, wall  # interpreter start and imports included
-    assert r["bound"] is not None and r["bound"] >= r["objective"] and r["bound_source"]
+    assert r["time_s"] <= 6 * 1.25, r["time_s"]  # inside the process: load, reduce, start, MIP, verify
+    assert wall < 6 + 30, wall  # interpreter start and imports included
+    assert r["status"] == "time-limit" and r["bound"] is not None and r["bound"] >= r["objective"] and r["bound_source"]
 
 
-@pytest.mark.parametrize("method", ["multires:highs", "lh-rpso", "ils"])
-def test_heuristics_and_multires_honour_the_time_limit(method):
-    inst = cpo.instance("car-H", profile="thesis")
-    t = time.perf_counter()
-    r = cpo.solve(inst, n=5, method=method, time_limit=3)
-    assert time.perf_counter() - t < 3 + 1.5 and r.verified
+class ChecksDeadline:
+    """A deadline injected into the solver layer that expires after ``checks`` looks at it
+    (no clock): a time limit tested without depending on the machine's speed."""
+
+    def __init__(self, checks: int):
+        self.left, self.limit, self.outer, self.start = checks, 1.0, None, time.perf_counter()
+        self.user_limit = self.limit
+
+    def expired(self) -> bool:
+        self.left -= 1
+        return self.left < 0
+
+    def elapsed(self) -> float:
+        return 0.0
+
+    def remaining(self, floor: float = 0.0):
+        return max(floor, 0.01)
+
+    def share(self, fraction: float, floor: float = 0.0):
+        return max(floor, 0.01)
+
+    def sub(self, limit):
+        return self
+
+
+@pytest.mark.parametrize("method", ["multires:highs", "multires:greedy", "lh-rpso", "ils", "local-search", "refine"])
+def test_methods_stop_at_the_deadline_and_say_so(method, car_m):
+    inst = cpo.instance("car-S") if method == "refine" else car_m
+    model = cpo.MaxCoverage(n=5, continuous=method == "refine")
+    r = cpo.solve(inst, model, method, deadline=ChecksDeadline(3))
+    assert r.verified and r.has_solution and len(r.cameras) == 5
+    assert r.status == Status.TIME_LIMIT and r.extra["time_limit_cut"], (r.status, r.extra.get("time_limit_cut"))
 
 
 def test_n_is_checked_before_anything_is_built(tmp_path, capsys, monkeypatch):
@@ -217,6 +245,7 @@ def _as_from_a_terminal() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.timing
 @pytest.mark.thesis_data
 def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path):
     subprocess.run([*CPO, "instance", "bulldozer-64"], check=True, capture_output=True)
@@ -243,7 +272,7 @@ def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path):
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
         assert p.returncode == 130 and "interrupted" in err
-        assert time.time() - t < 15  # the cli's grace period is 3 s
+        assert time.time() - t < 30  # the cli's grace period is 3 s (margin for a machine at a quarter speed)
         assert not out.exists() and not [f for f in tmp_path.iterdir() if f.name.startswith(".")]
     finally:
         if p.poll() is None:

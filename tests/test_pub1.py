@@ -110,17 +110,28 @@ def test_pub1_bulldozer_solves_near_the_published_values(data_file):
     data_file("voxels/bulldoser_32.binvox")
     inst = cpo.instance("pub1-bulldozer", seed=0)
     g = cpo.solve(inst, n=5, method="greedy-position", progress=False)
-    best = cpo.solve(inst, n=5, method="highs", time_limit=120, progress=False)
+    best = cpo.solve(inst, n=5, method="highs", progress=False)
     assert g.verified and best.verified and best.status == cpo.Status.OPTIMAL
     assert g.objective <= best.objective
     assert 94.0 <= best.coverage_pct < 100.0  # published proven optimum 97.61 %; 100 % without the rules
 
 
-@pytest.mark.thesis_data
 def test_pub1_tables_show_the_range_over_seeds(tmp_path):
     import csv
 
     from cpo.analysis.tables import _pub1_tables
+
+    # published values (Pub1, APIT 2020, Tables 1, 2 and 4) that the rows below are checked against
+    cols = ("table", "vehicle", "method", "n_cameras", "coverage_pct", "time_s", "note")
+    published = [
+        dict(zip(cols, r, strict=True))
+        for r in (
+            ("1", "bulldozer", "BIP single-objective", "5", "95.60", "4635", "gap<=5%"),
+            ("2", "bulldozer", "greedy", "5", "91.43", "3", ""),
+            ("2", "excavator", "greedy", "5", "85.70", "2", ""),
+            ("4", "bulldozer", "BIP single-objective (gap 0)", "5", "97.61", "5554", "proven optimal"),
+        )
+    ]
 
     def run(cov, status="feasible"):
         return {"best": cov, "time": 1.0, "row": {"selected": [1, 2, 3, 4, 5], "status": status}}
@@ -131,7 +142,7 @@ def test_pub1_tables_show_the_range_over_seeds(tmp_path):
         ("pub1-excavator@seed=0", "greedy-position"): run(88.0),
         ("pub1-bulldozer@seed=0", "highs"): run(97.0, "optimal"),
     }
-    csv_path, _ = _pub1_tables(idx, tmp_path)
+    csv_path, _ = _pub1_tables(idx, tmp_path, published)
     with open(csv_path) as fh:
         rows = {(r["table"], r["vehicle"], r["method"]): r for r in csv.DictReader(fh)}
     g = rows["2", "bulldozer", "greedy"]
@@ -149,5 +160,5 @@ def test_a_solver_stopped_at_its_gap_never_reports_less_than_its_start(data_file
     selection it was started from (611): the Result must be the better of the two."""
     data_file("voxels/Wheel_Tractor_Scraper.binvox")
     inst = cpo.instance("pub1-tractor-scraper", seed=0)
-    r = cpo.solve(inst, cpo.Biobjective(p=0.95), method="highs", gap=0.06, time_limit=120, progress=False)
+    r = cpo.solve(inst, cpo.Biobjective(p=0.95), method="highs", gap=0.06, progress=False)
     assert r.verified and r.coverage_pct >= r.extra["stage1"]["coverage_pct"] - 1e-9 >= 95.0

@@ -74,7 +74,7 @@ def test_swap_search_with_marginals_is_a_true_local_optimum(marginals):
 def test_k_coverage_mip_is_exact_for_concave_and_non_concave_qualities(path, quality):
     inst = _random_instance(5)
     model = cpo.KCoverage(n=3, view_values=quality.values, one_per_position=False)
-    r = cpo.solve(inst, model, "highs", path=path, time_limit=60)
+    r = cpo.solve(inst, model, "highs", path=path)
     best = _brute_force(inst, 3, quality.marginals)
     assert r.status == "optimal" and r.verified
     assert r.objective == pytest.approx(best) and r.bound == pytest.approx(best, rel=1e-4)
@@ -203,7 +203,7 @@ def test_a_scene_is_solved_with_its_own_model_and_scored_densely(scene_file):
     from cpo.generators.scene import evaluate_dense
 
     inst = cpo.instance(scene=scene_file)
-    r = cpo.solve(inst, method="local-search", time_limit=30)
+    r = cpo.solve(inst, method="local-search")
     assert r.params["n"] == 3 and r.verified and len(r.cameras) == 3
     assert r.objective == pytest.approx(
         objective(inst.visibility, inst.weights, [c.pose_id for c in r.cameras], (0, 1))
@@ -212,7 +212,7 @@ def test_a_scene_is_solved_with_its_own_model_and_scored_densely(scene_file):
     d2 = evaluate_dense(inst, r.cameras[:2])
     assert d3["n_points"] > inst.n_points and d3["quality"] == "seen by >= 2"
     assert d3["seen_2_pct"] >= d2["seen_2_pct"] and d3["seen_1_pct"] >= d3["seen_2_pct"] > 0
-    exact = cpo.solve(inst, method="highs", time_limit=60)
+    exact = cpo.solve(inst, method="highs")
     assert exact.objective >= r.objective - 1e-9 and exact.status in ("optimal", "time-limit")
 
 
@@ -270,7 +270,7 @@ def test_the_lagrangian_bound_is_valid_and_at_least_the_lp(marginals):
         A, w = inst.visibility, inst.weights
         m = (1.0,) if marginals is None else marginals
         best = _brute_force(inst, 3, m)
-        bound, stats = lagrangian_bound(A, w, marginals, 3, [0, 1, 2], time_limit=5.0)
+        bound, stats = lagrangian_bound(A, w, marginals, 3, [0, 1, 2])
         assert bound >= best - 1e-9 and stats["iterations"] >= 1
         assert stats["majorant"] == (not Quality(m).submodular)
         if Quality(m).submodular:  # the LP dual: never below the LP relaxation
@@ -282,7 +282,7 @@ def test_the_lagrangian_bound_is_valid_and_at_least_the_lp(marginals):
 def test_an_exact_k_coverage_solve_records_the_lagrangian_bound():
     inst = _random_instance(9, J=60, P=12)
     q = random_decreasing(3, 3)
-    r = cpo.solve(inst, cpo.KCoverage(n=3, view_values=q.values, one_per_position=False), "highs", time_limit=60)
+    r = cpo.solve(inst, cpo.KCoverage(n=3, view_values=q.values, one_per_position=False), "highs")
     assert r.status == "optimal" and r.timings_s["lagrangian_bound"] >= 0 and r.extra["quality"]["submodular"]
     assert r.objective == pytest.approx(_brute_force(inst, 3, q.marginals))
 
@@ -297,14 +297,14 @@ def test_the_designer_model_works_on_a_scene(scene_file):
     assert d.stats()["seen_1"] + d.stats()["seen_2plus"] > 0
     # a solved design opens in the designer with the same cameras and the same coverage
     # (scene poses used to open as yaw 0, pitch 30 everywhere: no yaw_offset_deg column)
-    solved = cpo.solve(inst, method="local-search", time_limit=10)
+    solved = cpo.solve(inst, method="local-search")
     d.load(solved)
     views = np.stack([np.asarray(d.camera(c).view) for c in d.cameras])
     assert np.allclose(views, [c.view for c in solved.cameras], atol=1e-9)
     assert d.stats()["coverage_pct"] == pytest.approx(solved.coverage_pct, abs=1e-9)
     assert d.stats()["k_coverage"] == pytest.approx(solved.objective)  # by the scene's own quality
     # optimizing in the designer solves the scene's model, from the design
-    r = d.optimize("local-search", n=3, time_limit=10)
+    r = d.optimize("local-search", n=3)
     assert r.model == "k-coverage" and r.verified
     assert d.stats()["k_coverage"] == pytest.approx(r.objective) and len(d.cameras) == 3
 

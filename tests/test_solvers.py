@@ -16,14 +16,17 @@ from cpo.solvers.result import Status
 def test_solvers_agree_on_a_thesis_instance(car_m):
     objs = {}
     for method in ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip"):
-        r = cpo.solve(car_m, n=5, method=method, time_limit=120)
+        r = cpo.solve(car_m, n=5, method=method)
         assert r.status == Status.OPTIMAL and r.verified, (method, r.verification)
         assert r.bound is not None and r.gap <= 1e-4, (method, r.bound)
         objs[method] = r.objective
     assert set(objs.values()) == {458.0}  # 86.25 % of 531 (Pub2 Table 1 LP-SR car M: 86.2)
 
 
+@pytest.mark.timing
 def test_time_limit_returns_the_incumbent_and_covers_the_whole_call():
+    """End to end with the solvers' own clocks (HiGHS, SCIP, CBC): the margins hold with the
+    machine at a quarter of its speed."""
     rng = np.random.default_rng(7)
     inst = Instance.from_matrix(rng.random((700, 900)) < 0.03)
     for method in ("highs", "scip", "cbc"):
@@ -33,7 +36,8 @@ def test_time_limit_returns_the_incumbent_and_covers_the_whole_call():
         assert r.status == Status.TIME_LIMIT, method
         assert r.has_solution and r.verified and len(r.selected) == 12
         assert r.bound is not None and r.bound >= r.objective, (method, r.bound, r.bound_source)
-        assert wall < 3 + 2.5, (method, wall)  # everything inside the limit: reduce, warm start, build, solve
+        assert wall < 3 + 10, (method, wall)  # everything inside the limit: reduce, warm start, build, solve
+        assert r.time_s <= 3 * 1.5, (method, r.time_s)
 
 
 def test_optimal_only_with_a_bound_within_the_gap(car_m):
@@ -157,20 +161,20 @@ def test_export_round_trip(car_m, tmp_path, modelling, fmt):
 
 @pytest.mark.parametrize("name, optimum", [("scp41.txt", 429), ("scp42.txt", 512), ("scpe1.txt", 5)])
 def test_orlib_optima(orlib, name, optimum):
-    inst = read_set_cover(orlib / name)
-    r = cpo.solve(inst, cpo.SetCover(cost_column="cost", one_per_position=False), "highs", time_limit=120)
+    inst = read_set_cover(orlib(name))
+    r = cpo.solve(inst, cpo.SetCover(cost_column="cost", one_per_position=False), "highs")
     assert r.status == Status.OPTIMAL and r.verified and r.objective == optimum
 
 
 def test_orlib_reader_and_writer(orlib, tmp_path):
-    inst = read_set_cover(orlib / "scp41.txt")
+    inst = read_set_cover(orlib("scp41.txt"))
     assert (inst.n_points, inst.n_poses, inst.nnz) == (200, 1000, 4009)
     back = read_set_cover(write_orlib(inst, tmp_path / "copy.txt"))
     assert (back.visibility != inst.visibility).nnz == 0
     assert np.array_equal(back.poses.column("cost").to_numpy(), inst.poses.column("cost").to_numpy())
-    e = read_set_cover(orlib / "scpe1.txt")
+    e = read_set_cover(orlib("scpe1.txt"))
     assert (e.n_points, e.n_poses) == (50, 500)
-    uni = read_set_cover(orlib / "scp41.txt", unicost=True)
+    uni = read_set_cover(orlib("scp41.txt"), unicost=True)
     assert set(uni.poses.column("cost").to_numpy()) == {1.0}
 
 
@@ -204,11 +208,11 @@ def test_bad_orlib_files(tmp_path, content, message):
 
 
 def test_biobjective_and_pareto(car_m):
-    r = cpo.solve(car_m, cpo.Biobjective(p=0.8), "highs", time_limit=120)
+    r = cpo.solve(car_m, cpo.Biobjective(p=0.8), "highs")
     assert r.verified and r.status == Status.OPTIMAL and r.model == "biobjective"
     n = r.params["stage1_cameras"]
     assert len(r.cameras) == n and r.coverage_pct >= 80.0
-    front = cpo.pareto(car_m, n_max=n, time_limit=120)
+    front = cpo.pareto(car_m, n_max=n)
     values = [f.objective for f in front.results]
     assert all(f.status == Status.OPTIMAL and f.verified for f in front.results)
     assert values == sorted(values) and values[-1] <= 458
@@ -243,7 +247,7 @@ def test_lp_fixing_keeps_the_optimum_and_its_proof(seed):
 def test_lp_fixing_on_a_physical_instance(dozer):
     from cpo.solvers.exact import AFTER_FIXING_HIGHS
 
-    r = cpo.solve(dozer, n=3, time_limit=300)
+    r = cpo.solve(dozer, n=3)
     assert r.status == Status.OPTIMAL and r.verified and r.bound == r.objective
     fixing = r.extra["reductions"]["lp_fixing"]
     assert fixing["kept_poses"] < 0.2 * dozer.n_poses and fixing["lp_bound"] >= r.objective - 1e-6
@@ -251,7 +255,7 @@ def test_lp_fixing_on_a_physical_instance(dozer):
     assert r.params["solver_params"] == (AFTER_FIXING_HIGHS if r.extra["model_size"]["n_vars"] else {})
     # the user's own HiGHS parameters win over those the fixed MIP is given, and the same
     # optimum is proven with the heuristics
-    mine = cpo.solve(dozer, n=3, time_limit=300, params={"mip_heuristic_run_rins": True})
+    mine = cpo.solve(dozer, n=3, params={"mip_heuristic_run_rins": True})
     assert mine.params["solver_params"]["mip_heuristic_run_rins"] is True
     assert mine.status == Status.OPTIMAL and mine.objective == r.objective
 
@@ -279,5 +283,5 @@ def test_highs_runs_with_any_thread_count_after_another_run(car_s):
     whose LP bound used the default count used to get no solution at all."""
     cpo.solve(car_s, n=5, method="metropolis", progress=False)
     for threads in (1, None, 2, 1):
-        r = cpo.solve(car_s, n=5, method="highs", threads=threads, time_limit=60, progress=False)
+        r = cpo.solve(car_s, n=5, method="highs", threads=threads, progress=False)
         assert r.status == cpo.Status.OPTIMAL and r.extra.get("fallback") is None
