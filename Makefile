@@ -15,7 +15,7 @@ GAP      ?=
 ARGS     ?=
 
 .PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
+	bench-rwls bench-mr bench-repro bench-budgets bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -40,8 +40,9 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+PYTEST_ARGS ?=
 test: $(STAMP) lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto $(PYTEST_ARGS)
 	$(MAKE) --no-print-directory bench-smoke
 
 instance: $(STAMP)
@@ -58,7 +59,7 @@ OUT ?= model.mps
 export: $(STAMP)
 	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) $(if $(MODEL),--model $(MODEL)) $(if $(N),--n $(N)) --out $(OUT) $(ARGS)
 
-bench: bench-instances bench-exact bench-scale bench-scenes bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
+bench: bench-repro bench-budgets bench-instances bench-exact bench-scale bench-scenes bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
 
 tables: $(STAMP)
 	$(CPO) tables $(ARGS)
@@ -94,6 +95,12 @@ bench-continuous: $(STAMP)
 
 bench-dask: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_dask $(ARGS)
+
+bench-repro: $(STAMP)
+	$(BIN)/python -m cpo.analysis.bench_repro $(ARGS)
+
+bench-budgets: $(STAMP)
+	$(BIN)/python -m cpo.analysis.bench_budgets $(ARGS)
 
 bench-designer: $(STAMP)
 	$(BIN)/python -m cpo.analysis.bench_designer $(ARGS)

@@ -19,7 +19,7 @@ import os as _os
 # numba: OpenMP threads first (an old TBB on the machine otherwise triggers a warning)
 _os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp workqueue tbb")
 
-__version__ = "0.2.0"
+RELEASE = "0.2.0"  # the package's version; ``cpo.__version__`` adds the git revision of a checkout
 
 _LAZY = {
     "instance": "cpo.api",
@@ -50,6 +50,11 @@ __all__ = sorted(_LAZY)
 
 
 def __getattr__(name):
+    if name == "__version__":  # "0.2.0", or "0.2.0+g1a2b3c4" ("+g1a2b3c4.dirty") run from a checkout
+        from cpo.provenance import version
+
+        globals()["__version__"] = value = version()
+        return value
     if name in _LAZY:
         import importlib
 

@@ -215,10 +215,17 @@ def _add_method_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
+def _version() -> str:
+    import cpo
+
+    return cpo.__version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     from cpo import commands as c
 
     ap = argparse.ArgumentParser(prog="cpo", description="Camera placement optimization for vehicle surround view.")
+    ap.add_argument("--version", action="version", version=f"cpo {_version()}")
     ap.add_argument("--threads", type=int, help="threads for the compiled kernels (default: all cores)")
     sub = ap.add_subparsers(dest="command", required=True)
 

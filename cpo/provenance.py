@@ -28,6 +28,16 @@ _VERSIONED = (
 )
 
 
+def version() -> str:
+    """cpo's version: the release, with the git revision as a PEP 440 local part when cpo
+    runs from a checkout (``0.2.0+g1a2b3c4``, ``0.2.0+g1a2b3c4.dirty`` with local changes)."""
+    rev = git_revision()
+    if not rev:
+        return cpo.RELEASE
+    sha, _, dirty = rev.partition("-")
+    return f"{cpo.RELEASE}+g{sha}" + (".dirty" if dirty else "")
+
+
 @functools.cache
 def package_versions() -> dict[str, str]:
     """cpo's, Python's and the main packages' versions."""

@@ -63,7 +63,7 @@ class ExactOptions:
     params: dict | None = None
     fixing: str = "auto"
     warm_restarts: int = 100
-    warm_restarts_fixing: int = 30
+    warm_restarts_fixing: int = 8
     lp_search_restarts: int = 50
     lagrangian_iterations: int = 400
 

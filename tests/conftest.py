@@ -37,6 +37,23 @@ def missing_data(what: str, how: str) -> None:
     pytest.skip(msg)
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A test that reaches for public data cpo cannot find or download (DataUnavailableError
+    from inside cpo) is skipped with a one-line reason naming the file, as the data fixtures
+    do; under CPO_REQUIRE_DATA=1 it fails as raised."""
+    outcome = yield
+    rep = outcome.get_result()
+    if call.excinfo is None or require_data() or rep.outcome != "failed":
+        return
+    from cpo.errors import DataUnavailableError
+
+    if call.excinfo.errisinstance(DataUnavailableError):
+        first = str(call.excinfo.value).splitlines()[0]
+        rep.outcome = "skipped"
+        rep.longrepr = (str(item.path), item.location[1] or 0, f"Skipped: {first}; `cpo data fetch NAME` downloads it")
+
+
 def pytest_collection_modifyitems(config, items):
     mark = pytest.mark.thesis_data
     for item in items:

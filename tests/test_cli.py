@@ -107,3 +107,20 @@ def test_console_entry_point(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "n_points=323" in r.stdout and "car-S-thesis" in r.stdout
+
+
+def test_version_names_the_release_and_the_revision(capsys):
+    import re
+
+    import cpo
+    from cpo.provenance import git_revision
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out.strip()
+    assert out == f"cpo {cpo.__version__}" and cpo.__version__.startswith(cpo.RELEASE)
+    rev = git_revision()
+    if rev:  # run from a checkout: the revision is the PEP 440 local part
+        assert re.fullmatch(re.escape(cpo.RELEASE) + r"\+g[0-9a-f]+(\.dirty)?", cpo.__version__)
+        assert rev.split("-")[0] in cpo.__version__

@@ -79,7 +79,7 @@ def test_a_killed_worker_loses_no_line_and_writes_none_twice(tmp_path):
     grid = _grid(
         tmp_path,
         'name = "k"\ninstances = ["car-S", "car-M"]\nprofile = "thesis"\nmethods = ["ils"]\n'
-        "seeds = [0, 1, 2, 3, 4, 5]\nn = 4\n[params.ils]\ntime = 1.0\n",
+        "seeds = [0, 1, 2, 3, 4, 5]\nn = 4\n[params.ils]\nrestarts = 150\npatience = 150\n",  # cells of ~1 s
     )
     out = tmp_path / "k.jsonl"
     cluster = local_cluster(2)

@@ -132,7 +132,7 @@ def test_a_kept_ground_plane_is_reported(tmp_path):
 
 @pytest.mark.timing
 @pytest.mark.thesis_data
-def test_the_time_limit_covers_the_whole_command(tmp_path):
+def test_the_time_limit_covers_the_whole_command(tmp_path, data_file):
     """End to end, on the real clock: the command ends soon after its limit (the margins hold
     with the machine at a quarter of its speed: two CPU hogs beside the suite's workers)."""
     args = [
@@ -150,6 +150,7 @@ def test_the_time_limit_covers_the_whole_command(tmp_path):
         str(tmp_path / "r.json"),
         "--no-scene",
     ]
+    data_file("voxels/bulldoser_64.vtk")
     subprocess.run([*CPO, "instance", "bulldozer-64"], check=True, capture_output=True)  # built beforehand
     t = time.perf_counter()
     p = subprocess.run([*CPO, *args], capture_output=True, text=True, timeout=120)
@@ -187,8 +188,9 @@ class ChecksDeadline:
 
 
 @pytest.mark.parametrize("method", ["multires:highs", "multires:greedy", "lh-rpso", "ils", "local-search", "refine"])
-def test_methods_stop_at_the_deadline_and_say_so(method, car_m):
-    inst = cpo.instance("car-S") if method == "refine" else car_m
+def test_methods_stop_at_the_deadline_and_say_so(method):
+    # car-H: no method's third look at the deadline comes after a solution the LP proves optimal
+    inst = cpo.instance("car-S") if method == "refine" else cpo.instance("car-H", profile="thesis")
     model = cpo.MaxCoverage(n=5, continuous=method == "refine")
     r = cpo.solve(inst, model, method, deadline=ChecksDeadline(3))
     assert r.verified and r.has_solution and len(r.cameras) == 5
@@ -247,7 +249,8 @@ def _as_from_a_terminal() -> None:
 
 @pytest.mark.timing
 @pytest.mark.thesis_data
-def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path):
+def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path, data_file):
+    data_file("voxels/bulldoser_64.vtk")
     subprocess.run([*CPO, "instance", "bulldozer-64"], check=True, capture_output=True)
     out = tmp_path / "r.json"
     p = subprocess.Popen(
