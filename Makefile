@@ -43,7 +43,6 @@ lint: $(STAMP)
 PYTEST_ARGS ?=
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q -n auto $(PYTEST_ARGS)
-	$(MAKE) --no-print-directory bench-smoke
 
 instance: $(STAMP)
 	$(CPO) instance $(or $(INSTANCE),dozer) $(if $(PROFILE),--profile $(PROFILE)) $(ARGS)

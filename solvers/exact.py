@@ -388,6 +388,7 @@ def _settle_exact(
         "time_limit": ctx.deadline.user_limit,
         "gap": ctx.gap,
         "threads": ctx.threads,
+        "threads_used": threads_used(solver, ctx.threads),
         "path": path,
         "solver_params": dict(opts.params or {}),
         "budgets": {k: getattr(opts, k) for k in WORK_BUDGETS},
@@ -409,6 +410,19 @@ def _settle_exact(
         timings=timings,
         cut=cut,
     )
+
+
+def threads_used(solver: str, threads: int | None) -> int:
+    """The threads a solver runs with: the asked number, else its default (HiGHS: half the
+    machine's hardware threads, as its documentation says; the others: one). HiGHS and SCIP
+    are deterministic for a fixed thread count, so a Result records it."""
+    if threads:
+        return int(threads)
+    if solver in ("highs", "cvxpy-highs"):
+        import os
+
+        return max(1, (os.cpu_count() or 1) // 2)
+    return 1
 
 
 def _runner(name: str):

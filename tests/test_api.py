@@ -12,12 +12,18 @@ from cpo.solvers import registry
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 
-def test_readme_python_examples_run(tmp_path, monkeypatch):
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
-    assert blocks
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+
+
+@pytest.mark.parametrize("i", range(len(BLOCKS)))
+def test_readme_python_examples_run(i, tmp_path, monkeypatch):
+    """Every Python block of the README runs (each on its own, so the blocks run in parallel)."""
     monkeypatch.chdir(tmp_path)
-    for code in blocks:
-        exec(compile(code, str(README), "exec"), {})
+    exec(compile(BLOCKS[i], f"{README} (Python block {i + 1})", "exec"), {})
+
+
+def test_the_readme_has_python_examples():
+    assert len(BLOCKS) >= 3
 
 
 def test_readme_method_table_is_the_registry():

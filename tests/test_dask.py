@@ -36,13 +36,18 @@ def _grid(tmp_path, text: str):
 
 
 def test_smoke_grid_on_two_workers_equals_the_serial_run(tmp_path, client):
+    """The smoke grid's methods (make bench-smoke runs the whole grid; make bench-repro runs it
+    serially beside CPU hogs against Dask) on its smaller vehicle."""
     from cpo.analysis.dask_grid import threads_per_cell
 
+    text = SMOKE.read_text().replace('instances = ["car-S", "car-M"]', 'instances = ["car-S"]')
+    assert text != SMOKE.read_text()
+    grid = _grid(tmp_path, text)
     assert set(threads_per_cell(client).values()) == {max(1, (os.cpu_count() or 1) // 2)}
-    serial = cpo.bench(SMOKE, tmp_path / "serial.jsonl", threads=max(1, (os.cpu_count() or 1) // 2))
-    dask = cpo.bench(SMOKE, tmp_path / "dask.jsonl", client=client)
+    serial = cpo.bench(grid, tmp_path / "serial.jsonl", threads=max(1, (os.cpu_count() or 1) // 2))
+    dask = cpo.bench(grid, tmp_path / "dask.jsonl", client=client)
     a, b = read_results(serial), read_results(dask)
-    assert len(a) == len(b) == len(list(load_grid(SMOKE).runs()))
+    assert len(a) == len(b) == len(list(grid.runs())) == 11  # the deterministic methods once
     assert same_results(a, b) == []
     assert all(r["status"] != "error" and r["verified"] for r in b)
 

@@ -12,8 +12,6 @@ import pytest
 from cpo.errors import DataUnavailableError
 from cpo.instances.data import FILES, DataStore, checksum_of
 
-SHARED_DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "thesis-data"
-
 
 @pytest.fixture
 def served(tmp_path):
@@ -31,13 +29,14 @@ def served(tmp_path):
 
 
 def _source(data_file, name: str) -> Path:
-    return SHARED_DATA / name if (SHARED_DATA / name).is_file() else data_file(name)
+    return data_file(name)
 
 
-def test_download_verify_and_cache(served, tmp_path, monkeypatch, data_file):
+@pytest.mark.parametrize("name", ["voxels/JCP_32.vtk", "orlib-scp/scp41.txt"])
+def test_download_verify_and_cache(name, served, tmp_path, monkeypatch, data_file):
     root, url = served
-    name = "voxels/JCP_32.vtk"
-    (root / "voxels").mkdir()
+    folder = name.split("/")[0]
+    (root / folder).mkdir()
     shutil.copy(_source(data_file, name), root / name)
     monkeypatch.setenv("CPO_DATA_URL", url)
     cache = tmp_path / "cache"
@@ -47,7 +46,7 @@ def test_download_verify_and_cache(served, tmp_path, monkeypatch, data_file):
     assert p == cache / name and checksum_of(p, "sha256") == FILES[name].checksum
     (root / name).unlink()  # the server no longer has it: the cache answers
     assert DataStore(search=[], cache=cache).path(name) == p
-    assert [f.name for f in (cache / "voxels").iterdir()] == ["JCP_32.vtk"]
+    assert [f.name for f in (cache / folder).iterdir()] == [name.split("/")[1]]
 
 
 def test_checksum_mismatch_keeps_nothing(served, tmp_path, monkeypatch, data_file):
@@ -124,3 +123,25 @@ def test_orlib_checksums_match_the_shared_table(shared_file):
         e = FILES[f"orlib-scp/{r['file']}"]
         assert (e.checksum, e.size) == ("sha256:" + r["sha256_uncompressed"], int(r["bytes_uncompressed"]))
         assert e.url.endswith(f"/{e.ref}/OR-Library/{r['file']}") and len(e.ref) == 40
+
+
+def test_a_collection_name_fetches_every_file_in_it(served, tmp_path, monkeypatch, data_file, capsys):
+    from cpo.cli import main
+
+    root, url = served
+    (root / "orlib-scp").mkdir()
+    want = sorted(n for n in FILES if n.startswith("orlib-scp/scp4"))
+    for n in want:
+        shutil.copy(data_file(n), root / n)
+    monkeypatch.setenv("CPO_DATA_URL", url)
+    monkeypatch.setenv("CPO_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("CPO_DATA_DIR", str(tmp_path / "none"))
+    monkeypatch.setattr("cpo.paths.checkout_root", lambda: None)  # no ../shared: everything is downloaded
+    assert main(["data", "fetch", "orlib-scp/scp4"]) == 2  # not a collection: an unknown file
+    assert "unknown data file" in capsys.readouterr().err
+    for n in want:  # the collection's files one by one, then as a whole from the cache
+        assert main(["data", "fetch", n]) == 0
+    capsys.readouterr()
+    assert main(["data", "where", "orlib-scp"]) == 0
+    out = capsys.readouterr().out
+    assert all(str(tmp_path / "cache" / "data" / n) in out for n in want)
