@@ -42,7 +42,7 @@ lint: $(STAMP)
 
 PYTEST_ARGS ?=
 test: $(STAMP) lint
-	$(BIN)/python -m pytest -q -n auto $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q -n auto --dist worksteal $(PYTEST_ARGS)
 
 instance: $(STAMP)
 	$(CPO) instance $(or $(INSTANCE),dozer) $(if $(PROFILE),--profile $(PROFILE)) $(ARGS)

@@ -36,20 +36,27 @@ def _grid(tmp_path, text: str):
 
 
 def test_smoke_grid_on_two_workers_equals_the_serial_run(tmp_path, client):
-    """The smoke grid's methods (make bench-smoke runs the whole grid; make bench-repro runs it
-    serially beside CPU hogs against Dask) on its smaller vehicle."""
+    """The smoke grid's methods on its smaller vehicle (make bench-smoke runs the whole grid;
+    make bench-repro runs it serially beside CPU hogs against Dask): serially through the
+    command line, as make bench-smoke, then its tables; on Dask the same lines."""
     from cpo.analysis.dask_grid import threads_per_cell
+    from cpo.cli import main
 
     text = SMOKE.read_text().replace('instances = ["car-S", "car-M"]', 'instances = ["car-S"]')
     assert text != SMOKE.read_text()
-    grid = _grid(tmp_path, text)
-    assert set(threads_per_cell(client).values()) == {max(1, (os.cpu_count() or 1) // 2)}
-    serial = cpo.bench(grid, tmp_path / "serial.jsonl", threads=max(1, (os.cpu_count() or 1) // 2))
+    (tmp_path / "smoke.toml").write_text(text)
+    grid = load_grid(tmp_path / "smoke.toml")
+    threads = max(1, (os.cpu_count() or 1) // 2)
+    assert set(threads_per_cell(client).values()) == {threads}
+    serial = tmp_path / "serial.jsonl"
+    assert main(["bench", str(tmp_path / "smoke.toml"), "--out", str(serial), "--solver-threads", str(threads)]) == 0
     dask = cpo.bench(grid, tmp_path / "dask.jsonl", client=client)
     a, b = read_results(serial), read_results(dask)
     assert len(a) == len(b) == len(list(grid.runs())) == 11  # the deterministic methods once
     assert same_results(a, b) == []
     assert all(r["status"] != "error" and r["verified"] for r in b)
+    assert main(["tables", str(serial), "--out", str(tmp_path / "tables")]) == 0
+    assert any((tmp_path / "tables").glob("*.md"))
 
 
 def test_failures_are_recorded_and_the_grid_resumes(tmp_path, client):

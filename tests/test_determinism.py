@@ -27,6 +27,7 @@ SMALL = {
     "bo": {"init_points": 8, "n_iter": 6, "validity": "repair"},
     "cma": {"restarts": 0, "max_evals": 200, "validity": "repair"},
     "rwls": {"steps": 50_000},
+    "multires": {"k": (40, 60)},
     "annealing": {"iterations": 20_000},
     "lh-rpso": {"particles": 10, "iterations": 60},
 }
@@ -58,7 +59,7 @@ def instances(car_s):
     (continuous orientation), the embedded dozer in the Pub4 profile (its black boxes)."""
     phys = cpo.instance("car-S", profile="physical")
     rng = np.random.default_rng(0)
-    toy = phys.cut(rng.choice(phys.positions.num_rows, 8, replace=False), rng.choice(phys.n_points, 50, replace=False))
+    toy = phys.cut(rng.choice(phys.positions.num_rows, 6, replace=False), rng.choice(phys.n_points, 40, replace=False))
     small = car_s.cut(rng.choice(car_s.positions.num_rows, 30, replace=False), rng.choice(car_s.n_points, 120, False))
     return {"thesis": car_s, "small": small, "toy": toy, "pub4": cpo.instance("dozer", profile="pub4")}
 

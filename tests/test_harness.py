@@ -1,7 +1,6 @@
 """The benchmark harness (resuming) and the tables built from a fixed results file."""
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -155,19 +154,3 @@ def test_tables_from_a_fixed_results_file(tmp_path):
     assert any(p.name == "pub2_table1.md" for p in written)
     t1 = (out / "pub2_table1.md").read_text()
     assert "81.0*" in t1 and "MS_SR: 81.0 is no integer count over J = 323" in t1
-
-
-def test_the_smoke_grid_and_its_tables(tmp_path):
-    """What `make bench-smoke` runs, as a test (so that it runs beside the others): the whole
-    smoke grid through the command line, then its tables, so that the harness and the tables
-    never rot."""
-    from cpo.cli import main
-
-    smoke = Path(__file__).resolve().parent.parent / "analysis" / "grids" / "smoke.toml"
-    out = tmp_path / "smoke.jsonl"
-    assert main(["bench", str(smoke), "--out", str(out)]) == 0
-    rows = read_results(out)
-    assert len(rows) == len(list(load_grid(smoke).runs())) == 22  # the deterministic methods once
-    assert all(r["status"] != "error" and r["verified"] for r in rows), [r.get("error") for r in rows]
-    assert main(["tables", str(out), "--out", str(tmp_path / "tables")]) == 0
-    assert any((tmp_path / "tables").glob("*.md"))

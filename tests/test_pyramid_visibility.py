@@ -23,7 +23,9 @@ def _same(a, b):
 @pytest.mark.parametrize("stem", ["bulldoser_32", "JCP_32", "Mining_Truck_32", "Scraper_32"])
 def test_identical_to_reference_on_thesis_grids(thesis_grid, stem):
     model, _ = thesis_model(thesis_grid(stem))
-    args = (model.n_positions, model.planes_for, model.occluders, model.points)
+    # the plain reference takes 24 s on all 6,698 positions of the mining truck: the first 2,500
+    # (every position of the bulldozer and the scraper; the whole grid's counts are tested elsewhere)
+    args = (min(model.n_positions, 2500), model.planes_for, model.occluders, model.points)
     kw = {"self_limit": model.self_limit, "cov_min": model.cov_min, "tol": model.tol}
     fast = pyramid_visibility(*args, **kw)
     ref = reference_visibility(*args, **kw)

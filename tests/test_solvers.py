@@ -207,16 +207,16 @@ def test_bad_orlib_files(tmp_path, content, message):
         read_set_cover(p)
 
 
-def test_biobjective_and_pareto(car_m):
-    r = cpo.solve(car_m, cpo.Biobjective(p=0.8), "highs")
+def test_biobjective_and_pareto(car_s):
+    r = cpo.solve(car_s, cpo.Biobjective(p=0.8), "highs")
     assert r.verified and r.status == Status.OPTIMAL and r.model == "biobjective"
     n = r.params["stage1_cameras"]
-    assert len(r.cameras) == n and r.coverage_pct >= 80.0
-    front = cpo.pareto(car_m, n_max=n)
+    assert len(r.cameras) == n == 5 and r.coverage_pct >= 80.0
+    front = cpo.pareto(car_s, n_max=n)
     values = [f.objective for f in front.results]
     assert all(f.status == Status.OPTIMAL and f.verified for f in front.results)
-    assert values == sorted(values) and values[-1] <= 458
-    assert values[n - 1] / 531 >= 0.8 and (n == 1 or values[n - 2] / 531 < 0.8)  # stage 1 is the smallest n
+    assert values == sorted(values) and values[-1] == r.objective == 272  # the proven n = 5 optimum of car-S
+    assert values[n - 1] / 323 >= 0.8 and (n == 1 or values[n - 2] / 323 < 0.8)  # stage 1 is the smallest n
     assert [row["n"] for row in front.rows()] == list(range(1, n + 1))
 
 
