@@ -287,6 +287,7 @@ def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict,
     prices = lp_prices(red, spec, list(start_cols), ctx.deadline)
     timings["lp_rounds"] = prices.rounds
     if prices.value is None:
+        work["lp_fixing"] = {"rounds": prices.rounds, "time_limit_hit": ctx.deadline.expired()}
         return red, start_cols, None, False
     integral = bool(np.all(red.weights == np.round(red.weights)))
     lp_bound = float(np.floor(prices.value + 1e-6)) if integral else prices.value

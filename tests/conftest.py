@@ -49,9 +49,13 @@ def pytest_runtest_makereport(item, call):
     from cpo.errors import DataUnavailableError
 
     if call.excinfo.errisinstance(DataUnavailableError):
-        first = str(call.excinfo.value).splitlines()[0]
+        import re
+
+        first = str(call.excinfo.value).splitlines()[0].rstrip(".")
+        m = re.search(r"data file (\S+) is not available", first)
+        how = f"`cpo data fetch {m.group(1)}` downloads it" if m else "see `cpo data where`"
         rep.outcome = "skipped"
-        rep.longrepr = (str(item.path), item.location[1] or 0, f"Skipped: {first}; `cpo data fetch NAME` downloads it")
+        rep.longrepr = (str(item.path), item.location[1] or 0, f"Skipped: {first}; {how}")
 
 
 def pytest_collection_modifyitems(config, items):

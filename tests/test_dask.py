@@ -38,7 +38,8 @@ def _grid(tmp_path, text: str):
 def test_smoke_grid_on_two_workers_equals_the_serial_run(tmp_path, client):
     """The smoke grid's methods on its smaller vehicle (make bench-smoke runs the whole grid;
     make bench-repro runs it serially beside CPU hogs against Dask): serially through the
-    command line, as make bench-smoke, then its tables; on Dask the same lines."""
+    command line, as make bench-smoke; on Dask the same lines. (The tables, which compare with
+    the thesis's published ones, are tested from a fixed results file in test_harness.)"""
     from cpo.analysis.dask_grid import threads_per_cell
     from cpo.cli import main
 
@@ -55,8 +56,6 @@ def test_smoke_grid_on_two_workers_equals_the_serial_run(tmp_path, client):
     assert len(a) == len(b) == len(list(grid.runs())) == 11  # the deterministic methods once
     assert same_results(a, b) == []
     assert all(r["status"] != "error" and r["verified"] for r in b)
-    assert main(["tables", str(serial), "--out", str(tmp_path / "tables")]) == 0
-    assert any((tmp_path / "tables").glob("*.md"))
 
 
 def test_failures_are_recorded_and_the_grid_resumes(tmp_path, client):
