@@ -68,14 +68,6 @@ def _run(args: list[str], out: Path) -> tuple[dict, float]:
     return json.loads(out.read_text()), time.perf_counter() - t
 
 
-def _differences(a, b, path=""):
-    if isinstance(a, dict) and isinstance(b, dict):
-        return [d for k in sorted(a.keys() | b.keys()) for d in _differences(a.get(k), b.get(k), f"{path}.{k}")]
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return [d for i, (x, y) in enumerate(zip(a, b, strict=True)) for d in _differences(x, y, f"{path}[{i}]")]
-    return [] if a == b else [f"{path}: {a!r} != {b!r}"]
-
-
 def _kept(r: dict):
     red = r.get("extra", {}).get("reductions") or {}
     return red.get("lp_fixing", {}).get("kept_poses") if isinstance(red, dict) else None
@@ -88,7 +80,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", default="", help="comma-separated command names (default: all, and the grid)")
     ap.add_argument("--no-grid", action="store_true")
     args = ap.parse_args(argv)
-    from cpo.solvers.result import untimed
+    from cpo.solvers.result import differences, untimed
 
     only = [s for s in args.only.split(",") if s]
     print(f"# reproducibility: {args.runs} runs quiet, {args.runs} beside {args.hogs} CPU hogs")
@@ -112,7 +104,7 @@ def main(argv=None) -> int:
                 (busy if hogs else quiet).append(wall)
                 results.append(r)
             first = untimed(results[0])
-            diffs = [d for r in results[1:] for d in _differences(first, untimed(r))]
+            diffs = [d for r in results[1:] for d in differences(first, untimed(r))]
             kept = sorted({str(_kept(r)) for r in results})
             bad += bool(diffs)
             print(

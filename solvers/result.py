@@ -35,6 +35,16 @@ def untimed(v):
     return v
 
 
+def differences(a, b, path: str = "") -> list[str]:
+    """Where two JSON-like values differ, one line per leaf ("path: a != b"); [] when equal
+    (e.g. two Results' :meth:`Result.untimed` dicts)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(a.keys() | b.keys()) for d in differences(a.get(k), b.get(k), f"{path}.{k}")]
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [d for i, (x, y) in enumerate(zip(a, b, strict=True)) for d in differences(x, y, f"{path}[{i}]")]
+    return [] if a == b else [f"{path}: {a!r} != {b!r}"]
+
+
 class Status(StrEnum):
     """OPTIMAL: proved within the requested gap; FEASIBLE: a solution without that proof;
     INFEASIBLE: proved to have no solution; TIME_LIMIT: stopped by the time limit (the best

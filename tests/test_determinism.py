@@ -17,6 +17,7 @@ import pytest
 
 import cpo
 from cpo.solvers import registry
+from cpo.solvers.result import differences
 
 SLOWDOWN = 50.0  # the slow run's clock runs this many times faster than the real one
 LIMIT = 1e5  # the same generous outer limit on both runs (so that deadline shares are exercised)
@@ -93,17 +94,6 @@ def _instance_for(method, kind, instances):
     pytest.fail(f"{method} solves {kind} on none of the test instances")
 
 
-def _differences(a, b, path=""):
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = []
-        for k in sorted(a.keys() | b.keys()):
-            out += _differences(a.get(k), b.get(k), f"{path}.{k}")
-        return out
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return [d for i, (x, y) in enumerate(zip(a, b, strict=True)) for d in _differences(x, y, f"{path}[{i}]")]
-    return [] if a == b else [f"{path}: {a!r} != {b!r}"]
-
-
 def test_the_slow_clock_slows_the_process(monkeypatch):
     from cpo.timing import Deadline
 
@@ -122,7 +112,7 @@ def test_same_result_on_a_fast_and_a_slow_machine(method, kind, instances, monke
         slow = _solve(inst, method, kind)
     assert quiet.verified and slow.verified, (quiet.verification, slow.verification)
     assert "time_limit_cut" not in quiet.extra and "time_limit_cut" not in slow.extra
-    assert _differences(quiet.untimed(), slow.untimed()) == []
+    assert differences(quiet.untimed(), slow.untimed()) == []
 
 
 def test_every_registered_method_is_checked():
@@ -138,4 +128,4 @@ def test_pareto_and_biobjective_on_a_slow_machine(car_s, monkeypatch):
         slow = cpo.pareto(car_s, n_max=3, time_limit=LIMIT)
         bi_slow = cpo.solve(car_s, cpo.Biobjective(p=0.9), time_limit=LIMIT)
     assert [r.untimed() for r in quiet.results] == [r.untimed() for r in slow.results]
-    assert _differences(bi.untimed(), bi_slow.untimed()) == []
+    assert differences(bi.untimed(), bi_slow.untimed()) == []
