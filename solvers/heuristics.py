@@ -249,8 +249,8 @@ def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Conte
 
 
 def _work_stats(stats: dict) -> dict:
-    """A method's stats without what depends on the machine's speed (its own clock readings
-    go to the Result's timings, not its extra)."""
+    """A method's stats without what depends on the machine's speed (its own clock readings:
+    the Result's timings_s hold the step's time)."""
     return {k: v for k, v in stats.items() if k not in ("history", "time_s")}
 
 
