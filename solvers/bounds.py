@@ -145,14 +145,12 @@ def _key(instance, spec: ModelSpec):
     return (key, spec.kind, spec.n, spec.one_per_position, spec.cover_fraction, spec.cost_column, spec.view_values)
 
 
-def heuristic_bounds(
-    instance, spec: ModelSpec, deadline: Deadline | None = None, iterations: int = LAGRANGIAN_ITERATIONS
-) -> dict[str, float | None]:
+def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None) -> dict[str, float | None]:
     """{"LP relaxation": ..., "greedy certificate": ...} (and, where the LP is too large,
-    "Lagrangian (LP dual)" after ``iterations`` subgradient steps) for a max-coverage or
+    "Lagrangian (LP dual)" after LAGRANGIAN_ITERATIONS subgradient steps) for a max-coverage or
     k-coverage ``spec``. The key "time_limit_cut" is present (True) when the whole call's
     deadline stopped a bound's computation (such a bound is valid but not cached)."""
-    key = None if iterations != LAGRANGIAN_ITERATIONS else _key(instance, spec)
+    key = _key(instance, spec)
     if key in _cache:
         return dict(_cache[key])
     from .greedy import greedy_thesis
@@ -167,7 +165,7 @@ def heuristic_bounds(
     cut = out["LP relaxation"] is None and deadline is not None and deadline.expired()
     if out["LP relaxation"] is None and spec.budget is None and spec.cost_column is None:
         marg = spec.marginal_values if spec.kind == "k-coverage" else None
-        out["Lagrangian (LP dual)"], st = lagrangian_bound(A, w, marg, spec.n, start, iterations, deadline)
+        out["Lagrangian (LP dual)"], st = lagrangian_bound(A, w, marg, spec.n, start, deadline=deadline)
         cut = cut or st["time_limit_hit"]
     if cut:
         return out | {"time_limit_cut": True}

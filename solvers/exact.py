@@ -193,7 +193,7 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
             size = {"n_vars": 0, "n_constraints": 0}
             args = (instance, spec, red, raw, solver, "lagrangian", opts, ctx, t0, timings, size, start_cols)
             return _settle_exact(*args, None, extra_bounds, work)
-    if start_cols is not None and _fixing_applies(red, spec, opts, fixed):
+    if start_cols is not None and fixing:
         t = time.perf_counter()
         red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings, opts, work)
         timings["lp_fixing"] = round(time.perf_counter() - t, 4)

@@ -51,7 +51,6 @@ def swap_local_search(
     max_rounds: int = 10_000,
     fixed=(),
     marginals=None,
-    ceiling: float | None = None,
 ) -> tuple[list[int], dict]:
     """Best-improvement 1-swap local search. Returns (selection, stats).
 
@@ -61,8 +60,7 @@ def swap_local_search(
     coverage). The search is bounded by work: at most ``max_rounds`` exchanges (it usually
     ends at a local optimum long before). ``deadline`` is the caller's outer cap only:
     when it stops the search, stats["time_limit_hit"] is True (and only then may the
-    result depend on the machine's speed). ``ceiling``: stop once the value reaches it
-    (an upper bound: nothing better exists)."""
+    result depend on the machine's speed)."""
     t0 = time.perf_counter()
     A = sp.csc_matrix(A, dtype=np.float64)
     AT = A.T.tocsr()
@@ -76,9 +74,6 @@ def swap_local_search(
     rounds = improvements = 0
     stopped = "local optimum"
     while True:
-        if ceiling is not None and value >= ceiling - 1e-9:
-            stopped = "bound reached"
-            break
         if rounds >= max_rounds:
             stopped = "round budget"
             break
@@ -138,15 +133,13 @@ def iterated_swap_search(
     fixed=(),
     marginals=None,
     deadline: Deadline | None = None,
-    ceiling: float | None = None,
 ) -> tuple[list[int], dict]:
     """Iterated local search: swap search, then repeatedly replace ``kick`` random selected
     poses by random poses among the best single additions and search again; keep the best.
     A work budget: at most ``restarts`` restarts, and it stops after ``patience`` restarts
     without improvement, so the result is the same for a given seed on any machine.
     ``deadline`` is only the caller's outer cap (stats["time_limit_hit"] says whether it
-    stopped the search); ``ceiling``: stop at this value (an upper bound). fixed: columns
-    that stay; marginals: k-coverage (see :func:`swap_local_search`)."""
+    stopped the search). fixed: columns that stay; marginals: k-coverage (see :func:`swap_local_search`)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A = sp.csc_matrix(A, dtype=np.float64)
@@ -156,15 +149,15 @@ def iterated_swap_search(
         return objective(A, w, sel, marginals)
 
     keep = {int(f) for f in fixed}
-    kw = {"fixed": keep, "marginals": marginals, "deadline": deadline, "ceiling": ceiling}
+    kw = {"fixed": keep, "marginals": marginals, "deadline": deadline}
     best, st = swap_local_search(A, w, start, positions, **kw)
     hit = st["time_limit_hit"]
     best_v = value(best)
     gain0 = np.asarray(A.T @ w).ravel()
     pool = np.argsort(-gain0)[: max(50, 20 * len(best))]
     done = stale = 0
-    stopped = "bound reached" if st["stopped"] == "bound reached" else "patience"
-    while stopped != "bound reached" and len(best) > 1:
+    stopped = "time limit" if hit else "one camera: nothing to kick"
+    while len(best) > 1:
         if done >= restarts:
             stopped = "restart budget"
             break
@@ -177,6 +170,7 @@ def iterated_swap_search(
         cur = list(best)
         free = [k for k, c in enumerate(cur) if c not in keep]
         if not free:
+            stopped = "every camera fixed"
             break
         done += 1
         stale += 1
@@ -194,8 +188,6 @@ def iterated_swap_search(
         if v > best_v + 1e-9:
             best, best_v = cur, v
             stale = 0
-        if st["stopped"] == "bound reached":
-            stopped = "bound reached"
     return sorted(best), {
         "value": best_v,
         "restarts": done,
