@@ -39,6 +39,7 @@ $(STAMP): pyproject.toml constraints.txt
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/python tests/architecture.py --quiet
 
 PYTEST_ARGS ?=
 test: $(STAMP) lint
@@ -48,7 +49,7 @@ instance: $(STAMP)
 	$(CPO) instance $(or $(INSTANCE),dozer) $(if $(PROFILE),--profile $(PROFILE)) $(ARGS)
 
 solve: $(STAMP)
-	$(CPO) solve $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --solver $(SOLVER) $(if $(N),--n $(N)) $(if $(MODEL),--model $(MODEL)) \
+	$(CPO) solve $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) --method $(SOLVER) $(if $(N),-p n=$(N)) $(if $(MODEL),--model $(MODEL)) \
 		--time-limit $(TIME_LIMIT) $(if $(GAP),--gap $(GAP)) $(ARGS)
 
 design: $(STAMP)
@@ -56,7 +57,7 @@ design: $(STAMP)
 
 OUT ?= model.mps
 export: $(STAMP)
-	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) $(if $(MODEL),--model $(MODEL)) $(if $(N),--n $(N)) --out $(OUT) $(ARGS)
+	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) $(if $(MODEL),--model $(MODEL)) $(if $(N),-p n=$(N)) --out $(OUT) $(ARGS)
 
 bench: bench-repro bench-budgets bench-instances bench-exact bench-scale bench-scenes bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
 
@@ -76,7 +77,7 @@ bench-smoke: $(STAMP)
 
 bench-rwls: $(STAMP)
 	$(BIN)/python -m pip install -q -c constraints.txt "ortools==9.15.6755"
-	$(BIN)/python -m cpo.analysis.bench_rwls $(ARGS)
+	$(BIN)/python analysis/bench/bench_rwls.py $(ARGS)
 
 readme-methods: $(STAMP)
 	$(BIN)/python -c "import re, pathlib; from cpo.solvers.registry import markdown_table as t; \
@@ -84,37 +85,37 @@ readme-methods: $(STAMP)
 	p.write_text(re.sub(r'(<!-- methods -->\n).*?(<!-- /methods -->)', lambda m: m.group(1) + t() + '\n' + m.group(2), s, flags=re.S))"
 
 bench-scale: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_scale $(ARGS)
+	$(BIN)/python analysis/bench/bench_scale.py $(ARGS)
 
 bench-scenes: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_scenes $(ARGS)
+	$(BIN)/python analysis/bench/bench_scenes.py $(ARGS)
 
 bench-continuous: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_continuous $(ARGS)
+	$(BIN)/python analysis/bench/bench_continuous.py $(ARGS)
 
 bench-dask: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_dask $(ARGS)
+	$(BIN)/python analysis/bench/bench_dask.py $(ARGS)
 
 bench-repro: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_repro $(ARGS)
+	$(BIN)/python analysis/bench/bench_repro.py $(ARGS)
 
 bench-budgets: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_budgets $(ARGS)
+	$(BIN)/python analysis/bench/bench_budgets.py $(ARGS)
 
 bench-designer: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_designer $(ARGS)
+	$(BIN)/python analysis/bench/bench_designer.py $(ARGS)
 
 bench-mr: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_mr $(ARGS)
+	$(BIN)/python analysis/bench/bench_mr.py $(ARGS)
 
 bench-instances: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_instances $(ARGS)
+	$(BIN)/python analysis/bench/bench_instances.py $(ARGS)
 
 bench-exact: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_exact $(ARGS)
+	$(BIN)/python analysis/bench/bench_exact.py $(ARGS)
 
 bench-orlib: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_orlib $(ARGS)
+	$(BIN)/python analysis/bench/bench_orlib.py $(ARGS)
 
 bench-models: $(STAMP)
-	$(BIN)/python -m cpo.analysis.bench_models $(ARGS)
+	$(BIN)/python analysis/bench/bench_models.py $(ARGS)

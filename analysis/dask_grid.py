@@ -31,8 +31,11 @@ from collections import defaultdict
 from pathlib import Path
 
 from cpo.errors import InputError
+from cpo.instances.build import build_instance
+from cpo.instances.instance import load_instance_folder
+from cpo.progress import progress
 
-from .harness import Grid, append_line, failed_line, pending_runs, prepare_output, run_cell
+from .harness import Grid, append_line, failed_line, parse_instance_spec, pending_runs, prepare_output, run_cell
 
 SHARES = ("folder", "dask")
 
@@ -40,9 +43,6 @@ SHARES = ("folder", "dask")
 def _build(inst_name: str, profile: str | None, share: str, threads: dict):
     """The build task: the instance's folder (share="folder") or the Instance itself."""
     _limit_threads(threads)
-    from cpo.instances.build import build_instance
-
-    from .harness import parse_instance_spec
 
     base, overrides = parse_instance_spec(inst_name)
     built = build_instance(base, profile=profile, overrides=overrides)
@@ -57,8 +57,6 @@ def _cell(grid: Grid, inst_name: str, instance, method: str, seed: int, tl, thre
     n = _limit_threads(threads)
     if isinstance(instance, str):  # a folder: read once per worker process while its cells run
         if instance not in _LOADED:
-            from cpo.instances.instance import load_instance_folder
-
             _LOADED.clear()
             _LOADED[instance] = load_instance_folder(instance)
         instance = _LOADED[instance]
@@ -141,8 +139,6 @@ def run_grid_dask(
     from distributed import as_completed
     from distributed.client import FutureCancelledError
     from distributed.scheduler import KilledWorker
-
-    from cpo.progress import progress
 
     path = prepare_output(grid, out)
     todo = pending_runs(grid, path, max_runs)

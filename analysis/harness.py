@@ -38,13 +38,18 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from cpo.errors import InputError
+from cpo.instances.build import build_instance
+from cpo.models.specs import Biobjective, MaxCoverage
 from cpo.paths import results_dir
+from cpo.progress import progress
+from cpo.provenance import git_revision, package_versions
+from cpo.solvers import registry
 from cpo.solvers.result import untimed
+from cpo.solvers.solve import run_method as solve_on
 
 
 def is_stochastic(method: str) -> bool:
     """Whether a method spec's result depends on the seed (multires: its inner method's)."""
-    from cpo.solvers import registry
 
     if method.partition(":")[0] == "biobjective":
         return False
@@ -139,10 +144,8 @@ def done_keys(path: Path) -> set[str]:
 def run_method(
     instance, method: str, n: int, seed: int, time_limit: float | None, params: dict, threads: int | None = None
 ):
-    """One run of a method spec on an instance: a verified Result (through the Python API).
+    """One run of a method spec on an instance: a verified Result (:func:`cpo.solvers.solve.run_method`).
     threads: the solver's threads (None: its default)."""
-    from cpo import api
-    from cpo.models.specs import Biobjective, MaxCoverage
 
     if threads is not None:
         params = {**params, method: {"threads": int(threads), **params.get(method, {})}}
@@ -152,9 +155,9 @@ def run_method(
     kind, _, inner = spec.partition(":")
     if kind == "biobjective":
         p = float(options.pop("p", 0.95))
-        return api.solve(instance, Biobjective(p=p), inner or "highs", time_limit=time_limit, seed=seed, **options)
+        return solve_on(instance, Biobjective(p=p), inner or "highs", time_limit=time_limit, seed=seed, **options)
     gap = float(options.pop("gap", 1e-4))
-    return api.solve(instance, MaxCoverage(n=n), spec, time_limit=time_limit, seed=seed, gap=gap, **options)
+    return solve_on(instance, MaxCoverage(n=n), spec, time_limit=time_limit, seed=seed, gap=gap, **options)
 
 
 COMMON = {"gap": float, "p": float}  # keywords of every call (not method options) a grid's spec may carry
@@ -216,7 +219,6 @@ def error_row(e: BaseException) -> dict:
 
 
 def grid_line(grid: Grid, inst_name: str, inst, method: str, seed: int, tl, row: dict, started: str) -> dict:
-    from cpo.provenance import git_revision, package_versions
 
     prov = inst.provenance()
     return {
@@ -248,7 +250,6 @@ def append_line(path: Path, line: dict) -> None:
 
 def open_grid_instance(inst_name: str, profile: str | None):
     """The instance of a grid entry ('NAME' or 'NAME@key=value,...')."""
-    from cpo.instances.build import build_instance
 
     base, overrides = parse_instance_spec(inst_name)
     return build_instance(base, profile=profile, overrides=overrides).instance
@@ -277,7 +278,6 @@ def run_cell(grid: Grid, inst_name: str, inst, method: str, seed: int, tl, threa
 
 def failed_line(grid: Grid, inst_name: str, method: str, seed: int, tl, e: BaseException, what: str) -> dict:
     """The line of a cell that could not run (its instance failed to build, its worker died)."""
-    from cpo.provenance import git_revision, package_versions
 
     row = error_row(e)
     row["error"] = f"{what}: {row['error']}"
@@ -315,7 +315,6 @@ def run_grid(
 ) -> Path:
     """Run (or resume) a grid serially; returns the results file. threads: solver threads
     per cell (None: the solvers' defaults)."""
-    from cpo.progress import progress
 
     path = prepare_output(grid, out)
     todo = pending_runs(grid, path, max_runs)

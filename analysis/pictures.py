@@ -17,6 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from cpo.atomic import atomic_write_bytes
+from cpo.generators.rules import rule_of
+
+from .scene import camera_frame
+
 GREY, GREEN, BLUE = "#c8c8c8", "#1a9e3a", "#1f5fd1"
 CAMERA = "#d62728"
 MAX_FACES = 20_000
@@ -30,10 +35,9 @@ def _axes_of(instance) -> tuple[int, int, int]:
 
 def _boundary_rays(instance, cam, samples: int = 10) -> tuple[np.ndarray, np.ndarray, float]:
     """(origin (3,), unit directions (K, 3) around the edge of the camera's view, range)."""
-    from .scene import camera_frame
 
     p, d, r, u = camera_frame(instance, cam)
-    rule = instance.rule
+    rule = rule_of(instance)
     if rule.kind == "physical-raycast":
         model = rule.camera
         if model.model == "fisheye":
@@ -82,7 +86,7 @@ def ground_footprint(instance, cam) -> np.ndarray:
 def _views(instance, cameras) -> np.ndarray:
     if not cameras:
         return np.zeros(instance.n_points, np.int64)
-    return instance.rule.evaluate(cameras).views
+    return rule_of(instance).evaluate(cameras).views
 
 
 def _point_colours(views: np.ndarray) -> list[str]:
@@ -199,8 +203,6 @@ def result_picture(instance, result, path: str | os.PathLike) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cpo.atomic import atomic_write_bytes
-
     cams = list(result.cameras)
     views = _views(instance, cams)
     fig = plt.figure(figsize=(14, 6.5))
@@ -230,8 +232,6 @@ def compare_picture(instance, a, b, path: str | os.PathLike) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cpo.atomic import atomic_write_bytes
-
     va, vb = _views(instance, list(a.cameras)), _views(instance, list(b.cameras))
     fig, axes = plt.subplots(1, 2, figsize=(14, 6.5))
     ia, ib, _ = _axes_of(instance)
@@ -259,8 +259,6 @@ def front_picture(front, path: str | os.PathLike) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from cpo.atomic import atomic_write_bytes
 
     rows = front.rows()
     n = [r["n"] for r in rows]

@@ -15,21 +15,22 @@ from pathlib import Path
 import numpy as np
 
 from cpo.atomic import atomic_write_bytes
+from cpo.generators.orientations import Y_UP
+from cpo.generators.orientations import camera_frame as frame
+from cpo.generators.rules import rule_of
+from cpo.instances.camera import camera_arrays
 
 
 def camera_frame(inst, cam) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(position, view, right, up) of a camera as the instance's rule sees it: the thesis's
     pyramid recomputes right and up from the world's up axis; the physical rule uses the
     camera's own axes (derived with z up when missing)."""
-    from cpo.generators.orientations import Y_UP
-    from cpo.generators.orientations import camera_frame as frame
-    from cpo.instances.camera import camera_arrays
 
     p = np.array(cam.position)
     d = np.array(cam.view)
-    if inst.rule.kind == "physical-raycast":
+    if rule_of(inst).kind == "physical-raycast":
         arr = camera_arrays([cam])
-        _, right, up = inst.rule.frames(arr)
+        _, right, up = rule_of(inst).frames(arr)
         return p, d, right[0], up[0]
     r, u = frame(d[None, :], Y_UP)
     return p, d, r[0], u[0]
@@ -40,8 +41,8 @@ def frustum_mesh(inst, cam, far: float | None = None) -> tuple[np.ndarray, np.nd
     default the camera's range, at most 12 m)."""
     p, d, r, u = camera_frame(inst, cam)
     params = inst.meta.get("params", {})
-    if inst.rule.kind == "physical-raycast":
-        model = inst.rule.camera
+    if rule_of(inst).kind == "physical-raycast":
+        model = rule_of(inst).camera
         far = min(model.far_m, 12.0) if far is None else far
         dn = d / max(np.linalg.norm(d), 1e-12)
         if model.model == "fisheye":
@@ -75,7 +76,7 @@ def write_scene(instance, cameras, path: str | os.PathLike) -> Path:
     the cameras' own geometry."""
     cams = [instance.cameras([c])[0] if isinstance(c, int | np.integer) else c for c in cameras]
     pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1).astype(np.float64)
-    seen = instance.rule.evaluate(cams).views > 0 if cams else np.zeros(len(pts), bool)
+    seen = rule_of(instance).evaluate(cams).views > 0 if cams else np.zeros(len(pts), bool)
     w = instance.weights
     vert_blocks, polys = [], []
     part, camera, weight = [], [], []

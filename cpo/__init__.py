@@ -19,9 +19,8 @@ import os as _os
 # numba: OpenMP threads first (an old TBB on the machine otherwise triggers a warning)
 _os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp workqueue tbb")
 
-RELEASE = "0.2.0"  # the package's version; ``cpo.__version__`` adds the git revision of a checkout
-
 _LAZY = {
+    "RELEASE": "cpo.provenance",
     "instance": "cpo.api",
     "solve": "cpo.api",
     "pareto": "cpo.api",
@@ -50,14 +49,12 @@ __all__ = sorted(_LAZY)
 
 
 def __getattr__(name):
-    if name == "__version__":  # "0.2.0", or "0.2.0+g1a2b3c4" ("+g1a2b3c4.dirty") run from a checkout
-        from cpo.provenance import version
+    import importlib
 
-        globals()["__version__"] = value = version()
+    if name == "__version__":  # "0.2.0", or "0.2.0+g1a2b3c4" ("+g1a2b3c4.dirty") run from a checkout
+        globals()["__version__"] = value = importlib.import_module("cpo.provenance").version()
         return value
     if name in _LAZY:
-        import importlib
-
         value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value
         return value

@@ -17,7 +17,33 @@ import os
 from pathlib import Path
 from typing import Any
 
+from cpo.analysis.dask_grid import run_grid_dask
+from cpo.analysis.harness import Grid, load_grid, run_grid
 from cpo.errors import InputError
+from cpo.guards import memory_limit
+from cpo.instances.build import build_instance, open_instance
+from cpo.instances.catalog import CATALOG
+from cpo.instances.parameters import overrides_from
+from cpo.instances.presets import PRESETS
+from cpo.models.export import export_model
+from cpo.models.specs import MaxCoverage, as_spec, scene_model
+from cpo.solvers import registry
+from cpo.solvers.biobjective import pareto as _pareto
+from cpo.solvers.result import load_result as _load
+from cpo.solvers.solve import context, run_method
+
+__all__ = [
+    "bench",
+    "catalog",
+    "export",
+    "instance",
+    "load_result",
+    "methods",
+    "pareto",
+    "presets",
+    "scene_model",
+    "solve",
+]
 
 
 def instance(
@@ -46,56 +72,19 @@ def instance(
     params: generator parameters by short name (length, up, unit, spacing, hfov, far, ...;
     see :data:`cpo.instances.parameters.SHORTCUTS`) or dotted key as a dict entry
     (``**{"camera.far_m": 15}``)."""
-    from cpo.instances.build import build_instance, open_instance
-    from cpo.instances.parameters import overrides_from
 
-    if max_memory is not None:
-        from cpo.guards import parse_size
-
-        os.environ["CPO_MAX_MEMORY"] = str(parse_size(max_memory))
     overrides = overrides_from(params)
     if sum(x is not None for x in (name, mesh, voxels, scene)) != 1:
         raise InputError("cpo.instance: give exactly one of a name, mesh=FILE, voxels=FILE or scene=FILE")
     common = {"profile": profile, "overrides": overrides, "preset": preset}
     build = {**common, "instance_name": folder, "force": force, "client": client}
     if name is not None:
-        from cpo.instances.catalog import CATALOG
-
         if str(name) in CATALOG:
-            return build_instance(str(name), **build).instance
+            with memory_limit(max_memory):
+                return build_instance(str(name), **build).instance
         return open_instance(name, **common).instance
-    return build_instance(mesh=mesh, voxels=voxels, scene=scene, **build).instance
-
-
-def _context(time_limit, gap, seed, threads, progress, maximize=True, label=""):
-    from cpo.progress import SolveProgress
-    from cpo.solvers.options import Context
-    from cpo.timing import Deadline
-
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"time_limit must be positive (seconds), got {time_limit}")
-    if isinstance(progress, SolveProgress):
-        prog = progress
-    else:
-        prog = SolveProgress(label, show=progress, maximize=maximize)
-    return Context(deadline=Deadline.of(time_limit), seed=int(seed), threads=threads, gap=float(gap), progress=prog)
-
-
-def scene_model(inst, n: int | None = None, quality=None, view_values=None, **kw):
-    """The k-coverage model of a scene instance: its number of cameras and quality
-    function (see :mod:`cpo.models.quality`), unless ``n``, ``quality`` (a Quality or its
-    text, e.g. "at-least:2") or ``view_values`` say otherwise; kw: other KCoverage fields."""
-    from cpo.models.quality import Quality, parse
-    from cpo.models.specs import KCoverage
-
-    scene = inst.meta.get("scene") or {}
-    if not scene:
-        raise InputError(f"instance {inst.name!r} is not a scene; give the model explicitly")
-    if quality is not None:
-        view_values = (quality if isinstance(quality, Quality) else parse(str(quality))).values
-    elif view_values is None:
-        view_values = parse(scene["quality"]).values
-    return KCoverage(n=int(scene["n_cameras"] if n is None else n), view_values=tuple(view_values), **kw)
+    with memory_limit(max_memory):
+        return build_instance(mesh=mesh, voxels=voxels, scene=scene, **build).instance
 
 
 def solve(
@@ -121,34 +110,22 @@ def solve(
     solvers; progress: report incumbent and bound on stderr (None: on a terminal); options:
     the method's options dataclass; method_options: its fields by name (e.g. inner="highs",
     k=(95,) for multires). Returns a verified :class:`cpo.Result`."""
-    from cpo.models.specs import Biobjective, MaxCoverage, as_spec
-    from cpo.solvers import registry
-
-    ctx = _context(time_limit, gap, seed, threads, progress, label=str(method))
-    if deadline is not None:
-        import dataclasses
-
-        ctx = dataclasses.replace(ctx, deadline=deadline)
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
-    if model is None:
-        model = scene_model(inst, n=n) if inst.meta.get("profile") == "scene" else MaxCoverage(n=5 if n is None else n)
-    elif n is not None:
-        raise InputError("give the number of cameras either as n= or in the model, not both")
-    m, values = registry.parse(method)
-    values = values | method_options
-    if isinstance(model, Biobjective):
-        from cpo.solvers.biobjective import lexicographic
-
-        opts = m.make_options(values, options) if m.family == "exact" else None
-        return lexicographic(inst, model.p, m.name, ctx, model.one_per_position, opts)
-    spec = as_spec(model)
-    registry.check_model(m, spec.kind)
-    opts = m.make_options(values, options)
-    try:
-        return m.run(inst, spec, opts, ctx)
-    finally:
-        ctx.progress.close()
+    return run_method(
+        inst,
+        model,
+        method,
+        n=n,
+        time_limit=time_limit,
+        gap=gap,
+        seed=seed,
+        threads=threads,
+        progress=progress,
+        options=options,
+        deadline=deadline,
+        **method_options,
+    )
 
 
 def pareto(
@@ -166,13 +143,8 @@ def pareto(
 ):
     """The best coverage for n = 1 .. n_max with an exact method, each with its proof or gap
     (a :class:`cpo.solvers.biobjective.Front`; the time limit is shared)."""
-    import dataclasses
 
-    from cpo.solvers.biobjective import pareto as _pareto
-
-    ctx = _context(time_limit, gap, seed, threads, progress, label="pareto")
-    if deadline is not None:
-        ctx = dataclasses.replace(ctx, deadline=deadline)
+    ctx = context(time_limit, gap, seed, threads, progress, label="pareto", deadline=deadline)
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
     return _pareto(inst, n_max, method, ctx, one_per_position)
@@ -182,8 +154,6 @@ def export(inst, path: str | os.PathLike, model=None, format: str | None = None,
     """Write ``model`` (default cpo.MaxCoverage(n=5)) on ``inst`` as MPS or LP (format from
     the suffix by default); modelling: "pyomo", "matrix" or "auto" as in solving. Returns
     (model file, sidecar mapping variable names to pose ids)."""
-    from cpo.models.export import export_model
-    from cpo.models.specs import MaxCoverage, as_spec
 
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
@@ -208,14 +178,12 @@ def bench(
     distributed.Client), ``dask=ADDRESS`` (a scheduler) or ``dask="local"`` (a LocalCluster
     of ``workers`` single-threaded workers, default one per core); see
     :mod:`cpo.analysis.dask_grid`."""
-    from cpo.analysis.harness import Grid, load_grid, run_grid
 
     g = grid if isinstance(grid, Grid) else load_grid(grid)
     if client is None and dask is None:
         if workers is not None:
             raise InputError("workers sizes the LocalCluster of a Dask run: give dask='local' too")
         return run_grid(g, out, max_runs, show_progress=progress, threads=threads)
-    from cpo.analysis.dask_grid import run_grid_dask
 
     return run_grid_dask(
         g,
@@ -232,20 +200,17 @@ def bench(
 def methods(family: str | None = None) -> list[dict]:
     """The registry: one dict per method (name, family, models, options with defaults,
     stochastic, one_per_position, summary)."""
-    from cpo.solvers import registry
 
     return [m.describe() for m in registry.methods(family)]
 
 
 def catalog() -> list[dict]:
     """The named instances: name, default profile, description."""
-    from cpo.instances.catalog import CATALOG
 
     return [{"name": e.name, "profile": e.default_profile, "description": e.description} for e in CATALOG.values()]
 
 
 def presets() -> list[dict]:
-    from cpo.instances.presets import PRESETS
 
     return [
         {"name": p.name, "profile": p.profile, "overrides": p.overrides, "description": p.description}
@@ -255,6 +220,5 @@ def presets() -> list[dict]:
 
 def load_result(path: str | os.PathLike):
     """A Result saved with ``Result.to_json(path)``."""
-    from cpo.solvers.result import load_result as _load
 
     return _load(path)

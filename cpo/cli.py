@@ -1,13 +1,22 @@
 """The ``cpo`` command line: argument parsing only; every command calls the Python API
-(:mod:`cpo.commands`). Makefile targets are thin wrappers around it."""
+(:mod:`cpo.commands`). Makefile targets are thin wrappers around it.
+
+One grammar for everything that is not the source or a limit: model fields as
+``-p KEY=VALUE`` (``-p n=5 -p exact_n=false``), method options as ``-o KEY=VALUE`` (or in
+the method spec, ``--method multires:highs@k=95``), instance parameters as ``-s KEY=VALUE``
+(short names or dotted keys; ``cpo params PROFILE`` lists them). The flags of 0.2 keep
+working for one release: each prints the new spelling on stderr (:data:`LEGACY`)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from cpo.errors import Error
-from cpo.instances.parameters import SHORTCUTS
+from cpo import commands as c
+from cpo.errors import Error, InputError
+from cpo.instances.catalog import DEFAULT_INSTANCE
+from cpo.params import parse_assignments
+from cpo.provenance import version
 
 MODELS = (
     "max-coverage",
@@ -18,246 +27,246 @@ MODELS = (
     "biobjective",
     "pareto",
 )
+PROFILES = ("thesis", "physical", "pub4", "scene")
+LIST_KEYS = ("zones", "points.zones")  # instance parameters that take one value per -s
 
-# flag -> (short name in cpo.instances.parameters.SHORTCUTS, argparse keywords)
-_INSTANCE_FLAGS = {
-    "common parameters": [
-        ("--n-cameras", "n_cameras", {"type": int, "help": "n in the cov_min rule (default 5)"}),
-        ("--cov-min", "cov_min", {"type": int, "help": "minimum points a pose must see"}),
-        ("--length", "length", {"type": float, "help": "vehicle length in metres (physical profile)"}),
-        ("--unit", "unit", {"choices": ["m", "cm", "mm", "in", "ft"], "help": "length unit of a mesh file"}),
-        ("--up", "up", {"choices": ["x", "y", "z", "-x", "-y", "-z"], "help": "up axis of a mesh or voxel file"}),
-        ("--size", "size", {"type": int, "choices": [32, 64, 128, 256], "help": "voxel cube of a mesh (thesis)"}),
-        (
-            "--remove-ground",
-            "remove_ground",
-            {"choices": ["auto", "yes", "no"], "help": "remove a ground plane baked into a mesh"},
-        ),
-    ],
-    "physical profile": [
-        ("--spacing", "spacing", {"type": float, "help": "mount spacing in metres (default 0.25)"}),
-        ("--min-height", "min_height", {"type": float, "help": "lowest mount height in metres"}),
-        ("--camera", "camera", {"choices": ["pinhole", "fisheye"], "help": "camera model"}),
-        ("--hfov", "hfov", {"type": float, "help": "horizontal (fisheye: full) field of view, degrees"}),
-        ("--vfov", "vfov", {"type": float, "help": "vertical field of view, degrees"}),
-        ("--near", "near", {"type": float, "help": "nearest seen distance, metres"}),
-        ("--far", "far", {"type": float, "help": "farthest seen distance, metres"}),
-        ("--intrinsics", "intrinsics", {"help": "fx,fy,cx,cy,width,height in pixels (pinhole)"}),
-        ("--yaw-range", "yaw_range", {"type": float, "help": "yaw offsets up to +-this, degrees"}),
-        ("--yaw-step", "yaw_step", {"type": float, "help": "yaw step, degrees"}),
-        ("--pitch-min", "pitch_min", {"type": float, "help": "smallest pitch below the horizon, degrees"}),
-        ("--pitch-max", "pitch_max", {"type": float, "help": "largest pitch below the horizon, degrees"}),
-        ("--pitch-step", "pitch_step", {"type": float, "help": "pitch step, degrees"}),
-        ("--points", "points", {"choices": ["ring", "bowl"], "help": "control-point layout"}),
-        ("--point-spacing", "point_spacing", {"type": float, "help": "control-point spacing, metres"}),
-        ("--ring-inner", "ring_inner", {"type": float, "help": "ring starts this far from the vehicle"}),
-        ("--ring-outer", "ring_outer", {"type": float, "help": "ring ends this far from the vehicle"}),
-        (
-            "--zone",
-            "zones",
-            {"action": "append", "help": "weighted zone: box:XMIN,XMAX,YMIN,YMAX:W or band:DMIN,DMAX:W (repeatable)"},
-        ),
-        ("--self-max", "self_max", {"type": float, "help": "largest share of the image the vehicle may fill"}),
-        ("--ray-backend", "ray_backend", {"choices": ["auto", "open3d", "embree"]}),
-    ],
-    "thesis profile": [
-        ("--step", "step", {"type": float, "help": "rotation step, degrees (default 5)"}),
-        ("--steps", "steps", {"type": int, "help": "rotation steps each way (default 24: +-120 degrees)"}),
-        ("--seed", "seed", {"type": int, "help": "seed of the Pub1 random sampling"}),
-        (
-            "--on-plane",
-            "on_plane",
-            {
-                "choices": ["inside", "outside"],
-                "help": "points exactly on a pyramid plane count as inside (default) or outside",
-            },
-        ),
-    ],
+# The flags of 0.2, kept for one release: flag -> (where, key, argparse keywords, value of a
+# switch). where: "s" an instance parameter, "p" a model field, "o" a method option, or an
+# attribute of the parsed arguments ("method", "seed", "threads").
+_INSTANCE = {
+    "--n-cameras": ("n_cameras", {"type": int}),
+    "--cov-min": ("cov_min", {"type": int}),
+    "--length": ("length", {"type": float}),
+    "--unit": ("unit", {}),
+    "--up": ("up", {}),
+    "--size": ("size", {"type": int}),
+    "--remove-ground": ("remove_ground", {}),
+    "--spacing": ("spacing", {"type": float}),
+    "--min-height": ("min_height", {"type": float}),
+    "--camera": ("camera", {}),
+    "--hfov": ("hfov", {"type": float}),
+    "--vfov": ("vfov", {"type": float}),
+    "--near": ("near", {"type": float}),
+    "--far": ("far", {"type": float}),
+    "--intrinsics": ("intrinsics", {}),
+    "--yaw-range": ("yaw_range", {"type": float}),
+    "--yaw-step": ("yaw_step", {"type": float}),
+    "--pitch-min": ("pitch_min", {"type": float}),
+    "--pitch-max": ("pitch_max", {"type": float}),
+    "--pitch-step": ("pitch_step", {"type": float}),
+    "--points": ("points", {}),
+    "--point-spacing": ("point_spacing", {"type": float}),
+    "--ring-inner": ("ring_inner", {"type": float}),
+    "--ring-outer": ("ring_outer", {"type": float}),
+    "--zone": ("zones", {"action": "append"}),
+    "--self-max": ("self_max", {"type": float}),
+    "--ray-backend": ("ray_backend", {}),
+    "--step": ("step", {"type": float}),
+    "--steps": ("steps", {"type": int}),
+    "--on-plane": ("on_plane", {}),
+    "--no-centre": ("centre", {"nargs": 0}, "false"),
 }
+LEGACY: dict[str, tuple] = {
+    "--seed": ("s", "seed", {"type": int}),  # instance and design only: on solve, --seed is the method's
+    **{flag: ("s", *spec) for flag, spec in _INSTANCE.items()},
+    "--n": ("p", "n", {"type": int}),
+    "--at-most": ("p", "exact_n", {"nargs": 0}, "false"),
+    "--allow-shared-positions": ("p", "one_per_position", {"nargs": 0}, "false"),
+    "--cost-column": ("p", "cost_column", {}),
+    "--budget": ("p", "budget", {"type": float}),
+    "--p": ("p", "p", {"type": float}),
+    "--view-values": ("p", "view_values", {}),
+    "--quality": ("p", "quality", {}),
+    "--n-max": ("p", "n_max", {"type": int}),
+    "--max-products": ("p", "max_products", {"type": int}),
+    "--products": ("p", "products", {}),
+    "--no-reduce": ("p", "reduce", {"nargs": 0}, "false"),
+    "--unicost": ("p", "unicost", {"nargs": 0}, "true"),
+    "--orlib-format": ("s", "format", {}),
+    "--solver": ("method", "method", {}),
+    "--inner": ("o", "inner", {}),
+    "--k": ("o", "k", {"action": "append"}),
+    "--l": ("o", "l", {}),
+    "--mr-m": ("o", "m", {"action": "append"}),
+    "--mr-rules": ("o", "rules", {}),
+    "--target": ("o", "target", {}),
+    "--path": ("o", "path", {}),
+    "--log-file": ("o", "log_file", {}),
+    "--verbose": ("o", "verbose", {"nargs": 0}, "true"),
+    "--solver-threads": ("threads", "threads", {"type": int}),
+    "--solver-seed": ("seed", "seed", {"type": int}),
+}
+_DEFAULTS = {"method": "highs", "seed": 0, "threads": None}
+_MODEL_FLAGS = [f for f, v in LEGACY.items() if v[0] == "p"]
+_METHOD_FLAGS = [f for f, v in LEGACY.items() if v[0] in ("o", "method", "threads", "seed")]
 
 
-def instance_values(args) -> dict:
-    """The instance parameters given on the command line: short names and dotted keys."""
-    from cpo.params import parse_assignments
+class _Legacy(argparse.Action):
+    """A flag of 0.2: remembered with its new spelling (applied by :func:`normalize`)."""
 
-    out = {}
-    for flags in _INSTANCE_FLAGS.values():
-        for _, short, _ in flags:
-            v = getattr(args, short, None)
-            if v is not None:
-                out[short] = v
-    if getattr(args, "no_centre", False):
-        out["centre"] = False
-    out.update(parse_assignments(getattr(args, "set", None)))
-    return out
+    def __call__(self, parser, namespace, values, option_string=None):
+        where, key, _, *switch = LEGACY[self.option_strings[0]]
+        value = switch[0] if switch else values
+        namespace._legacy = [*getattr(namespace, "_legacy", []), (option_string, where, key, value)]
 
 
-def _add_dask_options(p, what: str) -> None:
-    p.add_argument(
-        "--dask",
-        nargs="?",
-        const="local",
-        metavar="ADDRESS",
-        help=f"{what}: a scheduler ADDRESS, or without one a LocalCluster (one 1-thread worker per core)",
-    )
-    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
+def _add_legacy(p: argparse.ArgumentParser, flags) -> None:
+    for flag in flags:
+        _, _, kw, *_ = LEGACY[flag]
+        kw = {k: v for k, v in kw.items() if k != "action"}
+        p.add_argument(flag, action=_Legacy, help=argparse.SUPPRESS, default=argparse.SUPPRESS, **kw)
 
 
-def _add_instance_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--profile", choices=["thesis", "physical", "pub4", "scene"], help="generator profile (default: the entry's)"
-    )
-    p.add_argument("--preset", help="a named parameter set (`cpo presets`), e.g. thesis-gmatrix-95")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="any parameter by its dotted key, e.g. camera.far_m=15 or cov_min=40 (repeatable)",
-    )
-    p.add_argument(
-        "--max-memory", dest="max_memory", help="refuse builds estimated above this (e.g. 8G; default 60%% of RAM)"
-    )
-    for group, flags in _INSTANCE_FLAGS.items():
-        g = p.add_argument_group(group)
-        for flag, short, kw in flags:
-            assert short in SHORTCUTS, short
-            g.add_argument(flag, dest=short, **kw)
-    p.add_argument(
-        "--no-centre",
-        dest="no_centre",
-        action="store_true",
-        help="keep a mesh's x-y placement instead of centring its footprint",
-    )
+def _new_spelling(flag: str, where: str, key, value) -> str:
+    if where in ("s", "p", "o"):
+        return f"-{where} {key}={value}"
+    return f"--{where} {value}"
+
+
+def _assign(items, what: str) -> dict:
+    try:
+        return parse_assignments(items)
+    except InputError as e:
+        raise InputError(f"{what}: {e}") from None
+
+
+def normalize(args) -> argparse.Namespace:
+    """The parsed arguments in the new spelling: ``instance_params``, ``model_params`` and
+    ``options`` dicts (strings, converted by the fields' types where they are applied);
+    flags of 0.2 are folded in with a deprecation note on stderr."""
+    inst: dict = {}
+    for item in getattr(args, "set", None) or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"-s: expected KEY=VALUE, got {item!r}")
+        key = key.strip()
+        if key in LIST_KEYS:
+            inst.setdefault(key, []).append(value.strip())
+        else:
+            inst[key] = value.strip()
+    model = _assign(getattr(args, "param", None), "-p")
+    options = _assign(getattr(args, "option", None), "-o")
+    given = {"s": inst, "p": model, "o": options}
+    for flag, where, key, value in getattr(args, "_legacy", []):
+        print(
+            f"cpo: {flag} is deprecated (removed in 0.3); write {_new_spelling(flag, where, key, value)}",
+            file=sys.stderr,
+        )
+        if key in LIST_KEYS or (where == "o" and key in ("k", "m")):
+            target = given[where].setdefault(key, [])
+            if isinstance(target, list):
+                target.append(str(value))
+        elif where in given:
+            given[where].setdefault(key, str(value))
+        elif getattr(args, where, None) == _DEFAULTS[where]:  # the new flag, when given, wins
+            setattr(args, where, value)
+    for key in ("k", "m"):
+        if isinstance(options.get(key), list):
+            options[key] = ",".join(options[key])
+    args.instance_params, args.model_params, args.options = inst, model, options
+    return args
 
 
 def _add_source(p: argparse.ArgumentParser, orlib: bool) -> None:
-    p.add_argument("--threads", type=int, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     p.add_argument(
         "name",
         nargs="?",
         help="catalog name, instance folder, or an instance built earlier (default: the embedded dozer)",
     )
-    p.add_argument("--voxels", help="a voxel file of your own (VTK or binvox)")
-    p.add_argument("--mesh", help="a mesh file of your own (OBJ, PLY, STL, GLB/GLTF, OFF)")
-    p.add_argument("--scene", help="a scene description of your own (TOML or JSON; the scene profile)")
-    p.add_argument("--name", dest="instance_name", help="name of the instance folder")
+    g = p.add_argument_group("instance")
+    g.add_argument("--mesh", help="a mesh file of your own (OBJ, PLY, STL, GLB/GLTF, OFF)")
+    g.add_argument("--voxels", help="a voxel file of your own (VTK or binvox)")
+    g.add_argument("--scene", help="a scene description of your own (TOML or JSON; the scene profile)")
     if orlib:
-        p.add_argument("--orlib", help="an OR-Library (or rail, GECCO-2020 OCP) set-cover file: solved as set cover")
-        p.add_argument(
-            "--orlib-format",
-            dest="orlib_format",
-            choices=["orlib", "rail", "gecco"],
-            help="format of --orlib (default: from its name and contents)",
+        g.add_argument(
+            "--orlib", help="an OR-Library (rail, GECCO-2020) set-cover file, solved as set cover (-s format=rail)"
         )
-        p.add_argument("--unicost", action="store_true", help="--orlib: ignore the costs (minimize the count)")
+    g.add_argument("--profile", choices=PROFILES, help="generator profile (default: the entry's)")
+    g.add_argument("--preset", help="a named parameter set (`cpo presets`), e.g. thesis-gmatrix-95")
+    g.add_argument(
+        "-s",
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="an instance parameter: a short name or dotted key (`cpo params PROFILE`), e.g. -s length=9.5",
+    )
+    g.add_argument("--name", dest="instance_name", help="name of the instance folder")
+    g.add_argument("--max-memory", help="refuse builds estimated above this (e.g. 8G; default 60%% of RAM)")
+    kept = [f for f, v in LEGACY.items() if v[0] == "s" and f != "--seed" and (orlib or v[1] != "format")]
+    # instance and design have no method seed, so 0.2's --seed (the Pub1 sampling) keeps its meaning there
+    _add_legacy(p, kept + ([] if orlib else ["--seed"]))
 
 
-def _add_model_options(p: argparse.ArgumentParser) -> None:
+def _add_model(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("model")
     g.add_argument(
-        "--model",
-        choices=MODELS,
-        help="what to optimize (default max-coverage; on a scene, k-coverage with the scene's quality)",
+        "--model", choices=MODELS, help="what to optimize (default max-coverage; on a scene, its k-coverage)"
     )
-    g.add_argument("--n", type=int, help="number of cameras (default 5; on a scene, the scene's)")
-    g.add_argument("--at-most", action="store_true", help="at most n cameras instead of exactly n")
     g.add_argument(
-        "--allow-shared-positions", action="store_true", help="allow several orientations at one mount position"
+        "-p",
+        "--param",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a model field (repeatable): n=5, exact_n=false, one_per_position=false, cost_column=C, budget=B, "
+        "p=0.95, view_values=1,1.5, quality=at-least:2, n_max=10, form, products, max_products, reduce=false, "
+        "unicost=true",
     )
-    g.add_argument("--cost-column", help="poses column holding camera costs (default: every camera costs 1)")
-    g.add_argument("--budget", type=float, help="largest total camera cost")
-    g.add_argument("--p", type=float, help="set cover / biobjective: share of the point weight to cover")
-    g.add_argument("--view-values", help="k-coverage: f(1),f(2),... e.g. 1,1.5 (default)")
-    g.add_argument(
-        "--quality",
-        help="k-coverage by a quality function: at-least:K, clipped:K, random:SEED[:K] or marginals 0.5,0.3,0.2",
-    )
-    g.add_argument("--n-max", type=int, default=10, help="pareto: largest n (default 10)")
-    g.add_argument("--max-products", type=int, help="linearized form: most product variables allowed")
-    g.add_argument(
-        "--products",
-        choices=("all", "seen"),
-        default="all",
-        help="linearized form: a product per (point, pose) pair as the thesis (all, default) or per pair seen",
-    )
-    g.add_argument("--no-reduce", action="store_true", help="skip the exact reductions")
+    _add_legacy(p, _MODEL_FLAGS)
 
 
-def _add_method_options(p: argparse.ArgumentParser) -> None:
+def _add_method(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("method (`cpo methods` lists them with their options)")
     g.add_argument(
-        "--solver",
         "--method",
-        dest="method",
         default="highs",
-        metavar="METHOD",
-        help="a method or method spec: highs, scip, cbc, cvxpy-highs, cvxpy-scip, greedy, rwls, "
-        "multires:highs, multires:greedy@rules=thesis, ... (default highs)",
+        metavar="SPEC",
+        help="a method spec NAME[:INNER][@KEY=VALUE,...]: highs, scip, cbc, greedy, rwls, multires:highs, "
+        "multires:greedy@rules=thesis, ... (default highs)",
     )
-    g.add_argument("--option", action="append", metavar="KEY=VALUE", help="any option of the method (repeatable)")
-    g.add_argument("--inner", help="multires: the method of every level")
-    g.add_argument("--k", type=int, action="append", help="multires: clusters per level (repeat for a sweep)")
-    g.add_argument("--l", type=int, help="multires: stop clustering at this many positions")
-    g.add_argument("--mr-m", type=float, action="append", help="multires: clustering spatial weight (repeatable)")
-    g.add_argument("--mr-rules", choices=["cpo", "thesis"], help="multires: cpo's rules (default) or the thesis's")
-    g.add_argument("--target", type=int, help="rwls set cover: stop once a cover of at most this many cameras is found")
     g.add_argument(
-        "--path",
-        choices=["auto", "pyomo", "matrix"],
-        help="exact methods: Pyomo models or the direct matrix path (auto: by size)",
+        "-o", "--option", action="append", metavar="KEY=VALUE", help="a method option (repeatable), e.g. -o k=95"
     )
-    g.add_argument("--log-file", help="exact methods: the solver's log file")
-    g.add_argument("--verbose", action="store_true", help="exact methods: show the solver's log")
     g.add_argument("--time-limit", type=float, help="seconds for the whole command")
     g.add_argument("--gap", type=float, default=1e-4, help="relative gap at which a result is optimal (default 1e-4)")
-    g.add_argument("--solver-threads", type=int, dest="solver_threads", help="solver threads")
-    g.add_argument("--solver-seed", type=int, dest="solver_seed", default=0, help="random seed of the method")
-    g.add_argument("--quiet", action="store_true", help="no progress lines")
-
-
-def _version() -> str:
-    import cpo
-
-    return cpo.__version__
+    g.add_argument("--seed", type=int, default=0, help="the method's random seed (the Pub1 sampling: -s seed=N)")
+    g.add_argument("--threads", type=int, help="threads of the solver and of the compiled kernels")
+    _add_legacy(p, _METHOD_FLAGS)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from cpo import commands as c
-
     ap = argparse.ArgumentParser(prog="cpo", description="Camera placement optimization for vehicle surround view.")
-    ap.add_argument("--version", action="version", version=f"cpo {_version()}")
-    ap.add_argument("--threads", type=int, help="threads for the compiled kernels (default: all cores)")
+    ap.add_argument("--version", action="version", version=f"cpo {version()}")
+    ap.add_argument("--threads", dest="global_threads", type=int, help=argparse.SUPPRESS)  # 0.2; see normalize
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("instance", help="build an instance (or reuse the cached one)")
     _add_source(p, orlib=False)
     p.add_argument("--out", help="folder for instances (default: CPO_INSTANCE_DIR or ~/.cache/cpo/instances)")
     p.add_argument("--force", action="store_true", help="regenerate even if the cached instance matches")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--json", nargs="?", const="-", metavar="FILE", help="write the summary as JSON (to stdout: -)")
+    p.add_argument("--threads", type=int, help="threads of the compiled kernels (default: all cores)")
     _add_dask_options(p, "build the physical profile's poses on Dask")
-    _add_instance_options(p)
     p.set_defaults(func=c.cmd_instance)
 
     p = sub.add_parser("solve", help="solve an instance (built first when needed) and write the result")
     _add_source(p, orlib=True)
-    p.add_argument("--json", help="write the Result here (default: results/<instance>/<run>.json)")
-    p.add_argument("--out", help="folder for results (default: ./results/<instance>/, or CPO_RESULTS_DIR)")
-    p.add_argument("--no-scene", action="store_true", help="skip the ParaView scene")
-    p.add_argument("--no-picture", action="store_true", help="skip the PNG picture")
-    p.add_argument("--start", help="start from a Result JSON's cameras (a saved design; exact methods, local-search)")
-    _add_model_options(p)
-    _add_method_options(p)
-    _add_instance_options(p)
+    _add_model(p)
+    _add_method(p)
+    g = p.add_argument_group("output")
+    g.add_argument("--start", help="start from a Result JSON's cameras (a saved design; exact methods, local-search)")
+    g.add_argument("--out", help="folder for the result files (default: ./results/<instance>/, or CPO_RESULTS_DIR)")
+    g.add_argument("--json", help="write the Result here (default: in --out)")
+    g.add_argument("--no-scene", action="store_true", help="skip the ParaView scene")
+    g.add_argument("--no-picture", action="store_true", help="skip the PNG picture")
+    g.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=c.cmd_solve)
 
     p = sub.add_parser("export", help="write a model as MPS or LP for any MIP solver")
     _add_source(p, orlib=True)
-    p.add_argument("--out", dest="out_file", required=True, help="model file (.mps or .lp)")
+    _add_model(p)
+    p.add_argument("--out", dest="out_file", required=True, help="model file (.mps, .lp or .nl)")
     p.add_argument(
-        "--format",
-        dest="fmt",
-        choices=["mps", "lp", "nl"],
-        help="model file format (default: from --out; nl: the continuous MINLP)",
+        "--format", dest="fmt", choices=["mps", "lp", "nl"], help="model file format (default: from --out's suffix)"
     )
     p.add_argument(
         "--path",
@@ -265,10 +274,14 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="Pyomo's writer or HiGHS's from the sparse model (auto: as for solving)",
     )
-    _add_model_options(p)
-    _add_instance_options(p)
     p.set_defaults(func=c.cmd_export)
 
+    _add_other_commands(sub)
+    return ap
+
+
+def _add_other_commands(sub) -> None:
+    """bench, tables, design, show, compare, list, presets, params, methods, info, data."""
     p = sub.add_parser("bench", help="run (or resume) a benchmark grid: one JSON line per run")
     p.add_argument("grid", help="grid file (TOML or JSON, see cpo.analysis.harness)")
     p.add_argument("--out", help="results file (default: results/bench/<grid name>.jsonl)")
@@ -281,7 +294,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="folder",
         help="how instances reach Dask workers: the instance directory (shared filesystem) or Dask itself",
     )
-    p.add_argument("--solver-threads", type=int, dest="solver_threads", help="solver threads per cell (serial runs)")
+    p.add_argument("--threads", type=int, help="solver threads per cell (serial runs)")
+    p.add_argument("--solver-threads", dest="threads", type=int, help=argparse.SUPPRESS)  # 0.2
     p.set_defaults(func=c.cmd_bench)
 
     p = sub.add_parser("tables", help="rebuild the thesis's tables from benchmark results")
@@ -295,7 +309,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--result", help="open a Result JSON (a saved design, or any cpo solve result)")
     p.add_argument("--port", type=int, default=8080, help="port on 127.0.0.1 (default 8080)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
-    _add_instance_options(p)
     p.set_defaults(func=c.cmd_design, force=False, out=None)
 
     p = sub.add_parser("show", help="redraw a result's picture (top and 3-D view) and re-evaluate its cameras")
@@ -311,6 +324,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("list", help="list the catalog of named instances").set_defaults(func=c.cmd_list)
     sub.add_parser("presets", help="list the named parameter presets").set_defaults(func=c.cmd_presets)
+    p = sub.add_parser("params", help="the instance parameters of a profile (for -s KEY=VALUE)")
+    p.add_argument("profile", choices=PROFILES)
+    p.set_defaults(func=c.cmd_params)
     p = sub.add_parser("methods", help="list the methods with their families, models and options")
     p.add_argument("--family", choices=["exact", "heuristic", "meta", "continuous"])
     p.add_argument("--markdown", action="store_true", help="the README's table")
@@ -318,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", help="summarize a built instance (name or folder)")
     p.add_argument("target")
-    p.add_argument("--profile", choices=["thesis", "physical", "pub4", "scene"])
+    p.add_argument("--profile", choices=PROFILES)
     p.set_defaults(func=c.cmd_info)
 
     p = sub.add_parser("data", help="where the public data (thesis grids and meshes, OR-Library) is, or download it")
@@ -327,31 +343,44 @@ def build_parser() -> argparse.ArgumentParser:
         "files", nargs="*", help="data files (voxels/bulldoser_256.vtk, orlib-scp/scp41.txt) or collections (orlib-scp)"
     )
     p.set_defaults(func=c.cmd_data)
-    return ap
+
+
+def _add_dask_options(p, what: str) -> None:
+    p.add_argument(
+        "--dask",
+        nargs="?",
+        const="local",
+        metavar="ADDRESS",
+        help=f"{what}: a scheduler ADDRESS, or without one a LocalCluster (one 1-thread worker per core)",
+    )
+    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
+
+
+def _kernel_threads(n: int | None) -> None:
+    if n:
+        import numba
+
+        numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
+    try:
+        normalize(args)
+    except Error as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     if args.command == "instance" and not (args.name or args.voxels or args.mesh or args.scene):
         ap.error("instance: give a catalog NAME, --voxels FILE, --mesh FILE or --scene FILE")
     if args.command in ("solve", "export") and not (args.name or args.voxels or args.mesh or args.scene or args.orlib):
-        from cpo.instances.catalog import DEFAULT_INSTANCE
-
         args.name = DEFAULT_INSTANCE
-    if getattr(args, "max_memory", None):
-        import os
-
-        from cpo.guards import parse_size
-
-        try:
-            os.environ["CPO_MAX_MEMORY"] = str(parse_size(args.max_memory))
-        except Error as e:
-            ap.error(str(e))
-    if args.threads:
-        import numba
-
-        numba.set_num_threads(max(1, min(int(args.threads), numba.config.NUMBA_NUM_THREADS)))
+    if args.global_threads:
+        print(
+            f"cpo: cpo --threads N is deprecated (removed in 0.3); write cpo {args.command} ... --threads N",
+            file=sys.stderr,
+        )
+    _kernel_threads(args.global_threads or (getattr(args, "threads", None) if args.command != "bench" else None))
     restore = _stop_on_ctrl_c()
     try:
         return int(args.func(args) or 0)

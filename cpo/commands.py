@@ -5,163 +5,149 @@ from __future__ import annotations
 
 import json
 import sys
+import time
+from dataclasses import dataclass, fields
 from datetime import datetime
 from pathlib import Path
 
+from cpo import api, designer
+from cpo.analysis.dask_grid import dask_client
+from cpo.analysis.harness import load_grid, read_results
+from cpo.analysis.pictures import compare_picture, front_picture, result_picture
+from cpo.analysis.scene import write_scene
+from cpo.analysis.tables import build_tables
+from cpo.atomic import atomic_write_text
+from cpo.design import start_poses
 from cpo.errors import InputError
+from cpo.generators.rules import rule_of
+from cpo.guards import memory_limit
+from cpo.instances.build import build_instance, instance_of_result, open_instance, parameter_table
+from cpo.instances.catalog import CATALOG
+from cpo.instances.data import FILES, DataStore
+from cpo.instances.orlib import read_set_cover
+from cpo.instances.parameters import overrides_from
+from cpo.models.quality import parse
+from cpo.models.specs import Biobjective, KCoverage, MaxCoverage, SetCover, scene_model
+from cpo.params import apply_overrides
+from cpo.paths import results_dir
+from cpo.solvers import registry
+from cpo.solvers.registry import markdown_table
+from cpo.solvers.result import load_result
+from cpo.timing import Deadline
+
+from .report import front_table, instance_summary, result_summary
+
+MODEL_KEYS = {
+    "n": "cameras (default 5; on a scene, the scene's)",
+    "exact_n": "exactly n (true, default) or at most n (false)",
+    "one_per_position": "at most one camera per mount (default true)",
+    "cost_column": "poses column of camera costs",
+    "budget": "largest total camera cost",
+    "p": "set cover, biobjective: share of the point weight to cover",
+    "view_values": "k-coverage: f(1),f(2),... (default 1,1.5)",
+    "quality": "k-coverage by a quality: at-least:K, clipped:K, random:SEED[:K] or marginals 0.5,0.3,0.2",
+    "n_max": "pareto: the largest n (default 10)",
+    "form": "max coverage: compact or linearized",
+    "products": "linearized form: all (the thesis) or seen",
+    "max_products": "linearized form: most product variables allowed",
+    "reduce": "apply the exact reductions (default true)",
+    "continuous": "max coverage with free yaw and pitch",
+    "unicost": "an OR-Library file: ignore its costs",
+}
 
 
 def _model_from(args, orlib: bool):
-    """The typed model of the arguments (validated before anything is built)."""
-    from cpo.models.specs import Biobjective, KCoverage, MaxCoverage, SetCover
-
-    opp = not args.allow_shared_positions and not orlib
-    if args.quality and args.view_values:
-        raise InputError("give either --quality or --view-values, not both")
-    kind = args.model or ("k-coverage" if (args.quality or args.view_values) else "max-coverage")
+    """The typed model of ``--model`` and ``-p KEY=VALUE`` (validated before anything is
+    built); sets ``args.n_max`` for pareto."""
+    values = dict(args.model_params)
+    unknown = sorted(set(values) - set(MODEL_KEYS))
+    if unknown:
+        raise InputError(f"-p {unknown[0]}: not a model field; expected one of {', '.join(MODEL_KEYS)}")
+    quality = values.pop("quality", None)
+    args.n_max = int(values.pop("n_max", 10))
+    unicost = apply_overrides(_Switch(), {"on": values.pop("unicost", "false")}).on
+    if quality and "view_values" in values:
+        raise InputError("give either -p quality=... or -p view_values=..., not both")
+    kind = args.model or ("k-coverage" if (quality or "view_values" in values) else "max-coverage")
     if orlib and kind == "max-coverage":
         kind = "set-cover"
-    n = 5 if args.n is None else args.n
-    cost = args.cost_column or ("cost" if orlib and not args.unicost else None)
-    if kind in ("max-coverage", "max-coverage-linearized", "max-coverage-continuous", "pareto"):
-        kw = {
-            "n": n,
-            "exact_n": not args.at_most,
-            "one_per_position": opp,
-            "cost_column": cost,
-            "budget": args.budget,
-            "reduce": not args.no_reduce,
-            "products": args.products,
-            "form": "linearized" if kind == "max-coverage-linearized" else "compact",
-            "continuous": kind == "max-coverage-continuous",
-        }
-        if args.max_products:
-            kw["max_products"] = args.max_products
-        model = MaxCoverage(**kw)
-    elif kind == "set-cover":
-        model = SetCover(
-            p=1.0 if args.p is None else args.p, one_per_position=opp, cost_column=cost, reduce=not args.no_reduce
-        )
-    elif kind == "k-coverage":
-        kw = {"n": n, "exact_n": not args.at_most, "one_per_position": opp, "reduce": not args.no_reduce}
-        if args.quality:
-            from cpo.models.quality import parse
-
-            kw["view_values"] = parse(args.quality).values
-        if args.view_values:
-            try:
-                kw["view_values"] = tuple(float(v) for v in args.view_values.split(","))
-            except ValueError:
-                raise InputError(f"--view-values: expected numbers like 1,1.5, got {args.view_values!r}") from None
-        model = KCoverage(**kw)
-    else:
-        model = Biobjective(p=0.95 if args.p is None else args.p, one_per_position=opp)
+    base: dict = {"one_per_position": not orlib}
+    if kind in ("max-coverage", "max-coverage-linearized", "max-coverage-continuous", "pareto", "set-cover"):
+        base["cost_column"] = "cost" if orlib and not unicost else None
+    if kind == "max-coverage-linearized":
+        base["form"] = "linearized"
+    if kind == "max-coverage-continuous":
+        base["continuous"] = True
+    if kind == "k-coverage" and quality:
+        base["view_values"] = parse(quality).values
+    cls = {"set-cover": SetCover, "k-coverage": KCoverage, "biobjective": Biobjective}.get(kind, MaxCoverage)
+    try:
+        model = apply_overrides(cls(**base), values)
+    except InputError as e:
+        raise InputError(f"-p: {e} (the fields of {kind}: {', '.join(f.name for f in fields(cls))})") from None
     if hasattr(model, "spec"):
         model.spec()  # validates n, p, view values, ...
     return model
 
 
-def _method_values(args) -> dict:
-    """Method options given by their own flags and by --option KEY=VALUE."""
-    from cpo.params import parse_assignments
-
-    v: dict = {}
-    for flag, key in (
-        ("inner", "inner"),
-        ("l", "l"),
-        ("mr_rules", "rules"),
-        ("target", "target"),
-        ("path", "path"),
-        ("log_file", "log_file"),
-    ):
-        if getattr(args, flag, None) is not None:
-            v[key] = getattr(args, flag)
-    if args.k:
-        v["k"] = tuple(args.k)
-    if args.mr_m:
-        v["m"] = tuple(args.mr_m)
-    if args.verbose:
-        v["verbose"] = True
-    v.update(parse_assignments(args.option))
-    return v
+@dataclass(frozen=True)
+class _Switch:
+    on: bool = False
 
 
 def _open(args, client=None):
     """(instance, folder or None, cache hit, seconds) of the command's source (client: a
     distributed.Client for a physical build)."""
-    import time
-
-    from cpo.instances.build import build_instance, open_instance
-    from cpo.instances.parameters import overrides_from
-
-    from .cli import instance_values
-
     t = time.perf_counter()
+    params = dict(args.instance_params)
     if getattr(args, "orlib", None):
-        from cpo.instances.orlib import read_set_cover
-
-        inst = read_set_cover(args.orlib, fmt=args.orlib_format, unicost=args.unicost)
+        fmt = params.pop("format", None)
+        if params:
+            raise InputError(f"--orlib: an OR-Library file takes only -s format=orlib|rail|gecco, got {sorted(params)}")
+        unicost = apply_overrides(_Switch(), {"on": args.model_params.get("unicost", "false")}).on
+        inst = read_set_cover(args.orlib, fmt=fmt, unicost=unicost)
         return inst, None, True, time.perf_counter() - t
-    over = overrides_from(instance_values(args))
-    preset = getattr(args, "preset", None)
-    if args.name is not None:
-        from cpo.instances.catalog import CATALOG
-
-        if args.name in CATALOG:
-            res = build_instance(
-                args.name,
-                profile=args.profile,
-                overrides=over,
-                preset=preset,
-                instance_name=args.instance_name,
-                force=getattr(args, "force", False),
-                out_dir=getattr(args, "out", None) if args.command == "instance" else None,
-                client=client,
-            )
+    over = overrides_from(params)
+    common = {"profile": args.profile, "overrides": over, "preset": getattr(args, "preset", None)}
+    build = {
+        **common,
+        "instance_name": args.instance_name,
+        "force": getattr(args, "force", False),
+        "out_dir": getattr(args, "out", None) if args.command == "instance" else None,
+        "client": client,
+    }
+    with memory_limit(getattr(args, "max_memory", None)):
+        if args.name is not None and args.name in CATALOG:
+            res = build_instance(args.name, **build)
+        elif args.name is not None:
+            res = open_instance(args.name, **common)
         else:
-            res = open_instance(args.name, profile=args.profile, overrides=over, preset=preset)
-    else:
-        res = build_instance(
-            voxels=args.voxels,
-            mesh=args.mesh,
-            scene=args.scene,
-            profile=args.profile,
-            overrides=over,
-            preset=preset,
-            instance_name=args.instance_name,
-            force=getattr(args, "force", False),
-            out_dir=getattr(args, "out", None) if args.command == "instance" else None,
-            client=client,
-        )
+            res = build_instance(voxels=args.voxels, mesh=args.mesh, scene=args.scene, **build)
     return res.instance, res.folder, res.cache_hit, time.perf_counter() - t
 
 
 def cmd_instance(args) -> int:
-    from .report import instance_summary
 
     if args.dask is None:
         if args.workers is not None:
             raise InputError("--workers sizes the LocalCluster of --dask")
         inst, folder, hit, _ = _open(args)
     else:
-        from cpo.analysis.dask_grid import dask_client
-
         with dask_client(None if args.dask == "local" else args.dask, args.workers) as client:
             inst, folder, hit, _ = _open(args, client)
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "folder": str(folder),
-                    "cache_hit": hit,
-                    "counts": inst.summary(),
-                    "provenance": inst.provenance(),
-                    "timings_s": dict(inst.meta.get("timings_s", {})),
-                },
-                indent=2,
-                default=str,
-            )
-        )
+        summary = {
+            "folder": str(folder),
+            "cache_hit": hit,
+            "counts": inst.summary(),
+            "provenance": inst.provenance(),
+            "timings_s": dict(inst.meta.get("timings_s", {})),
+        }
+        text = json.dumps(summary, indent=2, default=str)
+        if args.json == "-":
+            print(text)
+        else:
+            print(f"{instance_summary(inst, folder, hit)}\n  summary: {atomic_write_text(args.json, text + chr(10))}")
     else:
         print(instance_summary(inst, folder, hit))
     return 0
@@ -171,9 +157,6 @@ PICTURE_S = 1.5  # about what a result picture costs (matplotlib's import and dr
 
 
 def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline=None) -> None:
-    from cpo.paths import results_dir
-
-    from .report import result_summary
 
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out_dir = Path(args.out) if args.out else results_dir() / (inst.name or "instance")
@@ -187,8 +170,6 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
         if not summaries:
             continue
         if not args.no_scene and r.cameras and inst.has_geometry:
-            from cpo.analysis.scene import write_scene
-
             scene = out_dir / f"{run}-scene.vtk"
             write_scene(inst, r.cameras, scene)
             print(f"         {scene}  (ParaView: colour by 'part')")
@@ -196,8 +177,6 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
             if deadline is not None and deadline.limit is not None and deadline.remaining() < PICTURE_S:
                 print(f"         no picture: the time limit is spent (cpo show {target} draws it)")
             else:
-                from cpo.analysis.pictures import result_picture
-
                 print(f"         {result_picture(inst, r, target.with_suffix('.png'))}")
         if folder is not None:
             print(f"         instance: {folder}/")
@@ -206,17 +185,13 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
 def cmd_solve(args) -> int:
     import dataclasses
 
-    from cpo import api
-    from cpo.solvers import registry
-    from cpo.timing import Deadline
-
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: the time limit must be positive (seconds), got {args.time_limit}")
     deadline = Deadline.of(args.time_limit)  # the limit covers the whole command
     orlib = bool(args.orlib)
     model = _model_from(args, orlib)
     method, spec_values = registry.parse(args.method)
-    values = spec_values | _method_values(args)
+    values = spec_values | args.options
     method.make_options(values)  # validate before building anything
     if args.model == "pareto" and method.family != "exact":
         raise InputError(f"--model pareto needs an exact method, got {method.name}")
@@ -224,18 +199,10 @@ def cmd_solve(args) -> int:
         registry.check_model(method, model.spec().kind)
     inst, folder, hit, t_inst = _open(args)
     if not hit:
-        from .report import instance_summary
-
         print(instance_summary(inst, folder, False))
     if args.model is None and inst.meta.get("profile") == "scene":
-        model = api.scene_model(
-            inst,
-            n=args.n,
-            quality=args.quality,
-            view_values=model.view_values if args.view_values else None,
-            exact_n=not args.at_most,
-            one_per_position=not args.allow_shared_positions,
-        )
+        given = {k: v for k, v in args.model_params.items() if k not in ("quality", "n_max", "unicost")}
+        model = apply_overrides(scene_model(inst, quality=args.model_params.get("quality")), given)
         registry.check_model(method, "k-coverage")
     progress = None if not args.quiet else False
     if args.model == "pareto":
@@ -244,21 +211,17 @@ def cmd_solve(args) -> int:
             args.n_max,
             method.name,
             gap=args.gap,
-            seed=args.solver_seed,
-            threads=args.solver_threads,
+            seed=args.seed,
+            threads=args.threads,
             one_per_position=model.one_per_position,
             progress=progress,
             deadline=deadline,
         )
-        from .report import front_table
 
         results = list(front.results)
     else:
         extra = {}
         if args.start:
-            from cpo.design import start_poses
-            from cpo.solvers.result import load_result
-
             begin = load_result(args.start)
             if (begin.provenance or {}).get("params_digest") != inst.meta.get("cache_key"):
                 raise InputError(f"--start {args.start}: that result is on another instance (or other parameters)")
@@ -269,11 +232,11 @@ def cmd_solve(args) -> int:
                 model,
                 args.method,
                 gap=args.gap,
-                seed=args.solver_seed,
-                threads=args.solver_threads,
+                seed=args.seed,
+                threads=args.threads,
                 progress=progress,
                 deadline=deadline,
-                **_method_values(args),
+                **args.options,
                 **extra,
             )
         ]
@@ -287,9 +250,6 @@ def cmd_solve(args) -> int:
         elif deadline.limit is not None and deadline.remaining() < PICTURE_S:
             print("  no front picture: the time limit is spent")
         else:
-            from cpo.analysis.pictures import front_picture
-            from cpo.paths import results_dir
-
             out_dir = Path(args.out) if args.out else results_dir() / (inst.name or "instance")
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
             print(f"  front: {front_picture(front, out_dir / f'{stamp}-pareto-n1-{args.n_max}.png')}")
@@ -298,15 +258,10 @@ def cmd_solve(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from cpo.analysis.pictures import result_picture
-    from cpo.instances.build import instance_of_result
-    from cpo.solvers.result import load_result
-
-    from .report import result_summary
 
     r = load_result(args.result)
     inst = instance_of_result(r.provenance)
-    again = inst.rule.evaluate(r.cameras).views if r.cameras else None
+    again = rule_of(inst).evaluate(r.cameras).views if r.cameras else None
     print(result_summary(inst, r))
     if again is not None:
         seen = float(inst.weights[again > 0].sum())
@@ -318,9 +273,6 @@ def cmd_show(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from cpo.analysis.pictures import compare_picture
-    from cpo.instances.build import instance_of_result
-    from cpo.solvers.result import load_result
 
     a, b = load_result(args.a), load_result(args.b)
     if (a.provenance or {}).get("params_digest") != (b.provenance or {}).get("params_digest"):
@@ -329,7 +281,7 @@ def cmd_compare(args) -> int:
             f"{str(a.provenance.get('params_digest'))[:10]} and {str(b.provenance.get('params_digest'))[:10]})"
         )
     inst = instance_of_result(a.provenance)
-    va, vb = inst.rule.evaluate(a.cameras).views, inst.rule.evaluate(b.cameras).views
+    va, vb = rule_of(inst).evaluate(a.cameras).views, rule_of(inst).evaluate(b.cameras).views
     w = inst.weights
     print(f"A: {a.method} {a.coverage_pct:.2f} %   B: {b.method} {b.coverage_pct:.2f} %")
     only_a, only_b = (va > 0) & (vb == 0), (vb > 0) & (va == 0)
@@ -345,13 +297,10 @@ def cmd_compare(args) -> int:
 
 
 def cmd_design(args) -> int:
-    from cpo import designer
 
     inst, _, _, _ = _open(args)
     result = None
     if args.result:
-        from cpo.solvers.result import load_result
-
         result = load_result(args.result)
     app = designer.run(inst, result, port=args.port, open_browser=not args.no_browser)
     print(f"designer of {inst.name} (profile {inst.meta.get('profile')}) at {app.url}  (Ctrl-C stops it)", flush=True)
@@ -360,7 +309,6 @@ def cmd_design(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from cpo import api
 
     model = _model_from(args, bool(args.orlib))
     inst, _, _, _ = _open(args)
@@ -372,8 +320,6 @@ def cmd_export(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from cpo import api
-    from cpo.analysis.harness import load_grid, read_results
 
     grid = load_grid(args.grid)
     if args.workers is not None and args.dask is None:
@@ -385,7 +331,7 @@ def cmd_bench(args) -> int:
         workers=args.workers,
         share=args.share,
         max_runs=args.max_runs,
-        threads=args.solver_threads,
+        threads=args.threads,
         progress=False if args.quiet else None,
     )
     rows = [r for r in read_results(path) if r.get("grid") == grid.name]
@@ -395,7 +341,6 @@ def cmd_bench(args) -> int:
 
 
 def cmd_tables(args) -> int:
-    from cpo.analysis.tables import build_tables
 
     for p in build_tables(args.results or None, args.out, plots=not args.no_plots):
         print(p)
@@ -403,15 +348,23 @@ def cmd_tables(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from cpo import api
 
     for e in api.catalog():
         print(f"{e['name']:24s} {e['profile']:9s} {e['description']}")
     return 0
 
 
+def cmd_params(args) -> int:
+    """The instance parameters of a profile, for ``-s KEY=VALUE``."""
+    rows = parameter_table(args.profile)
+    print(f"instance parameters of the {args.profile} profile (-s KEY=VALUE; a short name or the dotted key):")
+    width = max(len(r[0]) for r in rows)
+    for key, short, kind, default in rows:
+        print(f"  {key:{width}s}  {short:14s} {kind:18s} {default!r}")
+    return 0
+
+
 def cmd_presets(args) -> int:
-    from cpo import api
 
     for p in api.presets():
         over = " ".join(f"{k}={v}" for k, v in p["overrides"].items())
@@ -420,11 +373,8 @@ def cmd_presets(args) -> int:
 
 
 def cmd_methods(args) -> int:
-    from cpo import api
 
     if args.markdown:
-        from cpo.solvers.registry import markdown_table
-
         print(markdown_table())
         return 0
     for m in api.methods(args.family):
@@ -437,9 +387,6 @@ def cmd_methods(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from cpo.instances.build import open_instance
-
-    from .report import instance_summary
 
     res = open_instance(args.target, profile=args.profile)
     print(instance_summary(res.instance, res.folder, True))
@@ -447,7 +394,6 @@ def cmd_info(args) -> int:
 
 
 def cmd_data(args) -> int:
-    from cpo.instances.data import FILES, DataStore
 
     store = DataStore(download=args.action == "fetch")
     names = args.files or (sorted(FILES) if args.action == "where" else [])

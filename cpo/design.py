@@ -18,7 +18,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cpo.api import solve
 from cpo.errors import InputError
+from cpo.generators.continuous import continuous_model
+from cpo.generators.orientations import orientation_set
+from cpo.generators.rules import rule_of
+from cpo.instances.camera import Camera
+from cpo.models.problem import ModelSpec
+from cpo.models.quality import parse
+from cpo.models.specs import MaxCoverage, scene_model
+from cpo.solvers.result import Status, settle
 
 
 @dataclass(frozen=True)
@@ -41,7 +50,7 @@ class Design:
         """view_values: the k-coverage f(1), f(2), ... the stats report (default: a scene's
         own quality, else (1, 1.5))."""
         self.instance = instance
-        self.rule = instance.rule
+        self.rule = rule_of(instance)
         self.physical = self.rule.kind == "physical-raycast"
         pos = instance.positions
         self.mounts = np.stack([pos.column(c).to_numpy() for c in ("x", "y", "z")], axis=1).astype(np.float64)
@@ -56,18 +65,12 @@ class Design:
         self._tree = cKDTree(self.mounts[self.usable])
         self.model = None
         if self.physical:
-            from cpo.generators.continuous import continuous_model
-
             self.model = continuous_model(instance)
         else:
-            from cpo.generators.orientations import orientation_set
-
             self.orientations = orientation_set(self.rule.orientations)
         if view_values is None:
             scene = instance.meta.get("scene") or {}
             if scene.get("quality"):
-                from cpo.models.quality import parse
-
                 view_values = parse(scene["quality"]).values
             else:
                 view_values = (1.0, 1.5)
@@ -97,7 +100,6 @@ class Design:
 
     def camera(self, c: DesignCamera):
         """The :class:`cpo.instances.camera.Camera` of a design camera."""
-        from cpo.instances.camera import Camera
 
         if self.physical:
             return self.model.camera_of(c.mount, c.yaw, c.pitch, source="design")
@@ -220,8 +222,6 @@ class Design:
     # -- results -------------------------------------------------------------------------
     def to_result(self):
         """The design as a settled, verified Result (method "design")."""
-        from cpo.models.problem import ModelSpec
-        from cpo.solvers.result import Status, settle
 
         kind = "max-coverage-continuous" if self.physical else "max-coverage"
         cams = [self.camera(c) for c in self.cameras]
@@ -292,9 +292,6 @@ class Design:
         Methods: local-search (swap search from the current design), highs (the exact MIP
         warm-started from it), refine (continuous orientation, physical instances). On a
         scene, local-search and highs optimize the scene's k-coverage model."""
-        import cpo
-        from cpo.api import scene_model
-        from cpo.models.specs import MaxCoverage
 
         n = n or max(len(self.cameras), 1)
         locked = [c for c in self.cameras if c.locked] if keep_locked else []
@@ -304,7 +301,7 @@ class Design:
         if method == "refine":
             if not self.physical:
                 raise InputError("refine turns cameras continuously: it needs a physical instance")
-            r = cpo.solve(self.instance, MaxCoverage(n=n, continuous=True), "refine", **kw)
+            r = solve(self.instance, MaxCoverage(n=n, continuous=True), "refine", **kw)
             new = [DesignCamera(c.position_id, c.yaw_offset_deg, c.pitch_deg) for c in r.cameras]
             self._change(new)
             return r
@@ -313,7 +310,7 @@ class Design:
         opts = {"start": tuple(p for p in start if p is not None), "fixed": tuple(p for p in fixed if p is not None)}
         scene = self.instance.meta.get("profile") == "scene"
         model = scene_model(self.instance, n=n) if scene else MaxCoverage(n=n)
-        r = cpo.solve(self.instance, model, method, **kw, **opts)
+        r = solve(self.instance, model, method, **kw, **opts)
         new = list(locked)
         for c in r.cameras:
             if c.pose_id in opts["fixed"]:

@@ -28,7 +28,14 @@ from pathlib import Path
 
 import numpy as np
 
+from cpo.analysis.pictures import result_picture
+from cpo.analysis.scene import camera_frame
 from cpo.design import Design
+from cpo.generators.raycast import RayCaster
+from cpo.generators.rules import rule_of
+from cpo.progress import SolveProgress
+from cpo.solvers.result import load_result
+from cpo.timing import Deadline
 
 COLOURS = np.array([[190, 190, 190], [26, 158, 58], [31, 95, 209]], dtype=np.uint8)
 
@@ -115,7 +122,6 @@ class Designer:
                 flat_shading=True,
             )
             centre = (v.min(axis=0) + v.max(axis=0)) / 2
-            from cpo.generators.raycast import RayCaster
 
             self.caster = RayCaster(v, f)
         else:
@@ -149,7 +155,7 @@ class Designer:
 
     def _frustum_shape(self) -> tuple[float, float]:
         """(vertical fov in radians, aspect) of the instance's camera."""
-        rule = self.inst.rule
+        rule = rule_of(self.inst)
         if rule.kind == "physical-raycast":
             cm = rule.camera
             lft, rgt, dwn, upp = cm.tangent_bounds() if cm.model == "pinhole" else (1.0, 1.0, 1.0, 1.0)
@@ -158,7 +164,6 @@ class Designer:
         return 2 * math.atan(v_far / z_f), h_far / v_far
 
     def _pose_of(self, k: int):
-        from cpo.analysis.scene import camera_frame
 
         p, d, r, u = camera_frame(self.inst, self.design.camera(self.design.cameras[k]))
         return _wxyz(r, u, d / np.linalg.norm(d)), tuple(p)
@@ -307,7 +312,6 @@ class Designer:
 
         @self.load.on_click
         def _(_e):
-            from cpo.solvers.result import load_result
 
             try:
                 d.load(load_result(self.path.value))
@@ -319,7 +323,6 @@ class Designer:
 
         @self.png.on_click
         def _(_e):
-            from cpo.analysis.pictures import result_picture
 
             out = Path(self.path.value).with_suffix(".png")
             result_picture(self.inst, d.to_result(), out)
@@ -348,7 +351,6 @@ class Designer:
         threading.Thread(target=self._optimize, args=(keep_locked,), daemon=True).start()
 
     def _optimize(self, keep_locked: bool) -> None:
-        from cpo.progress import SolveProgress
 
         designer = self
 
@@ -429,7 +431,6 @@ class StoppableDeadline:
     """A deadline a stop button can end early (the solvers ask ``expired``)."""
 
     def __init__(self, limit: float, stop: threading.Event):
-        from cpo.timing import Deadline
 
         self._d = Deadline(limit)
         self._stop = stop

@@ -9,6 +9,8 @@ given.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import os
 import re
@@ -43,10 +45,29 @@ def parse_size(text: str | int | float) -> int:
     return int(value)
 
 
-def memory_budget(limit: str | int | float | None = None) -> int:
-    """The memory budget in bytes: ``limit``, else $CPO_MAX_MEMORY, else 60 % of RAM."""
+_LIMIT: contextvars.ContextVar[int | None] = contextvars.ContextVar("cpo_max_memory", default=None)
+
+
+@contextlib.contextmanager
+def memory_limit(limit: str | int | float | None):
+    """Within this block, builds use the memory budget ``limit`` ("8G"; None: unchanged),
+    e.g. ``cpo.instance(..., max_memory="8G")`` and ``--max-memory``; the library never
+    writes the environment variable."""
     if limit is None:
-        limit = os.environ.get("CPO_MAX_MEMORY") or None
+        yield
+        return
+    token = _LIMIT.set(parse_size(limit))
+    try:
+        yield
+    finally:
+        _LIMIT.reset(token)
+
+
+def memory_budget(limit: str | int | float | None = None) -> int:
+    """The memory budget in bytes: ``limit``, else the enclosing :func:`memory_limit`, else
+    $CPO_MAX_MEMORY (read here, at the edge), else 60 % of RAM."""
+    if limit is None:
+        limit = _LIMIT.get() or os.environ.get("CPO_MAX_MEMORY") or None
     if limit is not None:
         return parse_size(limit)
     ram = physical_memory()

@@ -8,7 +8,9 @@ import platform
 import subprocess
 from importlib import metadata
 
-import cpo
+from cpo.paths import checkout_root
+
+RELEASE = "0.2.0"  # the package's version; ``cpo.__version__`` adds the git revision of a checkout
 
 _VERSIONED = (
     "numpy",
@@ -33,15 +35,15 @@ def version() -> str:
     runs from a checkout (``0.2.0+g1a2b3c4``, ``0.2.0+g1a2b3c4.dirty`` with local changes)."""
     rev = git_revision()
     if not rev:
-        return cpo.RELEASE
+        return RELEASE
     sha, _, dirty = rev.partition("-")
-    return f"{cpo.RELEASE}+g{sha}" + (".dirty" if dirty else "")
+    return f"{RELEASE}+g{sha}" + (".dirty" if dirty else "")
 
 
 @functools.cache
 def package_versions() -> dict[str, str]:
     """cpo's, Python's and the main packages' versions."""
-    out = {"cpo": cpo.__version__, "python": platform.python_version()}
+    out = {"cpo": version(), "python": platform.python_version()}
     for name in _VERSIONED:
         try:
             out[name] = metadata.version(name)
@@ -54,7 +56,6 @@ def package_versions() -> dict[str, str]:
 def git_revision() -> str | None:
     """The short git revision of the checkout cpo runs from ("-dirty" with local changes),
     None outside a checkout."""
-    from cpo.paths import checkout_root
 
     root = checkout_root()
     if root is None or not (root / ".git").exists():
@@ -78,4 +79,4 @@ def git_revision() -> str | None:
 
 def result_provenance(instance) -> dict:
     """The provenance block of a Result on ``instance``."""
-    return instance.provenance() | {"cpo_version": cpo.__version__, "git_revision": git_revision()}
+    return instance.provenance() | {"cpo_version": version(), "git_revision": git_revision()}

@@ -26,8 +26,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from cpo.errors import InputError
+from cpo.generators.rules import rule_of
+from cpo.instances.camera import Camera
 
 from .camera_model import CameraModel
+from .mounts import mount_headings
+from .occlusion import mount_point_visibility
 from .orientations import view_from_yaw_pitch
 
 
@@ -102,7 +106,6 @@ class ContinuousModel:
         return np.where(delta >= math.pi / 2, 1.0, np.sin(np.minimum(delta, math.pi / 2)))
 
     def camera_of(self, m: int, yaw_deg: float, pitch_deg: float, source: str = "continuous"):
-        from cpo.instances.camera import Camera
 
         view, right, up = self.frames(np.array([m]), np.array([yaw_deg]), np.array([pitch_deg]))
         return Camera(
@@ -142,8 +145,6 @@ def scene_orientation_box(o: dict) -> dict:
 def continuous_model(instance) -> ContinuousModel:
     """The continuous-orientation model of a physical-profile (or scene) instance (its mounts,
     camera, orientation box and lines of sight; the lines of sight are cast here)."""
-    from .mounts import mount_headings
-    from .occlusion import mount_point_visibility
 
     meta = instance.meta
     if (meta.get("rule") or {}).get("kind") != "physical-raycast":
@@ -151,7 +152,7 @@ def continuous_model(instance) -> ContinuousModel:
             f"continuous orientation needs a physical-profile instance (a camera model and a mesh); "
             f"{instance.name!r} is {meta.get('profile')}"
         )
-    rule = instance.rule
+    rule = rule_of(instance)
     pos = instance.positions
     positions = np.stack([pos.column(c).to_numpy() for c in ("x", "y", "z")], axis=1).astype(np.float64)
     normals = np.stack([pos.column(c).to_numpy() for c in ("nx", "ny", "nz")], axis=1).astype(np.float64)

@@ -86,6 +86,38 @@ def _up_rotation(up_axis: str) -> np.ndarray:
     return r
 
 
+def _ground_plane(m, remove_ground: str, ground_tol: float, notes: list[str]):
+    """Remove (or report) the faces on the lowest height that reach beyond the rest of the
+    footprint, as remove_ground says; (mesh, faces removed). Notes go to ``notes``."""
+    import trimesh
+
+    zmin = m.vertices[:, 2].min()
+    height = np.ptp(m.vertices[:, 2])
+    tol = max(ground_tol * max(height, 1e-12), 1e-9)
+    on_floor = np.all(m.vertices[m.faces][:, :, 2] <= zmin + tol, axis=1)
+    if not on_floor.any() or on_floor.all():
+        return m, 0
+    rest = m.vertices[np.unique(m.faces[~on_floor])]
+    floor = m.vertices[np.unique(m.faces[on_floor])]
+    lo, hi = rest[:, :2].min(0), rest[:, :2].max(0)
+    span = np.maximum(hi - lo, 1e-12)
+    beyond = np.any(floor[:, :2] < lo - 0.05 * span) or np.any(floor[:, :2] > hi + 0.05 * span)
+    if remove_ground == "yes" or (remove_ground == "auto" and beyond):
+        removed = int(on_floor.sum())
+        m = trimesh.Trimesh(m.vertices, m.faces[~on_floor], process=True, validate=False)
+        m.remove_unreferenced_vertices()
+        notes.append(f"removed a ground plane of {removed} faces")
+        return m, removed
+    if remove_ground == "no" and beyond:
+        f_ext = np.ptp(floor[:, :2], axis=0)
+        notes.append(
+            f"a ground plane of {int(on_floor.sum())} faces ({f_ext[0]:.3g} x {f_ext[1]:.3g} units) reaches beyond "
+            f"the rest of the mesh ({span[0]:.3g} x {span[1]:.3g}) and dominates its extents; it is kept because "
+            "ground removal is off (--remove-ground auto removes it)"
+        )
+    return m, 0
+
+
 def normalize_mesh(
     mesh,
     up_axis: str = "z",
@@ -119,29 +151,7 @@ def normalize_mesh(
     if len(m.faces) == 0:
         raise InputError("the mesh has no non-degenerate faces")
     notes: list[str] = []
-    removed = 0
-    zmin = m.vertices[:, 2].min()
-    height = np.ptp(m.vertices[:, 2])
-    tol = max(ground_tol * max(height, 1e-12), 1e-9)
-    on_floor = np.all(m.vertices[m.faces][:, :, 2] <= zmin + tol, axis=1)
-    if on_floor.any() and not on_floor.all():
-        rest = m.vertices[np.unique(m.faces[~on_floor])]
-        floor = m.vertices[np.unique(m.faces[on_floor])]
-        lo, hi = rest[:, :2].min(0), rest[:, :2].max(0)
-        span = np.maximum(hi - lo, 1e-12)
-        beyond = np.any(floor[:, :2] < lo - 0.05 * span) or np.any(floor[:, :2] > hi + 0.05 * span)
-        if remove_ground == "yes" or (remove_ground == "auto" and beyond):
-            removed = int(on_floor.sum())
-            m = trimesh.Trimesh(m.vertices, m.faces[~on_floor], process=True, validate=False)
-            m.remove_unreferenced_vertices()
-            notes.append(f"removed a ground plane of {removed} faces")
-        elif remove_ground == "no" and beyond:
-            f_ext = np.ptp(floor[:, :2], axis=0)
-            notes.append(
-                f"a ground plane of {int(on_floor.sum())} faces ({f_ext[0]:.3g} x {f_ext[1]:.3g} units) reaches beyond "
-                f"the rest of the mesh ({span[0]:.3g} x {span[1]:.3g}) and dominates its extents; it is kept because "
-                "ground removal is off (--remove-ground auto removes it)"
-            )
+    m, removed = _ground_plane(m, remove_ground, ground_tol, notes)
     lo, hi = m.bounds
     shift = np.array([-(lo[0] + hi[0]) / 2 if centre else 0.0, -(lo[1] + hi[1]) / 2 if centre else 0.0, -lo[2]])
     m.apply_translation(shift)

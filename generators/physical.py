@@ -15,22 +15,23 @@ Pipeline (all in the vehicle frame: metres, z up, footprint centred, ground z = 
 
 from __future__ import annotations
 
+import tempfile
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 
 from cpo.errors import InputError
+from cpo.instances.instance import Instance
+from cpo.paths import instance_dir
 from cpo.timing import StepTimer
 
 from .camera_model import CameraModel
 from .control_points import PointsSpec, control_points
-from .field_of_view import count_in_view, list_in_view
 from .filters import cov_min_rule
-from .mounts import Mounts, MountSpec, Orientations, mount_orientations, shell_mounts
-from .occlusion import self_occlusion_fraction
+from .mesh_io import voxelize
+from .mounts import MountSpec, mount_orientations, shell_mounts
 from .orientations import OrientationSpec, normalize
-from .pose_blocks import pose_block
+from .pose_blocks import blocks_on_dask, pose_block
 from .raycast import RayCaster
 from .tables import points_table, poses_table, positions_table
 
@@ -64,59 +65,6 @@ class PhysicalParams:
             raise InputError(f"self_samples must be positive, got {self.self_samples}")
 
 
-@dataclass(frozen=True)
-class _Poses:
-    """The kept poses (k-major order): mount pos_ids, orientation ks, self-occlusion
-    fraction (P,), and the (J, P) CSC visibility; counts of what each filter removed."""
-
-    pos_ids: np.ndarray
-    ks: np.ndarray
-    self_fraction: np.ndarray
-    matrix: sp.csc_matrix
-    counts: dict
-
-
-def _poses(mounts: Mounts, orient: Orientations, los: sp.csr_matrix, points, params: PhysicalParams, caster, cov_min):
-    """Step 4 of the module docstring: count, filter and list the points each pose sees."""
-    cam = params.camera.as_array()
-    ptr, idx = los.indptr.astype(np.int64), los.indices.astype(np.int64)
-    n_mounts, k_n = orient.valid.shape
-    counts = np.empty((n_mounts, k_n), np.int64)
-    count_in_view(
-        mounts.positions, orient.views, orient.rights, orient.ups, orient.valid, ptr, idx, points, cam, counts
-    )
-    pi, ki = np.nonzero((counts >= cov_min) & orient.valid)
-    frac = np.zeros(len(pi))
-    if len(pi) and params.self_max_fraction < 1.0:
-        frac = self_occlusion_fraction(
-            mounts.positions[pi],
-            orient.views[pi, ki],
-            orient.rights[pi, ki],
-            orient.ups[pi, ki],
-            params.camera,
-            params.self_samples,
-            caster,
-        )
-    keep = frac <= params.self_max_fraction + 1e-12
-    order = np.argsort(ki[keep].astype(np.int64) * n_mounts + pi[keep], kind="stable")  # k-major, as the thesis
-    pos_ids, ks = pi[keep][order].astype(np.int64), ki[keep][order].astype(np.int64)
-    indptr = np.zeros(len(pos_ids) + 1, np.int64)
-    np.cumsum(counts[pos_ids, ks], out=indptr[1:])
-    indices = np.empty(int(indptr[-1]), np.int64)
-    list_in_view(
-        pos_ids, ks, mounts.positions, orient.views, orient.rights, orient.ups, ptr, idx, points, cam, indptr, indices
-    )
-    matrix = sp.csc_matrix(
-        (np.ones(len(indices), bool), indices.astype(np.int32), indptr), shape=(len(points), len(pos_ids))
-    )
-    filtered = {
-        "rejected_into_surface": int((~orient.valid).sum()),
-        "rejected_coverage": int((orient.valid & (counts < cov_min)).sum()),
-        "rejected_self": int((~keep).sum()),
-    }
-    return _Poses(pos_ids, ks, frac[keep][order], matrix, filtered)
-
-
 def physical_instance(
     mesh_vertices: np.ndarray,
     mesh_faces: np.ndarray,
@@ -136,7 +84,6 @@ def physical_instance(
     distributed.Client to build the line of sight and the poses as Dask tasks of mount
     blocks (:mod:`cpo.generators.pose_blocks`; the same instance as the serial build).
     """
-    from cpo.instances.instance import Instance
 
     timer = timer or StepTimer()
     verts = np.asarray(mesh_vertices, dtype=np.float64)
@@ -157,22 +104,47 @@ def physical_instance(
         if params.cov_min is not None
         else cov_min_rule(len(points), params.n_cameras, params.cov_min_factor)
     )
-    dask_report = None
-    if client is None:
-        kept = pose_block(mounts, orient, points, params, caster, cov_min, 0, len(mounts.positions))
-    else:
-        import tempfile
-
-        from cpo.paths import instance_dir
-
-        from .pose_blocks import blocks_on_dask
-
-        root = instance_dir()
-        root.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(prefix=".visibility-parts-", dir=root) as parts:
-            kept, dask_report = blocks_on_dask(client, verts, faces, mounts, orient, points, params, cov_min, parts)
+    kept, dask_report = _visible_poses(mounts, orient, points, params, caster, cov_min, verts, faces, client)
     occ_counts = {k: kept.counts.pop(k) for k in ("n_pairs_in_range", "n_pairs_occluded")}
     timer.lap("visibility")
+    cols, extra = _pose_columns(mounts, orient, kept)
+    counts = dict(mounts.counts) | occ_counts | kept.counts
+    counts |= {
+        "n_positions": len(mounts.positions),
+        "n_orientations": orient.count,
+        "n_candidate_poses": int(len(mounts.positions) * orient.count),
+        "n_poses": len(kept.pos_ids),
+        "n_points": len(points),
+        "nnz": int(kept.matrix.nnz),
+        "n_coverable_points": int((np.diff(kept.matrix.tocsr().indptr) > 0).sum()),
+        "total_weight": float(weights.sum()),
+    }
+    meta = _meta(params, cov_min, caster, hi - lo, counts, timer)
+    if dask_report is not None:
+        meta["built_on_dask"] = dask_report
+    meta.update(extra_meta or {})
+    return Instance(
+        poses_table(cols, kept.matrix, extra),
+        points_table(points, weights),
+        kept.matrix,
+        positions_table(mounts.positions, mounts.normals),
+        meta,
+        (verts, faces),
+    )
+
+
+def _visible_poses(mounts, orient, points, params, caster, cov_min, verts, faces, client):
+    """Steps 3 and 4 for every mount: serially, or on Dask in blocks of mounts."""
+    if client is None:
+        return pose_block(mounts, orient, points, params, caster, cov_min, 0, len(mounts.positions)), None
+    root = instance_dir()
+    root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".visibility-parts-", dir=root) as parts:
+        return blocks_on_dask(client, verts, faces, mounts, orient, points, params, cov_min, parts)
+
+
+def _pose_columns(mounts, orient, kept) -> tuple[dict, dict]:
+    """The poses table's geometry columns and its extra columns (yaw, pitch, self share)."""
     p, k = kept.pos_ids, kept.ks
     cols = {
         "candidate_id": k * len(mounts.positions) + p,
@@ -190,20 +162,14 @@ def physical_instance(
         "pitch_deg": orient.pitch_deg[k],
         "self_fraction": kept.self_fraction,
     }
+    return cols, extra
+
+
+def _meta(params: PhysicalParams, cov_min: int, caster, extents, counts: dict, timer: StepTimer) -> dict:
+    """The metadata of a physical instance: parameters used, its rule, frame, counts."""
     used = asdict(params)
     used["cov_min"] = cov_min
-    counts = dict(mounts.counts) | occ_counts | kept.counts
-    counts |= {
-        "n_positions": len(mounts.positions),
-        "n_orientations": orient.count,
-        "n_candidate_poses": int(len(mounts.positions) * orient.count),
-        "n_poses": len(p),
-        "n_points": len(points),
-        "nnz": int(kept.matrix.nnz),
-        "n_coverable_points": int((np.diff(kept.matrix.tocsr().indptr) > 0).sum()),
-        "total_weight": float(weights.sum()),
-    }
-    meta = {
+    return {
         "profile": "physical",
         "variant": "physical",
         "params": used,
@@ -218,28 +184,16 @@ def physical_instance(
             "up_axis": "z",
             "metres_per_unit": 1.0,
             "ray_backend": caster.backend,
-            "vehicle_extents_m": [float(e) for e in (hi - lo)],
+            "vehicle_extents_m": [float(e) for e in extents],
         },
         "counts": counts,
         "timings_s": dict(timer.times),
     }
-    if dask_report is not None:
-        meta["built_on_dask"] = dask_report
-    meta.update(extra_meta or {})
-    return Instance(
-        poses_table(cols, kept.matrix, extra),
-        points_table(points, weights),
-        kept.matrix,
-        positions_table(mounts.positions, mounts.normals),
-        meta,
-        (verts, faces),
-    )
 
 
 def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_meta: dict | None = None, client=None):
     """Physical-profile instance of a normalized vehicle mesh (metres, z up, ground z = 0);
     client: build the poses on Dask (see :func:`physical_instance`)."""
-    from .mesh_io import voxelize
 
     timer = StepTimer()
     pitch = params.mounts.spacing_m

@@ -25,7 +25,10 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from .field_of_view import count_in_view, list_in_view
 from .mounts import Mounts, Orientations
+from .occlusion import mount_point_visibility, self_occlusion_fraction
+from .raycast import RayCaster
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,60 @@ class PoseBlock:
     self_fraction: np.ndarray
     matrix: sp.csc_matrix
     counts: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class KeptPoses:
+    """The kept poses (k-major order): mount pos_ids, orientation ks, self-occlusion
+    fraction (P,), and the (J, P) CSC visibility; counts of what each filter removed."""
+
+    pos_ids: np.ndarray
+    ks: np.ndarray
+    self_fraction: np.ndarray
+    matrix: sp.csc_matrix
+    counts: dict
+
+
+def kept_poses(mounts: Mounts, orient: Orientations, los: sp.csr_matrix, points, params, caster, cov_min):
+    """Step 4 of :mod:`cpo.generators.physical` (params: its PhysicalParams): count, filter
+    and list the points each pose sees."""
+    cam = params.camera.as_array()
+    ptr, idx = los.indptr.astype(np.int64), los.indices.astype(np.int64)
+    n_mounts, k_n = orient.valid.shape
+    counts = np.empty((n_mounts, k_n), np.int64)
+    count_in_view(
+        mounts.positions, orient.views, orient.rights, orient.ups, orient.valid, ptr, idx, points, cam, counts
+    )
+    pi, ki = np.nonzero((counts >= cov_min) & orient.valid)
+    frac = np.zeros(len(pi))
+    if len(pi) and params.self_max_fraction < 1.0:
+        frac = self_occlusion_fraction(
+            mounts.positions[pi],
+            orient.views[pi, ki],
+            orient.rights[pi, ki],
+            orient.ups[pi, ki],
+            params.camera,
+            params.self_samples,
+            caster,
+        )
+    keep = frac <= params.self_max_fraction + 1e-12
+    order = np.argsort(ki[keep].astype(np.int64) * n_mounts + pi[keep], kind="stable")  # k-major, as the thesis
+    pos_ids, ks = pi[keep][order].astype(np.int64), ki[keep][order].astype(np.int64)
+    indptr = np.zeros(len(pos_ids) + 1, np.int64)
+    np.cumsum(counts[pos_ids, ks], out=indptr[1:])
+    indices = np.empty(int(indptr[-1]), np.int64)
+    list_in_view(
+        pos_ids, ks, mounts.positions, orient.views, orient.rights, orient.ups, ptr, idx, points, cam, indptr, indices
+    )
+    matrix = sp.csc_matrix(
+        (np.ones(len(indices), bool), indices.astype(np.int32), indptr), shape=(len(points), len(pos_ids))
+    )
+    filtered = {
+        "rejected_into_surface": int((~orient.valid).sum()),
+        "rejected_coverage": int((orient.valid & (counts < cov_min)).sum()),
+        "rejected_self": int((~keep).sum()),
+    }
+    return KeptPoses(pos_ids, ks, frac[keep][order], matrix, filtered)
 
 
 def block_of(mounts: Mounts, orient: Orientations, a: int, b: int) -> tuple[Mounts, Orientations]:
@@ -57,9 +114,6 @@ def block_of(mounts: Mounts, orient: Orientations, a: int, b: int) -> tuple[Moun
 
 def pose_block(mounts, orient, points, params, caster, cov_min: int, a: int, b: int) -> PoseBlock:
     """Steps 3 and 4 of :mod:`cpo.generators.physical` for mounts [a, b)."""
-    from .occlusion import mount_point_visibility
-    from .physical import _poses
-
     m, o = block_of(mounts, orient, a, b)
     los, occ_counts = mount_point_visibility(
         m.positions,
@@ -69,7 +123,7 @@ def pose_block(mounts, orient, points, params, caster, cov_min: int, a: int, b: 
         params.orientations.max_view_to_normal_deg,
         caster if params.occlusion else None,
     )
-    kept = _poses(m, o, los, points, params, caster, cov_min)
+    kept = kept_poses(m, o, los, points, params, caster, cov_min)
     return PoseBlock(kept.pos_ids + a, kept.ks, kept.self_fraction, kept.matrix, occ_counts | kept.counts)
 
 
@@ -142,8 +196,6 @@ def read_block(path: Path) -> PoseBlock:
 def _task(i, a, b, data, params, cov_min, folder: str) -> dict:
     """A Dask task: block [a, b) written as partition i; returns its file and peak memory."""
     import numba
-
-    from .raycast import RayCaster
 
     try:  # the compiled kernels use this worker's threads, not the whole host's cores
         from distributed import get_worker

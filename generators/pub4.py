@@ -38,6 +38,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.generators.rules import rule_of
+from cpo.instances.camera import Camera
+from cpo.instances.instance import Instance
+from cpo.params import from_dict
+from cpo.timing import StepTimer
+
+from .orientations import Z_UP, normalize
+from .raycast import RayCaster
+from .tables import points_table, poses_table, positions_table
 
 TABLES = {1: (4, 90.0, 90.0), 2: (5, 75.0, 56.25)}
 
@@ -86,7 +95,6 @@ class Pub4Model:
     """The model of the module docstring on a mesh (vertices (V, 3), faces (F, 3))."""
 
     def __init__(self, vertices, faces, params: Pub4Params, caster=None):
-        from .raycast import RayCaster
 
         self.params = params
         self.vertices = np.asarray(vertices, dtype=np.float64)
@@ -130,7 +138,6 @@ class Pub4Model:
 
     def frames(self, views: np.ndarray):
         """(right, up) of level frames; zero where a view is vertical."""
-        from .orientations import Z_UP, normalize
 
         right = normalize(np.cross(views, Z_UP))
         up = np.cross(right, views)
@@ -194,7 +201,6 @@ class Pub4Model:
 
     def cameras(self, x: np.ndarray, validity: str | None = None, seed: int = 0) -> list:
         """The Cameras of a configuration (the valid ones, under "drop" and "repair")."""
-        from cpo.instances.camera import Camera
 
         validity = validity or self.params.validity
         x = np.asarray(x, dtype=np.float64).reshape(-1, 3)
@@ -221,10 +227,6 @@ def pub4_instance(mesh, params: Pub4Params = Pub4Params()):
     """The pub4-profile instance of a normalized vehicle mesh: the control-point ring, the
     mesh, the Pub4 camera as the coverage rule, and the discrete baseline's grid of valid
     cameras as candidate poses."""
-    from cpo.instances.instance import Instance
-    from cpo.timing import StepTimer
-
-    from .tables import points_table, poses_table, positions_table
 
     timer = StepTimer()
     verts, faces = np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
@@ -295,7 +297,6 @@ def pub4_instance(mesh, params: Pub4Params = Pub4Params()):
 
 def model_of(instance) -> Pub4Model:
     """The Pub4 model behind a pub4-profile instance."""
-    from cpo.params import from_dict
 
     if instance.meta.get("profile") != "pub4":
         raise InputError(
@@ -307,4 +308,4 @@ def model_of(instance) -> Pub4Model:
         params.pop(k, None)
     if instance.vehicle is None:
         raise InputError(f"{instance.name}: the pub4 instance has no mesh (vehicle.ply)")
-    return Pub4Model(*instance.vehicle, from_dict(Pub4Params, params), instance.rule.caster)
+    return Pub4Model(*instance.vehicle, from_dict(Pub4Params, params), rule_of(instance).caster)

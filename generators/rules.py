@@ -25,8 +25,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from cpo.errors import InputError
+from cpo.instances.camera import camera_arrays
 
+from .bvh import build_tree
+from .camera_model import CameraModel
+from .field_of_view import cameras_in_view
+from .frustum import pyramid_planes
 from .orientations import Y_UP, Z_UP, camera_frame, normalize
+from .pyramid_visibility import pyramid_columns
+from .raycast import RayCaster
 
 
 @dataclass(frozen=True)
@@ -54,7 +61,6 @@ class ThesisPyramidRule:
     kind = "thesis-pyramid"
 
     def __init__(self, frustum, occluders, points, self_limit, tol, orientations=None, cov_min=0):
-        from .bvh import build_tree
 
         self.frustum = tuple(float(v) for v in frustum)
         self.self_limit = None if self_limit is None else int(self_limit)
@@ -77,14 +83,10 @@ class ThesisPyramidRule:
         }
 
     def planes(self, positions: np.ndarray, views: np.ndarray) -> np.ndarray:
-        from .frustum import pyramid_planes
 
         return pyramid_planes(np.asarray(positions, float), np.asarray(views, float), *self.frustum, world_up=Y_UP)
 
     def evaluate(self, cameras) -> Evaluation:
-        from cpo.instances.camera import camera_arrays
-
-        from .pyramid_visibility import pyramid_columns
 
         arr = camera_arrays(cameras)
         if len(arr["position"]) == 0:
@@ -126,7 +128,6 @@ class PhysicalRule:
 
     @functools.cached_property
     def caster(self):
-        from .raycast import RayCaster
 
         return RayCaster(*self.vehicle, backend=self.ray_backend)
 
@@ -153,9 +154,6 @@ class PhysicalRule:
         return ~self.caster.segment_blocked(origins, targets)
 
     def evaluate(self, cameras) -> Evaluation:
-        from cpo.instances.camera import camera_arrays
-
-        from .field_of_view import cameras_in_view
 
         arr = camera_arrays(cameras)
         C, J = len(arr["position"]), len(self.points)
@@ -209,7 +207,21 @@ def _void(seen: sp.csc_matrix, valid: np.ndarray) -> sp.csc_matrix:
 
 
 def rule_of(instance):
-    """The coverage rule of an instance, from its metadata and stored geometry."""
+    """The coverage rule of an instance, from its metadata and stored geometry; made once
+    per instance (its acceleration structures are kept with the instance)."""
+    cached = instance.__dict__.get("_rule")
+    if cached is None:
+        cached = _make_rule(instance)
+        instance.__dict__["_rule"] = cached
+    return cached
+
+
+def share_rule(sub, instance) -> None:
+    """Let ``sub`` (an instance over the same geometry) use ``instance``'s rule."""
+    sub.__dict__["_rule"] = rule_of(instance)
+
+
+def _make_rule(instance):
     meta = instance.meta
     desc = meta.get("rule") or {}
     kind = desc.get("kind") or ("matrix" if meta.get("profile") in (None, "matrix", "set-cover") else None)
@@ -227,8 +239,6 @@ def rule_of(instance):
             desc.get("cov_min", 0),
         )
     if kind == "physical-raycast":
-        from .camera_model import CameraModel
-
         cam = dict(desc["camera"])
         if cam.get("intrinsics") is not None:
             cam["intrinsics"] = tuple(cam["intrinsics"])

@@ -25,20 +25,39 @@ Result is re-evaluated from its cameras' geometry.
 
 from __future__ import annotations
 
-import json
 import math
-import os
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 
 from cpo.errors import InputError
+from cpo.generators.rules import rule_of
+from cpo.guards import check_memory, memory_budget
+from cpo.instances.data import sha256_of
+from cpo.instances.instance import Instance, _thaw
+from cpo.models.quality import parse
 from cpo.timing import StepTimer
 
 from .camera_model import CameraModel
+from .field_of_view import count_all_in_view, list_all_in_view
+from .mounts import mount_headings
 from .orientations import normalize, view_from_yaw_pitch
+from .raycast import RayCaster
+from .rules import PhysicalRule
+from .scene_spec import (
+    AoiBox,
+    MountRegion,
+    OrientationSampling,
+    SceneSpec,
+    load_scene,
+    scene_from_dict,
+)
+from .scenes import builtin_mesh
+from .tables import points_table, poses_table, positions_table
+
+PAIRS_PER_BLOCK = 4_000_000  # in-view (pose, point) pairs ray cast at once
 
 __all__ = [
     "AoiBox",
@@ -51,219 +70,10 @@ __all__ = [
     "scene_instance",
 ]
 
-MOUNT_KINDS = ("patch", "segment", "surface")
-SAMPLINGS = ("regular", "random")
-PAIRS_PER_BLOCK = 4_000_000  # in-view (pose, point) pairs ray cast at once
-
-
-def _vec(v, name: str, n: int = 3) -> tuple[float, ...]:
-    try:
-        out = tuple(float(x) for x in v)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected {n} numbers, got {v!r}") from None
-    if len(out) != n or not all(math.isfinite(x) for x in out):
-        raise InputError(f"{name}: expected {n} finite numbers, got {v!r}")
-    return out
-
-
-@dataclass(frozen=True)
-class MountRegion:
-    """Where cameras can be mounted.
-
-    kind "patch": points origin + a u + b v (a, b in [0, 1]); "segment": start + t (end -
-    start); "surface": the mesh faces whose centroid lies in the box lo..hi and whose normal
-    is within max_angle_deg of ``normal``. sampling "regular": a grid of about
-    ``spacing_m`` (patch, segment) or ``count`` evenly spread samples (surface); "random":
-    ``count`` uniform samples. normal: the side the cameras are on (patch, segment; a
-    surface's own face normals otherwise); offset_m: distance off the surface."""
-
-    kind: str = "patch"
-    sampling: str = "random"
-    count: int = 100
-    spacing_m: float | None = None
-    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    u: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    v: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    end: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    lo: tuple[float, float, float] = (-1e9, -1e9, -1e9)
-    hi: tuple[float, float, float] = (1e9, 1e9, 1e9)
-    normal: tuple[float, float, float] = (0.0, 0.0, -1.0)
-    max_angle_deg: float = 30.0
-    offset_m: float = 0.05
-    name: str = ""
-
-    def __post_init__(self):
-        if self.kind not in MOUNT_KINDS:
-            raise InputError(f"mount region kind must be one of {', '.join(MOUNT_KINDS)}, got {self.kind!r}")
-        if self.sampling not in SAMPLINGS:
-            raise InputError(f"mount sampling must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
-        for f in ("origin", "u", "v", "start", "end", "lo", "hi", "normal"):
-            object.__setattr__(self, f, _vec(getattr(self, f), f"mount region {self.name!r}: {f}"))
-        regular_grid = self.sampling == "regular" and self.kind != "surface"
-        if regular_grid and (self.spacing_m is None or self.spacing_m <= 0):
-            raise InputError(f"mount region {self.name!r}: regular sampling needs spacing_m > 0")
-        if not regular_grid and self.count < 1:
-            raise InputError(f"mount region {self.name!r}: count must be >= 1, got {self.count}")
-        if np.linalg.norm(self.normal) == 0:
-            raise InputError(f"mount region {self.name!r}: the normal must not be zero")
-
-
-@dataclass(frozen=True)
-class OrientationSampling:
-    """kind "grid": every yaw in yaws_deg x pitch in pitches_deg (degrees below the horizon,
-    90 = straight down), plus straight down when ``nadir``; "random": ``count`` directions
-    per mount, uniform over the sphere's zone with pitch in pitch_range_deg (the default
-    0..90: any direction not pointing upward), yaw uniform."""
-
-    kind: str = "random"
-    yaws_deg: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)
-    pitches_deg: tuple[float, ...] = (45.0,)
-    nadir: bool = False
-    count: int = 1
-    pitch_range_deg: tuple[float, float] = (0.0, 90.0)
-
-    def __post_init__(self):
-        if self.kind not in ("grid", "random"):
-            raise InputError(f"orientation sampling must be grid or random, got {self.kind!r}")
-        object.__setattr__(self, "yaws_deg", tuple(float(x) for x in self.yaws_deg))
-        object.__setattr__(self, "pitches_deg", tuple(float(x) for x in self.pitches_deg))
-        object.__setattr__(self, "pitch_range_deg", _vec(self.pitch_range_deg, "pitch_range_deg", 2))
-        lo, hi = self.pitch_range_deg
-        if not (-90 <= lo <= hi <= 90):
-            raise InputError(f"pitch_range_deg must satisfy -90 <= low <= high <= 90, got {self.pitch_range_deg}")
-        if self.kind == "grid" and not ((self.yaws_deg and self.pitches_deg) or self.nadir):
-            raise InputError("a grid of orientations needs yaws and pitches (or nadir)")
-        if self.kind == "random" and self.count < 1:
-            raise InputError(f"random orientations need count >= 1, got {self.count}")
-
-    @property
-    def per_mount(self) -> int:
-        if self.kind == "random":
-            return self.count
-        return len(self.yaws_deg) * len(self.pitches_deg) + int(self.nadir)
-
-
-@dataclass(frozen=True)
-class AoiBox:
-    """A box lo..hi of the area of interest, sampled on a grid of ``spacing_m`` (cell
-    centres) or at ``count`` random points; every sample weighs ``weight``."""
-
-    lo: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    hi: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    spacing_m: float | None = 0.5
-    count: int | None = None
-    weight: float = 1.0
-    name: str = ""
-
-    def __post_init__(self):
-        object.__setattr__(self, "lo", _vec(self.lo, f"aoi {self.name!r}: lo"))
-        object.__setattr__(self, "hi", _vec(self.hi, f"aoi {self.name!r}: hi"))
-        if not all(a < b for a, b in zip(self.lo, self.hi, strict=True)):
-            raise InputError(f"aoi {self.name!r}: lo must be below hi on every axis, got {self.lo} .. {self.hi}")
-        if (self.spacing_m is None) == (self.count is None):
-            raise InputError(f"aoi {self.name!r}: give exactly one of spacing_m and count")
-        if self.spacing_m is not None and self.spacing_m <= 0:
-            raise InputError(f"aoi {self.name!r}: spacing_m must be > 0, got {self.spacing_m}")
-        if self.count is not None and self.count < 1:
-            raise InputError(f"aoi {self.name!r}: count must be >= 1, got {self.count}")
-        if not (self.weight > 0 and math.isfinite(self.weight)):
-            raise InputError(f"aoi {self.name!r}: weight must be > 0, got {self.weight}")
-
-
-PAPER_VFOV_DEG = 2 * math.degrees(math.atan(0.5))  # 90 deg horizontal, a 2:1 image: tan(v / 2) = tan(45 deg) / 2
-
-
-def _paper_camera() -> CameraModel:
-    return CameraModel(hfov_deg=90.0, vfov_deg=PAPER_VFOV_DEG, near_m=0.1, far_m=50.0)
-
-
-@dataclass(frozen=True)
-class SceneSpec:
-    """A scene (see the module docstring). builtin: the name of a scene cpo builds from
-    primitives (``office``, ``crane``; :mod:`cpo.generators.scenes`), else ``mesh`` names
-    the environment mesh file. quality: the scene's default quality (see
-    :func:`cpo.models.quality.parse`); n_cameras: the default number of cameras; seed:
-    every random draw (mounts, orientations, samples)."""
-
-    name: str = "scene"
-    builtin: str | None = None
-    mesh: str | None = None
-    camera: CameraModel = field(default_factory=_paper_camera)
-    mounts: tuple[MountRegion, ...] = ()
-    orientations: OrientationSampling = field(default_factory=OrientationSampling)
-    aoi: tuple[AoiBox, ...] = ()
-    free_space: bool = True
-    evaluation_spacing_m: float | None = None
-    n_cameras: int = 10
-    quality: str = "at-least:1"
-    occlusion: bool = True
-    ray_backend: str = "auto"
-    seed: int = 0
-    max_pairs: int = 2_000_000_000
-
-    def __post_init__(self):
-        if (self.builtin is None) == (self.mesh is None):
-            raise InputError("a scene needs exactly one of builtin (a scene cpo builds) or mesh (a mesh file)")
-        if not self.mounts:
-            raise InputError(f"scene {self.name!r}: give at least one mount region")
-        if not self.aoi:
-            raise InputError(f"scene {self.name!r}: give at least one area-of-interest box")
-        if self.evaluation_spacing_m is not None and self.evaluation_spacing_m <= 0:
-            raise InputError(f"evaluation_spacing_m must be > 0, got {self.evaluation_spacing_m}")
-        if self.n_cameras < 1:
-            raise InputError(f"n_cameras must be >= 1, got {self.n_cameras}")
-        from cpo.models.quality import parse
-
-        parse(self.quality)
-
-
-# ---------------------------------------------------------------- reading scene files
-
-
-def scene_from_dict(data: dict, base: Path | None = None) -> SceneSpec:
-    """A SceneSpec from a parsed scene description (every key checked; ``mesh`` relative to
-    ``base``)."""
-    from cpo.params import from_dict
-
-    if not isinstance(data, dict):
-        raise InputError(f"a scene description must be a table of keys, got {type(data).__name__}")
-    d = dict(data)
-    if d.get("mesh") is not None and base is not None and not os.path.isabs(d["mesh"]):
-        d["mesh"] = str((base / d["mesh"]).resolve())
-    return from_dict(SceneSpec, d)
-
-
-def load_scene(path: str | os.PathLike) -> SceneSpec:
-    """A scene description file (.toml or .json); see the module docstring and README."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: no such scene file")
-    text = p.read_bytes()
-    try:
-        if p.suffix.lower() == ".toml":
-            import tomllib
-
-            data = tomllib.loads(text.decode())
-        elif p.suffix.lower() == ".json":
-            data = json.loads(text)
-        else:
-            raise InputError(f"{p}: a scene file must be .toml or .json, got {p.suffix or 'no suffix'}")
-    except (ValueError, UnicodeDecodeError) as e:
-        raise InputError(f"{p}: cannot parse the scene description ({e})") from None
-    spec = scene_from_dict(data, p.parent)
-    if spec.mesh is None:
-        raise InputError(f'{p}: a scene file needs mesh = "FILE" (the environment mesh)')
-    if not Path(spec.mesh).is_file():
-        raise InputError(f"{p}: its mesh {spec.mesh} does not exist")
-    return spec
-
 
 def scene_mesh(spec: SceneSpec):
     """The environment mesh (trimesh.Trimesh, metres, z up) of a scene."""
     if spec.builtin is not None:
-        from .scenes import builtin_mesh
-
         return builtin_mesh(spec.builtin)
     import trimesh
 
@@ -355,7 +165,6 @@ def orientation_frames(spec: OrientationSampling, n_mounts: int, rng: np.random.
 
 def _guard(count: int, what: str, per_item: int) -> None:
     """Refuse, before allocating, a sampling whose arrays would exceed the memory budget."""
-    from cpo.guards import check_memory, memory_budget
 
     check_memory(count * per_item, what, f"{count:,} samples", memory_budget(), "use a coarser sampling")
 
@@ -412,9 +221,6 @@ def visibility(
     view need is checked against ``budget`` (bytes; default :func:`cpo.guards.memory_budget`).
     Rays are cast only for the pairs in view, in blocks of poses of about PAIRS_PER_BLOCK
     pairs. Returns the matrix and counts of the pairs."""
-    from cpo.guards import check_memory, memory_budget
-
-    from .field_of_view import count_all_in_view, list_all_in_view
 
     f = np.float64
     P = len(positions)
@@ -470,10 +276,6 @@ def visibility(
 def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, progress=None):
     """The instance of a scene: every (mount, orientation) a candidate pose; points: the
     area of interest's optimization sampling. mesh: the environment (default: the spec's)."""
-    from cpo.instances.instance import Instance
-
-    from .raycast import RayCaster
-    from .tables import points_table, poses_table, positions_table
 
     timer = timer or StepTimer()
     mesh = scene_mesh(spec) if mesh is None else mesh
@@ -481,16 +283,7 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
     faces = np.asarray(mesh.faces, np.int64)
     caster = RayCaster(verts, faces, backend=spec.ray_backend)
     rng = np.random.default_rng([spec.seed, 1])
-    pos, nrm, region_of = [], [], []
-    for region in spec.mounts:
-        if region.sampling == "random" or region.kind == "surface":
-            _guard(region.count * spec.orientations.per_mount, f"mount region {region.name!r}", 8 * 3 * 8)
-    for i, region in enumerate(spec.mounts):
-        p, n = mount_points(region, mesh, rng)
-        pos.append(p)
-        nrm.append(n)
-        region_of.append(np.full(len(p), i, np.int32))
-    positions, normals, region_of = np.concatenate(pos), np.concatenate(nrm), np.concatenate(region_of)
+    positions, normals, region_of = _mounts(spec, mesh, rng)
     timer.lap("mounts")
     view, right, up, yaw, pitch = orientation_frames(spec.orientations, len(positions), rng)
     timer.lap("orientations")
@@ -518,8 +311,47 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
         progress,
     )
     timer.lap("visibility")
+    cols, extra = _pose_columns(positions, normals, region_of, mount, kk, view, right, up, yaw, pitch)
+    counts = {
+        "n_positions": int(N),
+        "n_orientations": int(K),
+        "n_candidate_poses": int(P),
+        "n_poses": int(P),
+        "n_points": len(points),
+        "nnz": int(A.nnz),
+        "n_coverable_points": int((np.diff(A.tocsr().indptr) > 0).sum()),
+        "total_weight": float(weights.sum()),
+        **pair_counts,
+    }
+    meta = _meta(spec, caster, counts, timer)
+    return Instance(
+        poses_table(cols, A, extra),
+        points_table(points, weights),
+        A,
+        positions_table(positions, normals),
+        meta,
+        (verts, faces),
+    )
+
+
+def _mounts(spec: SceneSpec, mesh, rng: np.random.Generator):
+    """Every mount region's mounts: positions (N, 3), normals (N, 3), region index (N,)."""
+    for region in spec.mounts:
+        if region.sampling == "random" or region.kind == "surface":
+            _guard(region.count * spec.orientations.per_mount, f"mount region {region.name!r}", 8 * 3 * 8)
+    pos, nrm, region_of = [], [], []
+    for i, region in enumerate(spec.mounts):
+        p, n = mount_points(region, mesh, rng)
+        pos.append(p)
+        nrm.append(n)
+        region_of.append(np.full(len(p), i, np.int32))
+    return np.concatenate(pos), np.concatenate(nrm), np.concatenate(region_of)
+
+
+def _pose_columns(positions, normals, region_of, mount, kk, view, right, up, yaw, pitch) -> tuple[dict, dict]:
+    """The poses table's geometry and extra columns; pose p = mount p // K, orientation p % K."""
     cols = {
-        "candidate_id": np.arange(P),
+        "candidate_id": np.arange(len(mount)),
         "position_id": mount,
         "orientation": kk,
         "pos": positions[mount],
@@ -528,8 +360,6 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
         "right": right.reshape(-1, 3),
         "normal": normals[mount],
     }
-    from .mounts import mount_headings
-
     # yaw from the mount's heading, as physical poses and the continuous model measure it
     # (the designer and the refine method turn cameras by it)
     heading = np.degrees(mount_headings(positions, normals))[mount]
@@ -540,10 +370,13 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
         "pitch_deg": pitch.reshape(-1),
         "region": region_of[mount],
     }
-    from cpo.instances.data import sha256_of
+    return cols, extra
 
+
+def _meta(spec: SceneSpec, caster, counts: dict, timer: StepTimer) -> dict:
+    """The metadata of a scene instance: its spec, scene summary, rule, frame and counts."""
     source = {"builtin": spec.builtin} if spec.builtin else {"mesh": spec.mesh, "sha256": sha256_of(Path(spec.mesh))}
-    meta = {
+    return {
         "profile": "scene",
         "variant": "scene",
         "params": asdict(spec),
@@ -561,27 +394,9 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
             "ray_backend": caster.backend,
         },
         "frame": {"units": "m", "up_axis": "z", "metres_per_unit": 1.0, "ray_backend": caster.backend},
-        "counts": {
-            "n_positions": int(N),
-            "n_orientations": int(K),
-            "n_candidate_poses": int(P),
-            "n_poses": int(P),
-            "n_points": len(points),
-            "nnz": int(A.nnz),
-            "n_coverable_points": int((np.diff(A.tocsr().indptr) > 0).sum()),
-            "total_weight": float(weights.sum()),
-            **pair_counts,
-        },
+        "counts": counts,
         "timings_s": dict(timer.times),
     }
-    return Instance(
-        poses_table(cols, A, extra),
-        points_table(points, weights),
-        A,
-        positions_table(positions, normals),
-        meta,
-        (verts, faces),
-    )
 
 
 def spec_of(instance) -> SceneSpec:
@@ -589,7 +404,6 @@ def spec_of(instance) -> SceneSpec:
     meta = instance.meta
     if meta.get("profile") != "scene":
         raise InputError(f"instance {instance.name!r} is not a scene (profile {meta.get('profile')!r})")
-    from cpo.instances.instance import _thaw
 
     d = _thaw(meta["params"])
     d = {k: v for k, v in d.items() if k in {f.name for f in fields(SceneSpec)}}
@@ -603,13 +417,10 @@ def evaluate_dense(instance, cameras, quality=None, points=None) -> dict:
 
     quality: a :class:`cpo.models.quality.Quality` (default: the scene's); points: a
     precomputed (points, weights) pair from :func:`evaluation_points` (reused across designs)."""
-    from cpo.models.quality import parse
-
-    from .rules import PhysicalRule
 
     spec = spec_of(instance)
     q = parse(spec.quality) if quality is None else quality
-    rule = instance.rule
+    rule = rule_of(instance)
     if points is None:
         points = evaluation_points(spec, rule.caster)
     pts, w = points

@@ -24,7 +24,7 @@ import numpy as np
 from cpo.errors import InputError
 
 from .camera_model import CameraModel
-from .scene import PAPER_VFOV_DEG, AoiBox, MountRegion, OrientationSampling, SceneSpec
+from .scene_spec import PAPER_VFOV_DEG, AoiBox, MountRegion, OrientationSampling, SceneSpec
 
 BUILTINS = ("office", "crane")
 

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.instances.instance import Instance
 from cpo.timing import StepTimer
 
 from .filters import cov_min_rule
@@ -254,7 +255,6 @@ def assemble_instance(
     vehicle=None,
 ):
     """The Instance of a pyramid-model run, with the standard counts added to ``counts``."""
-    from cpo.instances.instance import Instance
 
     positions, normals, points = model.positions, model.normals, model.points
     counts = dict(counts)

@@ -13,6 +13,8 @@ from scipy import ndimage
 
 from cpo.errors import InputError
 
+from .mesh_io import voxel_surface_mesh
+
 WORLD_XZ = {32: 120, 64: 240, 128: 480, 256: 960}
 BOWL_RADII = {32: (48, 36), 64: (96, 72), 128: (192, 144), 256: (384, 288)}  # (top a1, ground a2)
 SUBSAMPLE = {32: 20, 64: 20, 128: 100, 256: 250}
@@ -175,7 +177,6 @@ def occupancy_surface(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The exposed voxel faces of a [z, y, x] grid (voxel centres at origin + pitch * index),
     cropped to the occupied box first. Returns (vertices (V, 3), faces (F, 3))."""
-    from .mesh_io import voxel_surface_mesh
 
     zs, ys, xs = np.nonzero(occupied)
     if len(xs) == 0:

@@ -14,6 +14,7 @@ import numpy as np
 
 from cpo.atomic import atomic_write_bytes
 from cpo.errors import InputError
+from cpo.guards import check_memory, memory_budget
 
 _VTK_TYPES = {
     "bit": None,
@@ -93,7 +94,6 @@ def read_voxels(path: str | os.PathLike) -> VoxelGrid:
 
 def _check_size(path: Path, dims) -> None:
     """Refuse a grid whose processing (about 8 bytes per voxel) exceeds the memory budget."""
-    from cpo.guards import check_memory, memory_budget
 
     n = float(dims[0]) * dims[1] * dims[2]
     check_memory(
@@ -111,59 +111,45 @@ def _grid_or_error(path: Path, occ: np.ndarray, **kw) -> VoxelGrid:
     return VoxelGrid(occ, source=str(path), **kw)
 
 
-def read_vtk(path: str | os.PathLike) -> VoxelGrid:
-    """Read a legacy VTK STRUCTURED_POINTS file (BINARY or ASCII scalars); nonzero = occupied."""
-    path = Path(path)
-    data = path.read_bytes()
-    pos = 0
-    lines: list[str] = []
+class _Lines:
+    """The lines of a VTK header, one at a time, with clear errors (``pos``: where the data starts)."""
 
-    def next_line() -> str:
-        nonlocal pos
-        if pos >= len(data):
-            raise InputError(f"{path}: the VTK header ends early (file truncated?) after {len(lines)} lines")
-        end = data.find(b"\n", pos)
-        if end < 0:
-            end = len(data)
-        raw = data[pos:end]
-        pos = end + 1
+    def __init__(self, path: Path, data: bytes):
+        self.path, self.data, self.pos, self.count = path, data, 0, 0
+
+    def next(self) -> str:
+        if self.pos >= len(self.data):
+            raise InputError(f"{self.path}: the VTK header ends early (file truncated?) after {self.count} lines")
+        end = self.data.find(b"\n", self.pos)
+        end = len(self.data) if end < 0 else end
+        raw, self.pos = self.data[self.pos : end], end + 1
         try:
             text = raw.decode("ascii").strip()
         except UnicodeDecodeError:
-            raise InputError(f"{path}: line {len(lines) + 1} of the VTK header is not text") from None
-        lines.append(text)
+            raise InputError(f"{self.path}: line {self.count + 1} of the VTK header is not text") from None
+        self.count += 1
         return text
 
-    first = next_line()
-    if not first.startswith("# vtk DataFile"):
-        raise InputError(f"{path}: not a legacy VTK file (first line {first[:40]!r})")
-    next_line()  # title
-    fmt = next_line().upper()
-    if fmt not in ("ASCII", "BINARY"):
-        raise InputError(f"{path}: expected ASCII or BINARY on line 3, found {fmt[:40]!r}")
-    dataset = next_line().split()
-    if len(dataset) != 2 or dataset[0].upper() != "DATASET" or dataset[1].upper() != "STRUCTURED_POINTS":
-        raise InputError(f"{path}: expected 'DATASET STRUCTURED_POINTS', found {' '.join(dataset)[:60]!r}")
-    dims = spacing = origin = None
-    n_values = None
-    association = None
-    dtype = None
+
+def _vtk_fields(path: Path, lines: _Lines) -> dict:
+    """The header lines after DATASET, up to LOOKUP_TABLE: dims, spacing, origin, association,
+    n_values, dtype."""
+    h: dict = {"dims": None, "spacing": None, "origin": None, "association": None, "n_values": None, "dtype": None}
     while True:
-        text = next_line()
+        text = lines.next()
         if not text:
             continue
         key, *vals = text.split()
         key = key.upper()
         try:
             if key == "DIMENSIONS":
-                dims = tuple(int(v) for v in vals)
+                h["dims"] = tuple(int(v) for v in vals)
             elif key in ("SPACING", "ASPECT_RATIO"):
-                spacing = tuple(float(v) for v in vals)
+                h["spacing"] = tuple(float(v) for v in vals)
             elif key == "ORIGIN":
-                origin = tuple(float(v) for v in vals)
+                h["origin"] = tuple(float(v) for v in vals)
             elif key in ("POINT_DATA", "CELL_DATA"):
-                association = key
-                n_values = int(vals[0])
+                h["association"], h["n_values"] = key, int(vals[0])
             elif key == "SCALARS":
                 tname = vals[1].lower() if len(vals) > 1 else ""
                 if tname not in _VTK_TYPES:
@@ -171,48 +157,67 @@ def read_vtk(path: str | os.PathLike) -> VoxelGrid:
                 ncomp = int(vals[2]) if len(vals) > 2 else 1
                 if ncomp != 1:
                     raise InputError(f"{path}: expected one scalar component per voxel, found {ncomp}")
-                dtype = tname
+                h["dtype"] = tname
             elif key == "LOOKUP_TABLE":
-                break
+                return h
             elif key in ("FIELD", "VECTORS", "NORMALS", "COLOR_SCALARS", "TENSORS", "TEXTURE_COORDINATES"):
                 raise InputError(f"{path}: expected SCALARS voxel data, found {key}")
         except (ValueError, IndexError):
             raise InputError(f"{path}: malformed VTK header line {text[:60]!r}") from None
+
+
+def _vtk_values(path: Path, data: bytes, pos: int, fmt: str, dtype: str, n: int) -> np.ndarray:
+    """The n voxel values after the header (BINARY big-endian or bit-packed, or ASCII)."""
+    if fmt == "BINARY":
+        dt = None if dtype == "bit" else np.dtype(_VTK_TYPES[dtype])
+        nbytes = (n + 7) // 8 if dt is None else n * dt.itemsize
+        if len(data) - pos < nbytes:
+            raise InputError(
+                f"{path}: expected {nbytes} bytes of voxel data, found {len(data) - pos} (file truncated?)"
+            )
+        return (
+            np.unpackbits(np.frombuffer(data, np.uint8, nbytes, pos))[:n]
+            if dt is None
+            else np.frombuffer(data, dt, n, pos)
+        )
+    tokens = data[pos:].split()
+    if len(tokens) < n:
+        raise InputError(f"{path}: expected {n} ASCII voxel values, found {len(tokens)} (file truncated?)")
+    try:
+        return np.array([float(t) for t in tokens[:n]])
+    except ValueError:
+        raise InputError(f"{path}: the ASCII voxel data contains a non-number") from None
+
+
+def read_vtk(path: str | os.PathLike) -> VoxelGrid:
+    """Read a legacy VTK STRUCTURED_POINTS file (BINARY or ASCII scalars); nonzero = occupied."""
+    path = Path(path)
+    data = path.read_bytes()
+    lines = _Lines(path, data)
+    first = lines.next()
+    if not first.startswith("# vtk DataFile"):
+        raise InputError(f"{path}: not a legacy VTK file (first line {first[:40]!r})")
+    lines.next()  # title
+    fmt = lines.next().upper()
+    if fmt not in ("ASCII", "BINARY"):
+        raise InputError(f"{path}: expected ASCII or BINARY on line 3, found {fmt[:40]!r}")
+    dataset = lines.next().split()
+    if len(dataset) != 2 or dataset[0].upper() != "DATASET" or dataset[1].upper() != "STRUCTURED_POINTS":
+        raise InputError(f"{path}: expected 'DATASET STRUCTURED_POINTS', found {' '.join(dataset)[:60]!r}")
+    h = _vtk_fields(path, lines)
+    dims, spacing, origin, association = h["dims"], h["spacing"], h["origin"], h["association"]
     if dims is None or len(dims) != 3 or min(dims) <= 0:
         raise InputError(f"{path}: expected 'DIMENSIONS nx ny nz' with positive sizes, found {dims}")
-    if dtype is None or n_values is None:
+    if h["dtype"] is None or h["n_values"] is None:
         raise InputError(f"{path}: missing POINT_DATA/CELL_DATA or SCALARS line in the VTK header")
     nx, ny, nz = dims
     if association == "CELL_DATA":
         nx, ny, nz = max(nx - 1, 1), max(ny - 1, 1), max(nz - 1, 1)
     n = nx * ny * nz
     _check_size(path, (nx, ny, nz))
-    if n_values != n:
-        raise InputError(f"{path}: {association} says {n_values} values but the dimensions give {n}")
-    if fmt == "BINARY":
-        if dtype == "bit":
-            nbytes = (n + 7) // 8
-            if len(data) - pos < nbytes:
-                raise InputError(
-                    f"{path}: expected {nbytes} bytes of voxel data, found {len(data) - pos} (file truncated?)"
-                )
-            values = np.unpackbits(np.frombuffer(data, np.uint8, nbytes, pos))[:n]
-        else:
-            dt = np.dtype(_VTK_TYPES[dtype])
-            nbytes = n * dt.itemsize
-            if len(data) - pos < nbytes:
-                raise InputError(
-                    f"{path}: expected {nbytes} bytes of voxel data, found {len(data) - pos} (file truncated?)"
-                )
-            values = np.frombuffer(data, dt, n, pos)
-    else:
-        tokens = data[pos:].split()
-        if len(tokens) < n:
-            raise InputError(f"{path}: expected {n} ASCII voxel values, found {len(tokens)} (file truncated?)")
-        try:
-            values = np.array([float(t) for t in tokens[:n]])
-        except ValueError:
-            raise InputError(f"{path}: the ASCII voxel data contains a non-number") from None
+    if h["n_values"] != n:
+        raise InputError(f"{path}: {association} says {h['n_values']} values but the dimensions give {n}")
+    values = _vtk_values(path, data, lines.pos, fmt, h["dtype"], n)
     if values.dtype.kind == "f" and not np.all(np.isfinite(values)):
         raise InputError(f"{path}: the voxel data contains NaN or infinite values")
     occ = (values != 0).reshape(nz, ny, nx)

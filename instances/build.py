@@ -15,25 +15,40 @@ file); the second finds the first's instance.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import hashlib
 import json
 import os
 import re
 import time
+import typing
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from cpo.errors import InputError
+from cpo.generators import mesh_io
+from cpo.generators.physical import PhysicalParams, physical_from_mesh
+from cpo.generators.pub1 import Pub1Params, pub1_from_grid
+from cpo.generators.pub4 import Pub4Params, pub4_instance
+from cpo.generators.scene import load_scene, scene_instance, scene_mesh
+from cpo.generators.scene_spec import SceneSpec
+from cpo.generators.scenes import BUILTINS, builtin_spec
+from cpo.generators.simulated import SimulatedParams, simulated_thesis_instance
+from cpo.generators.synthetic import vehicle_mesh
+from cpo.generators.thesis import ThesisParams, thesis_from_grid
+from cpo.generators.voxel_io import grid_to_y_up, read_voxels
+from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physical_estimate
 from cpo.params import apply_overrides, to_dict
 from cpo.paths import instance_dir
 from cpo.provenance import package_versions
 
-from .catalog import PROFILES, CatalogEntry, entry, folder_name
+from .catalog import CATALOG, PROFILES, CatalogEntry, entry, folder_name
 from .data import DataStore, sha256_of
 from .instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
+from .parameters import SHORTCUTS
 from .presets import PRESETS, preset_overrides
 
 # bump when a generator's output changes for the same parameters
@@ -72,6 +87,44 @@ class BuildResult:
     cache_hit: bool
 
 
+PROFILE_PARAMS = {
+    "thesis": ThesisParams,
+    "pub1": Pub1Params,
+    "simulated": SimulatedParams,
+    "physical": PhysicalParams,
+    "pub4": Pub4Params,
+}
+
+
+def parameter_table(profile: str) -> list[tuple[str, str, str, object]]:
+    """Every instance parameter of a profile (``-s KEY=VALUE``, ``cpo params PROFILE``):
+    (dotted key, short name or "", type, default); the thesis profile lists the Pub1 and
+    simulated variants' keys too. The scene profile's parameters are its scene file's keys."""
+    if profile == "scene":
+        return [*_fields_of(SceneSpec), *_fields_of(SourceParams, "source.")]
+    classes = [PROFILE_PARAMS[profile]] + ([Pub1Params, SimulatedParams] if profile == "thesis" else [])
+    rows = {}
+    for cls in [*classes, SourceParams]:
+        for row in _fields_of(cls, "source." if cls is SourceParams else ""):
+            rows.setdefault(row[0], row)
+    return list(rows.values())
+
+
+def _fields_of(cls, prefix: str = "") -> list[tuple[str, str, str, object]]:
+    short = {v: k for k, v in SHORTCUTS.items()}
+    out = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        key, hint = prefix + f.name, hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            out += _fields_of(hint, key + ".")
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        name = getattr(hint, "__name__", None) or str(hint).replace("typing.", "")
+        out.append((key, short.get(key, ""), name, default))
+    return out
+
+
 def _profile_params(profile: str, variant: str, kind: str, source: str = ""):
     if (profile == "scene") != (kind == "scene"):
         raise InputError(
@@ -79,27 +132,15 @@ def _profile_params(profile: str, variant: str, kind: str, source: str = ""):
             f"got profile {profile!r} for a {kind} source"
         )
     if profile == "scene":
-        from cpo.generators.scene import load_scene
-        from cpo.generators.scenes import BUILTINS, builtin_spec
-
         return builtin_spec(source) if source in BUILTINS else load_scene(source)
     if profile == "pub4":
-        from cpo.generators.pub4 import Pub4Params
-
         return Pub4Params()
     if profile == "physical":
-        from cpo.generators.physical import PhysicalParams
-
         return PhysicalParams()
     if variant == "pub1":
-        from cpo.generators.pub1 import Pub1Params
-
         return Pub1Params()
     if kind == "simulated":
-        from cpo.generators.simulated import SimulatedParams
-
         return SimulatedParams()
-    from cpo.generators.thesis import ThesisParams
 
     return ThesisParams()
 
@@ -144,7 +185,23 @@ def _lock(root: Path, folder: str):
         fh.close()
 
 
-def build_instance(
+@dataclass(frozen=True)
+class Resolved:
+    """What a build request names, resolved: the catalog entry (or one made for a user's
+    file), the profile and its variant, the profile's and the source's parameters with
+    every override applied, the overrides themselves, and the default folder name."""
+
+    entry: CatalogEntry
+    profile: str
+    variant: str
+    params: Any
+    source_params: SourceParams
+    overrides: dict
+    base: str
+    from_catalog: bool
+
+
+def resolve(
     name: str | None = None,
     *,
     voxels: str | Path | None = None,
@@ -153,27 +210,12 @@ def build_instance(
     profile: str | None = None,
     overrides: dict[str, Any] | None = None,
     preset: str | None = None,
-    out_dir: str | Path | None = None,
     instance_name: str | None = None,
-    force: bool = False,
-    store: DataStore | None = None,
-    client=None,
-) -> BuildResult:
-    """Build (or load from the cache) an instance.
-
-    name: a catalog entry; or voxels / mesh: a user's file; or scene: a scene description
-    (TOML/JSON, :func:`cpo.generators.scene.load_scene`). profile: "thesis", "physical",
-    "pub4" or "scene" (default: the entry's or the preset's, physical for user files). overrides:
-    dotted parameter keys ({"camera.far_m": 15, "source.length_m": 7.5}); preset: a named
-    set of overrides (:mod:`cpo.instances.presets`). out_dir: where the instance folder
-    goes (default :func:`cpo.paths.instance_dir`). force: regenerate. client: a
-    distributed.Client on which the physical profile builds its poses in blocks of mounts
-    (:mod:`cpo.generators.pose_blocks`; the same instance, so the same cache entry).
-    """
+) -> Resolved:
+    """Step 1 of a build: the request, checked and resolved (see :func:`build_instance`)."""
     given = [x is not None for x in (name, voxels, mesh, scene)]
     if sum(given) != 1:
         raise InputError("give exactly one of an instance name, --voxels FILE, --mesh FILE or --scene FILE")
-    store = store or DataStore()
     over = dict(overrides or {})
     if preset is not None:
         pre_profile, pre_over = preset_overrides(preset)
@@ -209,79 +251,128 @@ def build_instance(
             entry_defaults.setdefault("mounts.normals", "grid")
         params = apply_overrides(params, entry_defaults)
     params = apply_overrides(params, prof_over)
+    return Resolved(e, profile, variant, params, source_params, over, base, name is not None)
 
-    t0 = time.perf_counter()
-    if e.kind == "scene" and params.mesh is not None:  # a user's scene: its file and its mesh
+
+def _locate(r: Resolved, store: DataStore) -> tuple[Path | None, dict]:
+    """Step 2: the source file (downloaded when needed) and its description with checksums."""
+    e = r.entry
+    if e.kind == "scene" and r.params.mesh is not None:  # a user's scene: its file and its mesh
         src_path = Path(e.source)
-        source = {
+        return src_path, {
             "kind": "scene",
             "file": str(src_path),
             "sha256": sha256_of(src_path),
-            "mesh": params.mesh,
-            "mesh_sha256": sha256_of(Path(params.mesh)),
+            "mesh": r.params.mesh,
+            "mesh_sha256": sha256_of(Path(r.params.mesh)),
         }
-    elif e.kind in ("voxels", "mesh"):
-        src_path = store.path(e.source) if name is not None else Path(e.source)
-        source = {
-            "kind": e.kind,
-            "file": e.source if name is not None else str(src_path),
-            "sha256": sha256_of(src_path),
-        }
-    else:
-        src_path = None
-        source = {"kind": e.kind, "shape": e.source, "size": e.size}
-    locate_s = time.perf_counter() - t0
+    if e.kind in ("voxels", "mesh"):
+        src_path = store.path(e.source) if r.from_catalog else Path(e.source)
+        file = e.source if r.from_catalog else str(src_path)
+        return src_path, {"kind": e.kind, "file": file, "sha256": sha256_of(src_path)}
+    return None, {"kind": e.kind, "shape": e.source, "size": e.size}
+
+
+def cache_key(r: Resolved, source: dict) -> str:
+    """The digest of everything that decides the instance (generator version, profile,
+    source and its checksum, parameters): equal keys, equal instances."""
     identity = {
         "generator": GENERATOR_VERSION,
-        "profile": profile,
-        "variant": variant,
+        "profile": r.profile,
+        "variant": r.variant,
         "source": source,
-        "params": to_dict(params),
-        "source_params": to_dict(source_params),
+        "params": to_dict(r.params),
+        "source_params": to_dict(r.source_params),
     }
-    if variant in VARIANT_VERSIONS:
-        identity["variant_version"] = VARIANT_VERSIONS[variant]
-    key = _digest(identity)
-    if instance_name:
-        folder = sanitize(instance_name)
-    elif over:
-        folder = f"{base}-{key[:10]}"
-    else:
-        folder = base
+    if r.variant in VARIANT_VERSIONS:
+        identity["variant_version"] = VARIANT_VERSIONS[r.variant]
+    return _digest(identity)
+
+
+def _cached(target: Path, key: str, instance_name: str | None) -> BuildResult | None:
+    """Step 3: the instance in ``target`` when it was built from the same key (None: build)."""
+    if not (target / "meta.json").is_file():
+        return None
+    try:
+        meta = read_meta(target)
+    except InputError:
+        return None  # unreadable: regenerate
+    if meta.get("cache_key") == key:
+        try:
+            return BuildResult(load_instance_folder(target), target, True)
+        except InputError:
+            return None  # damaged or from another format: regenerate
+    if instance_name and meta.get("cache_key"):
+        raise InputError(
+            f"{target}: this folder holds an instance built with other parameters (digest "
+            f"{str(meta['cache_key'])[:10]}, asked {key[:10]}); choose another --name or rebuild it with --force"
+        )
+    return None
+
+
+def build_instance(
+    name: str | None = None,
+    *,
+    voxels: str | Path | None = None,
+    mesh: str | Path | None = None,
+    scene: str | Path | None = None,
+    profile: str | None = None,
+    overrides: dict[str, Any] | None = None,
+    preset: str | None = None,
+    out_dir: str | Path | None = None,
+    instance_name: str | None = None,
+    force: bool = False,
+    store: DataStore | None = None,
+    client=None,
+) -> BuildResult:
+    """Build (or load from the cache) an instance: resolve the request, locate the source,
+    reuse the cached folder of the same key, else build with the profile and save.
+
+    name: a catalog entry; or voxels / mesh: a user's file; or scene: a scene description
+    (TOML/JSON, :func:`cpo.generators.scene.load_scene`). profile: "thesis", "physical",
+    "pub4" or "scene" (default: the entry's or the preset's, physical for user files). overrides:
+    dotted parameter keys ({"camera.far_m": 15, "source.length_m": 7.5}); preset: a named
+    set of overrides (:mod:`cpo.instances.presets`). out_dir: where the instance folder
+    goes (default :func:`cpo.paths.instance_dir`). force: regenerate. client: a
+    distributed.Client on which the physical profile builds its poses in blocks of mounts
+    (:mod:`cpo.generators.pose_blocks`; the same instance, so the same cache entry).
+    """
+    r = resolve(
+        name,
+        voxels=voxels,
+        mesh=mesh,
+        scene=scene,
+        profile=profile,
+        overrides=overrides,
+        preset=preset,
+        instance_name=instance_name,
+    )
+    t0 = time.perf_counter()
+    src_path, source = _locate(r, store or DataStore())
+    locate_s = time.perf_counter() - t0
+    key = cache_key(r, source)
+    folder = sanitize(instance_name) if instance_name else f"{r.base}-{key[:10]}" if r.overrides else r.base
     root = Path(out_dir) if out_dir is not None else instance_dir()
     target = root / folder
     with _lock(root, folder) as locked:
-        if (target / "meta.json").is_file() and not force:
-            try:
-                meta = read_meta(target)
-            except InputError:
-                meta = {}  # unreadable: regenerate
-            if meta.get("cache_key") == key:
-                try:
-                    return BuildResult(load_instance_folder(target), target, True)
-                except InputError:
-                    pass  # damaged or from another format: regenerate
-            elif instance_name and meta.get("cache_key"):
-                raise InputError(
-                    f"{target}: this folder holds an instance built with other parameters (digest "
-                    f"{str(meta['cache_key'])[:10]}, asked {key[:10]}); choose another --name or rebuild it with "
-                    "--force"
-                )
+        hit = None if force else _cached(target, key, instance_name)
+        if hit is not None:
+            return hit
         if not locked:
             raise InputError(
                 f"{root}: cannot write instances here (read-only?); set CPO_INSTANCE_DIR to a writable folder"
             )
         _remove_stale(root, folder)
         t1 = time.perf_counter()
-        inst, load_s, report = _generate(e, profile, variant, params, source_params, src_path, client)
+        inst, load_s, report = _generate(r.entry, r.profile, r.variant, r.params, r.source_params, src_path, client)
         meta_extra = {
             "name": folder,
-            "catalog_entry": e.name if name is not None else None,
-            "description": e.description,
+            "catalog_entry": r.entry.name if r.from_catalog else None,
+            "description": r.entry.description,
             "preset": preset,
-            "overrides": {k: str(v) for k, v in over.items()},
+            "overrides": {k: str(v) for k, v in r.overrides.items()},
             "source": source | ({"mesh_report": report} if report else {}),
-            "source_params": to_dict(source_params),
+            "source_params": to_dict(r.source_params),
             "cache_key": key,
             "generator_version": GENERATOR_VERSION,
             "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -290,18 +381,23 @@ def build_instance(
         timings = {"locate_source": round(locate_s, 4), "load_source": round(load_s, 4)}
         timings |= dict(inst.meta.get("timings_s", {}))
         timings["generate_total"] = round(time.perf_counter() - t1, 4)
-        meta = dict(inst.meta) | meta_extra
-        meta["params"] = to_dict(params) | _thaw(inst.meta.get("params", {}))
-        meta["timings_s"] = timings
-        inst = inst.with_meta(**meta)
-        try:
-            save_instance(inst, target)
-        except OSError as e:
-            raise InputError(
-                f"{target}: cannot write the instance ({e.strerror or e}); nothing was left there "
-                "(CPO_INSTANCE_DIR chooses another folder)"
-            ) from None
-        return BuildResult(inst.with_meta(folder=str(target.resolve())), target, False)
+        return _save(inst, target, meta_extra, r.params, timings)
+
+
+def _save(inst: Instance, target: Path, meta_extra: dict, params, timings: dict) -> BuildResult:
+    """Step 4: the built instance with its metadata, written atomically to ``target``."""
+    meta = dict(inst.meta) | meta_extra
+    meta["params"] = to_dict(params) | _thaw(inst.meta.get("params", {}))
+    meta["timings_s"] = timings
+    inst = inst.with_meta(**meta)
+    try:
+        save_instance(inst, target)
+    except OSError as e:
+        raise InputError(
+            f"{target}: cannot write the instance ({e.strerror or e}); nothing was left there "
+            "(CPO_INSTANCE_DIR chooses another folder)"
+        ) from None
+    return BuildResult(inst.with_meta(folder=str(target.resolve())), target, False)
 
 
 def _remove_stale(root: Path, folder: str) -> None:
@@ -317,8 +413,6 @@ def _remove_stale(root: Path, folder: str) -> None:
 
 def _mesh_vehicle(path: Path, profile: str, sp: SourceParams):
     """Load and normalize a mesh file; refuse implausible metric extents (physical profile)."""
-    from cpo.generators import mesh_io
-    from cpo.guards import check_vehicle_extents
 
     raw = mesh_io.load_mesh(path)
     physical = profile in ("physical", "pub4")
@@ -338,14 +432,9 @@ def _mesh_vehicle(path: Path, profile: str, sp: SourceParams):
 def _physical(mesh, params, extra_meta=None, client=None):
     """The physical-profile (or pub4-profile) instance of a vehicle mesh, after the memory
     estimate."""
-    from cpo.generators.pub4 import Pub4Params
 
     if isinstance(params, Pub4Params):
-        from cpo.generators.pub4 import pub4_instance
-
         return pub4_instance(mesh, params)
-    from cpo.generators.physical import physical_from_mesh
-    from cpo.guards import check_memory, memory_budget, physical_estimate
 
     need, detail = physical_estimate(mesh.extents, float(mesh.area), params)
     check_memory(
@@ -362,26 +451,18 @@ def _generate(
     e: CatalogEntry, profile: str, variant: str, params, sp: SourceParams, src_path: Path | None, client=None
 ):
     """Load the source and run the profile's generator. Returns (instance, load seconds, mesh report)."""
-    from cpo.generators import mesh_io
 
     t = time.perf_counter()
     if profile == "scene":
-        from cpo.generators.scene import scene_instance, scene_mesh
-
         mesh = scene_mesh(params)
         load_s = time.perf_counter() - t
         return scene_instance(params, mesh), load_s, None
     if e.kind == "voxels":
-        from cpo.generators.voxel_io import grid_to_y_up, read_voxels
-
         occ = grid_to_y_up(read_voxels(src_path).occupancy, sp.up_axis)
         load_s = time.perf_counter() - t
         if profile == "thesis":
             if variant == "pub1":
-                from cpo.generators.pub1 import pub1_from_grid
-
                 return pub1_from_grid(occ, params), load_s, None
-            from cpo.generators.thesis import thesis_from_grid
 
             return thesis_from_grid(occ, params), load_s, None
         if sp.length_m is None:
@@ -392,19 +473,13 @@ def _generate(
         return _physical(mesh, params, client=client), load_s, None
     report = None
     if e.kind == "simulated" and profile == "thesis":
-        from cpo.generators.simulated import simulated_thesis_instance
-
         return simulated_thesis_instance(e.source, str(e.size), params), 0.0, None
     if e.kind in ("simulated", "synthetic"):
-        from cpo.generators.synthetic import vehicle_mesh
-
         mesh = vehicle_mesh(e.source)
     else:
         mesh, report = _mesh_vehicle(src_path, profile, sp)
     load_s = time.perf_counter() - t
     if profile == "thesis":
-        from cpo.generators.thesis import thesis_from_grid
-
         return thesis_from_grid(mesh_io.voxelize_to_cube(mesh, sp.cube_size), params), load_s, report
     return _physical(mesh, params, client=client), load_s, report
 
@@ -428,7 +503,6 @@ def open_instance(
 ) -> BuildResult:
     """An instance by catalog name (built or loaded), by the path of an instance folder, or
     by the name of any instance folder built earlier (e.g. ``--mesh crane.obj --name crane``)."""
-    from .catalog import CATALOG
 
     target = str(target)
     if target in CATALOG:

@@ -30,6 +30,8 @@ import scipy.sparse as sp
 from cpo.atomic import atomic_directory
 from cpo.errors import InputError
 
+from .camera import Camera
+
 FORMAT_VERSION = 2  # 2: meta["rule"] and occluders.parquet
 FILES = ("poses.parquet", "points.parquet", "visibility.parquet", "positions.parquet", "meta.json")
 REQUIRED_POSE_COLUMNS = ("pose_id", "position_id", "orientation", "x", "y", "z", "dx", "dy", "dz", "ux", "uy", "uz")
@@ -246,13 +248,6 @@ class Instance:
         return _readonly(tab.column(name).to_numpy())
 
     @cached_property
-    def rule(self):
-        """The coverage rule of this instance (:mod:`cpo.generators.rules`)."""
-        from cpo.generators.rules import rule_of
-
-        return rule_of(self)
-
-    @cached_property
     def _pose_columns(self) -> dict[str, np.ndarray]:
         names = [c for c in POSE_GEOMETRY if c in self.poses.column_names]
         return {c: self.poses.column(c).to_numpy() for c in names}
@@ -266,7 +261,6 @@ class Instance:
 
     def cameras(self, pose_ids) -> tuple:
         """The :class:`cpo.instances.camera.Camera` of each pose id, in the given order."""
-        from .camera import Camera
 
         def vec(r, a, b, c):
             v = (r.get(a), r.get(b), r.get(c))

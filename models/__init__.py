@@ -2,12 +2,12 @@
 Pyomo (the modelling layer of record: max_coverage, linearized, set_cover, k_coverage) and
 the direct sparse-matrix path (matrix)."""
 
+from . import k_coverage, linearized, max_coverage, set_cover
 from .problem import KINDS, ModelSpec
 
 
 def pyomo_model(red, spec: ModelSpec):
     """The Pyomo model of ``spec`` on a reduced problem."""
-    from . import k_coverage, linearized, max_coverage, set_cover
 
     builder = {
         "max-coverage": max_coverage,

@@ -10,7 +10,12 @@ from pathlib import Path
 
 from cpo.atomic import atomic_write_text, publish_mode
 from cpo.errors import InputError
+from cpo.generators.continuous import continuous_model
 
+from . import pyomo_model
+from .highs_model import write_model
+from .matrix import build_matrix
+from .minlp import build, write_nl
 from .paths import choose_path
 from .problem import ModelSpec
 from .reductions import reduce_problem
@@ -43,8 +48,6 @@ def export_model(
     os.close(fd)
     try:
         if layer == "pyomo":
-            from . import pyomo_model
-
             m = pyomo_model(red, spec)
             _, smap_id = m.write(tmp, format=fmt, io_options={"symbolic_solver_labels": True})
             smap = m.solutions.symbol_map[smap_id]
@@ -54,9 +57,6 @@ def export_model(
                 {sym[id(m.c[j])]: int(red.point_ids[j]) for j in m.J if id(m.c[j]) in sym} if hasattr(m, "c") else {}
             )
         else:
-            from .highs_model import write_model
-            from .matrix import build_matrix
-
             mm = build_matrix(red, spec)
             write_model(mm, tmp)
             names = mm.var_names()
@@ -94,9 +94,6 @@ def _export_minlp(instance, spec: ModelSpec, path: Path) -> tuple[Path, Path]:
     """The continuous-orientation MINLP (:mod:`cpo.models.minlp`) as an AMPL .nl file, with
     a sidecar naming its mount variables (x[m]: camera at mount m; psi[m], theta[m]: its yaw
     offset from the mount's heading and its pitch, radians)."""
-    from cpo.generators.continuous import continuous_model
-
-    from .minlp import build, write_nl
 
     model = continuous_model(instance)
     m = build(model, spec.n)

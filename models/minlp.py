@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.generators.continuous import Cells, cell_matrix
 
 MAX_PAIRS = 5_000
 MAX_CONFLICTS = 50_000
@@ -46,7 +47,6 @@ def pairs_of(model, mounts=None, points=None):
 
 def capacities(model, mounts, points, cell: float = 5.0) -> dict[int, float]:
     """U_m: an upper bound on the weight (of ``points``) any orientation at mount m sees."""
-    from cpo.generators.continuous import Cells, cell_matrix
 
     cells = Cells.grid(model, cell, cell, mounts)
     A, ok = cell_matrix(model, cells, inflated=True)
@@ -96,7 +96,46 @@ def build(model, n: int, mounts=None, points=None, margin: float = 0.0, cuts: bo
         bounds=(math.radians(model.pitch_min), math.radians(model.pitch_max)),
         initialize=math.radians((model.pitch_min + model.pitch_max) / 2),
     )
-    head = {k: float(model.headings[k]) for k in M}
+    view, right, up = _frames(pyo, m, {k: float(model.headings[k]) for k in M})
+    by_point: dict[int, list[int]] = {}
+    for p_, j in enumerate(jj.tolist()):
+        by_point.setdefault(j, []).append(p_)
+    m.cover = pyo.Constraint(m.J, rule=lambda b, j: b.c[j] <= sum(b.z[p_] for p_ in by_point[j]))
+    m.link = pyo.Constraint(m.P, rule=lambda b, p_: b.z[p_] <= b.x[int(mm[p_])])
+
+    def face(sign_u, axis, t):
+        def rule(b, p_):
+            k = int(mm[p_])
+            dv = tuple(float(x) for x in d[p_])
+            w = _dot(dv, view(k))
+            a = _dot(dv, right(k) if axis == "u" else up(k))
+            return sign_u * a - t * w <= (1 + t) * (1 - b.z[p_])
+
+        return rule
+
+    m.face_right = pyo.Constraint(m.P, rule=face(1, "u", tr))
+    m.face_left = pyo.Constraint(m.P, rule=face(-1, "u", tl))
+    m.face_up = pyo.Constraint(m.P, rule=face(1, "v", tu))
+    m.face_down = pyo.Constraint(m.P, rule=face(-1, "v", td))
+    cos_max = math.cos(math.radians(model.max_view_to_normal))
+    m.into_mount = pyo.Constraint(
+        m.M, rule=lambda b, k: _dot(view(k), tuple(float(x) for x in model.normals[k])) >= cos_max - 2 * (1 - b.x[k])
+    )
+    m.cardinality = pyo.Constraint(expr=sum(m.x[k] for k in m.M) == n)
+    if cuts:
+        _add_cuts(pyo, m, model, M, J, mm, jj, d, (tl, tr, td, tu))
+    m.objective = pyo.Objective(expr=sum(float(model.weights[j]) * m.c[j] for j in m.J), sense=pyo.maximize)
+    m._pairs = (mm, jj)
+    return m
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _frames(pyo, m, head: dict):
+    """view(k), right(k), up(k): the camera frame of mount k as Pyomo expressions of its
+    yaw offset psi and pitch theta (heading ``head[k]``)."""
 
     def view(k):
         f = head[k] + m.psi[k]
@@ -110,58 +149,33 @@ def build(model, n: int, mounts=None, points=None, margin: float = 0.0, cuts: bo
         f = head[k] + m.psi[k]
         return (pyo.cos(f) * pyo.sin(m.theta[k]), pyo.sin(f) * pyo.sin(m.theta[k]), pyo.cos(m.theta[k]))
 
-    def dot(a, b):
-        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return view, right, up
 
-    by_point: dict[int, list[int]] = {}
-    for p_, j in enumerate(jj.tolist()):
-        by_point.setdefault(j, []).append(p_)
-    m.cover = pyo.Constraint(m.J, rule=lambda b, j: b.c[j] <= sum(b.z[p_] for p_ in by_point[j]))
-    m.link = pyo.Constraint(m.P, rule=lambda b, p_: b.z[p_] <= b.x[int(mm[p_])])
 
-    def face(sign_u, axis, t):
-        def rule(b, p_):
-            k = int(mm[p_])
-            dv = tuple(float(x) for x in d[p_])
-            w = dot(dv, view(k))
-            a = dot(dv, right(k) if axis == "u" else up(k))
-            return sign_u * a - t * w <= (1 + t) * (1 - b.z[p_])
-
-        return rule
-
-    m.face_right = pyo.Constraint(m.P, rule=face(1, "u", tr))
-    m.face_left = pyo.Constraint(m.P, rule=face(-1, "u", tl))
-    m.face_up = pyo.Constraint(m.P, rule=face(1, "v", tu))
-    m.face_down = pyo.Constraint(m.P, rule=face(-1, "v", td))
-    cos_max = math.cos(math.radians(model.max_view_to_normal))
-    m.into_mount = pyo.Constraint(
-        m.M, rule=lambda b, k: dot(view(k), tuple(float(x) for x in model.normals[k])) >= cos_max - 2 * (1 - b.x[k])
+def _add_cuts(pyo, m, model, M, J, mm, jj, d, tangents) -> None:
+    """The valid inequalities: a mount sees at most its capacity of weight, and two points
+    farther apart than the image diagonal are never seen by one camera."""
+    tl, tr, td, tu = tangents
+    cap = capacities(model, M, J)
+    wj = {j: float(model.weights[j]) for j in J}
+    by_mount: dict[int, list[int]] = {}
+    for p_, k in enumerate(mm.tolist()):
+        by_mount.setdefault(k, []).append(p_)
+    m.capacity = pyo.Constraint(
+        m.M, rule=lambda b, k: sum(wj[int(jj[p_])] * b.z[p_] for p_ in by_mount[k]) <= cap[k] * b.x[k]
     )
-    m.cardinality = pyo.Constraint(expr=sum(m.x[k] for k in m.M) == n)
-    if cuts:
-        cap = capacities(model, M, J)
-        wj = {j: float(model.weights[j]) for j in J}
-        by_mount: dict[int, list[int]] = {}
-        for p_, k in enumerate(mm.tolist()):
-            by_mount.setdefault(k, []).append(p_)
-        m.capacity = pyo.Constraint(
-            m.M, rule=lambda b, k: sum(wj[int(jj[p_])] * b.z[p_] for p_ in by_mount[k]) <= cap[k] * b.x[k]
-        )
-        diag = 2.0 * math.atan(math.hypot(max(tl, tr), max(td, tu)))
-        conflicts = []
-        for ps in by_mount.values():
-            dk = d[ps]
-            ang = np.arccos(np.clip(dk @ dk.T, -1, 1))
-            a, b_ = np.nonzero(np.triu(ang > diag + 1e-9, 1))
-            conflicts += [(ps[i], ps[q]) for i, q in zip(a.tolist(), b_.tolist(), strict=True)]
-            if len(conflicts) > MAX_CONFLICTS:
-                conflicts = []  # too many to help: the capacity cuts stay
-                break
-        m.C = pyo.Set(initialize=list(range(len(conflicts))))
-        m.conflict = pyo.Constraint(m.C, rule=lambda b, i: b.z[conflicts[i][0]] + b.z[conflicts[i][1]] <= 1)
-    m.objective = pyo.Objective(expr=sum(float(model.weights[j]) * m.c[j] for j in m.J), sense=pyo.maximize)
-    m._pairs = (mm, jj)
-    return m
+    diag = 2.0 * math.atan(math.hypot(max(tl, tr), max(td, tu)))
+    conflicts = []
+    for ps in by_mount.values():
+        dk = d[ps]
+        ang = np.arccos(np.clip(dk @ dk.T, -1, 1))
+        a, b_ = np.nonzero(np.triu(ang > diag + 1e-9, 1))
+        conflicts += [(ps[i], ps[q]) for i, q in zip(a.tolist(), b_.tolist(), strict=True)]
+        if len(conflicts) > MAX_CONFLICTS:
+            conflicts = []  # too many to help: the capacity cuts stay
+            break
+    m.C = pyo.Set(initialize=list(range(len(conflicts))))
+    m.conflict = pyo.Constraint(m.C, rule=lambda b, i: b.z[conflicts[i][0]] + b.z[conflicts[i][1]] <= 1)
 
 
 def write_nl(m, path) -> None:

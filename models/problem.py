@@ -19,6 +19,8 @@ import numpy as np
 
 from cpo.errors import InputError
 
+from .quality import Quality
+
 PRODUCTS = ("all", "seen")
 KINDS = ("max-coverage", "max-coverage-linearized", "set-cover", "k-coverage", "max-coverage-continuous")
 
@@ -75,7 +77,6 @@ class ModelSpec:
         """k-coverage: whether f is concave (the objective monotone submodular; the MIP's
         views need no binary variables). A non-concave f (e.g. "seen by >= 2") is solved
         with ordered binary views."""
-        from .quality import Quality
 
         return Quality(tuple(float(v) for v in self.marginal_values)).submodular
 

@@ -126,3 +126,19 @@ def parse(text: str) -> Quality:
         raise InputError(
             f"quality {text!r}: expected at-least:K, clipped:K, random:SEED[:K] or marginal values like 0.5,0.3,0.2"
         ) from None
+
+
+def greedy_marginals(spec) -> np.ndarray | None:
+    """The marginal values a greedy ranks by: None for max coverage; k-coverage: f's own, or
+    for a non-concave f (no 1 - 1/e guarantee) those of its least concave majorant, whose
+    gains are never all zero (with f = "seen by >= 2" every first camera would gain 0)."""
+    if spec.kind != "k-coverage":
+        return None
+    return np.asarray(Quality(tuple(spec.marginal_values)).concave_majorant().marginals)
+
+
+def quality_check(spec) -> dict:
+    """{"quality": {"monotone", "submodular", "why"}} for a k-coverage model, else {}."""
+    if spec.kind != "k-coverage":
+        return {}
+    return {"quality": Quality(tuple(float(v) for v in spec.marginal_values)).check()}

@@ -283,6 +283,80 @@ def _row_groups(A: sp.csc_matrix) -> np.ndarray:
     return out
 
 
+def _merge_identical_points(A, w, point_ids, full_cover: bool, report: dict):
+    """Points seen by the same poses become one (their weights summed; 1 for a full cover)."""
+    groups = _row_groups(A)
+    first = np.unique(groups, return_index=True)[1]
+    if len(first) < A.shape[0]:
+        merged_w = np.ones(len(first)) if full_cover else np.bincount(groups, weights=w)[groups[first]]
+        report["merged_points"] = int(A.shape[0] - len(first))
+        A = A[first, :].tocsc()
+        w = merged_w
+        point_ids = point_ids[first]
+    A.sort_indices()
+    return A, w, point_ids
+
+
+def _kept_poses(A, costs, positions, spec: ModelSpec, report: dict) -> np.ndarray:
+    """(P,) bool: the poses kept after dropping identical, dominated and empty ones (all
+    when too few would remain for exactly n cameras)."""
+    # identical poses: same position (or anywhere without the one-per-position rule)
+    h = _column_hash(A)
+    key = np.stack([positions if spec.one_per_position else np.zeros_like(positions), h], axis=1)
+    _, grp = np.unique(key, axis=0, return_inverse=True)
+    a, b = _group_pairs(grp.ravel())
+    drop = np.zeros(A.shape[1], bool)
+    sizes = np.diff(A.indptr)
+    ptr, idx = A.indptr.astype(np.int64), A.indices.astype(np.int64)
+    if len(a):
+        inter = _intersections(ptr, idx, a, b)
+        same = (inter == sizes[a]) & (sizes[a] == sizes[b])
+        # drop a if an identical b is cheaper, or as cheap with a lower index
+        better = same & ((costs[b] < costs[a]) | ((costs[b] == costs[a]) & (b < a)))
+        drop[a[better]] = True
+    report["identical_poses"] = int(drop.sum())
+    # dominated poses within a position
+    a, b = _group_pairs(positions)
+    if len(a):
+        alive = ~drop[a] & ~drop[b]
+        a, b = a[alive], b[alive]
+        inter = _intersections(ptr, idx, a, b)
+        dominated = (inter == sizes[a]) & (sizes[a] < sizes[b]) & (costs[b] <= costs[a])
+        before = drop.sum()
+        drop[a[dominated]] = True
+        report["dominated_poses"] = int(drop.sum() - before)
+    empty = sizes == 0
+    report["empty_poses"] = int((empty & ~drop).sum())
+    keep = ~(drop | empty)
+    n_keep = int(keep.sum())
+    n_pos = len(np.unique(positions[keep])) if spec.one_per_position else n_keep
+    if spec.kind != "set-cover" and spec.exact_n and min(n_keep, n_pos) < spec.n:
+        report["column_reductions"] = "skipped: fewer than n poses would remain"
+        return np.ones(A.shape[1], bool)  # too few poses would remain for exactly n cameras
+    return keep
+
+
+def _drop_implied_points(A, w, point_ids, report: dict):
+    """Full set cover: drop point j when every pose covering another point i also covers j."""
+    work = int((np.diff(A.indptr).astype(np.int64) ** 2).sum())
+    if work > 50_000_000:
+        report["dominated_points"] = "skipped: too large"
+        return A, w, point_ids
+    R = A.tocsr().astype(np.int32)
+    inter = (R @ R.T).tocoo()
+    deg = np.diff(R.indptr)
+    i, j, v = inter.row, inter.col, inter.data
+    # row j is implied by row i when every pose covering i also covers j
+    implied = (i != j) & (v == deg[i]) & (deg[i] < deg[j])
+    drop_rows = np.zeros(A.shape[0], bool)
+    drop_rows[np.unique(j[implied])] = True
+    report["dominated_points"] = int(drop_rows.sum())
+    if drop_rows.any():
+        keep_r = ~drop_rows
+        return A[keep_r, :].tocsc(), w[keep_r], point_ids[keep_r]
+    return A, w, point_ids
+
+
 def reduce_problem(instance, spec: ModelSpec) -> Reduced:
     """Apply the reductions of the module docstring to ``instance`` for ``spec``."""
     t0 = time.perf_counter()
@@ -311,77 +385,13 @@ def reduce_problem(instance, spec: ModelSpec) -> Reduced:
         report["time_s"] = round(time.perf_counter() - t0, 4)
         return Reduced(A, w, costs, pose_ids, positions, point_ids, uncoverable, total, report)
 
-    # identical points
-    groups = _row_groups(A)
-    first = np.unique(groups, return_index=True)[1]
-    if len(first) < A.shape[0]:
-        if full_cover:
-            merged_w = np.ones(len(first))
-        else:
-            merged_w = np.bincount(groups, weights=w)[groups[first]]
-        report["merged_points"] = int(A.shape[0] - len(first))
-        A = A[first, :].tocsc()
-        w = merged_w
-        point_ids = point_ids[first]
-    A.sort_indices()
-
+    A, w, point_ids = _merge_identical_points(A, w, point_ids, full_cover, report)
     if not k_cov:
-        # identical poses: same position (or anywhere without the one-per-position rule)
-        h = _column_hash(A)
-        key = np.stack([positions if spec.one_per_position else np.zeros_like(positions), h], axis=1)
-        _, grp = np.unique(key, axis=0, return_inverse=True)
-        a, b = _group_pairs(grp.ravel())
-        drop = np.zeros(A.shape[1], bool)
-        if len(a):
-            sizes = np.diff(A.indptr)
-            inter = _intersections(A.indptr.astype(np.int64), A.indices.astype(np.int64), a, b)
-            same = (inter == sizes[a]) & (sizes[a] == sizes[b])
-            # drop a if an identical b is cheaper, or as cheap with a lower index
-            better = same & ((costs[b] < costs[a]) | ((costs[b] == costs[a]) & (b < a)))
-            drop[a[better]] = True
-        report["identical_poses"] = int(drop.sum())
-        # dominated poses within a position
-        a, b = _group_pairs(positions)
-        if len(a):
-            sizes = np.diff(A.indptr)
-            alive = ~drop[a] & ~drop[b]
-            a, b = a[alive], b[alive]
-            inter = _intersections(A.indptr.astype(np.int64), A.indices.astype(np.int64), a, b)
-            dominated = (inter == sizes[a]) & (sizes[a] < sizes[b]) & (costs[b] <= costs[a])
-            before = drop.sum()
-            drop[a[dominated]] = True
-            report["dominated_poses"] = int(drop.sum() - before)
-        empty = np.diff(A.indptr) == 0
-        report["empty_poses"] = int((empty & ~drop).sum())
-        drop |= empty
-        keep = ~drop
-        n_keep = int(keep.sum())
-        n_pos = len(np.unique(positions[keep])) if spec.one_per_position else n_keep
-        if spec.kind != "set-cover" and spec.exact_n and min(n_keep, n_pos) < spec.n:
-            keep = np.ones(A.shape[1], bool)  # too few poses would remain for exactly n cameras
-            report["column_reductions"] = "skipped: fewer than n poses would remain"
+        keep = _kept_poses(A, costs, positions, spec, report)
         A = A[:, keep].tocsc()
         costs, positions, pose_ids = costs[keep], positions[keep], pose_ids[keep]
-
     if full_cover and A.shape[0] > 1:
-        work = int((np.diff(A.indptr).astype(np.int64) ** 2).sum())
-        if work <= 50_000_000:
-            R = A.tocsr().astype(np.int32)
-            inter = (R @ R.T).tocoo()
-            deg = np.diff(R.indptr)
-            i, j, v = inter.row, inter.col, inter.data
-            # row j is implied by row i when every pose covering i also covers j
-            implied = (i != j) & (v == deg[i]) & (deg[i] < deg[j])
-            drop_rows = np.zeros(A.shape[0], bool)
-            drop_rows[np.unique(j[implied])] = True
-            report["dominated_points"] = int(drop_rows.sum())
-            if drop_rows.any():
-                keep_r = ~drop_rows
-                A = A[keep_r, :].tocsc()
-                w = w[keep_r]
-                point_ids = point_ids[keep_r]
-        else:
-            report["dominated_points"] = "skipped: too large"
+        A, w, point_ids = _drop_implied_points(A, w, point_ids, report)
     A.sort_indices()
     report["n_poses_out"] = int(A.shape[1])
     report["n_points_out"] = int(A.shape[0])

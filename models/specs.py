@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from cpo.errors import InputError
 
 from .problem import ModelSpec
+from .quality import Quality, parse
 
 FORMS = ("compact", "linearized")
 
@@ -123,3 +124,18 @@ def as_spec(model) -> ModelSpec:
     if hasattr(model, "spec"):
         return model.spec()
     raise InputError(f"expected a model (cpo.MaxCoverage, cpo.SetCover, cpo.KCoverage), got {model!r}")
+
+
+def scene_model(inst, n: int | None = None, quality=None, view_values=None, **kw):
+    """The k-coverage model of a scene instance: its number of cameras and quality
+    function (see :mod:`cpo.models.quality`), unless ``n``, ``quality`` (a Quality or its
+    text, e.g. "at-least:2") or ``view_values`` say otherwise; kw: other KCoverage fields."""
+
+    scene = inst.meta.get("scene") or {}
+    if not scene:
+        raise InputError(f"instance {inst.name!r} is not a scene; give the model explicitly")
+    if quality is not None:
+        view_values = (quality if isinstance(quality, Quality) else parse(str(quality))).values
+    elif view_values is None:
+        view_values = parse(scene["quality"]).values
+    return KCoverage(n=int(scene["n_cameras"] if n is None else n), view_values=tuple(view_values), **kw)

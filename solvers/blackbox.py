@@ -28,10 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.generators.pub4 import model_of
 from cpo.models.problem import ModelSpec
 
 from .options import Context
-from .registry import Method, register
+from .registry import MethodBase, method
 from .result import Result, Status, settle
 
 
@@ -182,7 +183,6 @@ RUNNERS = {"fst-pso": _run_fstpso, "bo": _run_bo, "cma": _run_cma}
 
 def _runner(name: str):
     def run(instance, spec: ModelSpec, opts, ctx: Context) -> Result:
-        from cpo.generators.pub4 import model_of
 
         model = model_of(instance)
         validity = opts.validity or model.params.validity
@@ -208,7 +208,7 @@ def _runner(name: str):
                 cspec,
                 method=name,
                 cameras=(),
-                status=Status.ERROR,
+                status=Status.TIME_LIMIT if cut else Status.ERROR,
                 solved=False,
                 started=ctx.deadline.start,
                 seed=ctx.seed,
@@ -236,19 +236,31 @@ def _runner(name: str):
     return run
 
 
-for _name, _opts, _summary in (
-    ("fst-pso", FstPsoOptions, "FST-PSO on the thesis's continuous model (Pub4: swarm 30, 100 iterations, best of 10)"),
-    ("bo", BoOptions, "Bayesian optimization on the thesis's continuous model (Pub4: 50 random + 300 guided)"),
-    ("cma", CmaOptions, "CMA-ES with IPOP restarts on the thesis's continuous model"),
-):
-    register(
-        Method(
-            _name,
-            "continuous",
-            ("max-coverage-continuous", "max-coverage"),
-            _opts,
-            _runner(_name),
-            _summary,
-            stochastic=True,
-        )
-    )
+class BlackBox(MethodBase):
+    """A black-box optimizer of the thesis's continuous model (:mod:`cpo.generators.pub4`)."""
+
+    family, models, stochastic = "continuous", ("max-coverage-continuous", "max-coverage"), True
+
+    def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
+        return _runner(self.name)(instance, spec, options, ctx)
+
+
+@method
+class FstPso(BlackBox):
+    """FST-PSO on the thesis's continuous model (Pub4: swarm 30, 100 iterations, best of 10)"""
+
+    name, options = "fst-pso", FstPsoOptions
+
+
+@method
+class Bo(BlackBox):
+    """Bayesian optimization on the thesis's continuous model (Pub4: 50 random + 300 guided)"""
+
+    name, options = "bo", BoOptions
+
+
+@method
+class Cma(BlackBox):
+    """CMA-ES with IPOP restarts on the thesis's continuous model"""
+
+    name, options = "cma", CmaOptions

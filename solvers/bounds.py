@@ -12,8 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpo.models.problem import ModelSpec
+from cpo.models.highs_model import to_highs
+from cpo.models.matrix import build_matrix
+from cpo.models.problem import ModelSpec, objective_value
+from cpo.models.quality import Quality, greedy_marginals
+from cpo.models.reductions import reduce_problem
 from cpo.timing import Deadline
+
+from .greedy import greedy_thesis
 
 LP_BOUND_MAX_NNZ = 1_500_000
 # Subgradient steps of the Lagrangian bound of a heuristic result: a work budget (never
@@ -26,13 +32,11 @@ def greedy_certificate(instance, n: int, spec: ModelSpec | None = None, sel=None
     """Upper bound on the best objective of any n poses, from the greedy's guarantee: max
     coverage, or k-coverage with a concave f (monotone submodular); None for a non-concave
     f, where greedy has no guarantee. sel: the greedy's picks when already made."""
-    from .greedy import greedy_thesis
 
     ratio = 1.0 - (1.0 - 1.0 / n) ** n
     if spec is not None and spec.kind == "k-coverage":
         if not spec.concave:
             return None
-        from cpo.models.problem import objective_value
 
         if sel is None:
             sel = greedy_thesis(instance.visibility, instance.weights, n, view_marginals=spec.marginal_values)
@@ -49,10 +53,6 @@ def lp_relaxation(instance, spec: ModelSpec, deadline: Deadline | None = None) -
     if instance.nnz > LP_BOUND_MAX_NNZ or (deadline is not None and deadline.expired()):
         return None
     import highspy
-
-    from cpo.models.highs_model import to_highs
-    from cpo.models.matrix import build_matrix
-    from cpo.models.reductions import reduce_problem
 
     mm = build_matrix(reduce_problem(instance, spec), spec)
     h = to_highs(mm)
@@ -87,8 +87,6 @@ def lagrangian_bound(
     import time
 
     import scipy.sparse as sp
-
-    from cpo.models.quality import Quality
 
     t0 = time.perf_counter()
     q = Quality(tuple(float(v) for v in (marginals if marginals is not None else (1.0,))))
@@ -153,8 +151,6 @@ def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None
     key = _key(instance, spec)
     if key in _cache:
         return dict(_cache[key])
-    from .greedy import greedy_thesis
-    from .heuristics import greedy_marginals
 
     A, w = instance.visibility, instance.weights
     start = greedy_thesis(A, w, spec.n, view_marginals=greedy_marginals(spec))  # one greedy for both bounds

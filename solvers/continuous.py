@@ -32,10 +32,17 @@ import numpy as np
 import scipy.sparse as sp
 
 from cpo.errors import InputError
+from cpo.generators.continuous import Cells, cell_matrix, cells_by_mount, continuous_model
+from cpo.generators.rules import share_rule
+from cpo.generators.tables import poses_table
+from cpo.instances.instance import Instance
 from cpo.models.problem import ModelSpec
+from cpo.models.reductions import Reduced
+from cpo.progress import SolveProgress
 
+from .lp_fixing import lp_prices
 from .options import Context
-from .registry import Method, register
+from .registry import MethodBase, get, method
 from .result import Result, Status, settle
 
 
@@ -187,8 +194,6 @@ def _orientation_matrix(model, m: np.ndarray, y: np.ndarray, p: np.ndarray) -> s
 def _pool_instance(instance, model, orients: list[tuple[int, float, float]]):
     """An instance whose poses are the given (mount, yaw, pitch) orientations, with their
     exact visibility (the settled Result re-checks it with the instance's rule)."""
-    from cpo.generators.tables import poses_table
-    from cpo.instances.instance import Instance
 
     m = np.array([o[0] for o in orients], dtype=np.int64)
     y = np.array([o[1] for o in orients], dtype=np.float64)
@@ -209,12 +214,11 @@ def _pool_instance(instance, model, orients: list[tuple[int, float, float]]):
     meta = {k: v for k, v in dict(instance.meta).items() if k != "cache_key"}
     meta["name"] = f"{instance.name}/pool"
     sub = Instance(poses, instance.points, A, instance.positions, meta, instance.vehicle, instance.occluders)
-    sub.__dict__["rule"] = instance.rule
+    share_rule(sub, instance)
     return sub
 
 
 def _solve_pool(instance, model, orients, n, start, inner: str, ctx) -> list[tuple[int, float, float]]:
-    from .registry import get
 
     orients = list(dict.fromkeys(orients))
     pool = _pool_instance(instance, model, orients)
@@ -230,14 +234,12 @@ def _solve_pool(instance, model, orients, n, start, inner: str, ctx) -> list[tup
 
 
 def _silent():
-    from cpo.progress import SolveProgress
 
     return SolveProgress.silent()
 
 
 def _mount_best(model, need: np.ndarray, step: float, mounts) -> list[tuple[int, float, float]]:
     """Each mount's best orientation on a grid of ``step`` for the ``need``-weighted points."""
-    from cpo.generators.continuous import Cells, cells_by_mount
 
     cells = Cells.grid(model, step, step, mounts)
     yc, pc = cells.centre
@@ -302,10 +304,6 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
     every round also solves the MIP over the centres of the most promising cells. Returns
     (best cameras, their weight, the bound, cells left). Rounds end when the gap closes or
     the cells reach ``opts.min_cell`` (work); the deadline only caps them (``cut``)."""
-    from cpo.generators.continuous import Cells, cell_matrix
-    from cpo.models.reductions import Reduced
-
-    from .lp_fixing import lp_prices
 
     lower = model.coverage(best)
     cells = Cells.grid(model, opts.cell, opts.cell)
@@ -366,9 +364,6 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
 
 
 def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> Result:
-    from cpo.generators.continuous import continuous_model
-
-    from .registry import get
 
     t = time.perf_counter()
     model = continuous_model(instance)
@@ -423,13 +418,11 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
     )
 
 
-register(
-    Method(
-        "refine",
-        "continuous",
-        ("max-coverage-continuous", "max-coverage"),
-        RefineOptions,
-        run_refine,
-        "certified continuous orientation: pose pool with exact ascent (lower), inflated-FoV cells (upper)",
-    )
-)
+@method
+class Refine(MethodBase):
+    """certified continuous orientation: pose pool with exact ascent (lower), inflated-FoV cells (upper)"""
+
+    name, family, models, options = "refine", "continuous", ("max-coverage-continuous", "max-coverage"), RefineOptions
+
+    def run(self, instance, spec, options, ctx):
+        return run_refine(instance, spec, options, ctx)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cpo.errors import CpoError
+from cpo.models.highs_model import new_highs
 from cpo.models.matrix import MatrixModel
 
 from .options import Context, ExactOptions, RawSolution
@@ -84,8 +85,6 @@ def solve(
             var.value = start[idx]
         kw["warm_start"] = True
     if backend == "HIGHS":
-        from cpo.models.highs_model import new_highs
-
         new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
     try:
         prob.solve(solver=backend, **kw)

@@ -14,16 +14,20 @@ import time
 import numpy as np
 
 from cpo.errors import InputError, SolverError
+from cpo.models import pyomo_model
 from cpo.models.matrix import build_matrix, solution_vector
 from cpo.models.paths import choose_path
 from cpo.models.problem import ModelSpec
+from cpo.models.quality import greedy_marginals, quality_check
 from cpo.models.reductions import Reduced, reduce_problem
 
+from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend
 from .bounds import lagrangian_bound
 from .greedy import greedy_max_coverage, greedy_set_cover
 from .local_search import iterated_swap_search, swap_local_search
+from .lp_fixing import applies, keep_columns, lp_prices
 from .options import Context, ExactOptions, RawSolution
-from .registry import Method, register
+from .registry import MethodBase, method
 from .result import Result, Status, settle
 
 EXACT = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")
@@ -67,8 +71,6 @@ def warm_start(
     on any machine); ``given`` (reduced columns) is completed greedily, improved and used
     when better; ``fixed`` columns are in every candidate. ``deadline``: the whole call's
     cap only (stats["time_limit_hit"] says whether it cut the search)."""
-    from .heuristics import greedy_marginals
-
     pos = red.positions if spec.one_per_position else None
     swap = spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage") and spec.budget is None
     true = spec.marginal_values if spec.kind == "k-coverage" else None  # what the swaps optimize
@@ -123,22 +125,13 @@ def require(solver: str, path: str) -> None:
 
 def _backend(solver: str, path: str):
     if path == "pyomo":
-        from . import pyomo_backend
-
         return lambda model, ctx, opts, start: pyomo_backend.solve(model, solver, ctx, opts, start)
     if solver == "highs":
-        from . import highs_backend
-
         return highs_backend.solve
     if solver == "scip":
-        from . import scip_backend
-
         return scip_backend.solve
     if solver == "cbc":
-        from . import cbc_backend
-
         return cbc_backend.solve
-    from . import cvxpy_backend
 
     backend = solver.split("-", 1)[1].upper()
     return lambda model, ctx, opts, start: cvxpy_backend.solve(model, ctx, opts, start, backend=backend)
@@ -175,24 +168,9 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
         ctx.progress.update(incumbent=_value(red, spec, start_cols) * (1 if spec.maximize else -1), note="warm start")
     lp_bound, extra_bounds = None, {}
     if start_cols is not None and spec.kind == "k-coverage" and spec.budget is None and spec.cost_column is None:
-        # the LP of a large k-coverage model can outlast the limit: a Lagrangian (LP dual)
-        # bound first, which may prove the warm start optimal without the MIP
-        t = time.perf_counter()
-        lag, lst = lagrangian_bound(
-            red.A, red.weights, spec.marginal_values, spec.n, start_cols, opts.lagrangian_iterations, ctx.deadline
-        )
-        work["lagrangian"] = {k: lst[k] for k in ("iterations", "time_limit_hit")}
-        timings["lagrangian_bound"] = round(time.perf_counter() - t, 4)
-        extra_bounds["Lagrangian (LP dual)"] = lag
-        value = _value(red, spec, start_cols)
-        ctx.progress.update(incumbent=value, bound=lag, note="Lagrangian bound")
-        if lag - value <= ctx.gap * max(abs(value), 1e-9):
-            raw = RawSolution(
-                Status.OPTIMAL, _x_of(red, start_cols), value, lag, "the Lagrangian bound proves the warm start optimal"
-            )
-            size = {"n_vars": 0, "n_constraints": 0}
-            args = (instance, spec, red, raw, solver, "lagrangian", opts, ctx, t0, timings, size, start_cols)
-            return _settle_exact(*args, None, extra_bounds, work)
+        proven = _lagrangian(instance, spec, red, start_cols, solver, opts, ctx, timings, work, extra_bounds)
+        if proven is not None:
+            return proven
     if start_cols is not None and fixing:
         t = time.perf_counter()
         red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings, opts, work)
@@ -212,21 +190,7 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
             )
         opts = _after_fixing(solver, opts)
     t = time.perf_counter()
-    if path == "pyomo":
-        from cpo.models import pyomo_model
-
-        model = pyomo_model(red, spec)
-        for c in fixed_cols:
-            model.x[int(c)].fix(1)
-        x0 = np.zeros(red.n_poses)
-        if start_cols is not None:
-            x0[start_cols] = 1.0
-        size = {"n_vars": model.nvariables(), "n_constraints": model.nconstraints()}
-    else:
-        model = build_matrix(red, spec)
-        model.lb[fixed_cols] = 1.0
-        x0 = solution_vector(model, red, spec, start_cols) if start_cols is not None else None
-        size = {"n_vars": model.n_vars, "n_constraints": model.n_rows, "nnz": model.nnz}
+    model, x0, size = _model(red, spec, path, fixed_cols, start_cols)
     timings["build"] = round(time.perf_counter() - t, 4)
     t = time.perf_counter()
     if ctx.deadline.expired():
@@ -240,12 +204,51 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
     )
 
 
+def _lagrangian(instance, spec, red, start_cols, solver, opts, ctx, timings, work, extra_bounds):
+    """k-coverage: the LP of a large model can outlast the limit, so a Lagrangian (LP dual)
+    bound first, which may prove the warm start optimal without the MIP (its settled
+    Result; else None and the bound is in ``extra_bounds``)."""
+    t = time.perf_counter()
+    lag, lst = lagrangian_bound(
+        red.A, red.weights, spec.marginal_values, spec.n, start_cols, opts.lagrangian_iterations, ctx.deadline
+    )
+    work["lagrangian"] = {k: lst[k] for k in ("iterations", "time_limit_hit")}
+    timings["lagrangian_bound"] = round(time.perf_counter() - t, 4)
+    extra_bounds["Lagrangian (LP dual)"] = lag
+    value = _value(red, spec, start_cols)
+    ctx.progress.update(incumbent=value, bound=lag, note="Lagrangian bound")
+    if lag - value > ctx.gap * max(abs(value), 1e-9):
+        return None
+    raw = RawSolution(
+        Status.OPTIMAL, _x_of(red, start_cols), value, lag, "the Lagrangian bound proves the warm start optimal"
+    )
+    size = {"n_vars": 0, "n_constraints": 0}
+    args = (instance, spec, red, raw, solver, "lagrangian", opts, ctx, ctx.deadline.start, timings, size, start_cols)
+    return _settle_exact(*args, None, extra_bounds, work)
+
+
+def _model(red: Reduced, spec: ModelSpec, path: str, fixed_cols, start_cols):
+    """The model on the chosen path (Pyomo or matrix) with the fixed poses fixed, the warm
+    start as the solver's start vector, and its size."""
+    if path == "pyomo":
+        model = pyomo_model(red, spec)
+        for c in fixed_cols:
+            model.x[int(c)].fix(1)
+        x0 = np.zeros(red.n_poses)
+        if start_cols is not None:
+            x0[start_cols] = 1.0
+        return model, x0, {"n_vars": model.nvariables(), "n_constraints": model.nconstraints()}
+    model = build_matrix(red, spec)
+    model.lb[fixed_cols] = 1.0
+    x0 = solution_vector(model, red, spec, start_cols) if start_cols is not None else None
+    return model, x0, {"n_vars": model.n_vars, "n_constraints": model.n_rows, "nnz": model.nnz}
+
+
 FIXING_MIN_NNZ = 1_000_000
 WORK_BUDGETS = ("warm_restarts", "warm_restarts_fixing", "lp_search_restarts", "lagrangian_iterations")
 
 
 def _fixing_applies(red: Reduced, spec: ModelSpec, opts: ExactOptions, fixed) -> bool:
-    from .lp_fixing import applies
 
     if opts.fixing == "off" or fixed or not applies(spec):
         return False
@@ -282,7 +285,6 @@ def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict,
     over the poses a better solution may use, the start in it, the LP bound, whether the
     start is proven optimal). A local search over the LP's most promising poses first tries
     to improve the start, which tightens the fixing."""
-    from .lp_fixing import keep_columns, lp_prices
 
     prices = lp_prices(red, spec, list(start_cols), ctx.deadline)
     timings["lp_rounds"] = prices.rounds
@@ -343,22 +345,9 @@ def _settle_exact(
     extra_bounds=None,
     work=None,
 ):
-    cols, note, fallback = raw.columns, raw.message, False
     work = dict(work or {})
     cut = [k for k, v in work.items() if v.get("time_limit_hit")]
-    if raw.x is None and start_cols is not None and raw.status in (Status.TIME_LIMIT, Status.ERROR):
-        cols, fallback = np.asarray(start_cols, dtype=np.int64), True
-        note += "; the solver returned no solution: the warm start is reported"
-    elif (
-        raw.x is not None
-        and start_cols is not None
-        and _feasible(red, spec, start_cols)
-        and _value(red, spec, start_cols) > _value(red, spec, cols) + 1e-9
-    ):
-        # a solver stopped at its gap (or one that ignores warm starts) may hold a worse
-        # incumbent than the start it was given: never report less than what is known
-        cols = np.asarray(start_cols, dtype=np.int64)
-        note += "; the warm start beats the solver's incumbent and is reported"
+    cols, note, fallback = _reported(raw, red, spec, start_cols)
     solved = raw.x is not None or fallback
     status = raw.status if not fallback else Status.TIME_LIMIT
     selected = red.to_original(cols)
@@ -373,27 +362,10 @@ def _settle_exact(
         **raw.stats,
     }
     if spec.kind == "k-coverage":
-        from .heuristics import quality_check
-
         extra |= quality_check(spec)
     if fallback:
         extra["fallback"] = "warm start"
-    params = {
-        "n": spec.n,
-        "exact_n": spec.exact_n,
-        "one_per_position": spec.one_per_position,
-        "budget": spec.budget,
-        "cover_fraction": spec.cover_fraction,
-        "cost_column": spec.cost_column,
-        "view_values": list(spec.view_values),
-        "time_limit": ctx.deadline.user_limit,
-        "gap": ctx.gap,
-        "threads": ctx.threads,
-        "threads_used": threads_used(solver, ctx.threads),
-        "path": path,
-        "solver_params": dict(opts.params or {}),
-        "budgets": {k: getattr(opts, k) for k in WORK_BUDGETS},
-    }
+    params = _params(spec, ctx, solver, path, opts)
     return settle(
         instance,
         spec,
@@ -413,6 +385,52 @@ def _settle_exact(
     )
 
 
+def _reported(raw: RawSolution, red: Reduced, spec, start_cols):
+    """(reduced columns to report, solver note, whether they are the warm start) : the
+    solver's solution, or the warm start when the solver has none or a worse one."""
+    cols, note = raw.columns, raw.message
+    if raw.x is None and start_cols is not None and raw.status in (Status.TIME_LIMIT, Status.ERROR):
+        return (
+            np.asarray(start_cols, dtype=np.int64),
+            note + "; the solver returned no solution: the warm start is reported",
+            True,
+        )
+    if (
+        raw.x is not None
+        and start_cols is not None
+        and _feasible(red, spec, start_cols)
+        and _value(red, spec, start_cols) > _value(red, spec, cols) + 1e-9
+    ):
+        # a solver stopped at its gap (or one that ignores warm starts) may hold a worse
+        # incumbent than the start it was given: never report less than what is known
+        return (
+            np.asarray(start_cols, dtype=np.int64),
+            note + "; the warm start beats the solver's incumbent and is reported",
+            False,
+        )
+    return cols, note, False
+
+
+def _params(spec, ctx: Context, solver: str, path: str, opts: ExactOptions) -> dict:
+    """What an exact Result records as its parameters (the model's, the limits, the budgets)."""
+    return {
+        "n": spec.n,
+        "exact_n": spec.exact_n,
+        "one_per_position": spec.one_per_position,
+        "budget": spec.budget,
+        "cover_fraction": spec.cover_fraction,
+        "cost_column": spec.cost_column,
+        "view_values": list(spec.view_values),
+        "time_limit": ctx.deadline.user_limit,
+        "gap": ctx.gap,
+        "threads": ctx.threads,
+        "threads_used": threads_used(solver, ctx.threads),
+        "path": path,
+        "solver_params": dict(opts.params or {}),
+        "budgets": {k: getattr(opts, k) for k in WORK_BUDGETS},
+    }
+
+
 def threads_used(solver: str, threads: int | None) -> int:
     """The threads a solver runs with: the asked number, else its default (HiGHS: half the
     machine's hardware threads, as its documentation says; the others: one). HiGHS and SCIP
@@ -426,19 +444,37 @@ def threads_used(solver: str, threads: int | None) -> int:
     return 1
 
 
-def _runner(name: str):
-    def run(instance, spec, opts: ExactOptions, ctx: Context) -> Result:
-        return solve_exact(instance, spec, name, opts, ctx)
+class ExactMethod(MethodBase):
+    """A MIP solver on the exact path (:func:`solve_exact`)."""
 
-    return run
+    family = "exact"
+    models = MIP_MODELS
+    options = ExactOptions
+
+    def run(self, instance, spec, options: ExactOptions, ctx: Context) -> Result:
+        return solve_exact(instance, spec, self.name, options, ctx)
 
 
-_SUMMARY = {
-    "highs": "HiGHS branch and cut (highspy, or Pyomo's highs interface)",
-    "scip": "SCIP (pyscipopt, or Pyomo's scip_direct)",
-    "cbc": "CBC 2.10 bundled with PuLP (PuLP, or Pyomo's cbc plugin)",
-    "cvxpy-highs": "cvxpy over HiGHS",
-    "cvxpy-scip": "cvxpy over SCIP",
-}
-for _name in EXACT:
-    register(Method(_name, "exact", MIP_MODELS, ExactOptions, _runner(_name), _SUMMARY[_name]))
+@method
+class Highs(ExactMethod):
+    name, summary = "highs", "HiGHS branch and cut (highspy, or Pyomo's highs interface)"
+
+
+@method
+class Scip(ExactMethod):
+    name, summary = "scip", "SCIP (pyscipopt, or Pyomo's scip_direct)"
+
+
+@method
+class Cbc(ExactMethod):
+    name, summary = "cbc", "CBC 2.10 bundled with PuLP (PuLP, or Pyomo's cbc plugin)"
+
+
+@method
+class CvxpyHighs(ExactMethod):
+    name, summary = "cvxpy-highs", "cvxpy over HiGHS"
+
+
+@method
+class CvxpyScip(ExactMethod):
+    name, summary = "cvxpy-scip", "cvxpy over SCIP"

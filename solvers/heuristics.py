@@ -2,7 +2,7 @@
 uses (``rwls``, ``greedy-lazy``) and their k-coverage uses (``greedy``, ``greedy-lazy``,
 ``local-search``, ``ils``: gains and swaps by the quality's marginal values; a non-concave
 quality is ranked by its concave majorant in the greedy step, see
-:func:`greedy_marginals`). Each returns the same settled Result as the exact methods,
+:func:`cpo.models.quality.greedy_marginals`). Each returns the same settled Result as the exact methods,
 honours the seed and the deadline, and carries an upper bound (:mod:`cpo.solvers.bounds`).
 
 | method          | what (the thesis's rules where marked *)                                      |
@@ -30,19 +30,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.errors import InputError
-from cpo.models.problem import ModelSpec, objective_value
+from cpo.models.problem import ModelSpec, objective_value, pose_costs
+from cpo.models.quality import greedy_marginals, quality_check
 
 from .bounds import heuristic_bounds, set_cover_bounds
 from .greedy import greedy_max_coverage, greedy_set_cover, greedy_thesis
-from .local_search import ILS_PATIENCE, ILS_RESTARTS
+from .local_search import ILS_PATIENCE, ILS_RESTARTS, iterated_swap_search, swap_local_search
+from .metropolis import metropolis_sampling, simulated_annealing
 from .options import Context
-from .registry import Method, register
+from .pso import lh_rpso
+from .registry import Method, MethodBase, method
 from .result import Result, Status, settle
-
-
-@dataclass(frozen=True)
-class NoOptions:
-    """This method has no options of its own."""
+from .rwls import rwls_max_coverage
+from .rwls_set_cover import rwls_set_cover
 
 
 @dataclass(frozen=True)
@@ -130,26 +130,6 @@ def _complete(A, w, sel: list[int], n: int, positions=None) -> list[int]:
     return greedy_max_coverage(A, w, n, positions, initial=sel)
 
 
-def greedy_marginals(spec: ModelSpec) -> np.ndarray | None:
-    """The marginal values a greedy ranks by: None for max coverage; k-coverage: f's own, or
-    for a non-concave f (no 1 - 1/e guarantee) those of its least concave majorant, whose
-    gains are never all zero (with f = "seen by >= 2" every first camera would gain 0)."""
-    if spec.kind != "k-coverage":
-        return None
-    from cpo.models.quality import Quality
-
-    return np.asarray(Quality(tuple(spec.marginal_values)).concave_majorant().marginals)
-
-
-def quality_check(spec: ModelSpec) -> dict:
-    """{"quality": {"monotone", "submodular", "why"}} for a k-coverage model, else {}."""
-    if spec.kind != "k-coverage":
-        return {}
-    from cpo.models.quality import Quality
-
-    return {"quality": Quality(tuple(float(v) for v in spec.marginal_values)).check()}
-
-
 def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple[list[int], dict]:
     """Run heuristic ``method`` on a max-coverage or k-coverage model; (pose ids, stats)."""
     A, w = instance.visibility, instance.weights
@@ -168,27 +148,18 @@ def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple
     if method == "greedy-lazy":
         return greedy_max_coverage(A, w, n, pos, view_marginals=rank), {}
     if method == "metropolis":
-        from .metropolis import metropolis_sampling
-
         return metropolis_sampling(A, w, n, pos, seed)
     if method == "annealing":
-        from .metropolis import simulated_annealing
-
         start = greedy_thesis(A, w, n, pos)
         return simulated_annealing(A, w, n, start, opts.iterations, opts.t_start, opts.t_end, seed)
     if method == "rwls":
-        from .rwls import rwls_max_coverage
-
         return rwls_max_coverage(A, w, greedy_thesis(A, w, n), opts.iterations, seed, opts.tabu)
     if method == "lh-rpso":
-        from .pso import lh_rpso
-
         sel, stats = lh_rpso(A, w, n, opts.particles, opts.iterations, seed=seed, deadline=deadline)
         if len(sel) < n:
             stats["completed_greedily"] = n - len(sel)
             sel = _complete(A, w, sel, n)
         return sel, stats
-    from .local_search import iterated_swap_search, swap_local_search
 
     fixed = [int(p) for p in opts.fixed]
     start = list(opts.start) if opts.start is not None else []
@@ -258,9 +229,6 @@ def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context)
     """Unicost set cover of every coverable point (RWLS or lazy greedy), or of a share p of
     the point weight (lazy greedy). Uncoverable points are reported in
     extra["uncoverable_points"]; the bound is the LP relaxation, rounded up, when small."""
-    from cpo.models.problem import pose_costs
-
-    from .rwls_set_cover import rwls_set_cover
 
     if not np.all(pose_costs(instance, spec) == 1.0):
         raise InputError(f"{method.name} solves unicost set cover: use --unicost (or an exact method for costs)")
@@ -304,31 +272,81 @@ def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context)
     )
 
 
-def _runner(name: str):
-    def run(instance, spec: ModelSpec, opts, ctx: Context) -> Result:
-        from .registry import get
+class Heuristic(MethodBase):
+    """A heuristic: on max coverage and k-coverage :func:`run_max_coverage`, on set cover
+    :func:`run_set_cover`."""
 
-        method = get(name)
+    family = "heuristic"
+
+    def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
         if spec.kind == "set-cover":
-            return run_set_cover(instance, spec, method, opts, ctx)
-        return run_max_coverage(instance, spec, method, opts, ctx)
-
-    return run
+            return run_set_cover(instance, spec, self.record, options, ctx)
+        return run_max_coverage(instance, spec, self.record, options, ctx)
 
 
 _MC = ("max-coverage",)
 _KC = ("max-coverage", "k-coverage")
 _SC = ("max-coverage", "set-cover")
-_ALL = ("max-coverage", "set-cover", "k-coverage")
-for _name, _models, _opts, _stoch, _opp, _summary in (
-    ("greedy", _KC, NoOptions, False, False, "the thesis's greedy: first maximum in k-major order, one pose per pick"),
-    ("greedy-position", _MC, NoOptions, False, True, "greedy removing the whole position per pick (Pub1)"),
-    ("greedy-lazy", _ALL, NoOptions, False, True, "lazy greedy, one camera per position; set cover by ratio"),
-    ("metropolis", _MC, NoOptions, True, False, "the thesis's Metropolis sampling (every pose tried once)"),
-    ("annealing", _MC, AnnealingOptions, True, True, "simulated annealing over swaps from greedy-position"),
-    ("rwls", _SC, RwlsOptions, True, False, "the thesis's fixed-n RWLS; unicost set cover: Gao et al.'s RWLS"),
-    ("lh-rpso", _MC, PsoOptions, True, False, "Latin-hypercube resampling PSO (w 0.8, c1 0.6, c2 1.2)"),
-    ("local-search", _KC, SwapOptions, False, True, "best-improvement swap search from lazy greedy"),
-    ("ils", _KC, SwapOptions, True, True, "iterated swap search with random kicks from lazy greedy"),
-):
-    register(Method(_name, "heuristic", _models, _opts, _runner(_name), _summary, _stoch, _opp))
+
+
+@method
+class Greedy(Heuristic):
+    """the thesis's greedy: first maximum in k-major order, one pose per pick"""
+
+    name, models, one_per_position = "greedy", _KC, False
+
+
+@method
+class GreedyPosition(Heuristic):
+    """greedy removing the whole position per pick (Pub1)"""
+
+    name, models = "greedy-position", _MC
+
+
+@method
+class GreedyLazy(Heuristic):
+    """lazy greedy, one camera per position; set cover by ratio"""
+
+    name, models = "greedy-lazy", ("max-coverage", "set-cover", "k-coverage")
+
+
+@method
+class Metropolis(Heuristic):
+    """the thesis's Metropolis sampling (every pose tried once)"""
+
+    name, models, stochastic, one_per_position = "metropolis", _MC, True, False
+
+
+@method
+class Annealing(Heuristic):
+    """simulated annealing over swaps from greedy-position"""
+
+    name, models, options, stochastic = "annealing", _MC, AnnealingOptions, True
+
+
+@method
+class Rwls(Heuristic):
+    """the thesis's fixed-n RWLS; unicost set cover: Gao et al.'s RWLS"""
+
+    name, models, options, stochastic, one_per_position = "rwls", _SC, RwlsOptions, True, False
+
+
+@method
+class LhRpso(Heuristic):
+    """Latin-hypercube resampling PSO (w 0.8, c1 0.6, c2 1.2)"""
+
+    name, models, options, stochastic, one_per_position = "lh-rpso", _MC, PsoOptions, True, False
+
+
+@method
+class LocalSearch(Heuristic):
+    """best-improvement swap search from lazy greedy"""
+
+    name, models, options = "local-search", _KC, SwapOptions
+
+
+@method
+class Ils(Heuristic):
+    """iterated swap search with random kicks from lazy greedy"""
+
+    name, models, options, stochastic = "ils", _KC, SwapOptions, True

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from cpo.models.highs_model import to_highs
+from cpo.models.highs_model import to_highs, use_threads
 from cpo.models.matrix import MatrixModel
 
 from .options import Context, ExactOptions, RawSolution
@@ -33,8 +33,6 @@ def configure(h, ctx: Context, opts: ExactOptions) -> None:
     h.setOptionValue("mip_rel_gap", float(ctx.gap))
     h.setOptionValue("random_seed", int(ctx.seed))
     if ctx.threads:
-        from cpo.models.highs_model import use_threads
-
         use_threads(ctx.threads)
         h.setOptionValue("threads", int(ctx.threads))
     remaining = ctx.deadline.remaining(floor=0.01)

@@ -71,7 +71,6 @@ def run_isolated(fn, *args, timeout: float | None = None, **kwargs) -> Outcome:
 
 
 def _main(src: str, dst: str) -> None:
-    from cpo.solvers.isolation import Outcome  # the importable class, not this __main__'s copy
 
     with open(src, "rb") as fh:
         module, name, args, kwargs = pickle.load(fh)
@@ -89,4 +88,5 @@ def _main(src: str, dst: str) -> None:
 
 
 if __name__ == "__main__":
-    _main(sys.argv[1], sys.argv[2])
+    # run the importable module's _main, so that the Outcome pickled is cpo.solvers.isolation's
+    importlib.import_module("cpo.solvers.isolation")._main(sys.argv[1], sys.argv[2])

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from cpo.models.highs_model import new_highs
 from cpo.models.problem import ModelSpec
 from cpo.models.reductions import Reduced
 from cpo.timing import Deadline
@@ -55,8 +56,6 @@ class _Master:
 
     def __init__(self, A: sp.csc_matrix, w: np.ndarray, positions: np.ndarray, spec: ModelSpec):
         import highspy
-
-        from cpo.models.highs_model import new_highs
 
         self.A, self.positions, self.spec = A, positions, spec
         self.J = A.shape[0]

@@ -18,10 +18,16 @@ import tempfile
 from dataclasses import dataclass
 
 from cpo.errors import InputError
+from cpo.generators.continuous import continuous_model
+from cpo.models import minlp
+from cpo.models.minlp import pairs_of
 from cpo.models.problem import ModelSpec
 
+from .continuous import ascend
+from .isolation import run_isolated
 from .options import Context
-from .registry import Method, register
+from .pyomo_backend import _file_logged_scip
+from .registry import MethodBase, method
 from .result import Result, Status, settle
 
 
@@ -54,10 +60,6 @@ def _solve_in_child(model, n: int, opts: MinlpOptions, time_limit: float | None,
     """Build and solve the MINLP (runs in the child process); returns plain values."""
     import pyomo.environ as pyo
     from pyomo.contrib.solver.common.results import SolutionStatus
-
-    from cpo.models import minlp
-
-    from .pyomo_backend import _file_logged_scip
 
     m = minlp.build(model, n, margin=opts.margin, cuts=opts.cuts, max_pairs=opts.max_pairs)
     with tempfile.TemporaryDirectory(prefix="cpo-minlp-") as tmp:
@@ -95,12 +97,6 @@ def _solve_in_child(model, n: int, opts: MinlpOptions, time_limit: float | None,
 
 def run_minlp(instance, spec: ModelSpec, opts: MinlpOptions, ctx: Context) -> Result:
     import math
-
-    from cpo.generators.continuous import continuous_model
-    from cpo.models.minlp import pairs_of
-
-    from .continuous import ascend
-    from .isolation import run_isolated
 
     model = continuous_model(instance)
     n_pairs = len(pairs_of(model)[0])
@@ -166,13 +162,11 @@ def run_minlp(instance, spec: ModelSpec, opts: MinlpOptions, ctx: Context) -> Re
     )
 
 
-register(
-    Method(
-        "minlp",
-        "continuous",
-        ("max-coverage-continuous", "max-coverage"),
-        MinlpOptions,
-        run_minlp,
-        "the continuous-orientation MINLP by SCIP through Pyomo (small instances; child process)",
-    )
-)
+@method
+class Minlp(MethodBase):
+    """the continuous-orientation MINLP by SCIP through Pyomo (small instances; child process)"""
+
+    name, family, models, options = "minlp", "continuous", ("max-coverage-continuous", "max-coverage"), MinlpOptions
+
+    def run(self, instance, spec, options, ctx):
+        return run_minlp(instance, spec, options, ctx)

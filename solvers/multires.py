@@ -32,11 +32,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.generators.clustering import slic_clusters
+from cpo.generators.orientations import orientation_set
+from cpo.generators.rules import rule_of
+from cpo.generators.thesis import PyramidModel, assemble_instance, build_pyramid_instance
 from cpo.instances.camera import Camera
+from cpo.instances.instance import Instance
 from cpo.models.problem import ModelSpec
+from cpo.progress import SolveProgress
+from cpo.timing import StepTimer
 
+from .bounds import heuristic_bounds
 from .options import Context
-from .registry import Method, get, register
+from .registry import Method, MethodBase, get, method
 from .result import Result, Status, settle
 
 RULES = ("cpo", "thesis")
@@ -159,11 +167,8 @@ class _Run:
 
     def _centre_cameras(self, clus, tag: str):
         """The thesis's cluster-centre candidate poses as a level instance, and their cameras."""
-        from cpo.generators.orientations import orientation_set
-        from cpo.generators.thesis import PyramidModel, assemble_instance, build_pyramid_instance
-        from cpo.timing import StepTimer
 
-        rule = self.instance.rule
+        rule = rule_of(self.instance)
         model = PyramidModel(
             clus.centres,
             clus.normals,
@@ -218,7 +223,6 @@ class _Run:
             return None, np.zeros(0, np.int64)
         n_groups = len(np.unique(sub.position_of_pose))
         spec = dataclasses.replace(self.spec, exact_n=min(n_groups, sub.n_poses) >= self.spec.n)
-        from cpo.progress import SolveProgress
 
         ctx = dataclasses.replace(
             self.ctx, gap=self.opts.gap, deadline=self.ctx.deadline.sub(None), progress=SolveProgress.silent()
@@ -241,7 +245,6 @@ class _Run:
         return lvl, np.unique(np.asarray(own_group)[own_chosen]) if own_chosen else np.zeros(0, np.int64)
 
     def run(self) -> None:
-        from cpo.generators.clustering import slic_clusters
 
         thesis = self.opts.rules == "thesis"
         has_pose = np.zeros(len(self.xyz), bool)
@@ -295,9 +298,7 @@ def _with_cameras(sub, cameras):
     import pyarrow as pa
     import scipy.sparse as sp
 
-    from cpo.instances.instance import Instance
-
-    ev = sub.rule.evaluate(cameras)
+    ev = rule_of(sub).evaluate(cameras)
     base = int(sub.position_of_pose.max()) + 1 if sub.n_poses else 0
     rows = {c: [] for c in sub.poses.column_names}
     for i, cam in enumerate(cameras):
@@ -326,13 +327,8 @@ def _with_cameras(sub, cameras):
     return Instance(poses, sub.points, vis, sub.positions, sub.meta, sub.vehicle, sub.occluders)
 
 
-def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context) -> Result:
-    """The multiresolution method: the (K, m) of the sweep run in turn under the whole call's
-    deadline (an outer cap: when it stops the sweep, the Result says so); the best
-    run's best level wins. extra["levels"] holds its per-level trace, extra["sweep"] every
-    run's coverage and time."""
-    from .bounds import heuristic_bounds
-
+def _checked(instance, spec: ModelSpec, opts: MultiresOptions) -> tuple[MultiresOptions, Method]:
+    """The options resolved for ``instance`` and the inner method, or a clear refusal."""
     opts = opts.resolved(instance)
     inner = get(opts.inner)
     if inner.family not in ("exact", "heuristic") or "max-coverage" not in inner.models:
@@ -346,6 +342,12 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
         )
     if min(opts.k) < spec.n:
         raise InputError(f"K = {min(opts.k)} clusters cannot hold n = {spec.n} cameras")
+    return opts, inner
+
+
+def _sweep(instance, spec: ModelSpec, inner: Method, opts: MultiresOptions, ctx: Context):
+    """Every (K, m) run in turn under the deadline: (the best run or None, the sweep's
+    records, the phases the time limit cut)."""
     runs = [(k, m) for k in opts.k for m in opts.m]
     best, sweep, cut = None, [], []
     for k, m in runs:
@@ -368,9 +370,34 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
         )
         if r.best is not None and (best is None or (r.best.objective or 0) > (best.best.objective or 0)):
             best = r
-    if best is None or best.best is None:
-        raise InputError("no level of the multiresolution method produced a camera placement")
+    return best, sweep, cut
+
+
+def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context) -> Result:
+    """The multiresolution method: the (K, m) of the sweep run in turn under the whole call's
+    deadline (an outer cap: when it stops the sweep, the Result says so); the best
+    run's best level wins. extra["levels"] holds its per-level trace, extra["sweep"] every
+    run's coverage and time."""
+
+    opts, inner = _checked(instance, spec, opts)
+    best, sweep, cut = _sweep(instance, spec, inner, opts, ctx)
     rule_spec = dataclasses.replace(spec, one_per_position=inner.one_per_position)
+    if best is None or best.best is None:
+        if not (cut or ctx.deadline.expired()):
+            raise InputError("no level of the multiresolution method produced a camera placement")
+        return settle(  # the time limit stopped every level before it had a placement
+            instance,
+            rule_spec,
+            method="multires",
+            cameras=(),
+            status=Status.TIME_LIMIT,
+            solved=False,
+            started=ctx.deadline.start,
+            seed=ctx.seed,
+            params={"n": spec.n, "inner": inner.name, "time_limit": ctx.deadline.user_limit},
+            extra={"sweep": sweep},
+            cut=cut or ["levels"],
+        )
     bounds = heuristic_bounds(instance, rule_spec, ctx.deadline)
     if bounds.pop("time_limit_cut", False):
         cut.append("bound")
@@ -412,14 +439,11 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
     )
 
 
-register(
-    Method(
-        "multires",
-        "meta",
-        ("max-coverage",),
-        MultiresOptions,
-        run_multires,
-        "the thesis's multiresolution method around an inner method (rules: cpo or thesis)",
-        stochastic=False,
-    )
-)
+@method
+class Multires(MethodBase):
+    """the thesis's multiresolution method around an inner method (rules: cpo or thesis)"""
+
+    name, family, models, options = "multires", "meta", ("max-coverage",), MultiresOptions
+
+    def run(self, instance, spec, options, ctx):
+        return run_multires(instance, spec, options, ctx)

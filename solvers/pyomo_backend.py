@@ -21,6 +21,7 @@ import threading
 import numpy as np
 
 from cpo.errors import CpoError
+from cpo.models.highs_model import new_highs
 
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
@@ -129,8 +130,6 @@ def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | 
     if ctx.threads:
         kw["threads"] = int(ctx.threads)
     if solver == "highs":
-        from cpo.models.highs_model import new_highs
-
         new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
         s = SolverFactory("highs")
         opts_ = {

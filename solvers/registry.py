@@ -3,6 +3,17 @@ here once, with its family, the models it solves and its options dataclass. The 
 the command line, the benchmark harness, ``multires``' inner solver and the bi-objective
 methods all look methods up here, and the README's method table is generated from it.
 
+A method is one class (the interface :class:`MethodBase`) with the decorator :func:`method`:
+
+    @method
+    class MyMethod(MethodBase):
+        name, family, models = "my-method", "heuristic", ("max-coverage",)
+        def run(self, instance, spec, options, ctx): ... return settle(...)
+
+The registry finds cpo's own methods by importing every module of ``cpo.solvers`` (no list
+to edit), and other packages' methods through the entry-point group ``cpo.methods``; a
+method defined anywhere else is registered when its module is imported.
+
 A method is named by a *method spec*: ``NAME[:INNER][@KEY=VALUE,...]``, e.g. ``highs``,
 ``rwls@iterations=500``, ``multires:highs`` (multires with the inner solver highs) or
 ``multires:greedy@rules=thesis``; ``INNER`` is the value of the option ``inner``.
@@ -11,10 +22,15 @@ A method is named by a *method spec*: ``NAME[:INNER][@KEY=VALUE,...]``, e.g. ``h
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import metadata
+from typing import ClassVar
 
 from cpo.errors import InputError
+from cpo.params import apply_overrides
 
 FAMILIES = ("exact", "heuristic", "meta", "continuous")
 
@@ -34,10 +50,10 @@ class Method:
     summary: str
     stochastic: bool = False
     one_per_position: bool = True
+    origin: str = ""  # the module.class that registered it
 
     def make_options(self, values: dict | None = None, base=None):
         """The method's options from ``values`` (strings are converted by the field types)."""
-        from cpo.params import apply_overrides
 
         base = base if base is not None else self.options()
         if not isinstance(base, self.options):
@@ -68,37 +84,108 @@ def _default(f):
     return None
 
 
+@dataclass(frozen=True)
+class NoOptions:
+    """This method has no options of its own."""
+
+
+class MethodBase:
+    """The interface of a method. A subclass sets the class attributes and implements
+    :meth:`run`; :func:`method` registers it. name: as users spell it; family: one of
+    FAMILIES; models: the model kinds it solves; options: its frozen options dataclass
+    (every field with a default); stochastic: its result depends on the seed;
+    one_per_position: it keeps at most one camera per mount (else its Results are checked
+    against the model without that rule); summary: one line for the tables (default: the
+    first line of the docstring)."""
+
+    name: ClassVar[str]
+    family: ClassVar[str]
+    models: ClassVar[tuple[str, ...]]
+    options: ClassVar[type] = NoOptions
+    stochastic: ClassVar[bool] = False
+    one_per_position: ClassVar[bool] = True
+    summary: ClassVar[str] = ""
+
+    def run(self, instance, spec, options, ctx):
+        """Solve ``spec`` on ``instance`` with ``options`` within ``ctx`` (deadline, seed,
+        threads, gap, progress); return the Result of :func:`cpo.solvers.result.settle`."""
+        raise NotImplementedError
+
+
 _REGISTRY: dict[str, Method] = {}
-_MODULES = ("exact", "heuristics", "multires", "continuous", "minlp", "blackbox")
+_ORDER: dict[str, int] = {}  # registration order, for a stable listing
 
 
 def register(method: Method) -> Method:
     if method.family not in FAMILIES:
-        raise ValueError(f"{method.name}: unknown family {method.family!r}")
-    if method.name in _REGISTRY and _REGISTRY[method.name] is not method:
-        raise ValueError(f"method {method.name!r} is registered twice")
+        raise InputError(f"method {method.name}: family must be one of {', '.join(FAMILIES)}, got {method.family!r}")
+    old = _REGISTRY.get(method.name)
+    if old is not None and old is not method and not _same_class(old, method):
+        raise InputError(f"method {method.name!r} is registered twice ({old.origin or old.run} and {method.origin})")
     _REGISTRY[method.name] = method
+    _ORDER.setdefault(method.name, len(_ORDER))
     return method
 
 
-def _load() -> None:
-    import importlib
+def _same_class(old: Method, new: Method) -> bool:
+    """A user's method file run again (reloaded, or its code run twice) replaces its method;
+    cpo's own methods cannot be replaced."""
+    same = bool(old.origin) and old.origin.rsplit(".", 1)[-1] == new.origin.rsplit(".", 1)[-1]
+    return same and not builtin(old)
 
-    for mod in _MODULES:
-        importlib.import_module(f"cpo.solvers.{mod}")
+
+def method(cls: type[MethodBase]) -> type[MethodBase]:
+    """Register a :class:`MethodBase` subclass (the class decorator of every method)."""
+    for attr in ("name", "family", "models"):
+        if not hasattr(cls, attr):
+            raise InputError(f"method class {cls.__name__}: set the class attribute {attr!r}")
+    if not dataclasses.is_dataclass(cls.options):
+        raise InputError(f"method {cls.name}: options must be a dataclass, got {cls.options!r}")
+    summary = cls.summary or (cls.__doc__ or cls.__name__).strip().splitlines()[0]
+    origin = f"{cls.__module__}.{cls.__qualname__}"
+    record = Method(
+        cls.name,
+        cls.family,
+        tuple(cls.models),
+        cls.options,
+        cls().run,
+        summary,
+        cls.stochastic,
+        cls.one_per_position,
+        origin,
+    )
+    register(record)
+    cls.record = record
+    return cls
+
+
+_LOADED: list[bool] = []
+
+
+def _load() -> None:
+    """Import every module of cpo.solvers (each registers its methods) and the entry points
+    of the group ``cpo.methods``; once."""
+    if _LOADED:
+        return
+    _LOADED.append(True)
+    package = importlib.import_module(__name__.rsplit(".", 1)[0])
+    for info in pkgutil.iter_modules(package.__path__):
+        importlib.import_module(f"{package.__name__}.{info.name}")
+    for ep in metadata.entry_points(group="cpo.methods"):
+        ep.load()
 
 
 def methods(family: str | None = None) -> list[Method]:
-    """Every registered method (of one family): by module in ``_MODULES`` order, then in
-    registration order (so the listing does not depend on which module was imported first)."""
+    """Every registered method (of one family): by family in FAMILIES order, then in
+    registration order."""
     _load()
-
-    def rank(m: Method) -> int:
-        mod = getattr(m.run, "__module__", "").rsplit(".", 1)[-1]
-        return _MODULES.index(mod) if mod in _MODULES else len(_MODULES)
-
-    ms = sorted(_REGISTRY.values(), key=rank)  # stable: registration order within a module
+    ms = sorted(_REGISTRY.values(), key=lambda m: (FAMILIES.index(m.family), _ORDER[m.name]))
     return [m for m in ms if family is None or m.family == family]
+
+
+def builtin(m: Method) -> bool:
+    """Whether a method is one of cpo's own (not a user's or another package's)."""
+    return (m.origin or getattr(m.run, "__module__", "")).startswith("cpo.")
 
 
 def get(name: str) -> Method:
@@ -135,9 +222,9 @@ def check_model(method: Method, kind: str) -> None:
 
 
 def markdown_table() -> str:
-    """The README's method table, generated from the registry."""
+    """The README's method table of cpo's own methods, generated from the registry."""
     lines = ["| method | family | models | options (defaults) | what |", "|---|---|---|---|---|"]
-    for m in methods():
+    for m in filter(builtin, methods()):
         opts = ", ".join(f"`{f.name}={_default(f)!r}`" for f in dataclasses.fields(m.options)) or "-"
         lines.append(f"| `{m.name}` | {m.family} | {', '.join(m.models)} | {opts} | {m.summary} |")
     return "\n".join(lines)

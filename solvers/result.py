@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
@@ -19,8 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from cpo.atomic import atomic_write_text
 from cpo.errors import InputError
+from cpo.generators.rules import rule_of
 from cpo.instances.camera import Camera
+from cpo.models.problem import pose_costs
+from cpo.provenance import result_provenance
 
 TIMING_KEYS = ("seconds", "started_utc")
 
@@ -140,8 +145,6 @@ class Result:
         """The Result as JSON text; with ``path``, also written there (atomically)."""
         text = json.dumps(self.to_dict(), indent=2) + "\n"
         if path is not None:
-            from cpo.atomic import atomic_write_text
-
             atomic_write_text(path, text)
         return text
 
@@ -188,8 +191,6 @@ def objective_of(instance, spec, cameras, views: np.ndarray) -> float:
     """The model's objective of ``cameras`` whose views per point are ``views`` (J,)."""
     w = instance.weights
     if spec.kind == "set-cover":
-        from cpo.models.problem import pose_costs
-
         costs = pose_costs(instance, spec)
         return float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
     if spec.kind == "k-coverage":
@@ -217,8 +218,6 @@ def trivial_bound(instance, spec) -> float | None:
 def _integral(instance, spec) -> bool:
     """Whether every feasible objective value is an integer (then bounds can be rounded)."""
     if spec.kind == "set-cover":
-        from cpo.models.problem import pose_costs
-
         c = pose_costs(instance, spec)
         return bool(np.all(c == np.round(c)))
     if spec.kind == "k-coverage":
@@ -267,8 +266,6 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
         if len(set(pos)) != len(pos):
             problems.append("two cameras share a mount position")
     if spec.budget is not None:
-        from cpo.models.problem import pose_costs
-
         costs = pose_costs(instance, spec)
         spent = float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
         if spent > spec.budget * (1 + tol) + tol:
@@ -302,6 +299,44 @@ def _matrix_agreement(instance, ev, cameras) -> list[str]:
     return problems
 
 
+def _evaluate(instance, spec, cameras, claimed_objective, problems, total: float):
+    """The cameras re-evaluated with the instance's rule: (objective, covered weight, points
+    covered, every problem found: the rule's, the matrix's, the method's, the model's, and a
+    claimed objective the cameras do not achieve)."""
+    ev = rule_of(instance).evaluate(cameras)
+    views = ev.views
+    seen = views > 0
+    covered, n_cov = float(instance.weights[seen].sum()), int(seen.sum())
+    objective = objective_of(instance, spec, cameras, views)
+    problems = list(ev.problems) + _matrix_agreement(instance, ev, cameras) + list(problems or [])
+    problems += _check_model(instance, spec, cameras, views, covered, total, 1e-6)
+    if claimed_objective is not None:
+        excess = (claimed_objective - objective) if spec.maximize else (objective - claimed_objective)
+        if excess > 1e-6 * max(1.0, abs(objective)):
+            problems.append(
+                f"the method reports {claimed_objective:.6g}, the cameras achieve {objective:.6g} under the "
+                "instance's rule"
+            )
+    return objective, covered, n_cov, problems
+
+
+def _status(status: Status, solved: bool, verified: bool, rgap: float | None, gap: float) -> tuple[Status, list[str]]:
+    """The reported status: optimal exactly when a verified solution's bound is within the
+    gap; a method's own "optimal" without that proof becomes feasible (with a note)."""
+    notes: list[str] = []
+    if solved:
+        if verified and rgap is not None and rgap <= gap + 1e-12:
+            status = Status.OPTIMAL
+        elif status == Status.OPTIMAL:
+            status = Status.FEASIBLE
+            notes.append(
+                "the method stopped as optimal but no bound within the requested gap proves it"
+                if verified
+                else "not verified, so not reported as optimal"
+            )
+    return status, notes
+
+
 def settle(
     instance,
     spec,
@@ -333,56 +368,25 @@ def settle(
     call's time limit stopped before their work budget was spent (the only way a result
     may differ between a fast and a slow machine): a result that is not proven optimal
     then has status ``time-limit`` and ``extra["time_limit_cut"]`` names them."""
-    import time
-
-    from cpo.provenance import result_provenance
-
     cameras = tuple(cameras)
     t = time.perf_counter()
     status = Status(status)
     total = float(instance.weights.sum())
-    notes: list[str] = []
-    if not solved:
-        objective = None
-        covered, n_cov, views = 0.0, 0, np.zeros(instance.n_points, np.int64)
-        problems = ["no solution to verify"]
-        if status == Status.OPTIMAL:
-            status = Status.ERROR
-    else:
-        ev = instance.rule.evaluate(cameras)
-        views = ev.views
-        seen = views > 0
-        covered, n_cov = float(instance.weights[seen].sum()), int(seen.sum())
-        objective = objective_of(instance, spec, cameras, views)
-        problems = list(ev.problems) + _matrix_agreement(instance, ev, cameras) + list(problems or [])
-        problems += _check_model(instance, spec, cameras, views, covered, total, 1e-6)
-        if claimed_objective is not None:
-            excess = (claimed_objective - objective) if spec.maximize else (objective - claimed_objective)
-            if excess > 1e-6 * max(1.0, abs(objective)):
-                problems.append(
-                    f"the method reports {claimed_objective:.6g}, the cameras achieve {objective:.6g} under the "
-                    "instance's rule"
-                )
+    if not solved and status == Status.OPTIMAL:
+        status = Status.ERROR
+    objective, covered, n_cov, problems = (
+        _evaluate(instance, spec, cameras, claimed_objective, problems, total)
+        if solved
+        else (None, 0.0, 0, ["no solution to verify"])
+    )
     bound, source = best_bound(instance, spec, objective, bounds or {})
     rgap = relative_gap(objective, bound)
     verified = solved and not problems
-    if solved:
-        if verified and rgap is not None and rgap <= gap + 1e-12:
-            status = Status.OPTIMAL
-        elif status == Status.OPTIMAL:
-            status = Status.FEASIBLE
-            notes.append(
-                "the method stopped as optimal but no bound within the requested gap proves it"
-                if verified
-                else "not verified, so not reported as optimal"
-            )
-    ext = dict(extra or {})
-    if cut:
-        ext["time_limit_cut"] = list(dict.fromkeys(cut))
-        if solved and status in (Status.FEASIBLE,):
-            status = Status.TIME_LIMIT
-    if notes:
-        ext["status_note"] = "; ".join(notes)
+    status, notes = _status(status, solved, verified, rgap, gap)
+    ext = dict(extra or {}) | ({"time_limit_cut": list(dict.fromkeys(cut))} if cut else {})
+    ext |= {"status_note": "; ".join(notes)} if notes else {}
+    if cut and solved and status == Status.FEASIBLE:
+        status = Status.TIME_LIMIT
     msg = (
         "ok: cameras re-evaluated with the instance's rule; objective, cardinality, positions, budget, cover"
         if verified

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
+from toys import tiny
 
 os.environ.setdefault("CPO_PROGRESS", "0")
 
@@ -63,6 +63,9 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if DATA_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(mark)
+        kind = Path(item.path).parent.name  # tests/unit, conformance, integration, e2e
+        if kind in ("unit", "conformance", "integration", "e2e"):
+            item.add_marker(getattr(pytest.mark, kind))
 
 
 @pytest.fixture(scope="session")
@@ -182,17 +185,7 @@ def dozer():
     return cpo.instance("dozer")
 
 
-def tiny(cols, n_points, positions=None, weights=None, costs=None):
-    """An instance without geometry from a list of point sets, one per pose."""
-    from cpo.instances.instance import Instance
-
-    r = [j for c in cols for j in c]
-    c = [p for p, cs in enumerate(cols) for _ in cs]
-    A = sp.csc_matrix((np.ones(len(r), bool), (r, c)), shape=(n_points, len(cols)))
-    return Instance.from_matrix(A, positions, weights, costs, name="tiny")
-
-
 @pytest.fixture
 def make_tiny():
-    """The :func:`tiny` builder as a fixture."""
+    """The :func:`toys.tiny` builder as a fixture."""
     return tiny

@@ -1,0 +1,168 @@
+"""Benchmark (not a test): continuous camera orientation against a well-solved discrete model.
+
+    python analysis/bench/bench_continuous.py [--parts certified pub4] [--time-limit 600]
+
+certified: on the physical profile (dozer, car-M, van-M, truck-M, bus-M, bulldozer-mesh;
+           n = 5) the discrete optimum over the instance's default orientation grid (HiGHS,
+           proven), the certified continuous optimum of ``refine`` (lower and upper bound,
+           gap) and the times -> results/tables/continuous_vs_discrete.md;
+pub4:      the thesis's continuous model (pub4 profile) on the bulldozer mesh and cpo's own
+           vehicles: FST-PSO (the paper's settings), BO (the paper's steps within the time
+           limit), CMA-ES and the discrete baseline (method B: the exact MIP over the model's
+           grid of valid cameras), under the literal validity rule and the repair rule, beside
+           Pub4's published rows -> results/tables/pub4_table1.md, pub4_table2.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import cpo
+from cpo.analysis.thesis_results import read_table
+from cpo.atomic import atomic_write_text
+from cpo.paths import results_dir
+
+CERTIFIED = ["dozer", "car-M", "van-M", "truck-M", "bus-M", "bulldozer-mesh"]
+PUB4 = ["bulldozer-mesh", "dozer", "car-M", "bus-M"]
+
+
+def _write(out: Path, name: str, title: str, intro: str, header: list[str], rows: list[list]) -> Path:
+
+    md = [f"## {title}", "", intro, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    md += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return atomic_write_text(out / f"{name}.md", "\n".join(md) + "\n")
+
+
+def certified(out: Path, limit: float, names) -> Path:
+
+    rows = []
+    print("| instance | discrete optimum % (grid) | continuous % | upper bound % | gap % | gain points | time s |")
+    print("|---|---|---|---|---|---|---|")
+    for name in names:
+        inst = cpo.instance(name)
+        J = float(inst.weights.sum())
+        t = time.perf_counter()
+        r = cpo.solve(inst, cpo.MaxCoverage(n=5, continuous=True), "refine", time_limit=limit, gap=0.01)
+        wall = time.perf_counter() - t
+        d = r.extra["discrete_optimum"]
+        row = [
+            name,
+            f"{100 * d / J:.2f} ({d:.0f}, {r.extra['discrete_status']})",
+            f"{r.coverage_pct:.2f} ({r.objective:.0f})",
+            f"{100 * r.bound / J:.2f} ({r.bound:.0f})",
+            f"{100 * r.gap:.2f}",
+            f"{r.objective - d:+.0f}",
+            f"{wall:.0f}",
+        ]
+        rows.append(row)
+        print("| " + " | ".join(row) + " |", flush=True)
+    return _write(
+        out,
+        "continuous_vs_discrete",
+        "Continuous orientation against the discrete optimum (physical profile)",
+        f"n = 5; discrete: the proven optimum over the instance's poses (yaw +-60 every 15, pitch 10-70 every "
+        f"15 degrees); continuous: `refine` (yaw and pitch free in the same box, same mounts, camera and lines "
+        f"of sight; no cov_min or self-occlusion filter), lower bound = the cameras found, upper bound = the "
+        f"inflated-FoV relaxation, both certified; limit {limit:g} s per instance; machine "
+        f"{platform.machine()}, {os.cpu_count()} cores.",
+        ["instance", "discrete optimum %", "continuous %", "upper bound %", "gap %", "gain", "time s"],
+        rows,
+    )
+
+
+def pub4(out: Path, limit: float, names, runs: int) -> list[Path]:
+
+    t1 = {r["instance"]: r for r in read_table("pub4_table1_continuous.csv")}
+    t2 = read_table("pub4_table2_continuous_vs_discrete.csv")
+    written = []
+    for table, methods in ((1, ("fst-pso", "bo", "cma", "highs")), (2, ("fst-pso", "cma", "highs"))):
+        rows = []
+        for name in names:
+            for validity in ("literal", "repair"):
+                inst = cpo.instance(name, profile="pub4", table=table, validity=validity)
+                n = inst.meta["params"]["n"]
+                J = inst.n_points
+                for m in methods:
+                    if m == "highs" and validity == "repair":
+                        continue  # the grid holds valid cameras only: the same under both rules
+                    kw = {"runs": runs} if m == "fst-pso" else {}
+                    t = time.perf_counter()
+                    r = cpo.solve(inst, cpo.MaxCoverage(n=n, continuous=m != "highs"), m, time_limit=limit, **kw)
+                    wall = time.perf_counter() - t
+                    cov = f"{r.coverage_pct:.2f}" if r.has_solution else "no valid configuration"
+                    rows.append(
+                        [
+                            name,
+                            validity if m != "highs" else "valid grid",
+                            m,
+                            cov,
+                            f"{wall:.0f}",
+                            r.extra.get("evaluations", "-"),
+                            J,
+                        ]
+                    )
+                    print(f"table {table}: {rows[-1]}", flush=True)
+        if table == 1:
+            pub = t1.get("25", {})
+            intro = (
+                f"Pub4 Table I: N = 4, a 90 x 90 degree view. Published row 25 (8,986 triangles, heavy vehicle; "
+                f"probably the public bulldozer mesh): FST-PSO {pub.get('coverage_FSTPSO')} % in "
+                f"{pub.get('time_FSTPSO_s')} s, BO {pub.get('coverage_BO')} % in {pub.get('time_BO_s')} s. "
+                f"Published over all 50 meshes: FST-PSO mean 93.2 %, BO mean 78.7 %. cpo: the bulldozer mesh "
+                f"normalized to 6.5 m (r = sqrt(2) max of the full extents), control points every r/12 on the "
+                f"annulus r..2r; FST-PSO {runs} runs of 30 x 100; BO 50 random + 300 guided steps or the limit; "
+                f"highs = method B, the proven optimum over the model's grid of valid cameras (theta every 15, "
+                f"phi every 15 degrees, 5 heights). literal = the paper's rule (a camera with a mesh vertex in "
+                f"its view makes the configuration worth 0), repair = invalid cameras replaced by nearby valid "
+                f"ones. Limit {limit:g} s per run; machine {platform.machine()}, {os.cpu_count()} cores."
+            )
+        else:
+            cont = sum(float(r["coverage_continuous"]) for r in t2) / len(t2)
+            disc = sum(float(r["coverage_discrete"]) for r in t2) / len(t2)
+            intro = (
+                f"Pub4 Table II: N = 5, a 75 x 56.25 degree view, continuous against discrete. Published means "
+                f"over its meshes: continuous {cont:.1f} %, discrete {disc:.1f} % (its discrete model: Pub2's "
+                f"voxel model with about 14 degree steps and LH-RPSO). cpo: the same camera model on both sides "
+                f"(the discrete side is the exact MIP over the model's grid of valid cameras). Limit {limit:g} s."
+            )
+        written.append(
+            _write(
+                out,
+                f"pub4_table{table}",
+                f"Pub4 Table {'I' if table == 1 else 'II'} — the continuous model",
+                intro,
+                ["vehicle", "validity", "method", "coverage %", "time s", "evaluations", "J"],
+                rows,
+            )
+        )
+    return written
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--parts", nargs="*", default=["certified", "pub4"])
+    ap.add_argument("--time-limit", type=float, default=600.0)
+    ap.add_argument("--instances", nargs="*")
+    ap.add_argument("--runs", type=int, default=10, help="FST-PSO runs (best of)")
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    os.environ.setdefault("CPO_PROGRESS", "0")
+
+    out = Path(args.out) if args.out else results_dir() / "tables"
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores")
+    if "certified" in args.parts:
+        print(certified(out, args.time_limit, args.instances or CERTIFIED))
+    if "pub4" in args.parts:
+        for p in pub4(out, args.time_limit, args.instances or PUB4, args.runs):
+            print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,232 @@
+"""Benchmark (not a test): the two experiments of Bogaerts et al. 2019 rebuilt on cpo's own
+scenes (:mod:`cpo.generators.scenes`), with greedy (the paper's method), lazy greedy, swap
+local search and the exact MIP with its proven bound.
+
+    python analysis/bench/bench_scenes.py [--parts office crane] [--mip-time 600] [--out DIR]
+
+office: the whole command "build the instance + greedy + local search" in a fresh process
+        (wall, peak memory; target 2 min and 4 GB), then each method's objective on the
+        optimization sampling and on the dense evaluation sampling, and HiGHS after
+        --mip-time seconds (its bound and gap);
+crane:  60 random s_1 > ... > s_6 qualities; for each, greedy, lazy greedy and local search
+        (value, time); the cross-evaluation table of the paper's Fig. 6 (the design found
+        for quality i, scored under quality j, in % of the best design for j) and each
+        design's coverage; HiGHS on the first --mip-qualities qualities for their bounds.
+
+Writes DIR/scenes.md (the tables), DIR/crane_cross.csv, DIR/scenes.json and pictures of the
+office designs (local search, HiGHS) and of the crane's first local-search design.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import cpo
+from cpo.analysis.pictures import result_picture
+from cpo.atomic import atomic_write_text as write_text
+from cpo.generators.rules import rule_of
+from cpo.generators.scene import evaluate_dense, evaluation_points, spec_of
+from cpo.models.quality import random_decreasing
+from cpo.solvers.local_search import objective
+
+
+def _fresh_office(n: int, limit: float) -> dict:
+    """Build office from scratch and solve it by local search in a new process."""
+    code = (
+        "import resource, sys, time, json\n"
+        "t = time.perf_counter()\n"
+        "import cpo\n"
+        "inst = cpo.instance('bogaerts-office')\n"
+        "tb = time.perf_counter() - t\n"
+        f"r = cpo.solve(inst, cpo.api.scene_model(inst, n={n}), 'local-search', time_limit={limit})\n"
+        "print(json.dumps({'build_s': round(tb, 1), 'wall_s': round(time.perf_counter() - t, 1), "
+        "'objective': r.objective, 'status': r.status, "
+        "'peak_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024}))\n"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, CPO_INSTANCE_DIR=tmp, CPO_PROGRESS="0")
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    if p.returncode != 0:
+        return {"error": p.stderr[-800:]}
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def _row(cells) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def office(args, out: list[str], record: dict) -> None:
+
+    fresh = _fresh_office(25, 120.0)
+    record["office_fresh"] = fresh
+    out.append("\n## Office: 25 ceiling cameras, free space seen by >= 2 cameras\n")
+    out.append(
+        f"Whole command in a fresh process (build from nothing + lazy greedy + swap local search): "
+        f"{fresh.get('wall_s')} s wall (build {fresh.get('build_s')} s), peak {fresh.get('peak_mb')} MB "
+        f"(target: 120 s, 4 GB)."
+    )
+    inst = cpo.instance("bogaerts-office")
+    c = inst.meta["counts"]
+    out.append(
+        f"\nInstance: {c['n_poses']:,} candidates, {c['n_points']:,} optimization samples (0.4 m), "
+        f"{c['nnz']:,} visible pairs ({c['n_pairs_occluded']:,} of {c['n_pairs_in_view']:,} pairs in view occluded)."
+    )
+    model = cpo.api.scene_model(inst)
+    spec = spec_of(inst)
+    dense_pts = evaluation_points(spec, rule_of(inst).caster)
+    out.append(f"Dense evaluation: {len(dense_pts[0]):,} samples at {spec.evaluation_spacing_m} m.\n")
+    total = float(inst.weights.sum())
+    rows = []
+    for method in ("greedy", "greedy-lazy", "local-search", "highs"):
+        kw = {"params": {"mip_lp_solver": "ipm"}} if method == "highs" else {}
+        limit = args.mip_time if method == "highs" else 120.0
+        r = cpo.solve(inst, model, method, time_limit=limit, **kw)
+        d = evaluate_dense(inst, r.cameras, points=dense_pts)
+        gap = "-" if r.gap is None else f"{100 * r.gap:.2f}"
+        rows.append(
+            [
+                method,
+                r.status,
+                f"{100 * r.objective / total:.2f}",
+                f"{100 * r.bound / total:.2f}" if r.bound is not None else "-",
+                gap,
+                r.bound_source or "-",
+                f"{d['seen_2_pct']:.2f}",
+                f"{d['seen_1_pct']:.2f}",
+                f"{r.timings_s.get('solve', r.time_s):.1f}",
+                f"{r.time_s:.1f}",
+            ]
+        )
+        if method in ("local-search", "highs"):
+            result_picture(inst, r, Path(args.out) / f"office-{method}.png")
+        record.setdefault("office", []).append(
+            {"method": method, "result": {k: v for k, v in r.to_dict().items() if k != "cameras"}, "dense": d}
+        )
+        print(_row(rows[-1]), flush=True)
+    out.append(
+        "| method | status | seen >= 2 (opt. samples) % | bound % | gap % | bound from | seen >= 2 (dense) % "
+        "| seen >= 1 (dense) % | solve s | total s (with bound and verification) |"
+    )
+    out.append("|---|---|---|---|---|---|---|---|---|---|")
+    out += [_row(r) for r in rows]
+
+
+def crane(args, out: list[str], record: dict) -> None:
+
+    inst = cpo.instance("bogaerts-crane")
+    A, w = inst.visibility, inst.weights
+    c = inst.meta["counts"]
+    out.append("\n## Crane: 10 cameras on 2 beams x 20 mounts x 15 orientations, 60 random qualities\n")
+    out.append(
+        f"Instance: {c['n_poses']} candidates, {c['n_points']:,} samples (yard 0.55 m + aisles 0.32 m), "
+        f"{c['nnz']:,} visible pairs."
+    )
+    qs = [random_decreasing(i) for i in range(args.qualities)]
+    designs, times = [], {"greedy": [], "greedy-lazy": [], "local-search": []}
+    vals = {k: [] for k in times}
+    bound_s: list[float] = []
+    gaps = {k: [] for k in times}
+    for q in qs:
+        model = cpo.KCoverage(n=10, view_values=q.values)
+        for method in times:
+            r = cpo.solve(inst, model, method, time_limit=60.0)
+            times[method].append(r.timings_s.get("solve", r.time_s))
+            gaps[method].append(100.0 * (r.gap or 0.0))
+            bound_s.append(r.timings_s.get("bound", 0.0))
+            vals[method].append(r.objective)
+            if method == "local-search":
+                designs.append([cam.pose_id for cam in r.cameras])
+                if not designs[:-1]:
+                    result_picture(inst, r, Path(args.out) / "crane-local-search-q0.png")
+    Q = len(qs)
+    cross = np.array([[objective(A, w, designs[i], qs[j].marginals) for j in range(Q)] for i in range(Q)])
+    best = cross.max(axis=0)  # the best design found for quality j, over all designs
+    rel = 100.0 * cross / best[None, :]
+    cover = [100.0 * float(w[np.asarray(A[:, d].sum(axis=1)).ravel() > 0].sum()) / float(w.sum()) for d in designs]
+    out_dir = Path(args.out)
+    np.savetxt(out_dir / "crane_cross.csv", rel, delimiter=",", fmt="%.4f")
+    g, lz, ls = (np.asarray(vals[k]) for k in ("greedy", "greedy-lazy", "local-search"))
+    out.append(
+        "\n| method | mean solve s | max solve s | value vs local search: mean % | min % "
+        "| gap to the bound (Lagrangian) %: mean | max |"
+    )
+    out.append("|---|---|---|---|---|---|---|")
+    for k, v in (("greedy", g), ("greedy-lazy", lz), ("local-search", ls)):
+        t, gp = np.asarray(times[k]), np.asarray(gaps[k])
+        cells = [k, f"{t.mean():.2f}", f"{t.max():.2f}", f"{100 * (v / ls).mean():.3f}", f"{100 * (v / ls).min():.3f}"]
+        out.append(_row([*cells, f"{gp.mean():.3f}", f"{gp.max():.3f}"]))
+    out.append(
+        f"\n(solve time only; each quality's heuristic bound, computed once and shared by the three, took "
+        f"{max(bound_s):.1f} s at most.)"
+    )
+    off = rel[~np.eye(Q, dtype=bool)]
+    out.append(
+        f"\nCross-evaluation (Fig. 6; {Q} x {Q}, crane_cross.csv): the local-search design for quality i scored "
+        f"under quality j, in % of the best design for j: diagonal min {rel.diagonal().min():.3f} %, off-diagonal "
+        f"mean {off.mean():.3f} %, min {off.min():.3f} %. Coverage (seen by >= 1) of the {Q} designs: "
+        f"{min(cover):.2f} .. {max(cover):.2f} %; designs that differ: {len({tuple(sorted(d)) for d in designs})}."
+    )
+    out.append("\nExact MIP (HiGHS, IPM for the LPs) on the first qualities:\n")
+    out.append("| quality | local search | MIP found | MIP bound | gap of local search % | status | time s |")
+    out.append("|---|---|---|---|---|---|---|")
+    for i in range(min(args.mip_qualities, Q)):
+        model = cpo.KCoverage(n=10, view_values=qs[i].values)
+        r = cpo.solve(inst, model, "highs", time_limit=args.mip_time, params={"mip_lp_solver": "ipm"})
+        gap_ls = "-" if r.bound is None else f"{100 * (r.bound - ls[i]) / ls[i]:.3f}"
+        out.append(
+            _row(
+                [
+                    qs[i].name,
+                    f"{ls[i]:.1f}",
+                    f"{r.objective:.1f}",
+                    f"{r.bound:.1f}",
+                    gap_ls,
+                    r.status,
+                    f"{r.time_s:.0f}",
+                ]
+            )
+        )
+        print(out[-1], flush=True)
+        record.setdefault("crane_mip", []).append({k: v for k, v in r.to_dict().items() if k != "cameras"})
+    record["crane"] = {"values": {k: list(map(float, v)) for k, v in vals.items()}, "times": times, "coverage": cover}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--parts", nargs="*", default=["office", "crane"], choices=["office", "crane"])
+    ap.add_argument("--mip-time", type=float, default=600.0, help="seconds for each exact MIP")
+    ap.add_argument("--qualities", type=int, default=60, help="crane: number of random qualities")
+    ap.add_argument("--mip-qualities", type=int, default=2, help="crane: qualities also solved by the MIP")
+    ap.add_argument("--out", default="results/bench-scenes")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("CPO_PROGRESS", "0")
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    out = [
+        "# Scenes of Bogaerts et al. 2019, rebuilt",
+        f"\nmachine: {platform.machine()}, {os.cpu_count()} cores; {time.strftime('%Y-%m-%d %H:%M')}",
+    ]
+    record: dict = {}
+    if "office" in args.parts:
+        office(args, out, record)
+    if "crane" in args.parts:
+        crane(args, out, record)
+    text = "\n".join(out) + "\n"
+
+    write_text(Path(args.out) / "scenes.md", text)
+    write_text(Path(args.out) / "scenes.json", json.dumps(record, indent=1, default=str))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

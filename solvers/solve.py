@@ -1,0 +1,75 @@
+"""Running one method: the one place where a model, a method spec and the call's limits
+become a :class:`~cpo.solvers.options.Context` and a verified Result. The Python API
+(:func:`cpo.solve`), the benchmark harness and the designer all call :func:`run_method`."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from cpo.errors import InputError
+from cpo.models.specs import Biobjective, MaxCoverage, as_spec, scene_model
+from cpo.progress import SolveProgress
+from cpo.timing import Deadline
+
+from . import registry
+from .biobjective import lexicographic
+from .options import Context
+
+
+def context(
+    time_limit: float | None = None,
+    gap: float = 1e-4,
+    seed: int = 0,
+    threads: int | None = None,
+    progress: bool | SolveProgress | None = False,
+    *,
+    label: str = "",
+    maximize: bool = True,
+    deadline: Deadline | None = None,
+) -> Context:
+    """The Context of one call: its deadline (``time_limit`` seconds from now, or the given
+    ``deadline``), seed, threads, gap and progress display."""
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"time_limit must be positive (seconds), got {time_limit}")
+    if isinstance(progress, SolveProgress):
+        prog = progress
+    else:
+        prog = SolveProgress(label, show=progress, maximize=maximize)
+    ctx = Context(deadline=Deadline.of(time_limit), seed=int(seed), threads=threads, gap=float(gap), progress=prog)
+    return ctx if deadline is None else dataclasses.replace(ctx, deadline=deadline)
+
+
+def run_method(
+    inst,
+    model=None,
+    method: str = "highs",
+    *,
+    n: int | None = None,
+    time_limit: float | None = None,
+    gap: float = 1e-4,
+    seed: int = 0,
+    threads: int | None = None,
+    progress: bool | SolveProgress | None = False,
+    options=None,
+    deadline: Deadline | None = None,
+    **method_options: Any,
+):
+    """:func:`cpo.solve` on an Instance (see its docstring)."""
+    ctx = context(time_limit, gap, seed, threads, progress, label=str(method), deadline=deadline)
+    if model is None:
+        model = scene_model(inst, n=n) if inst.meta.get("profile") == "scene" else MaxCoverage(n=5 if n is None else n)
+    elif n is not None:
+        raise InputError("give the number of cameras either as n= or in the model, not both")
+    m, values = registry.parse(method)
+    values = values | method_options
+    if isinstance(model, Biobjective):
+        opts = m.make_options(values, options) if m.family == "exact" else None
+        return lexicographic(inst, model.p, m.name, ctx, model.one_per_position, opts)
+    spec = as_spec(model)
+    registry.check_model(m, spec.kind)
+    opts = m.make_options(values, options)
+    try:
+        return m.run(inst, spec, opts, ctx)
+    finally:
+        ctx.progress.close()

@@ -1,0 +1,85 @@
+"""The conformance suite: every registered method (from ``registry.methods()``, so a new
+method is checked without editing this file), on every model kind it solves, keeps the
+rules every Result must keep: re-verified from its cameras' geometry, a valid bound, a
+status its bound supports, and a time limit honoured with the best solution found."""
+
+from __future__ import annotations
+
+import pytest
+from method_cases import EXAMPLE_METHOD, build_instances, cases, instance_for, solve
+
+from cpo.solvers import registry
+from cpo.solvers.result import Status
+
+EPS = 1e-6
+
+
+@pytest.fixture(scope="module")
+def instances(car_s):
+    return build_instances(car_s)
+
+
+class ExpiredDeadline:
+    """A deadline that has run out at the first look (no clock: the same on any machine)."""
+
+    def __init__(self):
+        import time
+
+        self.limit, self.user_limit, self.outer, self.start = 1.0, 1.0, None, time.perf_counter()
+
+    def expired(self) -> bool:
+        return True
+
+    def elapsed(self) -> float:
+        return 1.0
+
+    def remaining(self, floor: float = 0.0):
+        return max(floor, 0.01)
+
+    def share(self, fraction: float, floor: float = 0.0):
+        return max(floor, 0.01)
+
+    def sub(self, limit):
+        return self
+
+
+def _rules(r, gap: float = 1e-4) -> None:
+    assert r.status != Status.ERROR, r.extra.get("solver_message")
+    if not r.has_solution:  # only a spent time limit (or a proof of infeasibility) excuses none
+        assert r.status in (Status.TIME_LIMIT, Status.INFEASIBLE) and r.objective is None, r.status
+        return
+    assert r.verified, r.verification
+    maximize = r.model != "set-cover"
+    if r.bound is not None and r.objective is not None:
+        assert (r.bound >= r.objective - EPS) if maximize else (r.bound <= r.objective + EPS), (r.bound, r.objective)
+    if r.status == Status.OPTIMAL:
+        assert r.bound is not None and r.gap is not None and r.gap <= gap + EPS, (r.bound, r.gap)
+    if r.extra.get("time_limit_cut"):
+        assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL)
+
+
+@pytest.mark.parametrize("method, kind", cases())
+def test_a_result_keeps_the_rules(method, kind, instances):
+    r = solve(instance_for(method, kind, instances), method, kind)
+    _rules(r)
+    assert r.has_solution and r.method.split(":")[0] == method
+    assert r.seed == 3 and r.params is not None and r.provenance.get("instance") == r.instance
+
+
+@pytest.mark.parametrize("method, kind", cases())
+def test_a_spent_time_limit_still_returns_a_verified_result(method, kind, instances):
+    inst = instance_for(method, kind, instances)
+    r = solve(inst, method, kind, time_limit=None, deadline=ExpiredDeadline())
+    _rules(r)
+    assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE), r.status
+
+
+def test_every_registered_method_is_covered():
+    assert {c.values[0] for c in cases()} == {m.name for m in registry.methods()}
+
+
+def test_the_readme_example_method_is_picked_up():
+    m = registry.get(EXAMPLE_METHOD)
+    assert not registry.builtin(m) and m.family == "heuristic"
+    assert EXAMPLE_METHOD in {c.values[0] for c in cases()}
+    assert EXAMPLE_METHOD not in registry.markdown_table()  # the README's table lists cpo's own

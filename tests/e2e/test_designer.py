@@ -1,0 +1,198 @@
+"""The designer: its design model without a browser, and the web app in a real headless
+Chromium (Debian's, driven by Selenium with Debian's chromedriver)."""
+
+import dataclasses
+import shutil
+import socket
+import time
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from browser import binaries, chromium
+
+import cpo
+from cpo.design import Design, DesignCamera, start_poses
+from cpo.generators.rules import rule_of
+
+CHROMIUM, DRIVER = binaries()
+
+
+def test_design_model_edits_evaluates_and_saves(tmp_path):
+    inst = cpo.instance("car-S")
+    d = Design(inst)
+    i = d.add(d.mounts[d.usable[0]] + 0.01)
+    assert i == 0 and d.cameras[0].mount == d.usable[0]
+    before = d.stats()
+    d.turn(0, yaw=20.0, pitch=30.0)
+    after = d.stats()
+    assert d.cameras[0].yaw == 20.0 and after["eval_ms"] < 100
+    r = d.to_result()
+    ev = rule_of(inst).evaluate(r.cameras)
+    assert r.verified and r.coverage_pct == pytest.approx(after["coverage_pct"])
+    assert float(inst.weights[ev.views > 0].sum()) == r.covered_weight
+    assert d.undo() and d.cameras[0].yaw != 20.0 and d.stats()["coverage_pct"] == pytest.approx(before["coverage_pct"])
+    assert d.redo() and d.cameras[0].yaw == 20.0
+    d.set_locked(0, True)
+    d.add(d.mounts[d.usable[-1]])
+    opt = d.optimize("local-search", n=4, keep_locked=True)
+    assert (
+        opt.verified and len(d.cameras) == 4 and d.cameras[0].locked and d.cameras[0].mount == r.cameras[0].position_id
+    )
+    path = tmp_path / "d.json"
+    d.to_result().to_json(path)
+    e = Design(inst)
+    e.load(cpo.load_result(path))
+    assert e.cameras == d.cameras
+
+
+def test_a_solver_result_opens_as_the_same_design():
+    """A result's cameras (instance poses: world yaw and yaw from the mount's heading) open in
+    the designer as the same cameras, with the same coverage."""
+    inst = cpo.instance("car-S")
+    g = cpo.solve(inst, cpo.MaxCoverage(n=3), "greedy", progress=False)
+    d = Design(inst)
+    d.load(g)
+    assert all(d.valid(c) for c in d.cameras)
+    assert d.stats()["coverage_pct"] == pytest.approx(g.coverage_pct)
+    assert [d._nearest_pose(c) for c in d.cameras] == list(g.selected)
+    cam = d.camera(d.cameras[0])
+    assert cam.yaw_deg == pytest.approx(g.cameras[0].yaw_deg) and cam.yaw_offset_deg == g.cameras[0].yaw_offset_deg
+    assert np.allclose(cam.view, g.cameras[0].view)
+    assert start_poses(inst, g) == tuple(g.selected)
+    off = types.SimpleNamespace(
+        cameras=[
+            dataclasses.replace(g.cameras[1], pose_id=None, position_id=None, source="mr level-1 cluster centre 3")
+        ]
+    )
+    with pytest.raises(cpo.InputError, match="camera 0 \\(mr level-1 cluster centre 3\\)"):
+        start_poses(inst, off)
+
+
+def test_thesis_designs_use_grid_orientations():
+    inst = cpo.instance("car-S", profile="thesis")
+    d = Design(inst)
+    m = int(d.usable[3])
+    d.add(d.mounts[m])
+    allowed = inst.column("poses", "orientation")[inst.position_of_pose == m]
+    other = int(next(o for o in allowed if o != d.cameras[0].orientation))
+    d.turn(0, orientation=other)
+    r = d.to_result()
+    assert r.verified and d.cameras[0].orientation == other and r.cameras[0].pose_id is not None
+    assert d.stats()["coverage_pct"] == pytest.approx(r.coverage_pct) and r.coverage_pct > 0
+    # an orientation the thesis's rule rejects at this mount is shown as such, never as coverage
+    banned = next(o for o in range(d.orientations.count) if not d.valid(DesignCamera(m, orientation=o)))
+    d.turn(0, orientation=banned)
+    bad = d.to_result()
+    assert not bad.verified and "vehicle voxels" in bad.verification and not d.valid(d.cameras[0])
+
+
+def _free_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+@pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="Debian's chromium and chromium-driver are not installed")
+def test_the_designer_in_a_real_browser(tmp_path):
+    """Add a camera by clicking the vehicle, turn it through the page, check the coverage
+    shown against cpo's own evaluation, save the design and solve from it."""
+    from selenium.common.exceptions import ElementClickInterceptedException
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from cpo import designer
+
+    inst = cpo.instance("car-S")
+    app = designer.run(inst, port=_free_port(), open_browser=False, out_dir=tmp_path)
+    drv = chromium(tmp_path / "chromium-profile")
+    try:
+        drv.get(app.url)
+        wait = WebDriverWait(drv, 60, poll_frequency=0.05)
+        wait.until(lambda d: "coverage" in d.find_element(By.TAG_NAME, "body").text)
+        canvas = drv.find_element(By.TAG_NAME, "canvas")
+        time.sleep(2)  # the scene arrives after the panel
+        ActionChains(drv).move_to_element(canvas).click().perform()  # the vehicle is at the view's centre
+        wait.until(lambda d: len(app.design.cameras) == 1)
+        wait.until(lambda d: "with 1 cameras" in d.find_element(By.TAG_NAME, "body").text)
+
+        def shown() -> float:
+            text = drv.find_element(By.TAG_NAME, "body").text
+            line = next(x for x in text.splitlines() if x.startswith("coverage "))
+            return float(line.split()[1])
+
+        assert shown() > 0  # the first camera already sees part of the ground
+        box = drv.find_element(
+            By.XPATH, "//*[text()='yaw (deg)']/ancestor::div[.//input[@type='text']][1]//input[@type='text']"
+        )
+        target = 25.0 if abs(app.design.cameras[0].yaw - 25.0) > 1 else -25.0
+        box.send_keys(Keys.CONTROL, "a")
+        box.send_keys(str(target), Keys.ENTER)
+        wait.until(lambda d: abs(app.design.cameras[0].yaw - target) < 1e-6)
+        wait.until(lambda d: abs(shown() - round(app.design.stats()["coverage_pct"], 2)) < 1e-9)
+        page = shown()
+        result = app.design.to_result()
+        again = rule_of(inst).evaluate(result.cameras).views
+        assert page == pytest.approx(100 * float(inst.weights[again > 0].sum()) / float(inst.weights.sum()), abs=0.005)
+        assert app.design.cameras[0].yaw == target
+        assert page == pytest.approx(app.design.stats()["coverage_pct"], abs=0.005)
+        save = drv.find_element(By.XPATH, "//button[.//*[text()='Save design'] or text()='Save design']")
+        drv.execute_script("arguments[0].scrollIntoView({block: 'center'});", save)
+
+        def clicked(_d) -> bool:  # a panel animation may still cover the button for a moment
+            try:
+                save.click()
+                return True
+            except ElementClickInterceptedException:
+                return False
+
+        wait.until(clicked)
+        saved = tmp_path / "design.json"
+        wait.until(lambda d: saved.is_file())
+        shot = tmp_path / "designer.png"
+        drv.save_screenshot(str(shot))
+        from PIL import Image
+
+        pixels = np.asarray(Image.open(shot).convert("RGB")).reshape(-1, 3)
+        # the 3-D view was drawn: the vehicle's shading, the points' colours and the frustum
+        assert len(np.unique(pixels, axis=0)) > 200
+        assert (np.abs(pixels.astype(int) - [26, 158, 58]).sum(axis=1) < 60).sum() > 50  # green: seen once
+        keep = Path(__file__).resolve().parents[2] / "results"  # the issue asks for it under results/
+        keep.mkdir(exist_ok=True)
+        shutil.copyfile(shot, keep / "designer-e2e.png")
+    finally:
+        drv.quit()
+        app.server.stop()
+    design = cpo.load_result(saved)
+    assert design.verified and design.method == "design" and len(design.cameras) == 1
+    assert design.coverage_pct == pytest.approx(page, abs=0.005)
+    from cpo.cli import main
+
+    assert (
+        main(
+            [
+                "solve",
+                "car-S",
+                "--n",
+                "3",
+                "--solver",
+                "local-search",
+                "--start",
+                str(saved),
+                "--json",
+                str(tmp_path / "from-design.json"),
+                "--no-scene",
+                "--no-picture",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    solved = cpo.load_result(tmp_path / "from-design.json")
+    assert solved.verified and len(solved.cameras) == 3 and solved.coverage_pct >= design.coverage_pct
+    assert Path(shot).is_file() and np.isfinite(page)

@@ -1,0 +1,99 @@
+"""Continuous camera orientation: the inflated-FoV relaxation, exact ascent, the MINLP and
+the certified refine method agreeing on toys, and continuous never below discrete."""
+
+import json
+
+import numpy as np
+import pytest
+
+import cpo
+from cpo.generators.continuous import Cells, cell_matrix, continuous_model
+from cpo.generators.rules import rule_of
+from cpo.solvers.result import Status
+
+
+@pytest.fixture(scope="module")
+def car_s_physical():
+    return cpo.instance("car-S")
+
+
+@pytest.fixture(scope="module")
+def model(car_s_physical):
+    return continuous_model(car_s_physical)
+
+
+def test_inflated_cells_hold_every_orientation_inside(model):
+    """The relaxation behind the upper bound: no orientation sampled inside a cell sees a
+    point that the cell's inflated view misses."""
+    rng = np.random.default_rng(0)
+    for size in (15.0, 4.0, 1.0):
+        cells = Cells.grid(model, size, size).take(rng.choice(model.n_mounts * 16, 60, replace=False) % 10**9)
+        cells = cells.take(np.flatnonzero(cells.mount < model.n_mounts))
+        A, _ = cell_matrix(model, cells, inflated=True)
+        for c in range(len(cells)):
+            m = int(cells.mount[c])
+            idx = model.los.indices[model.los.indptr[m] : model.los.indptr[m + 1]]
+            y = rng.uniform(cells.yaw0[c], cells.yaw1[c], 40)
+            p = rng.uniform(cells.pitch0[c], cells.pitch1[c], 40)
+            seen = idx[model.seen(m, y, p).any(axis=0)]
+            inflated = set(A.indices[A.indptr[c] : A.indptr[c + 1]].tolist())
+            assert set(seen.tolist()) <= inflated, (size, c)
+
+
+def test_exact_ascent_never_loses_and_matches_the_rule(car_s_physical, model):
+    from cpo.solvers.continuous import ascend
+
+    poses = [car_s_physical.pose(p) for p in (0, 50, 100)]  # three of the instance's own (valid) poses
+    start = [(int(r["position_id"]), float(r["yaw_offset_deg"]), float(r["pitch_deg"])) for r in poses]
+    before = model.coverage(start)
+    after = ascend(model, start)
+    assert model.coverage(after) >= before
+    cams = [model.camera_of(m, y, p) for m, y, p in after]
+    ev = rule_of(car_s_physical).evaluate(cams)
+    assert float(car_s_physical.weights[ev.views > 0].sum()) == model.coverage(after)
+    assert model.valid(
+        np.array([c[0] for c in after]), np.array([c[1] for c in after]), np.array([c[2] for c in after])
+    ).all()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_minlp_and_refine_prove_the_same_continuous_optimum_on_toys(car_s_physical, seed):
+    rng = np.random.default_rng(seed)
+    toy = car_s_physical.cut(
+        rng.choice(car_s_physical.positions.num_rows, 10, replace=False),
+        rng.choice(car_s_physical.n_points, 60, replace=False),
+    )
+    exact = cpo.solve(toy, cpo.MaxCoverage(n=2), "minlp")
+    refined = cpo.solve(toy, cpo.MaxCoverage(n=2), "refine")
+    discrete = cpo.solve(toy, n=2)
+    assert exact.status == refined.status == Status.OPTIMAL and exact.verified and refined.verified
+    assert exact.objective == refined.objective >= discrete.objective
+    assert all(c.pose_id is None and c.yaw_deg is not None for c in refined.cameras)
+
+
+def test_refine_certifies_the_continuous_optimum_of_car_s(car_s_physical):
+    r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", gap=0.01)
+    assert r.verified and r.status == Status.OPTIMAL and r.gap <= 0.01
+    assert r.objective >= r.extra["discrete_optimum"]  # continuous is never below the default grid
+    assert r.bound_source == "inflated-FoV relaxation"
+
+
+def test_minlp_export_and_size_guard(car_s_physical, tmp_path):
+    import pyscipopt
+
+    from cpo.models import minlp
+
+    toy = car_s_physical.cut(range(6), range(40))
+    m = minlp.build(continuous_model(toy), 2)
+    out, sidecar = cpo.export(toy, tmp_path / "toy.nl", model=cpo.MaxCoverage(n=2, continuous=True))
+    s = pyscipopt.Model()
+    s.hideOutput()
+    s.readProblem(str(out))
+    assert s.getNVars() == len(list(m.component_data_objects(ctype=__import__("pyomo.environ").environ.Var)))
+    side = json.loads(sidecar.read_text())
+    assert side["format"] == "nl" and side["model"] == "max-coverage-continuous" and side["mounts"] == list(m.M)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["toy.col", "toy.nl", "toy.nl.json", "toy.row"]
+    with pytest.raises(cpo.InputError, match="export it as nl"):
+        cpo.export(toy, tmp_path / "toy.mps", model=cpo.MaxCoverage(n=2, continuous=True))
+    with pytest.raises(cpo.InputError, match="refine method"):
+        cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "minlp")
