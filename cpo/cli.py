@@ -15,15 +15,16 @@ import sys
 from cpo import commands as c
 from cpo.errors import Error, InputError
 from cpo.instances.catalog import DEFAULT_INSTANCE
+from cpo.models.problem import ModelKind
 from cpo.params import parse_assignments
 from cpo.provenance import version
 
 MODELS = (
-    "max-coverage",
-    "max-coverage-linearized",
-    "max-coverage-continuous",
-    "set-cover",
-    "k-coverage",
+    ModelKind.MAX_COVERAGE,
+    ModelKind.MAX_COVERAGE_LINEARIZED,
+    ModelKind.MAX_COVERAGE_CONTINUOUS,
+    ModelKind.SET_COVER,
+    ModelKind.K_COVERAGE,
     "biobjective",
     "pareto",
 )

@@ -26,6 +26,7 @@ from cpo.instances.catalog import CATALOG
 from cpo.instances.data import FILES, DataStore
 from cpo.instances.orlib import read_set_cover
 from cpo.instances.parameters import overrides_from
+from cpo.models.problem import ModelKind
 from cpo.models.quality import parse
 from cpo.models.specs import Biobjective, KCoverage, MaxCoverage, SetCover, scene_model
 from cpo.params import apply_overrides
@@ -68,19 +69,27 @@ def _model_from(args, orlib: bool):
     unicost = apply_overrides(_Switch(), {"on": values.pop("unicost", "false")}).on
     if quality and "view_values" in values:
         raise InputError("give either -p quality=... or -p view_values=..., not both")
-    kind = args.model or ("k-coverage" if (quality or "view_values" in values) else "max-coverage")
-    if orlib and kind == "max-coverage":
-        kind = "set-cover"
+    kind = args.model or (ModelKind.K_COVERAGE if (quality or "view_values" in values) else ModelKind.MAX_COVERAGE)
+    if orlib and kind == ModelKind.MAX_COVERAGE:
+        kind = ModelKind.SET_COVER
     base: dict = {"one_per_position": not orlib}
-    if kind in ("max-coverage", "max-coverage-linearized", "max-coverage-continuous", "pareto", "set-cover"):
+    if kind in (
+        ModelKind.MAX_COVERAGE,
+        ModelKind.MAX_COVERAGE_LINEARIZED,
+        ModelKind.MAX_COVERAGE_CONTINUOUS,
+        "pareto",
+        ModelKind.SET_COVER,
+    ):
         base["cost_column"] = "cost" if orlib and not unicost else None
-    if kind == "max-coverage-linearized":
+    if kind == ModelKind.MAX_COVERAGE_LINEARIZED:
         base["form"] = "linearized"
-    if kind == "max-coverage-continuous":
+    if kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
         base["continuous"] = True
-    if kind == "k-coverage" and quality:
+    if kind == ModelKind.K_COVERAGE and quality:
         base["view_values"] = parse(quality).values
-    cls = {"set-cover": SetCover, "k-coverage": KCoverage, "biobjective": Biobjective}.get(kind, MaxCoverage)
+    cls = {ModelKind.SET_COVER: SetCover, ModelKind.K_COVERAGE: KCoverage, "biobjective": Biobjective}.get(
+        kind, MaxCoverage
+    )
     try:
         model = apply_overrides(cls(**base), values)
     except InputError as e:
@@ -203,7 +212,7 @@ def cmd_solve(args) -> int:
     if args.model is None and inst.meta.get("profile") == "scene":
         given = {k: v for k, v in args.model_params.items() if k not in ("quality", "n_max", "unicost")}
         model = apply_overrides(scene_model(inst, quality=args.model_params.get("quality")), given)
-        registry.check_model(method, "k-coverage")
+        registry.check_model(method, ModelKind.K_COVERAGE)
     progress = None if not args.quiet else False
     if args.model == "pareto":
         front = api.pareto(

@@ -3,17 +3,17 @@ Pyomo (the modelling layer of record: max_coverage, linearized, set_cover, k_cov
 the direct sparse-matrix path (matrix)."""
 
 from . import k_coverage, linearized, max_coverage, set_cover
-from .problem import KINDS, ModelSpec
+from .problem import KINDS, ModelKind, ModelSpec
 
 
 def pyomo_model(red, spec: ModelSpec):
     """The Pyomo model of ``spec`` on a reduced problem."""
 
     builder = {
-        "max-coverage": max_coverage,
-        "max-coverage-linearized": linearized,
-        "set-cover": set_cover,
-        "k-coverage": k_coverage,
+        ModelKind.MAX_COVERAGE: max_coverage,
+        ModelKind.MAX_COVERAGE_LINEARIZED: linearized,
+        ModelKind.SET_COVER: set_cover,
+        ModelKind.K_COVERAGE: k_coverage,
     }[spec.kind]
     return builder.build(red, spec)
 

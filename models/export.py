@@ -17,7 +17,7 @@ from .highs_model import write_model
 from .matrix import build_matrix
 from .minlp import build, write_nl
 from .paths import choose_path
-from .problem import ModelSpec
+from .problem import ModelKind, ModelSpec
 from .reductions import reduce_problem
 
 FORMATS = ("mps", "lp")  # and "nl" for the continuous-orientation MINLP
@@ -33,7 +33,7 @@ def export_model(
     for solving (:func:`cpo.models.paths.choose_path`)."""
     path = Path(path)
     fmt = (fmt or path.suffix.lstrip(".")).lower()
-    if spec.kind == "max-coverage-continuous":
+    if spec.kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
         if fmt != "nl":
             raise InputError(f"the continuous model is a MINLP: export it as nl (AMPL), got {fmt!r}")
         return _export_minlp(instance, spec, path)

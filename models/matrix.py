@@ -17,7 +17,7 @@ import scipy.sparse as sp
 from cpo.errors import InputError
 
 from .linearized import check_size, product_pairs
-from .problem import ModelSpec
+from .problem import ModelKind, ModelSpec
 from .reductions import Reduced
 
 
@@ -168,13 +168,13 @@ def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
     """The MatrixModel of ``spec`` on the reduced problem ``red``."""
     P, J = red.n_poses, red.n_points
     G = red.A.astype(np.float64).tocsr()  # (J, P)
-    b = _Builder("min" if spec.kind == "set-cover" else "max")
-    if spec.kind == "max-coverage":
+    b = _Builder("min" if spec.kind == ModelKind.SET_COVER else "max")
+    if spec.kind == ModelKind.MAX_COVERAGE:
         b.var("x", P, 0.0, 0.0, 1.0, True)
         b.var("c", J, red.weights, 0.0, 1.0, False)
         b.row("cover", {"c": sp.identity(J, format="csr"), "x": -G}, -np.inf, 0.0)
         _cardinality(b, spec, P)
-    elif spec.kind == "max-coverage-linearized":
+    elif spec.kind == ModelKind.MAX_COVERAGE_LINEARIZED:
         check_size(red, spec)
         jj, pp, g = product_pairs(red, spec)  # v[q] = c_jj[q] * x_pp[q]
         n_prod = len(jj)
@@ -192,7 +192,7 @@ def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
         Sv.eliminate_zeros()
         b.row("cover", {"v": Sv, "c": -sp.identity(J, format="csr")}, 0.0, np.inf)
         _cardinality(b, spec, P)
-    elif spec.kind == "set-cover":
+    elif spec.kind == ModelKind.SET_COVER:
         b.var("x", P, red.costs, 0.0, 1.0, True)
         if spec.cover_fraction >= 1.0:
             b.row("cover", {"x": G}, 1.0, np.inf)
@@ -201,7 +201,7 @@ def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
             b.var("c", J, 0.0, 0.0, 1.0, False)
             b.row("cover", {"c": sp.identity(J, format="csr"), "x": -G}, -np.inf, 0.0)
             b.row("fraction", {"c": sp.csr_matrix(red.weights.reshape(1, -1))}, need, np.inf)
-    elif spec.kind == "k-coverage":
+    elif spec.kind == ModelKind.K_COVERAGE:
         marg = spec.marginal_values
         K = len(marg)
         b.var("x", P, 0.0, 0.0, 1.0, True)

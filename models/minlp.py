@@ -30,6 +30,8 @@ import numpy as np
 from cpo.errors import InputError
 from cpo.generators.continuous import Cells, cell_matrix
 
+from .problem import ModelKind
+
 MAX_PAIRS = 5_000
 MAX_CONFLICTS = 50_000
 
@@ -82,7 +84,7 @@ def build(model, n: int, mounts=None, points=None, margin: float = 0.0, cuts: bo
     rel = model.points[jj] - model.positions[mm]
     d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
     P = list(range(len(mm)))
-    m = pyo.ConcreteModel(name="max-coverage-continuous")
+    m = pyo.ConcreteModel(name=ModelKind.MAX_COVERAGE_CONTINUOUS)
     m.M = pyo.Set(initialize=M)
     m.J = pyo.Set(initialize=J)
     m.P = pyo.Set(initialize=P)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from cpo.errors import InputError
 
-from .problem import ModelSpec
+from .problem import ModelKind, ModelSpec
 from .reductions import Reduced
 
 PATHS = ("auto", "pyomo", "matrix")
@@ -18,9 +18,9 @@ PYOMO_MAX_NNZ = 100_000
 
 def nnz_estimate(red: Reduced, spec: ModelSpec) -> int:
     """About how many nonzeros the model of ``spec`` on ``red`` has."""
-    if spec.kind == "max-coverage-linearized":
+    if spec.kind == ModelKind.MAX_COVERAGE_LINEARIZED:
         return 7 * (red.A.nnz if spec.products == "seen" else red.n_points * red.n_poses)
-    k = len(spec.view_values) if spec.kind == "k-coverage" else 1
+    k = len(spec.view_values) if spec.kind == ModelKind.K_COVERAGE else 1
     return int(red.A.nnz + k * red.n_points + 2 * red.n_poses)
 
 

@@ -14,6 +14,7 @@ max-coverage-continuous  max coverage with each camera's yaw and pitch free in i
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -22,7 +23,20 @@ from cpo.errors import InputError
 from .quality import Quality
 
 PRODUCTS = ("all", "seen")
-KINDS = ("max-coverage", "max-coverage-linearized", "set-cover", "k-coverage", "max-coverage-continuous")
+
+
+class ModelKind(StrEnum):
+    """The model kinds of the module docstring (each is its own text: ``ModelKind.SET_COVER
+    == "set-cover"``, so specs, JSON and the command line spell them the same way)."""
+
+    MAX_COVERAGE = "max-coverage"
+    MAX_COVERAGE_LINEARIZED = "max-coverage-linearized"
+    SET_COVER = "set-cover"
+    K_COVERAGE = "k-coverage"
+    MAX_COVERAGE_CONTINUOUS = "max-coverage-continuous"
+
+
+KINDS = tuple(ModelKind)
 
 
 @dataclass(frozen=True)
@@ -39,7 +53,7 @@ class ModelSpec:
     g_jp = 1; the others have coefficient 0 in every cover row, so the optimum is the same);
     reduce: apply the exact reductions before solving."""
 
-    kind: str = "max-coverage"
+    kind: ModelKind = ModelKind.MAX_COVERAGE
     n: int = 5
     exact_n: bool = True
     one_per_position: bool = True
@@ -54,7 +68,8 @@ class ModelSpec:
     def __post_init__(self):
         if self.kind not in KINDS:
             raise InputError(f"unknown model {self.kind!r}; expected one of {', '.join(KINDS)}")
-        if self.kind != "set-cover" and self.n < 1:
+        object.__setattr__(self, "kind", ModelKind(self.kind))
+        if self.kind != ModelKind.SET_COVER and self.n < 1:
             raise InputError(f"the number of cameras must be >= 1, got {self.n}")
         if not (0 < self.cover_fraction <= 1):
             raise InputError(f"cover_fraction must be in (0, 1], got {self.cover_fraction}")
@@ -70,7 +85,7 @@ class ModelSpec:
 
     @property
     def maximize(self) -> bool:
-        return self.kind != "set-cover"
+        return self.kind != ModelKind.SET_COVER
 
     @property
     def concave(self) -> bool:
@@ -96,21 +111,3 @@ def pose_costs(instance, spec: ModelSpec) -> np.ndarray:
     if np.any(~np.isfinite(c)) or np.any(c < 0):
         raise InputError(f"camera costs in {spec.cost_column!r} must be finite and >= 0")
     return c
-
-
-def objective_value(instance, spec: ModelSpec, selected, views: np.ndarray | None = None) -> float:
-    """The model's objective for a selection of pose ids, computed from the instance alone."""
-    sel = np.asarray(list(selected), dtype=np.int64)
-    if views is None:
-        views = (
-            np.asarray(instance.visibility[:, sel].sum(axis=1)).ravel().astype(np.int64)
-            if sel.size
-            else np.zeros(instance.n_points, np.int64)
-        )
-    w = instance.weights
-    if spec.kind == "set-cover":
-        return float(pose_costs(instance, spec)[sel].sum())
-    if spec.kind == "k-coverage":
-        f = np.concatenate([[0.0], np.asarray(spec.view_values, dtype=float)])
-        return float((w * f[np.minimum(views, len(f) - 1)]).sum())
-    return float(w[views > 0].sum())

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 
 from cpo.errors import InputError
 
-from .problem import ModelSpec, pose_costs
+from .problem import ModelKind, ModelSpec, pose_costs
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ class Reduced:
         elements, so every dropped pose keeps one. ``keep``: columns never dropped (a
         start). Skipped (the problem returned as it is) when fewer than n positions would
         remain. Each pose is compared only with the poses that see its least-seen point."""
-        if spec.kind != "max-coverage" or spec.budget is not None or spec.cost_column is not None:
+        if spec.kind != ModelKind.MAX_COVERAGE or spec.budget is not None or spec.cost_column is not None:
             return self
         A = self.A
         P = A.shape[1]
@@ -330,7 +330,7 @@ def _kept_poses(A, costs, positions, spec: ModelSpec, report: dict) -> np.ndarra
     keep = ~(drop | empty)
     n_keep = int(keep.sum())
     n_pos = len(np.unique(positions[keep])) if spec.one_per_position else n_keep
-    if spec.kind != "set-cover" and spec.exact_n and min(n_keep, n_pos) < spec.n:
+    if spec.kind != ModelKind.SET_COVER and spec.exact_n and min(n_keep, n_pos) < spec.n:
         report["column_reductions"] = "skipped: fewer than n poses would remain"
         return np.ones(A.shape[1], bool)  # too few poses would remain for exactly n cameras
     return keep
@@ -372,8 +372,8 @@ def reduce_problem(instance, spec: ModelSpec) -> Reduced:
     uncoverable = np.flatnonzero(~seen)
     report["uncoverable_points"] = len(uncoverable)
     keep_rows = seen.copy()
-    k_cov = spec.kind == "k-coverage"
-    full_cover = spec.kind == "set-cover" and spec.cover_fraction >= 1.0
+    k_cov = spec.kind == ModelKind.K_COVERAGE
+    full_cover = spec.kind == ModelKind.SET_COVER and spec.cover_fraction >= 1.0
     if spec.maximize:
         zero = keep_rows & (w <= 0)
         keep_rows &= w > 0
@@ -396,6 +396,6 @@ def reduce_problem(instance, spec: ModelSpec) -> Reduced:
     report["n_poses_out"] = int(A.shape[1])
     report["n_points_out"] = int(A.shape[0])
     report["time_s"] = round(time.perf_counter() - t0, 4)
-    if A.shape[1] == 0 and spec.kind != "set-cover":
+    if A.shape[1] == 0 and spec.kind != ModelKind.SET_COVER:
         raise InputError("the instance has no pose that sees any point")
     return Reduced(A, w, costs, pose_ids, positions, point_ids, uncoverable, total, report)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from cpo.errors import InputError
 
-from .problem import ModelSpec
+from .problem import ModelKind, ModelSpec
 from .quality import Quality, parse
 
 FORMS = ("compact", "linearized")
@@ -44,9 +44,9 @@ class MaxCoverage:
     def spec(self) -> ModelSpec:
         if self.form not in FORMS:
             raise InputError(f"form must be one of {', '.join(FORMS)}, got {self.form!r}")
-        kind = "max-coverage" if self.form == "compact" else "max-coverage-linearized"
+        kind = ModelKind.MAX_COVERAGE if self.form == "compact" else ModelKind.MAX_COVERAGE_LINEARIZED
         if self.continuous:
-            kind = "max-coverage-continuous"
+            kind = ModelKind.MAX_COVERAGE_CONTINUOUS
         return ModelSpec(
             kind=kind,
             n=self.n,
@@ -72,7 +72,7 @@ class SetCover:
 
     def spec(self) -> ModelSpec:
         return ModelSpec(
-            kind="set-cover",
+            kind=ModelKind.SET_COVER,
             cover_fraction=self.p,
             one_per_position=self.one_per_position,
             cost_column=self.cost_column,
@@ -95,7 +95,7 @@ class KCoverage:
 
     def spec(self) -> ModelSpec:
         return ModelSpec(
-            kind="k-coverage",
+            kind=ModelKind.K_COVERAGE,
             n=self.n,
             view_values=tuple(self.view_values),
             exact_n=self.exact_n,

@@ -14,7 +14,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from cpo.errors import InputError
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind, ModelSpec
 
 from .options import Context, ExactOptions
 from .registry import get
@@ -42,7 +42,7 @@ def lexicographic(
     opts = opts or ExactOptions()
     s1 = m.run(
         instance,
-        ModelSpec(kind="set-cover", cover_fraction=p, one_per_position=one_per_position),
+        ModelSpec(kind=ModelKind.SET_COVER, cover_fraction=p, one_per_position=one_per_position),
         opts,
         ctx.limited(ctx.deadline.share(0.5)),
     )
@@ -61,7 +61,7 @@ def lexicographic(
     n_star = len(s1.cameras)
     s2 = m.run(
         instance,
-        ModelSpec(kind="max-coverage", n=n_star, one_per_position=one_per_position),
+        ModelSpec(kind=ModelKind.MAX_COVERAGE, n=n_star, one_per_position=one_per_position),
         dataclasses.replace(opts, start=tuple(s1.selected)),
         ctx,
     )
@@ -126,7 +126,7 @@ def pareto(
         share = ctx.deadline.share(1.0 / (n_max - n + 1))
         r = m.run(
             instance,
-            ModelSpec(kind="max-coverage", n=n, one_per_position=one_per_position),
+            ModelSpec(kind=ModelKind.MAX_COVERAGE, n=n, one_per_position=one_per_position),
             dataclasses.replace(opts, start=prev or None),
             ctx.limited(share),
         )

@@ -29,7 +29,7 @@ import numpy as np
 
 from cpo.errors import InputError
 from cpo.generators.pub4 import model_of
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind, ModelSpec
 
 from .options import Context
 from .registry import MethodBase, method
@@ -193,7 +193,7 @@ def _runner(name: str):
         lo, hi = _bounds(model, spec.n)
         RUNNERS[name](ev, opts, lo, hi)
         t_opt = time.perf_counter() - t
-        cspec = dataclasses.replace(spec, kind="max-coverage-continuous", exact_n=validity == "literal")
+        cspec = dataclasses.replace(spec, kind=ModelKind.MAX_COVERAGE_CONTINUOUS, exact_n=validity == "literal")
         params = {"n": spec.n, **dataclasses.asdict(opts), "validity": validity, "time_limit": ctx.deadline.user_limit}
         extra = {
             "evaluations": ev.count,
@@ -239,7 +239,7 @@ def _runner(name: str):
 class BlackBox(MethodBase):
     """A black-box optimizer of the thesis's continuous model (:mod:`cpo.generators.pub4`)."""
 
-    family, models, stochastic = "continuous", ("max-coverage-continuous", "max-coverage"), True
+    family, models, stochastic = "continuous", (ModelKind.MAX_COVERAGE_CONTINUOUS, ModelKind.MAX_COVERAGE), True
 
     def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
         return _runner(self.name)(instance, spec, options, ctx)

@@ -14,7 +14,8 @@ import numpy as np
 
 from cpo.models.highs_model import to_highs
 from cpo.models.matrix import build_matrix
-from cpo.models.problem import ModelSpec, objective_value
+from cpo.models.objective import objective_value
+from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.quality import Quality, greedy_marginals
 from cpo.models.reductions import reduce_problem
 from cpo.timing import Deadline
@@ -34,7 +35,7 @@ def greedy_certificate(instance, n: int, spec: ModelSpec | None = None, sel=None
     f, where greedy has no guarantee. sel: the greedy's picks when already made."""
 
     ratio = 1.0 - (1.0 - 1.0 / n) ** n
-    if spec is not None and spec.kind == "k-coverage":
+    if spec is not None and spec.kind == ModelKind.K_COVERAGE:
         if not spec.concave:
             return None
 
@@ -160,7 +161,7 @@ def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None
     }
     cut = out["LP relaxation"] is None and deadline is not None and deadline.expired()
     if out["LP relaxation"] is None and spec.budget is None and spec.cost_column is None:
-        marg = spec.marginal_values if spec.kind == "k-coverage" else None
+        marg = spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None
         out["Lagrangian (LP dual)"], st = lagrangian_bound(A, w, marg, spec.n, start, deadline=deadline)
         cut = cut or st["time_limit_hit"]
     if cut:

@@ -36,7 +36,7 @@ from cpo.generators.continuous import Cells, cell_matrix, cells_by_mount, contin
 from cpo.generators.rules import share_rule
 from cpo.generators.tables import poses_table
 from cpo.instances.instance import Instance
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.reductions import Reduced
 from cpo.progress import SolveProgress
 
@@ -392,7 +392,7 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
         for m, y, p in best
         if not model.valid(np.array([m]), np.array([y]), np.array([p]))[0]
     ]
-    cspec = dataclasses.replace(spec, kind="max-coverage-continuous")
+    cspec = dataclasses.replace(spec, kind=ModelKind.MAX_COVERAGE_CONTINUOUS)
     return settle(
         instance,
         cspec,
@@ -422,7 +422,12 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
 class Refine(MethodBase):
     """certified continuous orientation: pose pool with exact ascent (lower), inflated-FoV cells (upper)"""
 
-    name, family, models, options = "refine", "continuous", ("max-coverage-continuous", "max-coverage"), RefineOptions
+    name, family, models, options = (
+        "refine",
+        "continuous",
+        (ModelKind.MAX_COVERAGE_CONTINUOUS, ModelKind.MAX_COVERAGE),
+        RefineOptions,
+    )
 
     def run(self, instance, spec, options, ctx):
         return run_refine(instance, spec, options, ctx)

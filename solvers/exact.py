@@ -16,8 +16,9 @@ import numpy as np
 from cpo.errors import InputError, SolverError
 from cpo.models import pyomo_model
 from cpo.models.matrix import build_matrix, solution_vector
+from cpo.models.objective import Objective
 from cpo.models.paths import choose_path
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.quality import greedy_marginals, quality_check
 from cpo.models.reductions import Reduced, reduce_problem
 
@@ -31,29 +32,16 @@ from .registry import MethodBase, method
 from .result import Result, Status, settle
 
 EXACT = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")
-MIP_MODELS = ("max-coverage", "max-coverage-linearized", "set-cover", "k-coverage")
+MIP_MODELS = (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.SET_COVER, ModelKind.K_COVERAGE)
 
 
 def _value(red: Reduced, spec: ModelSpec, cols) -> float:
     """The reduced objective of a selection of reduced columns (higher is better)."""
-    cols = list(cols)
-    if spec.kind == "set-cover":
-        return -float(red.costs[cols].sum())
-    views = np.asarray(red.A[:, cols].sum(axis=1)).ravel() if cols else np.zeros(red.n_points)
-    if spec.kind == "k-coverage":
-        f = np.concatenate([[0.0], np.asarray(spec.view_values, float)])
-        return float((red.weights * f[np.minimum(views.astype(int), len(f) - 1)]).sum())
-    return float(red.weights[views > 0].sum())
+    return Objective(spec).score(red.A, red.weights, cols, red.costs)
 
 
 def _feasible(red: Reduced, spec: ModelSpec, cols) -> bool:
-    cols = list(cols)
-    if spec.kind == "set-cover":
-        covered = np.asarray(red.A[:, cols].sum(axis=1)).ravel() > 0 if cols else np.zeros(red.n_points, bool)
-        if spec.cover_fraction >= 1.0:
-            return bool(covered.all())
-        return float(red.weights[covered].sum()) >= spec.cover_fraction * red.total_weight - 1e-9
-    return len(cols) == spec.n or (not spec.exact_n and len(cols) <= spec.n)
+    return Objective(spec).feasible(red.A, red.weights, cols, red.total_weight)
 
 
 def warm_start(
@@ -72,12 +60,15 @@ def warm_start(
     when better; ``fixed`` columns are in every candidate. ``deadline``: the whole call's
     cap only (stats["time_limit_hit"] says whether it cut the search)."""
     pos = red.positions if spec.one_per_position else None
-    swap = spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage") and spec.budget is None
-    true = spec.marginal_values if spec.kind == "k-coverage" else None  # what the swaps optimize
+    swap = (
+        spec.kind in (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.K_COVERAGE)
+        and spec.budget is None
+    )
+    true = spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None  # what the swaps optimize
     fixed = [int(c) for c in fixed]
     best, stats = None, {"restarts": 0, "time_limit_hit": False}
     if not fixed:
-        if spec.kind == "set-cover":
+        if spec.kind == ModelKind.SET_COVER:
             need = None if spec.cover_fraction >= 1.0 else spec.cover_fraction * red.total_weight
             cols = greedy_set_cover(red.A, red.weights, red.costs, need, pos)
         else:
@@ -91,7 +82,7 @@ def warm_start(
         best = cols if _feasible(red, spec, cols) else None
     if given is not None and len(given):
         g = list(given)
-        if spec.kind != "set-cover" and len(g) < spec.n:
+        if spec.kind != ModelKind.SET_COVER and len(g) < spec.n:
             marg = greedy_marginals(spec)
             g = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g)
         if swap and g:
@@ -167,7 +158,12 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
     if start_cols is not None:
         ctx.progress.update(incumbent=_value(red, spec, start_cols) * (1 if spec.maximize else -1), note="warm start")
     lp_bound, extra_bounds = None, {}
-    if start_cols is not None and spec.kind == "k-coverage" and spec.budget is None and spec.cost_column is None:
+    if (
+        start_cols is not None
+        and spec.kind == ModelKind.K_COVERAGE
+        and spec.budget is None
+        and spec.cost_column is None
+    ):
         proven = _lagrangian(instance, spec, red, start_cols, solver, opts, ctx, timings, work, extra_bounds)
         if proven is not None:
             return proven
@@ -361,7 +357,7 @@ def _settle_exact(
         "uncoverable_points": [int(u) for u in red.uncoverable],
         **raw.stats,
     }
-    if spec.kind == "k-coverage":
+    if spec.kind == ModelKind.K_COVERAGE:
         extra |= quality_check(spec)
     if fallback:
         extra["fallback"] = "warm start"
@@ -382,6 +378,7 @@ def _settle_exact(
         extra=extra | {"work": work},
         timings=timings,
         cut=cut,
+        termination=None if fallback else raw.termination,
     )
 
 

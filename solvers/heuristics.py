@@ -30,7 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.errors import InputError
-from cpo.models.problem import ModelSpec, objective_value, pose_costs
+from cpo.models.objective import objective_value
+from cpo.models.problem import ModelKind, ModelSpec, pose_costs
 from cpo.models.quality import greedy_marginals, quality_check
 
 from .bounds import heuristic_bounds, set_cover_bounds
@@ -138,7 +139,7 @@ def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple
     seed = ctx.seed
     deadline = ctx.deadline
     rank = greedy_marginals(spec)  # what greedy ranks by
-    true = None if spec.kind != "k-coverage" else spec.marginal_values  # what the search optimizes
+    true = None if spec.kind != ModelKind.K_COVERAGE else spec.marginal_values  # what the search optimizes
     if method == "greedy":
         return greedy_thesis(A, w, n, view_marginals=rank), {}
     if method == "greedy-position":  # Pub1's code scans position-major
@@ -187,7 +188,7 @@ def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Conte
     sel, stats = _search(instance, method.name, spec, opts, ctx)
     t_solve = time.perf_counter() - t
     ctx.progress.update(incumbent=objective_value(instance, spec, sel), note=method.name)
-    if spec.kind == "k-coverage" and not spec.concave:
+    if spec.kind == ModelKind.K_COVERAGE and not spec.concave:
         stats["greedy_ranked_by"] = [float(v) for v in greedy_marginals(spec)]
     quality = quality_check(spec)
     rule_spec = dataclasses.replace(spec, one_per_position=method.one_per_position)
@@ -196,7 +197,7 @@ def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Conte
     cut = (["search"] if stats.get("time_limit_hit") else []) + (["bound"] if bounds.pop("time_limit_cut", 0) else [])
     params = {
         "n": spec.n,
-        **({"view_values": list(spec.view_values)} if spec.kind == "k-coverage" else {}),
+        **({"view_values": list(spec.view_values)} if spec.kind == ModelKind.K_COVERAGE else {}),
         "one_per_position": method.one_per_position,
         "time_limit": ctx.deadline.user_limit,
         **dataclasses.asdict(opts),
@@ -279,14 +280,14 @@ class Heuristic(MethodBase):
     family = "heuristic"
 
     def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
-        if spec.kind == "set-cover":
+        if spec.kind == ModelKind.SET_COVER:
             return run_set_cover(instance, spec, self.record, options, ctx)
         return run_max_coverage(instance, spec, self.record, options, ctx)
 
 
-_MC = ("max-coverage",)
-_KC = ("max-coverage", "k-coverage")
-_SC = ("max-coverage", "set-cover")
+_MC = (ModelKind.MAX_COVERAGE,)
+_KC = (ModelKind.MAX_COVERAGE, ModelKind.K_COVERAGE)
+_SC = (ModelKind.MAX_COVERAGE, ModelKind.SET_COVER)
 
 
 @method
@@ -307,7 +308,7 @@ class GreedyPosition(Heuristic):
 class GreedyLazy(Heuristic):
     """lazy greedy, one camera per position; set cover by ratio"""
 
-    name, models = "greedy-lazy", ("max-coverage", "set-cover", "k-coverage")
+    name, models = "greedy-lazy", (ModelKind.MAX_COVERAGE, ModelKind.SET_COVER, ModelKind.K_COVERAGE)
 
 
 @method

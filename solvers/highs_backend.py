@@ -117,7 +117,7 @@ def _run(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray
     elif status == MS.kInfeasible:
         st = Status.INFEASIBLE
     elif status in (MS.kTimeLimit, MS.kIterationLimit, MS.kSolutionLimit, MS.kInterrupt) or ctx.deadline.expired():
-        st = Status.TIME_LIMIT
+        st = Status.TIME_LIMIT  # the best solution found is kept; termination says which limit
     elif has_sol:
         st = Status.FEASIBLE
     else:
@@ -127,4 +127,14 @@ def _run(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray
         "nodes": int(info.mip_node_count),
         "inconsistent": inconsistent,
     }
-    return RawSolution(st, full[: model.n_x] if has_sol else None, obj, bound, h.modelStatusToString(status), stats)
+    limits = {
+        MS.kTimeLimit: "time-limit",
+        MS.kIterationLimit: "work-limit",
+        MS.kSolutionLimit: "work-limit",
+        MS.kInterrupt: "interrupted",
+        MS.kInfeasible: "infeasible",
+    }
+    expired = ctx.deadline.expired() and status in (MS.kInterrupt, MS.kTimeLimit)  # cpo's own stop at the deadline
+    term = "time-limit" if expired else limits.get(status)
+    x = full[: model.n_x] if has_sol else None
+    return RawSolution(st, x, obj, bound, h.modelStatusToString(status), stats, term)

@@ -19,7 +19,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.models.quality import Quality
+from cpo.models.objective import Objective
 from cpo.timing import Deadline
 
 # Work budgets of the iterated swap search (restarts, never seconds), chosen from
@@ -36,10 +36,7 @@ def _marginal_table(marginals) -> np.ndarray:
 
 def objective(A: sp.csc_matrix, w: np.ndarray, sel, marginals=None) -> float:
     """sum_j w_j f(v_j) of the columns ``sel`` (max coverage when ``marginals`` is None)."""
-
-    q = Quality((1.0,) if marginals is None else tuple(float(v) for v in marginals))
-    views = np.asarray(A[:, list(sel)].sum(axis=1)).ravel().astype(np.int64) if len(sel) else np.zeros(A.shape[0], int)
-    return float((w * q.value(views)).sum())
+    return Objective.of_marginals(marginals).value(A, w, sel)
 
 
 def swap_local_search(

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from cpo.models.highs_model import new_highs
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.reductions import Reduced
 from cpo.timing import Deadline
 
@@ -46,7 +46,7 @@ class LPPrices:
 
 def applies(spec: ModelSpec) -> bool:
     """Whether the pruning covers this model (compact max coverage without costs or budget)."""
-    return spec.kind == "max-coverage" and spec.budget is None and spec.cost_column is None
+    return spec.kind == ModelKind.MAX_COVERAGE and spec.budget is None and spec.cost_column is None
 
 
 class _Master:

@@ -21,7 +21,7 @@ from cpo.errors import InputError
 from cpo.generators.continuous import continuous_model
 from cpo.models import minlp
 from cpo.models.minlp import pairs_of
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind, ModelSpec
 
 from .continuous import ascend
 from .isolation import run_isolated
@@ -116,7 +116,7 @@ def run_minlp(instance, spec: ModelSpec, opts: MinlpOptions, ctx: Context) -> Re
         ctx.seed,
         timeout=None if left is None else left + 60,
     )
-    cspec = dataclasses.replace(spec, kind="max-coverage-continuous")
+    cspec = dataclasses.replace(spec, kind=ModelKind.MAX_COVERAGE_CONTINUOUS)
     if not out.ok:
         return settle(
             instance,
@@ -166,7 +166,12 @@ def run_minlp(instance, spec: ModelSpec, opts: MinlpOptions, ctx: Context) -> Re
 class Minlp(MethodBase):
     """the continuous-orientation MINLP by SCIP through Pyomo (small instances; child process)"""
 
-    name, family, models, options = "minlp", "continuous", ("max-coverage-continuous", "max-coverage"), MinlpOptions
+    name, family, models, options = (
+        "minlp",
+        "continuous",
+        (ModelKind.MAX_COVERAGE_CONTINUOUS, ModelKind.MAX_COVERAGE),
+        MinlpOptions,
+    )
 
     def run(self, instance, spec, options, ctx):
         return run_minlp(instance, spec, options, ctx)

@@ -38,7 +38,7 @@ from cpo.generators.rules import rule_of
 from cpo.generators.thesis import PyramidModel, assemble_instance, build_pyramid_instance
 from cpo.instances.camera import Camera
 from cpo.instances.instance import Instance
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind, ModelSpec
 from cpo.progress import SolveProgress
 from cpo.timing import StepTimer
 
@@ -331,7 +331,7 @@ def _checked(instance, spec: ModelSpec, opts: MultiresOptions) -> tuple[Multires
     """The options resolved for ``instance`` and the inner method, or a clear refusal."""
     opts = opts.resolved(instance)
     inner = get(opts.inner)
-    if inner.family not in ("exact", "heuristic") or "max-coverage" not in inner.models:
+    if inner.family not in ("exact", "heuristic") or ModelKind.MAX_COVERAGE not in inner.models:
         raise InputError(
             f"multires: the inner method must be an exact or heuristic max-coverage method, got {inner.name}"
         )
@@ -443,7 +443,7 @@ def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context)
 class Multires(MethodBase):
     """the thesis's multiresolution method around an inner method (rules: cpo or thesis)"""
 
-    name, family, models, options = "multires", "meta", ("max-coverage",), MultiresOptions
+    name, family, models, options = "multires", "meta", (ModelKind.MAX_COVERAGE,), MultiresOptions
 
     def run(self, instance, spec, options, ctx):
         return run_multires(instance, spec, options, ctx)

@@ -90,6 +90,7 @@ class RawSolution:
     bound: float | None
     message: str = ""
     stats: dict = field(default_factory=dict)
+    termination: str | None = None  # how the solver stopped (a Termination value), when it says more than status
 
     @property
     def columns(self) -> np.ndarray:

@@ -24,7 +24,8 @@ from cpo.atomic import atomic_write_text
 from cpo.errors import InputError
 from cpo.generators.rules import rule_of
 from cpo.instances.camera import Camera
-from cpo.models.problem import pose_costs
+from cpo.models.objective import Objective
+from cpo.models.problem import ModelKind, pose_costs
 from cpo.provenance import result_provenance
 
 TIMING_KEYS = ("seconds", "started_utc")
@@ -60,6 +61,69 @@ class Status(StrEnum):
     INFEASIBLE = "infeasible"
     TIME_LIMIT = "time-limit"
     ERROR = "error"
+
+
+class Termination(StrEnum):
+    """How a run stopped. GAP_REACHED: at the requested gap (a bound proves it);
+    COMPLETED: it ran to its end (an exact solver's proof, a heuristic's own work budget or
+    local optimum); TIME_LIMIT: the call's time limit; WORK_LIMIT: a solver's iteration or
+    solution limit; NODE_LIMIT: a solver's node limit; INTERRUPTED: stopped from outside;
+    INFEASIBLE: proved that no solution exists; ERROR: the method failed."""
+
+    GAP_REACHED = "gap-reached"
+    COMPLETED = "completed"
+    TIME_LIMIT = "time-limit"
+    WORK_LIMIT = "work-limit"
+    NODE_LIMIT = "node-limit"
+    INTERRUPTED = "interrupted"
+    INFEASIBLE = "infeasible"
+    ERROR = "error"
+
+
+class SolutionStatus(StrEnum):
+    """How good the reported solution is: OPTIMAL (a bound within the gap proves it),
+    FEASIBLE (verified, not proven optimal), NONE (no verified solution), INFEASIBLE."""
+
+    OPTIMAL = "optimal"
+    FEASIBLE = "feasible"
+    NONE = "none"
+    INFEASIBLE = "infeasible"
+
+
+_TERMINATION_OF = {
+    Status.OPTIMAL: Termination.COMPLETED,
+    Status.FEASIBLE: Termination.COMPLETED,
+    Status.INFEASIBLE: Termination.INFEASIBLE,
+    Status.TIME_LIMIT: Termination.TIME_LIMIT,
+    Status.ERROR: Termination.ERROR,
+}
+SCHEMA = 2  # the Result JSON's version: 2 adds termination and solution_status (1 had only status)
+
+
+def solution_status_of(status: Status, has_solution: bool, verified: bool) -> SolutionStatus:
+    """The solution status a Result's status, solution and verification imply."""
+    if status == Status.OPTIMAL:
+        return SolutionStatus.OPTIMAL
+    if status == Status.INFEASIBLE:
+        return SolutionStatus.INFEASIBLE
+    return SolutionStatus.FEASIBLE if has_solution and verified else SolutionStatus.NONE
+
+
+def termination_of(status: Status, gap: float | None, reported: Termination | str | None = None) -> Termination:
+    """How a run stopped: what the method or its backend reported, checked against the
+    status; else what the status implies (optimal at a gap > 0: gap reached)."""
+    if reported is not None:
+        t = Termination(reported)
+        if status != Status.TIME_LIMIT or t in (
+            Termination.TIME_LIMIT,
+            Termination.WORK_LIMIT,
+            Termination.NODE_LIMIT,
+            Termination.INTERRUPTED,
+        ):
+            return t
+    if status == Status.OPTIMAL and gap is not None and gap > 0:
+        return Termination.GAP_REACHED
+    return _TERMINATION_OF[status]
 
 
 @dataclass(frozen=True)
@@ -100,6 +164,8 @@ class Result:
     provenance: dict = field(default_factory=dict)
     timings_s: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
+    termination: Termination | None = None
+    solution_status: SolutionStatus | None = None
 
     def __post_init__(self):
         try:
@@ -109,6 +175,11 @@ class Result:
                 f"unknown status {self.status!r}; expected one of {', '.join(s.value for s in Status)}"
             ) from None
         object.__setattr__(self, "cameras", tuple(self.cameras))
+        # a Result of schema 1 (no termination, no solution status): derived from its status
+        term = termination_of(self.status, self.gap, self.termination)
+        object.__setattr__(self, "termination", term)
+        sol = self.solution_status or solution_status_of(self.status, self.has_solution, self.verified)
+        object.__setattr__(self, "solution_status", SolutionStatus(sol))
 
     @property
     def selected(self) -> tuple[int, ...]:
@@ -130,6 +201,7 @@ class Result:
     def to_dict(self) -> dict[str, Any]:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
         d["status"] = self.status.value
+        d["schema"] = SCHEMA
         d["cameras"] = [c.to_dict() for c in self.cameras]
         d["selected"] = list(self.selected)
         return json.loads(json.dumps(d, default=_json_default))
@@ -188,39 +260,26 @@ def relative_gap(objective: float | None, bound: float | None) -> float | None:
 
 
 def objective_of(instance, spec, cameras, views: np.ndarray) -> float:
-    """The model's objective of ``cameras`` whose views per point are ``views`` (J,)."""
-    w = instance.weights
-    if spec.kind == "set-cover":
+    """The model's objective of ``cameras`` whose views per point are ``views`` (J,) (set
+    cover: their costs; a camera that is not an instance pose costs 1)."""
+    if spec.kind == ModelKind.SET_COVER:
         costs = pose_costs(instance, spec)
         return float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
-    if spec.kind == "k-coverage":
-        f = np.concatenate([[0.0], np.asarray(spec.view_values, dtype=float)])
-        return float((w * f[np.minimum(views, len(f) - 1)]).sum())
-    return float(w[views > 0].sum())
+    return Objective(spec).of_views(instance.weights, views)
 
 
 def trivial_bound(instance, spec) -> float | None:
-    """A bound that needs no solver: for max coverage the weight of the points some pose
-    sees (continuous orientation: of every point); for k-coverage the value of seeing each
-    point by as many of the n cameras as poses see it; none for set cover."""
-    if spec.kind == "set-cover":
-        return None
-    if spec.kind == "max-coverage-continuous":  # continuous cameras may see points no pose sees
-        return float(instance.weights.sum())
+    """A bound that needs no solver (:meth:`cpo.models.objective.Objective.trivial_bound`)."""
     seen_by = np.asarray(instance.by_point.getnnz(axis=1)).ravel()
-    w = instance.weights
-    if spec.kind == "k-coverage":
-        f = np.concatenate([[0.0], np.asarray(spec.view_values, dtype=float)])
-        return float((w * f[np.minimum(np.minimum(seen_by, spec.n), len(f) - 1)]).sum())
-    return float(w[seen_by > 0].sum())
+    return Objective(spec).trivial_bound(instance.weights, seen_by)
 
 
 def _integral(instance, spec) -> bool:
     """Whether every feasible objective value is an integer (then bounds can be rounded)."""
-    if spec.kind == "set-cover":
+    if spec.kind == ModelKind.SET_COVER:
         c = pose_costs(instance, spec)
         return bool(np.all(c == np.round(c)))
-    if spec.kind == "k-coverage":
+    if spec.kind == ModelKind.K_COVERAGE:
         return False
     w = instance.weights
     return bool(np.all(w == np.round(w)))
@@ -256,7 +315,12 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
     if len(set(ids)) != len(ids):
         problems.append("a pose is selected twice")
     n = len(cameras)
-    if spec.kind in ("max-coverage", "max-coverage-linearized", "k-coverage", "max-coverage-continuous"):
+    if spec.kind in (
+        ModelKind.MAX_COVERAGE,
+        ModelKind.MAX_COVERAGE_LINEARIZED,
+        ModelKind.K_COVERAGE,
+        ModelKind.MAX_COVERAGE_CONTINUOUS,
+    ):
         if spec.exact_n and n != spec.n:
             problems.append(f"{n} cameras selected, the model asks for exactly {spec.n}")
         if not spec.exact_n and n > spec.n:
@@ -270,7 +334,7 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
         spent = float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
         if spent > spec.budget * (1 + tol) + tol:
             problems.append(f"cost {spent:.6g} exceeds the budget {spec.budget:.6g}")
-    if spec.kind == "set-cover":
+    if spec.kind == ModelKind.SET_COVER:
         coverable = np.asarray(instance.by_point.getnnz(axis=1)).ravel() > 0
         if spec.cover_fraction >= 1.0:
             missed = int((coverable & (views == 0)).sum())
@@ -355,6 +419,7 @@ def settle(
     timings: dict | None = None,
     problems: list[str] | None = None,
     cut: list[str] | tuple[str, ...] = (),
+    termination: Termination | str | None = None,
 ) -> Result:
     """The verified Result of ``cameras`` found by ``method`` on ``instance`` for ``spec``.
 
@@ -367,7 +432,8 @@ def settle(
     mount's range), reported with the rest; cut: the phases of the method that the whole
     call's time limit stopped before their work budget was spent (the only way a result
     may differ between a fast and a slow machine): a result that is not proven optimal
-    then has status ``time-limit`` and ``extra["time_limit_cut"]`` names them."""
+    then has status ``time-limit`` and ``extra["time_limit_cut"]`` names them; termination:
+    how the method or its solver says it stopped (default: what the status implies)."""
     cameras = tuple(cameras)
     t = time.perf_counter()
     status = Status(status)
@@ -416,4 +482,5 @@ def settle(
         provenance=result_provenance(instance),
         timings_s=tim,
         extra=ext,
+        termination=termination_of(status, rgap, termination),
     )

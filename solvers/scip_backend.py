@@ -27,6 +27,19 @@ SCIP_STATUS = {
     "userinterrupt": Status.TIME_LIMIT,
     "nodelimit": Status.TIME_LIMIT,
 }
+# how SCIP stopped, where its status says more than the Status ("userinterrupt" is cpo's own
+# stop at the deadline: any other interrupt raises KeyboardInterrupt)
+SCIP_TERMINATION = {
+    "gaplimit": "gap-reached",
+    "timelimit": "time-limit",
+    "userinterrupt": "time-limit",
+    "nodelimit": "node-limit",
+    "totalnodelimit": "node-limit",
+    "stallnodelimit": "node-limit",
+    "sollimit": "work-limit",
+    "bestsollimit": "work-limit",
+    "infeasible": "infeasible",
+}
 
 
 def progress_handler(ctx: Context):
@@ -108,4 +121,5 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
     if not np.isfinite(bound):
         bound = None
     st = SCIP_STATUS.get(status, Status.FEASIBLE if n_sols else Status.ERROR)
-    return RawSolution(st, x, obj, bound, status, {"nodes": int(m.getNNodes()), "n_solutions": int(n_sols)})
+    stats = {"nodes": int(m.getNNodes()), "n_solutions": int(n_sols)}
+    return RawSolution(st, x, obj, bound, status, stats, SCIP_TERMINATION.get(status))
