@@ -105,7 +105,7 @@ _METHOD_FLAGS = [f for f, v in LEGACY.items() if v[0] in ("o", "method", "thread
 class _Legacy(argparse.Action):
     """A flag of 0.2: remembered with its new spelling (applied by :func:`normalize`)."""
 
-    def __call__(self, parser, namespace, values, option_string=None):
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ARG002 (argparse's signature)
         where, key, _, *switch = LEGACY[self.option_strings[0]]
         value = switch[0] if switch else values
         namespace._legacy = [*getattr(namespace, "_legacy", []), (option_string, where, key, value)]
@@ -118,7 +118,7 @@ def _add_legacy(p: argparse.ArgumentParser, flags) -> None:
         p.add_argument(flag, action=_Legacy, help=argparse.SUPPRESS, default=argparse.SUPPRESS, **kw)
 
 
-def _new_spelling(flag: str, where: str, key, value) -> str:
+def _new_spelling(where: str, key, value) -> str:
     if where in ("s", "p", "o"):
         return f"-{where} {key}={value}"
     return f"--{where} {value}"
@@ -150,7 +150,7 @@ def normalize(args) -> argparse.Namespace:
     given = {"s": inst, "p": model, "o": options}
     for flag, where, key, value in getattr(args, "_legacy", []):
         print(
-            f"cpo: {flag} is deprecated (removed in 0.3); write {_new_spelling(flag, where, key, value)}",
+            f"cpo: {flag} is deprecated (removed in 0.3); write {_new_spelling(where, key, value)}",
             file=sys.stderr,
         )
         if key in LIST_KEYS or (where == "o" and key in ("k", "m")):

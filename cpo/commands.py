@@ -356,7 +356,7 @@ def cmd_tables(args) -> int:
     return 0
 
 
-def cmd_list(args) -> int:
+def cmd_list(_args) -> int:
 
     for e in api.catalog():
         print(f"{e['name']:24s} {e['profile']:9s} {e['description']}")
@@ -373,7 +373,7 @@ def cmd_params(args) -> int:
     return 0
 
 
-def cmd_presets(args) -> int:
+def cmd_presets(_args) -> int:
 
     for p in api.presets():
         over = " ".join(f"{k}={v}" for k, v in p["overrides"].items())

@@ -155,7 +155,7 @@ def _box_state(planes, centre, half, node, tol):
 
 
 @nb.njit(cache=True)
-def count_inside(planes, points, ids, centre, half, left, right, start, end, tol, limit):
+def count_inside(planes, points, ids, centre, half, left, right, start, end, tol, limit):  # noqa: ARG001 (the tree's arrays, whole)
     """Number of points inside the planes, counting stops once it exceeds ``limit``."""
     if points.shape[0] == 0:
         return 0

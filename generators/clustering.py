@@ -70,9 +70,7 @@ def _voxel_downsample(points: np.ndarray, normals: np.ndarray, leaf: float) -> t
     return pos, nrm
 
 
-def _seeds(
-    points: np.ndarray, normals: np.ndarray, candidates: np.ndarray, k: int, leaf: float, tree: cKDTree
-) -> np.ndarray:
+def _seeds(points: np.ndarray, normals: np.ndarray, candidates: np.ndarray, k: int, leaf: float) -> np.ndarray:
     """Indices (into points) of up to k seeds chosen among ``candidates`` as in the module
     docstring."""
     if k <= 0 or len(candidates) == 0:
@@ -140,7 +138,7 @@ def slic_clusters(points, normals=None, k: int = 100, m: float = 1.0, max_iter: 
     tree = cKDTree(pts)
     labels = -np.ones(N, np.int64)
     best_d = np.full(N, np.inf)
-    seeds = _seeds(pts, nrm, np.arange(N), k, S, tree)
+    seeds = _seeds(pts, nrm, np.arange(N), k, S)
     centres, cnormals = pts[seeds].copy(), nrm[seeds].copy()
     prev_out = None
     rounds = 0
@@ -178,7 +176,7 @@ def slic_clusters(points, normals=None, k: int = 100, m: float = 1.0, max_iter: 
         n_new = n_out // c_size
         if n_new == 0:
             break
-        new = _seeds(pts, nrm, outliers, n_new, S, tree)
+        new = _seeds(pts, nrm, outliers, n_new, S)
         if len(new) == 0:
             break
         centres = np.concatenate([centres, pts[new]])

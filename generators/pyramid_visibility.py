@@ -40,7 +40,7 @@ class PoseVisibility:
 
 
 @nb.njit(parallel=True, cache=True)
-def _filter(planes, occ, pts, tol, self_limit, cov_min, n_self, n_pts):
+def _filter(planes, occ, pts, tol, self_limit, n_self, n_pts):
     for i in nb.prange(planes.shape[0]):
         pl = planes[i]
         c = count_inside(pl, occ[0], occ[1], occ[2], occ[3], occ[4], occ[5], occ[6], occ[7], tol, self_limit)
@@ -103,7 +103,7 @@ def pyramid_visibility(
             planes = np.ascontiguousarray(planes, dtype=np.float64)
             n_self = np.empty(len(planes), np.int64)
             n_pts = np.empty(len(planes), np.int64)
-            _filter(planes, occ_tree.arrays, pts_tree.arrays, float(tol), int(self_limit), int(cov_min), n_self, n_pts)
+            _filter(planes, occ_tree.arrays, pts_tree.arrays, float(tol), int(self_limit), n_self, n_pts)
             bad_self = n_self > self_limit
             keep = ~bad_self & (n_pts >= cov_min)
             n_cand += len(planes)
@@ -141,7 +141,7 @@ def pyramid_columns(
     planes = np.ascontiguousarray(np.asarray(planes, dtype=np.float64).reshape(-1, 5, 4))
     n_self = np.empty(len(planes), np.int64)
     n_pts = np.empty(len(planes), np.int64)
-    _filter(planes, occluders.arrays, points.arrays, float(tol), int(self_limit), 0, n_self, n_pts)
+    _filter(planes, occluders.arrays, points.arrays, float(tol), int(self_limit), n_self, n_pts)
     counts = n_pts.copy()
     redo = np.flatnonzero(n_pts < 0)  # rejected by cov_self, so not counted: count them too
     if len(redo):

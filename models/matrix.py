@@ -150,7 +150,7 @@ class _Builder:
         )
 
 
-def _common_rows(b: _Builder, red: Reduced, spec: ModelSpec, n_x: int) -> None:
+def _common_rows(b: _Builder, red: Reduced, spec: ModelSpec) -> None:
     if spec.one_per_position:
         pr = _position_rows(red.positions)
         if pr.shape[0]:
@@ -220,7 +220,7 @@ def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
         _cardinality(b, spec, P)
     else:  # pragma: no cover - ModelSpec validates the kind
         raise InputError(spec.kind)
-    _common_rows(b, red, spec, P)
+    _common_rows(b, red, spec)
     return b.build()
 
 

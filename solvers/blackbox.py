@@ -170,7 +170,7 @@ def _run_cma(ev: _Evaluations, opts: CmaOptions, lo, hi) -> None:
         "verbose": -9,
         "verb_log": 0,
         "verb_disp": 0,
-        "termination_callback": lambda es: ev.ctx.deadline.expired(),
+        "termination_callback": lambda _es: ev.ctx.deadline.expired(),
     }
     if opts.max_evals:
         cma_opts["maxfevals"] = opts.max_evals

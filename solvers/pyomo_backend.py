@@ -81,7 +81,7 @@ def _file_logged_scip(log_file: str | None, verbose: bool):
         def __init__(self, model):
             self._model = model
 
-        def hideOutput(self, quiet=True):
+        def hideOutput(self, quiet=True):  # noqa: ARG002 (pyscipopt's signature)
             self._model.hideOutput(not verbose)
             if log_file:
                 self._model.setLogfile(str(log_file))
@@ -99,7 +99,7 @@ def _file_logged_scip(log_file: str | None, verbose: bool):
                 return super().solve(model, **kwds)
             with _SCIP_LOCK:
                 original = scip_direct.capture_output
-                scip_direct.capture_output = lambda *a, **k: _fds_to(log_file)
+                scip_direct.capture_output = lambda *_a, **_k: _fds_to(log_file)
                 try:
                     return super().solve(model, **kwds)
                 finally:

@@ -57,7 +57,7 @@ def progress_handler(ctx: Context):
             self.model.dropEvent(pyscipopt.SCIP_EVENTTYPE.BESTSOLFOUND, self)
             self.model.dropEvent(pyscipopt.SCIP_EVENTTYPE.NODESOLVED, self)
 
-        def eventexec(self, event):
+        def eventexec(self, event):  # noqa: ARG002 (pyscipopt's signature)
             now = time.perf_counter()
             if now - self.last < 0.5:
                 return {}

@@ -12,6 +12,7 @@ and without a local copy such a test is skipped with a one-line reason naming th
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -189,3 +190,18 @@ def dozer():
 def make_tiny():
     """The :func:`toys.tiny` builder as a fixture."""
     return tiny
+
+
+@pytest.fixture
+def hide_package(monkeypatch):
+    """hide(name): make ``import name`` fail for this test. Pyomo's deferred imports of the
+    solver packages are resolved first: one resolved while hidden stays failed for the whole
+    process, and a later test of the same worker would then find SCIP missing."""
+    from pyomo.contrib.solver.solvers.scip import base
+
+    bool(base.scip_available)
+
+    def hide(name: str) -> None:
+        monkeypatch.setitem(sys.modules, name, None)
+
+    return hide

@@ -22,7 +22,7 @@ EXPECTED = {
 }
 
 
-def main(argv=None) -> int:
+def main() -> int:
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores")
     print("| instance | greedy (thesis rules) | expected (Pub2 Table 3 / spec) | match |")

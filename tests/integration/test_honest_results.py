@@ -317,8 +317,8 @@ def test_a_crashing_solver_process_becomes_an_error():
     assert not raised.ok and "ValueError" in raised.error
 
 
-def test_a_missing_solver_package_is_a_clear_error(car_s, monkeypatch):
-    monkeypatch.setitem(sys.modules, "pyscipopt", None)
+def test_a_missing_solver_package_is_a_clear_error(car_s, hide_package):
+    hide_package("pyscipopt")
     with pytest.raises(cpo.SolverError, match="needs the Python package 'pyscipopt'"):
         cpo.solve(car_s, n=5, method="scip")
 

@@ -100,9 +100,9 @@ def test_an_instance_dir_that_cannot_be_written(tmp_path):
         os.chmod(good.folder, 0o755)
 
 
-def test_missing_solver_packages_are_refused_clearly(built, monkeypatch):
+def test_missing_solver_packages_are_refused_clearly(built, hide_package):
     for method, pkg in (("scip", "pyscipopt"), ("cbc", "pulp"), ("cvxpy-highs", "cvxpy")):
-        monkeypatch.setitem(sys.modules, pkg, None)
+        hide_package(pkg)
         with pytest.raises(cpo.SolverError, match=f"needs the Python package '{pkg}'"):
             cpo.solve(built.instance, n=5, method=method, path="matrix")
     r = cpo.solve(built.instance, n=5, method="highs")  # the others still work
