@@ -11,9 +11,6 @@ class Error(Exception):
     """Base class of every error cpo raises on purpose (``cpo.Error``)."""
 
 
-CpoError = Error  # the historical name
-
-
 class InputError(Error, ValueError):
     """A file or a parameter is not what was expected."""
 

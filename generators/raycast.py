@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-from cpo.errors import CpoError
+from cpo.errors import Error, InputError
 
 
 @functools.cache
@@ -41,12 +41,12 @@ class RayCaster:
         self.vertices = np.ascontiguousarray(vertices, dtype=np.float32)
         self.faces = np.ascontiguousarray(faces, dtype=np.uint32)
         if len(self.faces) == 0:
-            raise CpoError("cannot cast rays against a mesh without faces")
+            raise InputError("cannot cast rays against a mesh without faces")
         if backend not in ("auto", "open3d", "embree"):
-            raise CpoError(f"unknown ray backend {backend!r}; expected auto, open3d or embree")
+            raise InputError(f"unknown ray backend {backend!r}; expected auto, open3d or embree")
         ok, why = open3d_status()
         if backend == "open3d" and not ok:
-            raise CpoError(f"open3d cannot be loaded here: {why}")
+            raise Error(f"open3d cannot be loaded here: {why}")
         if backend == "auto" and not ok:
             warnings.warn(f"open3d cannot be loaded ({why}); using Embree through trimesh", stacklevel=2)
         self.backend = "open3d" if (backend == "open3d" or (backend == "auto" and ok)) else "embree"
@@ -63,7 +63,7 @@ class RayCaster:
             try:
                 from trimesh.ray.ray_pyembree import RayMeshIntersector
             except ImportError as e:  # pragma: no cover
-                raise CpoError(f"neither open3d nor embreex can be loaded: {e}") from None
+                raise Error(f"neither open3d nor embreex can be loaded: {e}") from None
             self._embree = RayMeshIntersector(self._mesh)
 
     def first_hit(self, origins: np.ndarray, directions: np.ndarray, chunk: int = 2_000_000) -> np.ndarray:

@@ -12,6 +12,7 @@ import numpy as np
 
 from cpo.models.matrix import MatrixModel
 
+from .backend import Backend, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -114,6 +115,19 @@ def _tail_progress(log: str, ctx: Context, maximize: bool):
         t.join(timeout=2)
 
 
+def native_options(ctx: Context, opts: ExactOptions) -> dict:
+    """PuLP's CBC command options for one run: the time left, gap, threads, the seeds, then
+    the user's raw params as CBC arguments."""
+    seed = int(ctx.seed) % 2**31
+    return {
+        "timeLimit": ctx.deadline.remaining(floor=1.0),
+        "gapRel": float(ctx.gap),
+        "threads": ctx.threads,
+        "options": [f"randomSeed {seed}", f"randomCbcSeed {max(1, seed)}"]
+        + [f"{k} {v}" for k, v in (opts.params or {}).items()],
+    }
+
+
 def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import pulp
 
@@ -123,16 +137,8 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
             v.setInitialValue(float(s))
     with tempfile.TemporaryDirectory(prefix="cpo-cbc-") as tmp:
         log = opts.log_file or str(Path(tmp) / "cbc.log")
-        cmd = pulp.PULP_CBC_CMD(
-            msg=bool(opts.verbose),
-            timeLimit=ctx.deadline.remaining(floor=1.0),
-            gapRel=float(ctx.gap),
-            threads=ctx.threads,
-            warmStart=start is not None,
-            logPath=log,
-            options=[f"randomSeed {int(ctx.seed) % 2**31}", f"randomCbcSeed {max(1, int(ctx.seed) % 2**31)}"]
-            + [f"{k} {v}" for k, v in (opts.params or {}).items()],
-        )
+        native = native_options(ctx, opts)
+        cmd = pulp.PULP_CBC_CMD(msg=bool(opts.verbose), warmStart=start is not None, logPath=log, **native)
         with _tail_progress(log, ctx, model.sense == "max"):
             prob.solve(cmd)
         text = Path(log).read_text(errors="replace") if Path(log).is_file() else ""
@@ -152,3 +158,16 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
         st = Status.TIME_LIMIT if stopped else Status.ERROR
     msg = result or pulp.LpStatus.get(prob.status, str(prob.status))
     return RawSolution(st, x, obj, bound, msg, {"sol_status": sol_status})
+
+
+@backend
+class CbcBackend(Backend):
+    """CBC 2.10 bundled with PuLP, on the sparse matrix model."""
+
+    solver, packages = "cbc", ("pulp",)
+
+    def options(self, ctx: Context, opts: ExactOptions) -> dict:
+        return native_options(ctx, opts)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
+        return solve(model, ctx, opts, start)

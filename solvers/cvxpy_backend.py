@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpo.errors import CpoError
+from cpo.errors import InputError, SolverError
 from cpo.models.highs_model import new_highs
 from cpo.models.matrix import MatrixModel
 
+from .backend import Backend, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -34,15 +35,36 @@ def final_bound(stats, backend: str, maximize: bool) -> float | None:
     return b if np.isfinite(b) else None
 
 
+def native_options(ctx: Context, opts: ExactOptions, backend: str) -> dict:
+    """cvxpy's solve() keywords for one run of HIGHS or SCIP: verbosity, gap, seed, the time
+    left, threads, the log, then the user's raw params (which win)."""
+    remaining = ctx.deadline.remaining(floor=0.01)
+    kw: dict = {"verbose": bool(opts.verbose)}
+    if backend == "HIGHS":
+        kw.update(mip_rel_gap=float(ctx.gap), random_seed=int(ctx.seed))
+        if remaining is not None:
+            kw["time_limit"] = float(remaining)
+        if ctx.threads:
+            kw["threads"] = int(ctx.threads)
+        if opts.log_file:
+            kw["log_file"] = str(opts.log_file)
+        return kw | dict(opts.params or {})
+    params = {"limits/gap": float(ctx.gap), "randomization/randomseedshift": int(ctx.seed) % 2**31}
+    if remaining is not None:
+        params["limits/time"] = float(remaining)
+    kw["scip_params"] = params | dict(opts.params or {})
+    return kw
+
+
 def solve(
     model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None, backend: str = "HIGHS"
 ) -> RawSolution:
     import cvxpy as cp
 
     if backend not in BACKENDS:
-        raise CpoError(f"cvxpy backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+        raise InputError(f"cvxpy backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if backend not in cp.installed_solvers():
-        raise CpoError(f"cvxpy here has no {backend} solver (installed: {', '.join(cp.installed_solvers())})")
+        raise SolverError(f"cvxpy here has no {backend} solver (installed: {', '.join(cp.installed_solvers())})")
     ints = np.flatnonzero(model.integer)
     conts = np.flatnonzero(~model.integer)
     A = model.A.tocsc()
@@ -64,22 +86,7 @@ def solve(
         cons.append(expr[hi_rows] <= model.row_hi[hi_rows])
     obj_expr = sum(model.c[idx] @ var for var, idx in parts)
     prob = cp.Problem(cp.Maximize(obj_expr) if model.sense == "max" else cp.Minimize(obj_expr), cons)
-    remaining = ctx.deadline.remaining(floor=0.01)
-    kw: dict = {"verbose": bool(opts.verbose)}
-    if backend == "HIGHS":
-        kw.update(mip_rel_gap=float(ctx.gap), random_seed=int(ctx.seed))
-        if remaining is not None:
-            kw["time_limit"] = float(remaining)
-        if ctx.threads:
-            kw["threads"] = int(ctx.threads)
-        if opts.log_file:
-            kw["log_file"] = str(opts.log_file)
-        kw.update(opts.params or {})
-    else:
-        params = {"limits/gap": float(ctx.gap), "randomization/randomseedshift": int(ctx.seed) % 2**31}
-        if remaining is not None:
-            params["limits/time"] = float(remaining)
-        kw["scip_params"] = params | dict(opts.params or {})
+    kw = native_options(ctx, opts, backend)
     if start is not None and backend == "HIGHS":
         for var, idx in parts:
             var.value = start[idx]
@@ -104,8 +111,31 @@ def solve(
         st = Status.INFEASIBLE
     elif x is not None:
         # cvxpy does not say why a MIP stopped early: a solution that is not proven optimal
-        st = Status.TIME_LIMIT if remaining is not None and ctx.deadline.expired() else Status.FEASIBLE
+        st = Status.TIME_LIMIT if ctx.deadline.limit is not None and ctx.deadline.expired() else Status.FEASIBLE
     else:
         st = Status.TIME_LIMIT if ctx.deadline.expired() else Status.ERROR
     bound = final_bound(prob.solver_stats, backend, model.sense == "max") if x is not None else None
     return RawSolution(st, x, obj, bound, f"cvxpy/{backend}: {status}")
+
+
+class _CvxpyBackend(Backend):
+    """cvxpy over one of its MIP solvers, on the sparse matrix model."""
+
+    packages = ("cvxpy",)
+    native: str = "HIGHS"
+
+    def options(self, ctx: Context, opts: ExactOptions) -> dict:
+        return native_options(ctx, opts, self.native)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
+        return solve(model, ctx, opts, start, backend=self.native)
+
+
+@backend
+class CvxpyHighsBackend(_CvxpyBackend):
+    solver, native = "cvxpy-highs", "HIGHS"
+
+
+@backend
+class CvxpyScipBackend(_CvxpyBackend):
+    solver, native = "cvxpy-scip", "SCIP"

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from cpo.errors import InputError, SolverError
+from cpo.errors import InputError
 from cpo.models import pyomo_model
 from cpo.models.matrix import build_matrix, solution_vector
 from cpo.models.objective import Objective
@@ -22,7 +22,8 @@ from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.quality import greedy_marginals, quality_check
 from cpo.models.reductions import Reduced, reduce_problem
 
-from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend
+from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend  # noqa: F401 (they register)
+from .backend import get_backend
 from .bounds import lagrangian_bound
 from .greedy import greedy_max_coverage, greedy_set_cover
 from .local_search import iterated_swap_search, swap_local_search
@@ -97,37 +98,6 @@ def warm_start(
     return best, stats
 
 
-PACKAGES = {"highs": "highspy", "scip": "pyscipopt", "cbc": "pulp", "cvxpy-highs": "cvxpy", "cvxpy-scip": "cvxpy"}
-
-
-def require(solver: str, path: str) -> None:
-    """Refuse clearly when the packages a solver needs cannot be imported."""
-    import importlib
-
-    for pkg in (PACKAGES[solver], "pyomo") if path == "pyomo" else (PACKAGES[solver],):
-        try:
-            importlib.import_module(pkg)
-        except ImportError as e:
-            raise SolverError(
-                f"the {solver} method needs the Python package {pkg!r}, which cannot be imported here ({e}); "
-                f"install it (make setup installs every pinned package) or choose another method"
-            ) from None
-
-
-def _backend(solver: str, path: str):
-    if path == "pyomo":
-        return lambda model, ctx, opts, start: pyomo_backend.solve(model, solver, ctx, opts, start)
-    if solver == "highs":
-        return highs_backend.solve
-    if solver == "scip":
-        return scip_backend.solve
-    if solver == "cbc":
-        return cbc_backend.solve
-
-    backend = solver.split("-", 1)[1].upper()
-    return lambda model, ctx, opts, start: cvxpy_backend.solve(model, ctx, opts, start, backend=backend)
-
-
 def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx: Context) -> Result:
     """Solve ``spec`` on ``instance`` with the MIP solver ``solver`` (see the module docstring)."""
     t0 = ctx.deadline.start
@@ -146,7 +116,7 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
         )
     timings["reduce"] = round(time.perf_counter() - t, 4)
     path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
-    require(solver, path)
+    get_backend(solver, path)  # refused here, before any work, when it cannot run
     t = time.perf_counter()
     fixing = _fixing_applies(red, spec, opts, fixed)
     # the LP-guided search after the LP improves the start more cheaply: fewer restarts first
@@ -192,7 +162,8 @@ def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx:
     if ctx.deadline.expired():
         raw = RawSolution(Status.TIME_LIMIT, None, None, None, "the time limit ran out before the solver started")
     else:
-        raw = _backend(solver, path)(model, ctx, opts, x0 if (opts.warm_start and start_cols is not None) else None)
+        start = x0 if (opts.warm_start and start_cols is not None) else None
+        raw = get_backend(solver, path).solve(model, ctx, opts, start)
     timings["solve"] = round(time.perf_counter() - t, 4)
     ctx.progress.close()
     return _settle_exact(

@@ -16,8 +16,20 @@ import numpy as np
 from cpo.models.highs_model import to_highs, use_threads
 from cpo.models.matrix import MatrixModel
 
+from .backend import Backend, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
+
+# HiGHS's model status (by name) -> (Status, termination); others: feasible with a
+# solution, else an error (a time limit when the deadline has passed)
+STATUS = {
+    "kOptimal": (Status.OPTIMAL, None),
+    "kInfeasible": (Status.INFEASIBLE, "infeasible"),
+    "kTimeLimit": (Status.TIME_LIMIT, "time-limit"),
+    "kIterationLimit": (Status.TIME_LIMIT, "work-limit"),
+    "kSolutionLimit": (Status.TIME_LIMIT, "work-limit"),
+    "kInterrupt": (Status.TIME_LIMIT, "interrupted"),
+}
 
 
 def reserve(remaining: float) -> float:
@@ -28,22 +40,28 @@ def reserve(remaining: float) -> float:
     return min(0.05 * remaining, 30.0)
 
 
-def configure(h, ctx: Context, opts: ExactOptions) -> None:
-    """Gap, seed, threads, time limit and logging of a Highs from the context."""
-    h.setOptionValue("mip_rel_gap", float(ctx.gap))
-    h.setOptionValue("random_seed", int(ctx.seed))
+def native_options(ctx: Context, opts: ExactOptions) -> dict:
+    """HiGHS's options for one run: gap, seed, threads, the time left (less the reserve),
+    logging, then the user's raw params (which win)."""
+    out: dict = {"mip_rel_gap": float(ctx.gap), "random_seed": int(ctx.seed)}
     if ctx.threads:
-        use_threads(ctx.threads)
-        h.setOptionValue("threads", int(ctx.threads))
+        out["threads"] = int(ctx.threads)
     remaining = ctx.deadline.remaining(floor=0.01)
     if remaining is not None:
-        h.setOptionValue("time_limit", float(max(remaining - reserve(remaining), 0.01)))
-    h.setOptionValue("output_flag", bool(opts.verbose or opts.log_file))
-    h.setOptionValue("log_to_console", bool(opts.verbose))
+        out["time_limit"] = float(max(remaining - reserve(remaining), 0.01))
+    out["output_flag"] = bool(opts.verbose or opts.log_file)
+    out["log_to_console"] = bool(opts.verbose)
     if opts.log_file:
-        h.setOptionValue("log_file", str(opts.log_file))
-    for k, v in (opts.params or {}).items():
-        h.setOptionValue(str(k), v)
+        out["log_file"] = str(opts.log_file)
+    return out | {str(k): v for k, v in (opts.params or {}).items()}
+
+
+def configure(h, ctx: Context, opts: ExactOptions) -> None:
+    """Gap, seed, threads, time limit and logging of a Highs from the context."""
+    if ctx.threads:
+        use_threads(ctx.threads)
+    for k, v in native_options(ctx, opts).items():
+        h.setOptionValue(k, v)
 
 
 def run_watched(h, ctx: Context) -> None:
@@ -112,29 +130,30 @@ def _run(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray
     bound = float(info.mip_dual_bound) if is_mip else (obj if status == MS.kOptimal else None)
     if bound is not None and not np.isfinite(bound):
         bound = None
-    if status == MS.kOptimal:
-        st = Status.OPTIMAL
-    elif status == MS.kInfeasible:
-        st = Status.INFEASIBLE
-    elif status in (MS.kTimeLimit, MS.kIterationLimit, MS.kSolutionLimit, MS.kInterrupt) or ctx.deadline.expired():
-        st = Status.TIME_LIMIT  # the best solution found is kept; termination says which limit
-    elif has_sol:
-        st = Status.FEASIBLE
-    else:
-        st = Status.ERROR
+    st, term = STATUS.get(status.name, (None, None))
+    if term in ("interrupted", "time-limit") and ctx.deadline.expired():
+        term = "time-limit"  # cpo's own stop at the deadline
+    if st is None:
+        st, term = (Status.TIME_LIMIT, "time-limit") if ctx.deadline.expired() else (None, None)
+    if st is None:
+        st = Status.FEASIBLE if has_sol else Status.ERROR
     stats = {
         "mip_gap": float(info.mip_gap) if is_mip else 0.0,
         "nodes": int(info.mip_node_count),
         "inconsistent": inconsistent,
     }
-    limits = {
-        MS.kTimeLimit: "time-limit",
-        MS.kIterationLimit: "work-limit",
-        MS.kSolutionLimit: "work-limit",
-        MS.kInterrupt: "interrupted",
-        MS.kInfeasible: "infeasible",
-    }
-    expired = ctx.deadline.expired() and status in (MS.kInterrupt, MS.kTimeLimit)  # cpo's own stop at the deadline
-    term = "time-limit" if expired else limits.get(status)
     x = full[: model.n_x] if has_sol else None
     return RawSolution(st, x, obj, bound, h.modelStatusToString(status), stats, term)
+
+
+@backend
+class HighsBackend(Backend):
+    """HiGHS on the sparse matrix model (highspy)."""
+
+    solver, packages = "highs", ("highspy",)
+
+    def options(self, ctx: Context, opts: ExactOptions) -> dict:
+        return native_options(ctx, opts)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
+        return solve(model, ctx, opts, start)

@@ -20,9 +20,10 @@ import threading
 
 import numpy as np
 
-from cpo.errors import CpoError
+from cpo.errors import InputError, SolverError
 from cpo.models.highs_model import new_highs
 
+from .backend import Backend, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -108,17 +109,13 @@ def _file_logged_scip(log_file: str | None, verbose: bool):
     return _FileLoggedScip()
 
 
-def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
-    import pyomo.environ as pyo
-
-    if solver not in SOLVERS:
-        raise CpoError(f"no Pyomo interface for {solver!r}; expected one of {', '.join(SOLVERS)}")
+def native_options(solver: str, ctx: Context, opts: ExactOptions) -> dict:
+    """The keywords of a Pyomo solve() of HiGHS or SCIP for one run: gap, the time left,
+    threads, and the solver's own options (seed, logging, the user's raw params, which win);
+    CBC: the options of Pyomo's cbc plugin."""
     remaining = ctx.deadline.remaining(floor=0.01)
     if solver == "cbc":
-        return _solve_cbc(m, ctx, opts, remaining, start)
-    from pyomo.contrib.solver.common.factory import SolverFactory
-    from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
-
+        return _cbc_options(ctx, opts, remaining)
     kw: dict = {
         "load_solutions": False,
         "raise_exception_on_nonoptimal_result": False,
@@ -130,19 +127,36 @@ def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | 
     if ctx.threads:
         kw["threads"] = int(ctx.threads)
     if solver == "highs":
-        new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
-        s = SolverFactory("highs")
-        opts_ = {
+        own = {
             "random_seed": int(ctx.seed),
             "output_flag": bool(opts.verbose or opts.log_file),
             "log_to_console": bool(opts.verbose),
         }
         if opts.log_file:
-            opts_["log_file"] = str(opts.log_file)
-        kw["solver_options"] = opts_ | dict(opts.params or {})
+            own["log_file"] = str(opts.log_file)
+    else:
+        own = {"randomization/randomseedshift": int(ctx.seed) % 2**31}
+    kw["solver_options"] = own | dict(opts.params or {})
+    return kw
+
+
+def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
+    import pyomo.environ as pyo
+
+    if solver not in SOLVERS:
+        raise InputError(f"no Pyomo interface for {solver!r}; expected one of {', '.join(SOLVERS)}")
+    remaining = ctx.deadline.remaining(floor=0.01)
+    if solver == "cbc":
+        return _solve_cbc(m, ctx, opts, remaining, start)
+    from pyomo.contrib.solver.common.factory import SolverFactory
+    from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
+
+    kw = native_options(solver, ctx, opts)
+    if solver == "highs":
+        new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
+        s = SolverFactory("highs")
     else:
         s = _file_logged_scip(opts.log_file, opts.verbose)
-        kw["solver_options"] = {"randomization/randomseedshift": int(ctx.seed) % 2**31} | dict(opts.params or {})
         if start is not None and _only_x_discrete(m):
             _set_start(m, start)
             kw["warmstart_discrete_vars"] = True
@@ -169,7 +183,26 @@ def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | 
         st = Status.TIME_LIMIT
     else:
         st = Status.FEASIBLE if has_sol else Status.ERROR
-    return RawSolution(st, x, obj, bound, str(tc))
+    term = {
+        TerminationCondition.maxTimeLimit: "time-limit",
+        TerminationCondition.iterationLimit: "work-limit",
+        TerminationCondition.interrupted: "time-limit" if ctx.deadline.expired() else "interrupted",
+        TerminationCondition.provenInfeasible: "infeasible",
+        TerminationCondition.locallyInfeasible: "infeasible",
+    }.get(tc)
+    return RawSolution(st, x, obj, bound, str(tc), {}, term)
+
+
+def _cbc_options(ctx: Context, opts: ExactOptions, remaining: float | None) -> dict:
+    """CBC's options through Pyomo's cbc plugin: gap, seed, the time left, threads, then the
+    user's raw params (which win)."""
+    out: dict = {"ratio": float(ctx.gap), "randomSeed": int(ctx.seed) % 2**31}
+    if remaining is not None:
+        out["sec"] = float(remaining)
+        out["timeMode"] = "elapsed"
+    if ctx.threads:
+        out["threads"] = int(ctx.threads)
+    return out | {str(k): v for k, v in (opts.params or {}).items()}
 
 
 def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, start: np.ndarray | None) -> RawSolution:
@@ -179,16 +212,9 @@ def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, sta
 
     s = pyo.SolverFactory("cbc", executable=pulp.PULP_CBC_CMD().path)
     if not s.available(exception_flag=False):
-        raise CpoError("the CBC binary bundled with PuLP is not usable here")
-    s.options["ratio"] = float(ctx.gap)
-    s.options["randomSeed"] = int(ctx.seed) % 2**31
-    if remaining is not None:
-        s.options["sec"] = float(remaining)
-        s.options["timeMode"] = "elapsed"
-    if ctx.threads:
-        s.options["threads"] = int(ctx.threads)
-    for k, v in (opts.params or {}).items():
-        s.options[str(k)] = v
+        raise SolverError("the CBC binary bundled with PuLP is not usable here")
+    for k, v in _cbc_options(ctx, opts, remaining).items():
+        s.options[k] = v
     if start is not None:
         _set_start(m, start)
     res = s.solve(m, tee=bool(opts.verbose), load_solutions=False, warmstart=start is not None, logfile=opts.log_file)
@@ -218,4 +244,36 @@ def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, sta
         st = Status.TIME_LIMIT
     else:
         st = Status.FEASIBLE if has_sol else Status.ERROR
-    return RawSolution(st, x, obj, bound, str(tc))
+    term = {
+        TerminationCondition.maxTimeLimit: "time-limit",
+        TerminationCondition.maxIterations: "work-limit",
+        TerminationCondition.infeasible: "infeasible",
+    }.get(tc)
+    return RawSolution(st, x, obj, bound, str(tc), {}, term)
+
+
+class _PyomoBackend(Backend):
+    """A MIP solver through its Pyomo interface (the modelling layer of record)."""
+
+    path = "pyomo"
+
+    def options(self, ctx: Context, opts: ExactOptions) -> dict:
+        return native_options(self.solver, ctx, opts)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
+        return solve(model, self.solver, ctx, opts, start)
+
+
+@backend
+class PyomoHighs(_PyomoBackend):
+    solver, packages = "highs", ("highspy", "pyomo")
+
+
+@backend
+class PyomoScip(_PyomoBackend):
+    solver, packages = "scip", ("pyscipopt", "pyomo")
+
+
+@backend
+class PyomoCbc(_PyomoBackend):
+    solver, packages = "cbc", ("pulp", "pyomo")

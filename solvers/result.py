@@ -424,16 +424,13 @@ def settle(
     """The verified Result of ``cameras`` found by ``method`` on ``instance`` for ``spec``.
 
     status: what the method says (``optimal`` is kept only if the best bound is within
-    ``gap``); solved: whether the method has a solution at all (False: infeasible, error, or
-    stopped before finding one); bounds: named bounds the method proved (e.g. {"solver":
-    ..., "LP relaxation": ...}); claimed_objective: the method's own value, which must not
-    beat what the cameras achieve; started: perf_counter time the call began; problems:
-    what the method itself found wrong with the cameras (e.g. an orientation outside its
-    mount's range), reported with the rest; cut: the phases of the method that the whole
-    call's time limit stopped before their work budget was spent (the only way a result
-    may differ between a fast and a slow machine): a result that is not proven optimal
-    then has status ``time-limit`` and ``extra["time_limit_cut"]`` names them; termination:
-    how the method or its solver says it stopped (default: what the status implies)."""
+    ``gap``); solved: whether it has a solution at all; bounds: named bounds it proved
+    ({"solver": ..., "LP relaxation": ...}); claimed_objective: its own value, which must not
+    beat what the cameras achieve; started: perf_counter time the call began; problems: what
+    it found wrong with the cameras itself; cut: its phases the call's time limit stopped
+    before their work budget was spent (then a result not proven optimal is ``time-limit``
+    and ``extra["time_limit_cut"]`` names them); termination: how it (or its solver) says
+    it stopped (default: what the status implies)."""
     cameras = tuple(cameras)
     t = time.perf_counter()
     status = Status(status)

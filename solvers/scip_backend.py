@@ -16,29 +16,24 @@ import numpy as np
 from cpo.models.highs_model import write_model
 from cpo.models.matrix import MatrixModel
 
+from .backend import Backend, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
-SCIP_STATUS = {
-    "optimal": Status.OPTIMAL,
-    "gaplimit": Status.OPTIMAL,
-    "infeasible": Status.INFEASIBLE,
-    "timelimit": Status.TIME_LIMIT,
-    "userinterrupt": Status.TIME_LIMIT,
-    "nodelimit": Status.TIME_LIMIT,
-}
-# how SCIP stopped, where its status says more than the Status ("userinterrupt" is cpo's own
-# stop at the deadline: any other interrupt raises KeyboardInterrupt)
-SCIP_TERMINATION = {
-    "gaplimit": "gap-reached",
-    "timelimit": "time-limit",
-    "userinterrupt": "time-limit",
-    "nodelimit": "node-limit",
-    "totalnodelimit": "node-limit",
-    "stallnodelimit": "node-limit",
-    "sollimit": "work-limit",
-    "bestsollimit": "work-limit",
-    "infeasible": "infeasible",
+# SCIP's status -> (Status, termination); others: feasible with a solution, else an error.
+# "userinterrupt" is cpo's own stop at the deadline (any other interrupt raises
+# KeyboardInterrupt); a gap limit is optimal within the gap, and says so.
+STATUS = {
+    "optimal": (Status.OPTIMAL, None),
+    "gaplimit": (Status.OPTIMAL, "gap-reached"),
+    "infeasible": (Status.INFEASIBLE, "infeasible"),
+    "timelimit": (Status.TIME_LIMIT, "time-limit"),
+    "userinterrupt": (Status.TIME_LIMIT, "time-limit"),
+    "nodelimit": (Status.TIME_LIMIT, "node-limit"),
+    "totalnodelimit": (Status.TIME_LIMIT, "node-limit"),
+    "stallnodelimit": (Status.TIME_LIMIT, "node-limit"),
+    "sollimit": (Status.TIME_LIMIT, "work-limit"),
+    "bestsollimit": (Status.TIME_LIMIT, "work-limit"),
 }
 
 
@@ -70,20 +65,25 @@ def progress_handler(ctx: Context):
     return _Progress()
 
 
+def native_options(ctx: Context, opts: ExactOptions) -> dict:
+    """SCIP's parameters for one run: gap, seed, the time left, LP threads, then the user's
+    raw params (which win)."""
+    out: dict = {"limits/gap": float(ctx.gap), "randomization/randomseedshift": int(ctx.seed) % 2**31}
+    remaining = ctx.deadline.remaining(floor=0.01)
+    if remaining is not None:
+        out["limits/time"] = float(remaining)
+    if ctx.threads and ctx.threads > 1:
+        out["lp/threads"] = int(ctx.threads)
+    return out | {str(k): v for k, v in (opts.params or {}).items()}
+
+
 def configure(m, ctx: Context, opts: ExactOptions) -> None:
     """Quiet or file logging, gap, seed, time limit and threads of a pyscipopt Model."""
     m.hideOutput(not opts.verbose)
     if opts.log_file:
         m.setLogfile(str(opts.log_file))
-    m.setParam("limits/gap", float(ctx.gap))
-    m.setParam("randomization/randomseedshift", int(ctx.seed) % 2**31)
-    remaining = ctx.deadline.remaining(floor=0.01)
-    if remaining is not None:
-        m.setParam("limits/time", float(remaining))
-    if ctx.threads and ctx.threads > 1:
-        m.setParam("lp/threads", int(ctx.threads))
-    for k, v in (opts.params or {}).items():
-        m.setParam(str(k), v)
+    for k, v in native_options(ctx, opts).items():
+        m.setParam(k, v)
 
 
 def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
@@ -120,6 +120,19 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
     bound = float(m.getDualbound())
     if not np.isfinite(bound):
         bound = None
-    st = SCIP_STATUS.get(status, Status.FEASIBLE if n_sols else Status.ERROR)
+    st, term = STATUS.get(status, (Status.FEASIBLE if n_sols else Status.ERROR, None))
     stats = {"nodes": int(m.getNNodes()), "n_solutions": int(n_sols)}
-    return RawSolution(st, x, obj, bound, status, stats, SCIP_TERMINATION.get(status))
+    return RawSolution(st, x, obj, bound, status, stats, term)
+
+
+@backend
+class ScipBackend(Backend):
+    """SCIP on the sparse matrix model (pyscipopt, over an MPS file)."""
+
+    solver, packages = "scip", ("pyscipopt",)
+
+    def options(self, ctx: Context, opts: ExactOptions) -> dict:
+        return native_options(ctx, opts)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
+        return solve(model, ctx, opts, start)
