@@ -29,18 +29,14 @@ from pathlib import Path
 from typing import Any
 
 from cpo.errors import InputError
-from cpo.generators import mesh_io
-from cpo.generators.physical import PhysicalParams, physical_from_mesh
-from cpo.generators.pub1 import Pub1Params, pub1_from_grid
-from cpo.generators.pub4 import Pub4Params, pub4_instance
-from cpo.generators.scene import load_scene, scene_instance, scene_mesh
+from cpo.generators.physical import PhysicalParams
+from cpo.generators.pub1 import Pub1Params
+from cpo.generators.pub4 import Pub4Params
+from cpo.generators.scene import load_scene
 from cpo.generators.scene_spec import SceneSpec
 from cpo.generators.scenes import BUILTINS, builtin_spec
-from cpo.generators.simulated import SimulatedParams, simulated_thesis_instance
-from cpo.generators.synthetic import vehicle_mesh
-from cpo.generators.thesis import ThesisParams, thesis_from_grid
-from cpo.generators.voxel_io import grid_to_y_up, read_voxels
-from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physical_estimate
+from cpo.generators.simulated import SimulatedParams
+from cpo.generators.thesis import ThesisParams
 from cpo.params import apply_overrides, to_dict
 from cpo.paths import instance_dir
 from cpo.provenance import package_versions
@@ -50,34 +46,13 @@ from .data import DataStore, sha256_of
 from .instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
 from .parameters import SHORTCUTS
 from .presets import PRESETS, preset_overrides
+from .profiles import PROFILE_BUILDERS, UNITS, Source, SourceParams
 
 # bump when a generator's output changes for the same parameters
 GENERATOR_VERSION = "2"
 # bump one variant's entry when only that variant's output changes (other digests stay)
 # code-1: the Pub1 code's rules (spec section 13); scene-2: scene poses carry yaw_offset_deg
 VARIANT_VERSIONS = {"pub1": "code-1", "scene": "scene-2"}
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
-
-
-@dataclass(frozen=True)
-class SourceParams:
-    """How a source file becomes a vehicle: up_axis of the file ("y" for the thesis data);
-    unit: the file's length unit (m, cm, mm, in, ft) for the physical profile; length_m:
-    vehicle length in metres (None: the catalog's nominal length; meshes without it keep
-    their own units, scaled by ``unit``); remove_ground: auto / yes / no; cube_size: voxel
-    cube a mesh is voxelized into for the thesis profile; centre: centre a mesh's footprint
-    on the origin (off: keep its x-y placement)."""
-
-    up_axis: str = "y"
-    unit: str = "m"
-    length_m: float | None = None
-    remove_ground: str = "auto"
-    cube_size: int = 64
-    centre: bool = True
-
-    def __post_init__(self):
-        if self.unit not in UNITS:
-            raise InputError(f"unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
 
 
 @dataclass(frozen=True)
@@ -411,77 +386,12 @@ def _remove_stale(root: Path, folder: str) -> None:
             shutil.rmtree(p, ignore_errors=True)
 
 
-def _mesh_vehicle(path: Path, profile: str, sp: SourceParams):
-    """Load and normalize a mesh file; refuse implausible metric extents (physical profile)."""
-
-    raw = mesh_io.load_mesh(path)
-    physical = profile in ("physical", "pub4")
-    mesh, rep = mesh_io.normalize_mesh(
-        raw,
-        up_axis=sp.up_axis,
-        length_m=sp.length_m if physical else None,
-        remove_ground=sp.remove_ground,
-        centre=sp.centre,
-        scale=UNITS[sp.unit] if physical else 1.0,
-    )
-    if physical:
-        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(path))
-    return mesh, rep.as_dict()
-
-
-def _physical(mesh, params, extra_meta=None, client=None):
-    """The physical-profile (or pub4-profile) instance of a vehicle mesh, after the memory
-    estimate."""
-
-    if isinstance(params, Pub4Params):
-        return pub4_instance(mesh, params)
-
-    need, detail = physical_estimate(mesh.extents, float(mesh.area), params)
-    check_memory(
-        need,
-        "building this instance",
-        detail,
-        memory_budget(),
-        "use a coarser --spacing, fewer orientations, a coarser --point-spacing, or --max-memory",
-    )
-    return physical_from_mesh(mesh, params, extra_meta, client=client)
-
-
 def _generate(
     e: CatalogEntry, profile: str, variant: str, params, sp: SourceParams, src_path: Path | None, client=None
 ):
-    """Load the source and run the profile's generator. Returns (instance, load seconds, mesh report)."""
-
-    t = time.perf_counter()
-    if profile == "scene":
-        mesh = scene_mesh(params)
-        load_s = time.perf_counter() - t
-        return scene_instance(params, mesh), load_s, None
-    if e.kind == "voxels":
-        occ = grid_to_y_up(read_voxels(src_path).occupancy, sp.up_axis)
-        load_s = time.perf_counter() - t
-        if profile == "thesis":
-            if variant == "pub1":
-                return pub1_from_grid(occ, params), load_s, None
-
-            return thesis_from_grid(occ, params), load_s, None
-        if sp.length_m is None:
-            raise InputError(
-                "the physical profile needs the vehicle's length for a voxel grid: give source.length_m (--length)"
-            )
-        mesh, _ = mesh_io.grid_to_vehicle_mesh(occ, sp.length_m)
-        return _physical(mesh, params, client=client), load_s, None
-    report = None
-    if e.kind == "simulated" and profile == "thesis":
-        return simulated_thesis_instance(e.source, str(e.size), params), 0.0, None
-    if e.kind in ("simulated", "synthetic"):
-        mesh = vehicle_mesh(e.source)
-    else:
-        mesh, report = _mesh_vehicle(src_path, profile, sp)
-    load_s = time.perf_counter() - t
-    if profile == "thesis":
-        return thesis_from_grid(mesh_io.voxelize_to_cube(mesh, sp.cube_size), params), load_s, report
-    return _physical(mesh, params, client=client), load_s, report
+    """Run the profile on the located source. Returns (instance, load seconds, mesh report)."""
+    source = Source(e.kind, e.source, src_path, e.size, sp, variant)
+    return PROFILE_BUILDERS[profile].build(source, params, client=client)
 
 
 def _built_folder(target: str, root: Path) -> Path | None:

@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from typing_extensions import override
 
 from cpo.errors import InputError
 from cpo.models.objective import objective_value
@@ -40,7 +41,7 @@ from .local_search import ILS_PATIENCE, ILS_RESTARTS, iterated_swap_search, swap
 from .metropolis import metropolis_sampling, simulated_annealing
 from .options import Context
 from .pso import lh_rpso
-from .registry import Method, MethodBase, method
+from .registry import MethodBase, method
 from .result import Result, Status, settle
 from .rwls import rwls_max_coverage
 from .rwls_set_cover import rwls_set_cover
@@ -131,61 +132,17 @@ def _complete(A, w, sel: list[int], n: int, positions=None) -> list[int]:
     return greedy_max_coverage(A, w, n, positions, initial=sel)
 
 
-def _search(instance, method: str, spec: ModelSpec, opts, ctx: Context) -> tuple[list[int], dict]:
-    """Run heuristic ``method`` on a max-coverage or k-coverage model; (pose ids, stats)."""
-    A, w = instance.visibility, instance.weights
-    n = spec.n
-    pos = instance.position_of_pose
-    seed = ctx.seed
-    deadline = ctx.deadline
-    rank = greedy_marginals(spec)  # what greedy ranks by
-    true = None if spec.kind != ModelKind.K_COVERAGE else spec.marginal_values  # what the search optimizes
-    if method == "greedy":
-        return greedy_thesis(A, w, n, view_marginals=rank), {}
-    if method == "greedy-position":  # Pub1's code scans position-major
-        names = instance.poses.column_names
-        orient = instance.poses.column("orientation").to_numpy() if "orientation" in names else np.zeros(len(pos))
-        return greedy_thesis(A, w, n, pos, order=np.lexsort((orient, pos))), {}
-    if method == "greedy-lazy":
-        return greedy_max_coverage(A, w, n, pos, view_marginals=rank), {}
-    if method == "metropolis":
-        return metropolis_sampling(A, w, n, pos, seed)
-    if method == "annealing":
-        start = greedy_thesis(A, w, n, pos)
-        return simulated_annealing(A, w, n, start, opts.iterations, opts.t_start, opts.t_end, seed)
-    if method == "rwls":
-        return rwls_max_coverage(A, w, greedy_thesis(A, w, n), opts.iterations, seed, opts.tabu)
-    if method == "lh-rpso":
-        sel, stats = lh_rpso(A, w, n, opts.particles, opts.iterations, seed=seed, deadline=deadline)
-        if len(sel) < n:
-            stats["completed_greedily"] = n - len(sel)
-            sel = _complete(A, w, sel, n)
-        return sel, stats
-
-    fixed = [int(p) for p in opts.fixed]
-    start = list(opts.start) if opts.start is not None else []
-    start = greedy_max_coverage(A, w, n, pos, view_marginals=rank, initial=list(dict.fromkeys(fixed + start)))
-    if method == "local-search":
-        return swap_local_search(A, w, start, pos, deadline=deadline, fixed=fixed, marginals=true)
-    return iterated_swap_search(
-        A,
-        w,
-        start,
-        pos,
-        restarts=opts.restarts,
-        deadline=deadline,
-        seed=seed,
-        kick=opts.kick,
-        patience=opts.patience,
-        fixed=fixed,
-        marginals=true,
-    )
+def _ranks(spec: ModelSpec):
+    """(what greedy ranks by, what a search optimizes): None for max coverage; k-coverage:
+    the (concave majorant's) marginals and the quality's own marginals."""
+    true = None if spec.kind != ModelKind.K_COVERAGE else spec.marginal_values
+    return greedy_marginals(spec), true
 
 
-def run_max_coverage(instance, spec: ModelSpec, method: Method, opts, ctx: Context) -> Result:
+def run_max_coverage(instance, spec: ModelSpec, method: Heuristic, opts, ctx: Context) -> Result:
     """One heuristic run on a max-coverage model; settled with its cheap bound."""
     t = time.perf_counter()
-    sel, stats = _search(instance, method.name, spec, opts, ctx)
+    sel, stats = method.search(instance, spec, opts, ctx)
     t_solve = time.perf_counter() - t
     ctx.progress.update(incumbent=objective_value(instance, spec, sel), note=method.name)
     if spec.kind == ModelKind.K_COVERAGE and not spec.concave:
@@ -226,13 +183,13 @@ def _work_stats(stats: dict) -> dict:
     return {k: v for k, v in stats.items() if k not in ("history", "time_s")}
 
 
-def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context) -> Result:
+def run_set_cover(instance, spec: ModelSpec, method: Heuristic, opts, ctx: Context) -> Result:
     """Unicost set cover of every coverable point (RWLS or lazy greedy), or of a share p of
     the point weight (lazy greedy). Uncoverable points are reported in
     extra["uncoverable_points"]; the bound is the LP relaxation, rounded up, when small."""
 
     if not np.all(pose_costs(instance, spec) == 1.0):
-        raise InputError(f"{method.name} solves unicost set cover: use --unicost (or an exact method for costs)")
+        raise InputError(f"{method.name} solves unicost set cover: use -p unicost=true (or an exact method for costs)")
     if spec.cover_fraction < 1.0 and method.name == "rwls":
         raise InputError(
             "rwls covers every coverable point; for a share p of the weight use greedy-lazy or an exact method"
@@ -274,15 +231,20 @@ def run_set_cover(instance, spec: ModelSpec, method: Method, opts, ctx: Context)
 
 
 class Heuristic(MethodBase):
-    """A heuristic: on max coverage and k-coverage :func:`run_max_coverage`, on set cover
+    """A heuristic: :meth:`search` finds the poses of a max-coverage or k-coverage model,
+    settled with the cheap bound by :func:`run_max_coverage`; set cover runs
     :func:`run_set_cover`."""
 
     family = "heuristic"
 
     def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
         if spec.kind == ModelKind.SET_COVER:
-            return run_set_cover(instance, spec, self.record, options, ctx)
-        return run_max_coverage(instance, spec, self.record, options, ctx)
+            return run_set_cover(instance, spec, self, options, ctx)
+        return run_max_coverage(instance, spec, self, options, ctx)
+
+    def search(self, instance, spec: ModelSpec, options, ctx: Context) -> tuple[list[int], dict]:
+        """(pose ids, work stats) of this heuristic on a max-coverage or k-coverage model."""
+        raise NotImplementedError
 
 
 _MC = (ModelKind.MAX_COVERAGE,)
@@ -296,12 +258,23 @@ class Greedy(Heuristic):
 
     name, models, one_per_position = "greedy", _KC, False
 
+    @override
+    def search(self, instance, spec, options, ctx):
+        return greedy_thesis(instance.visibility, instance.weights, spec.n, view_marginals=_ranks(spec)[0]), {}
+
 
 @method
 class GreedyPosition(Heuristic):
     """greedy removing the whole position per pick (Pub1)"""
 
     name, models = "greedy-position", _MC
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        pos = instance.position_of_pose  # Pub1's code scans position-major
+        names = instance.poses.column_names
+        orient = instance.poses.column("orientation").to_numpy() if "orientation" in names else np.zeros(len(pos))
+        return greedy_thesis(instance.visibility, instance.weights, spec.n, pos, order=np.lexsort((orient, pos))), {}
 
 
 @method
@@ -310,12 +283,21 @@ class GreedyLazy(Heuristic):
 
     name, models = "greedy-lazy", (ModelKind.MAX_COVERAGE, ModelKind.SET_COVER, ModelKind.K_COVERAGE)
 
+    @override
+    def search(self, instance, spec, options, ctx):
+        A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
+        return greedy_max_coverage(A, w, spec.n, pos, view_marginals=_ranks(spec)[0]), {}
+
 
 @method
 class Metropolis(Heuristic):
     """the thesis's Metropolis sampling (every pose tried once)"""
 
     name, models, stochastic, one_per_position = "metropolis", _MC, True, False
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        return metropolis_sampling(instance.visibility, instance.weights, spec.n, instance.position_of_pose, ctx.seed)
 
 
 @method
@@ -324,12 +306,23 @@ class Annealing(Heuristic):
 
     name, models, options, stochastic = "annealing", _MC, AnnealingOptions, True
 
+    @override
+    def search(self, instance, spec, options, ctx):
+        A, w, n, pos = instance.visibility, instance.weights, spec.n, instance.position_of_pose
+        start = greedy_thesis(A, w, n, pos)
+        return simulated_annealing(A, w, n, start, options.iterations, options.t_start, options.t_end, ctx.seed)
+
 
 @method
 class Rwls(Heuristic):
     """the thesis's fixed-n RWLS; unicost set cover: Gao et al.'s RWLS"""
 
     name, models, options, stochastic, one_per_position = "rwls", _SC, RwlsOptions, True, False
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        A, w, n = instance.visibility, instance.weights, spec.n
+        return rwls_max_coverage(A, w, greedy_thesis(A, w, n), options.iterations, ctx.seed, options.tabu)
 
 
 @method
@@ -338,6 +331,24 @@ class LhRpso(Heuristic):
 
     name, models, options, stochastic, one_per_position = "lh-rpso", _MC, PsoOptions, True, False
 
+    @override
+    def search(self, instance, spec, options, ctx):
+        A, w, n = instance.visibility, instance.weights, spec.n
+        sel, stats = lh_rpso(A, w, n, options.particles, options.iterations, seed=ctx.seed, deadline=ctx.deadline)
+        if len(sel) < n:
+            stats["completed_greedily"] = n - len(sel)
+            sel = _complete(A, w, sel, n)
+        return sel, stats
+
+
+def _swap_start(instance, spec, options) -> tuple[list[int], list[int]]:
+    """(fixed poses, the start: the given poses, completed by lazy greedy)."""
+    fixed = [int(p) for p in options.fixed]
+    start = list(options.start) if options.start is not None else []
+    initial = list(dict.fromkeys(fixed + start))
+    A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
+    return fixed, greedy_max_coverage(A, w, spec.n, pos, view_marginals=_ranks(spec)[0], initial=initial)
+
 
 @method
 class LocalSearch(Heuristic):
@@ -345,9 +356,32 @@ class LocalSearch(Heuristic):
 
     name, models, options = "local-search", _KC, SwapOptions
 
+    @override
+    def search(self, instance, spec, options, ctx):
+        fixed, start = _swap_start(instance, spec, options)
+        A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
+        return swap_local_search(A, w, start, pos, deadline=ctx.deadline, fixed=fixed, marginals=_ranks(spec)[1])
+
 
 @method
 class Ils(Heuristic):
     """iterated swap search with random kicks from lazy greedy"""
 
     name, models, options, stochastic = "ils", _KC, SwapOptions, True
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        fixed, start = _swap_start(instance, spec, options)
+        return iterated_swap_search(
+            instance.visibility,
+            instance.weights,
+            start,
+            instance.position_of_pose,
+            restarts=options.restarts,
+            deadline=ctx.deadline,
+            seed=ctx.seed,
+            kick=options.kick,
+            patience=options.patience,
+            fixed=fixed,
+            marginals=_ranks(spec)[1],
+        )

@@ -1,0 +1,195 @@
+"""The generator profiles behind one interface: ``Profile.build(source, params, *, client)``
+turns a located source (a voxel grid, a mesh file, a built-in shape, a scene) and the
+profile's parameters into an Instance. :func:`cpo.instances.build.build_instance` resolves
+the request, locates the source, looks in the cache, and calls the profile.
+
+| profile  | sources                                  | generator                                    |
+|----------|------------------------------------------|----------------------------------------------|
+| thesis   | voxels (thesis or Pub1), simulated, mesh | :mod:`cpo.generators.thesis`, pub1, simulated |
+| physical | voxels (with a length), shapes, mesh     | :mod:`cpo.generators.physical`                |
+| pub4     | as physical                              | :mod:`cpo.generators.pub4`                    |
+| scene    | a scene description, office, crane       | :mod:`cpo.generators.scene`                   |
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, NamedTuple
+
+from typing_extensions import override
+
+from cpo.errors import InputError
+from cpo.generators import mesh_io
+from cpo.generators.physical import physical_from_mesh
+from cpo.generators.pub1 import pub1_from_grid
+from cpo.generators.pub4 import Pub4Params, pub4_instance
+from cpo.generators.scene import scene_instance, scene_mesh
+from cpo.generators.simulated import simulated_thesis_instance
+from cpo.generators.synthetic import vehicle_mesh
+from cpo.generators.thesis import thesis_from_grid
+from cpo.generators.voxel_io import grid_to_y_up, read_voxels
+from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physical_estimate
+
+from .instance import Instance
+
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+
+
+@dataclass(frozen=True)
+class SourceParams:
+    """How a source file becomes a vehicle: up_axis of the file ("y" for the thesis data);
+    unit: the file's length unit (m, cm, mm, in, ft) for the physical profile; length_m:
+    vehicle length in metres (None: the catalog's nominal length; meshes without it keep
+    their own units, scaled by ``unit``); remove_ground: auto / yes / no; cube_size: voxel
+    cube a mesh is voxelized into for the thesis profile; centre: centre a mesh's footprint
+    on the origin (off: keep its x-y placement)."""
+
+    up_axis: str = "y"
+    unit: str = "m"
+    length_m: float | None = None
+    remove_ground: str = "auto"
+    cube_size: int = 64
+    centre: bool = True
+
+    def __post_init__(self):
+        if self.unit not in UNITS:
+            raise InputError(f"unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
+
+
+@dataclass(frozen=True)
+class Source:
+    """A located source: kind (voxels, mesh, simulated, synthetic, scene), the catalog's
+    text for it (a file or a shape name), the file on disk (None for built-in shapes), the
+    size of a simulated vehicle, the source parameters (up axis, length, unit, ...) and the
+    profile's variant (thesis, pub1, physical, ...)."""
+
+    kind: str
+    text: str
+    path: Path | None
+    size: Any
+    params: Any
+    variant: str
+
+
+class Built(NamedTuple):
+    instance: Instance
+    load_s: float  # seconds spent reading the source
+    mesh_report: dict | None  # what normalizing a mesh file found (None otherwise)
+
+
+class Profile:
+    """The interface of a profile: its name and :meth:`build`."""
+
+    name: ClassVar[str]
+
+    def build(self, source: Source, params, *, client=None) -> Built:
+        raise NotImplementedError
+
+
+class ThesisProfile(Profile):
+    """Exactly as the thesis ran it: voxel grids (the thesis's, or Pub1's sampling), the
+    simulated vehicles, or a mesh voxelized to a cube."""
+
+    name = "thesis"
+
+    @override
+    def build(self, source: Source, params, *, client=None) -> Built:
+        t = time.perf_counter()
+        if source.kind == "voxels":
+            occ = grid_to_y_up(read_voxels(source.path).occupancy, source.params.up_axis)
+            load_s = time.perf_counter() - t
+            make = pub1_from_grid if source.variant == "pub1" else thesis_from_grid
+            return Built(make(occ, params), load_s, None)
+        if source.kind == "simulated":
+            return Built(simulated_thesis_instance(source.text, str(source.size), params), 0.0, None)
+        mesh, report = _vehicle(source, self.name)
+        load_s = time.perf_counter() - t
+        return Built(thesis_from_grid(mesh_io.voxelize_to_cube(mesh, source.params.cube_size), params), load_s, report)
+
+
+class PhysicalProfile(Profile):
+    """Metric, real cameras, ray-cast occlusion: a vehicle mesh (a voxel grid with its
+    length becomes one), after the memory estimate; the pub4 parameters build the thesis's
+    continuous model instead."""
+
+    name = "physical"
+
+    @override
+    def build(self, source: Source, params, *, client=None) -> Built:
+        t = time.perf_counter()
+        if source.kind == "voxels":
+            occ = grid_to_y_up(read_voxels(source.path).occupancy, source.params.up_axis)
+            load_s = time.perf_counter() - t
+            if source.params.length_m is None:
+                raise InputError(
+                    "the physical profile needs the vehicle's length for a voxel grid: give -s length=L "
+                    "(source.length_m)"
+                )
+            mesh, _ = mesh_io.grid_to_vehicle_mesh(occ, source.params.length_m)
+            return Built(_physical(mesh, params, client), load_s, None)
+        mesh, report = _vehicle(source, self.name)
+        load_s = time.perf_counter() - t
+        return Built(_physical(mesh, params, client), load_s, report)
+
+
+class Pub4Profile(PhysicalProfile):
+    """The thesis's continuous-orientation model (Pub4) on a physical vehicle."""
+
+    name = "pub4"
+
+
+class SceneProfile(Profile):
+    """Cameras in an environment (Bogaerts et al. 2019): the scene's mesh and its spec."""
+
+    name = "scene"
+
+    @override
+    def build(self, source: Source, params, *, client=None) -> Built:
+        t = time.perf_counter()
+        mesh = scene_mesh(params)
+        load_s = time.perf_counter() - t
+        return Built(scene_instance(params, mesh), load_s, None)
+
+
+PROFILE_BUILDERS: dict[str, Profile] = {
+    p.name: p for p in (ThesisProfile(), PhysicalProfile(), Pub4Profile(), SceneProfile())
+}
+
+
+def _vehicle(source: Source, profile: str):
+    """The vehicle mesh of a built-in shape or of a mesh file (normalized; the physical
+    profiles refuse implausible metric extents) and the mesh report (None for shapes)."""
+    if source.kind in ("simulated", "synthetic"):
+        return vehicle_mesh(source.text), None
+    sp = source.params
+    raw = mesh_io.load_mesh(source.path)
+    physical = profile in ("physical", "pub4")
+    mesh, rep = mesh_io.normalize_mesh(
+        raw,
+        up_axis=sp.up_axis,
+        length_m=sp.length_m if physical else None,
+        remove_ground=sp.remove_ground,
+        centre=sp.centre,
+        scale=UNITS[sp.unit] if physical else 1.0,
+    )
+    if physical:
+        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(source.path))
+    return mesh, rep.as_dict()
+
+
+def _physical(mesh, params, client=None):
+    """The physical-profile (or pub4-profile) instance of a vehicle mesh, after the memory
+    estimate."""
+    if isinstance(params, Pub4Params):
+        return pub4_instance(mesh, params)
+    need, detail = physical_estimate(mesh.extents, float(mesh.area), params)
+    check_memory(
+        need,
+        "building this instance",
+        detail,
+        memory_budget(),
+        "use a coarser -s spacing=, fewer orientations, a coarser -s point_spacing=, or --max-memory",
+    )
+    return physical_from_mesh(mesh, params, client=client)
