@@ -51,8 +51,6 @@ from cpo.solvers.solve import run_method as solve_on
 def is_stochastic(method: str) -> bool:
     """Whether a method spec's result depends on the seed (multires: its inner method's)."""
 
-    if method.partition(":")[0] == "biobjective":
-        return False
     m, values = registry.parse(split_common(method)[0])
     if "inner" in values:
         return registry.parse(values["inner"])[0].stochastic
@@ -152,10 +150,10 @@ def run_method(
     options = dict(params.get(method, {}))
     spec, common = split_common(method)
     options.update(common)
-    kind, _, inner = spec.partition(":")
+    kind = spec.partition(":")[0]
     if kind == "biobjective":
         p = float(options.pop("p", 0.95))
-        return solve_on(instance, Biobjective(p=p), inner or "highs", time_limit=time_limit, seed=seed, **options)
+        return solve_on(instance, Biobjective(p=p), spec, time_limit=time_limit, seed=seed, **options)
     gap = float(options.pop("gap", 1e-4))
     return solve_on(instance, MaxCoverage(n=n), spec, time_limit=time_limit, seed=seed, gap=gap, **options)
 

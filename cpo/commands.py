@@ -205,8 +205,14 @@ def cmd_solve(args) -> int:
     if args.model == "pareto" and method.family != "exact":
         raise InputError(f"--model pareto needs an exact method, got {method.name}")
     if hasattr(model, "spec"):
-        registry.check_model(method, model.spec().kind)
+        registry.for_model(args.method, model.spec().kind)
     inst, folder, hit, t_inst = _open(args)
+    if args.seed and inst.meta.get("variant") == "pub1" and "seed" not in args.instance_params:
+        print(
+            f"cpo: --seed {args.seed} is the method's random seed (since 0.3); the Pub1 sampling seed of the "
+            "instance is -s seed=N (0.2's --seed)",
+            file=sys.stderr,
+        )
     if not hit:
         print(instance_summary(inst, folder, False))
     if args.model is None and inst.meta.get("profile") == "scene":

@@ -27,7 +27,8 @@ from cpo.instances.camera import Camera
 from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.quality import parse
 from cpo.models.specs import MaxCoverage, scene_model
-from cpo.solvers.result import Status, settle
+from cpo.solvers.result import Status
+from cpo.solvers.settle import settle
 
 
 @dataclass(frozen=True)

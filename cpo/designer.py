@@ -360,7 +360,7 @@ class Designer:
                 bnd = "-" if self.bound is None else f"{self.bound:.6g}"
                 designer.progress_md.content = f"{elapsed:.1f} s — incumbent {inc}, bound {bnd} {self.note}"
 
-        deadline = StoppableDeadline(float(self.limit.value), stop=self._stop)
+        deadline = Deadline(float(self.limit.value), stop=self._stop)
         self.progress_md.content = f"optimizing with {self.method.value} ..."
         try:
             r = self.design.optimize(
@@ -425,37 +425,6 @@ class Designer:
 
     def serve_forever(self) -> None:
         self.server.sleep_forever()
-
-
-class StoppableDeadline:
-    """A deadline a stop button can end early (the solvers ask ``expired``)."""
-
-    def __init__(self, limit: float, stop: threading.Event):
-
-        self._d = Deadline(limit)
-        self._stop = stop
-        self.limit, self.start = self._d.limit, self._d.start
-        self.user_limit = self.limit
-
-    def elapsed(self) -> float:
-        return self._d.elapsed()
-
-    def expired(self) -> bool:
-        return self._stop.is_set() or self._d.expired()
-
-    def remaining(self, floor: float = 0.0):
-        return floor if self._stop.is_set() else self._d.remaining(floor)
-
-    def share(self, fraction: float, floor: float = 0.0):
-        left = self.remaining()
-        return max(left * fraction, floor)
-
-    def sub(self, limit):
-        if limit is None:
-            return self
-        part = StoppableDeadline(min(limit, self.remaining()), self._stop)
-        part.user_limit = self.user_limit
-        return part
 
 
 def run(instance, result=None, port: int = 8080, open_browser: bool = True, out_dir=None) -> Designer:

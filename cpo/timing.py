@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -25,11 +26,17 @@ class Deadline:
 
     One deadline is created when a command (or an API call) starts and handed down to every
     step, so that a limit covers the whole work: loading, reductions, warm start, model
-    build, solve and verification. ``limit`` None means no limit."""
+    build, solve and verification. ``limit`` None means no limit. ``stop``: an event that
+    ends it early when set (the designer's stop button); every part made by :meth:`sub`
+    shares it."""
 
     limit: float | None
     start: float = field(default_factory=lambda: time.perf_counter())  # looked up at call time (clock hooks)
     outer: float | None = None  # the whole call's limit when this is a part of it (see :meth:`sub`)
+    stop: threading.Event | None = field(default=None, compare=False, repr=False)
+
+    def stopped(self) -> bool:
+        return self.stop is not None and self.stop.is_set()
 
     @property
     def user_limit(self) -> float | None:
@@ -45,13 +52,15 @@ class Deadline:
         return time.perf_counter() - self.start
 
     def remaining(self, floor: float = 0.0) -> float | None:
-        """Seconds left (at least ``floor``), None without a limit."""
+        """Seconds left (at least ``floor``), None without a limit (``floor`` once stopped)."""
+        if self.stopped():
+            return floor
         if self.limit is None:
             return None
         return max(self.limit - self.elapsed(), floor)
 
     def expired(self) -> bool:
-        return self.limit is not None and self.elapsed() >= self.limit
+        return self.stopped() or (self.limit is not None and self.elapsed() >= self.limit)
 
     def share(self, fraction: float, floor: float = 0.0) -> float | None:
         """A ``fraction`` of the time left (at least ``floor``), None without a limit."""
@@ -62,5 +71,6 @@ class Deadline:
         """A deadline starting now that ends at ``limit`` seconds or at this one, whichever is first."""
         left = self.remaining()
         if limit is None:
-            return Deadline(left, outer=self.user_limit)
-        return Deadline(float(limit) if left is None else min(float(limit), left), outer=self.user_limit)
+            return Deadline(left, outer=self.user_limit, stop=self.stop)
+        part = float(limit) if left is None else min(float(limit), left)
+        return Deadline(part, outer=self.user_limit, stop=self.stop)

@@ -9,6 +9,8 @@ k-coverage               maximize sum_j w_j f(views_j) for a non-decreasing f gi
                          concave f is submodular, others such as "seen by >= 2" are not)
 max-coverage-continuous  max coverage with each camera's yaw and pitch free in its mount's
                          box (the MINLP of cpo.models.minlp; solved by the continuous methods)
+biobjective              Pub1's lexicographic model: the fewest cameras reaching a share p
+                         (cover_fraction) of the weight, then the best coverage with as many
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ class ModelKind(StrEnum):
     SET_COVER = "set-cover"
     K_COVERAGE = "k-coverage"
     MAX_COVERAGE_CONTINUOUS = "max-coverage-continuous"
+    BIOBJECTIVE = "biobjective"
 
 
 KINDS = tuple(ModelKind)

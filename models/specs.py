@@ -116,6 +116,9 @@ class Biobjective:
         if not 0 < self.p <= 1:
             raise InputError(f"p must be in (0, 1], got {self.p}")
 
+    def spec(self) -> ModelSpec:
+        return ModelSpec(kind=ModelKind.BIOBJECTIVE, cover_fraction=self.p, one_per_position=self.one_per_position)
+
 
 def as_spec(model) -> ModelSpec:
     """The ModelSpec of a typed model (or of a ModelSpec itself)."""

@@ -17,7 +17,7 @@ from cpo.errors import InputError
 from cpo.models.problem import ModelKind, ModelSpec
 
 from .options import Context, ExactOptions
-from .registry import get
+from .registry import MethodBase, get, method
 from .result import Result, Status
 
 
@@ -133,3 +133,22 @@ def pareto(
         out.append(r)
         prev = tuple(r.selected)
     return Front(tuple(out))
+
+
+@dataclass(frozen=True)
+class BiobjectiveOptions(ExactOptions):
+    """inner: the exact method of both stages; every other field is its option."""
+
+    inner: str = "highs"
+
+
+@method
+class Lexicographic(MethodBase):
+    """Pub1's lexicographic method: the fewest cameras reaching p, then the best coverage with as many"""
+
+    name, family, models, options = "biobjective", "meta", (ModelKind.BIOBJECTIVE,), BiobjectiveOptions
+
+    def run(self, instance, spec: ModelSpec, options: BiobjectiveOptions, ctx: Context) -> Result:
+        inner = ExactOptions(**{f.name: getattr(options, f.name) for f in dataclasses.fields(ExactOptions)})
+        r = lexicographic(instance, spec.cover_fraction, options.inner, ctx, spec.one_per_position, inner)
+        return r.with_(method=f"biobjective:{options.inner}")

@@ -33,7 +33,8 @@ from cpo.models.problem import ModelKind, ModelSpec
 
 from .options import Context
 from .registry import MethodBase, method
-from .result import Result, Status, settle
+from .result import Result, Status
+from .settle import settle
 
 
 @dataclass(frozen=True)

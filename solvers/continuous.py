@@ -43,7 +43,8 @@ from cpo.progress import SolveProgress
 from .lp_fixing import lp_prices
 from .options import Context
 from .registry import MethodBase, get, method
-from .result import Result, Status, settle
+from .result import Result, Status
+from .settle import settle
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,8 @@ from .local_search import iterated_swap_search, swap_local_search
 from .lp_fixing import applies, keep_columns, lp_prices
 from .options import Context, ExactOptions, RawSolution
 from .registry import MethodBase, method
-from .result import Result, Status, settle
+from .result import Result, Status
+from .settle import settle
 
 EXACT = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")
 MIP_MODELS = (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.SET_COVER, ModelKind.K_COVERAGE)

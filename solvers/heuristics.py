@@ -42,9 +42,10 @@ from .metropolis import metropolis_sampling, simulated_annealing
 from .options import Context
 from .pso import lh_rpso
 from .registry import MethodBase, method
-from .result import Result, Status, settle
+from .result import Result, Status
 from .rwls import rwls_max_coverage
 from .rwls_set_cover import rwls_set_cover
+from .settle import settle
 
 
 @dataclass(frozen=True)

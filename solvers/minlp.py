@@ -28,7 +28,8 @@ from .isolation import run_isolated
 from .options import Context
 from .pyomo_backend import _file_logged_scip
 from .registry import MethodBase, method
-from .result import Result, Status, settle
+from .result import Result, Status
+from .settle import settle
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,8 @@ from cpo.timing import StepTimer
 from .bounds import heuristic_bounds
 from .options import Context
 from .registry import Method, MethodBase, get, method
-from .result import Result, Status, settle
+from .result import Result, Status
+from .settle import settle
 
 RULES = ("cpo", "thesis")
 THESIS_K = {"bulldozer": 95, "jcb": 95, "mining-truck": 110, "tractor-scraper": 110}

@@ -108,7 +108,7 @@ class MethodBase:
 
     def run(self, instance, spec, options, ctx):
         """Solve ``spec`` on ``instance`` with ``options`` within ``ctx`` (deadline, seed,
-        threads, gap, progress); return the Result of :func:`cpo.solvers.result.settle`."""
+        threads, gap, progress); return the Result of :func:`cpo.solvers.settle.settle`."""
         raise NotImplementedError
 
 
@@ -214,6 +214,17 @@ def parse(spec: str) -> tuple[Method, dict]:
                 raise InputError(f"method spec {text!r}: expected NAME[:INNER][@KEY=VALUE,...]")
             values[k.strip()] = v.strip()
     return method, values
+
+
+def for_model(spec: str, kind: str) -> tuple[Method, dict]:
+    """The method of a method spec for a model kind, with its option values: an exact
+    method named for the bi-objective model runs the ``biobjective`` method around it
+    (``cpo.solve(inst, cpo.Biobjective(p), "highs")`` is ``biobjective:highs``)."""
+    m, values = parse(spec)
+    if kind == "biobjective" and m.family == "exact":
+        m, values = get("biobjective"), {"inner": m.name, **values}
+    check_model(m, kind)
+    return m, values
 
 
 def check_model(method: Method, kind: str) -> None:

@@ -8,13 +8,13 @@ import dataclasses
 from typing import Any
 
 from cpo.errors import InputError
-from cpo.models.specs import Biobjective, MaxCoverage, as_spec, scene_model
+from cpo.models.specs import MaxCoverage, as_spec, scene_model
 from cpo.progress import SolveProgress
 from cpo.timing import Deadline
 
 from . import registry
-from .biobjective import lexicographic
-from .options import Context
+from .biobjective import BiobjectiveOptions
+from .options import Context, ExactOptions
 
 
 def context(
@@ -61,13 +61,11 @@ def run_method(
         model = scene_model(inst, n=n) if inst.meta.get("profile") == "scene" else MaxCoverage(n=5 if n is None else n)
     elif n is not None:
         raise InputError("give the number of cameras either as n= or in the model, not both")
-    m, values = registry.parse(method)
-    values = values | method_options
-    if isinstance(model, Biobjective):
-        opts = m.make_options(values, options) if m.family == "exact" else None
-        return lexicographic(inst, model.p, m.name, ctx, model.one_per_position, opts)
     spec = as_spec(model)
-    registry.check_model(m, spec.kind)
+    m, values = registry.for_model(method, spec.kind)
+    values = values | method_options
+    if m.name == "biobjective" and type(options) is ExactOptions:  # the inner method's options
+        options = BiobjectiveOptions(**vars(options), inner=values.get("inner", "highs"))
     opts = m.make_options(values, options)
     try:
         return m.run(inst, spec, opts, ctx)

@@ -30,6 +30,7 @@ def model_of(kind: str):
         "set-cover": cpo.SetCover(),
         "k-coverage": cpo.KCoverage(n=3, view_values=(1.0, 1.5)),
         "max-coverage-continuous": cpo.MaxCoverage(n=2, continuous=True),
+        "biobjective": cpo.Biobjective(p=0.9),
     }[kind]
 
 

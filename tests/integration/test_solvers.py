@@ -44,7 +44,7 @@ def test_optimal_only_with_a_bound_within_the_gap(car_m):
     """Every backend's claim is settled in one place: without a bound within the requested
     gap there is no 'optimal'."""
     from cpo.models.problem import ModelSpec
-    from cpo.solvers.result import settle
+    from cpo.solvers.settle import settle
 
     r = cpo.solve(car_m, n=5, method="highs")
     spec = ModelSpec(n=5)
@@ -105,7 +105,7 @@ def test_verification_catches_a_corrupted_result(car_m):
     from dataclasses import replace
 
     from cpo.models.problem import ModelSpec
-    from cpo.solvers.result import settle
+    from cpo.solvers.settle import settle
 
     spec = ModelSpec(n=5)
     r = cpo.solve(car_m, n=5, method="highs")

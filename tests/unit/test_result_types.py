@@ -1,0 +1,58 @@
+"""How a run stopped and how good its solution is, kept apart (termination and
+solution_status), with the compatible status; old Result files still load; a deadline's
+stop signal."""
+
+from __future__ import annotations
+
+import threading
+
+from toys import tiny
+
+import cpo
+from cpo.solvers.result import SCHEMA, Result, SolutionStatus, Status, Termination, termination_of
+from cpo.timing import Deadline
+
+
+def test_a_termination_that_contradicts_the_status_gives_way():
+    assert termination_of(Status.OPTIMAL, 0.0) == Termination.COMPLETED
+    assert termination_of(Status.OPTIMAL, 1e-3) == Termination.GAP_REACHED
+    assert termination_of(Status.OPTIMAL, 0.0, "time-limit") == Termination.TIME_LIMIT  # stopped, yet proven
+    assert termination_of(Status.TIME_LIMIT, None, "work-limit") == Termination.WORK_LIMIT
+    assert termination_of(Status.TIME_LIMIT, None, "completed") == Termination.TIME_LIMIT
+    assert termination_of(Status.INFEASIBLE, None, "completed") == Termination.INFEASIBLE
+
+
+def test_results_carry_both_and_old_files_load(tmp_path):
+    inst = tiny([[0, 1], [1, 2], [2, 3]], 4)
+    r = cpo.solve(inst, n=2, method="highs")
+    assert (r.status, r.termination, r.solution_status) == (
+        Status.OPTIMAL,
+        Termination.COMPLETED,
+        SolutionStatus.OPTIMAL,
+    )
+    d = r.to_dict()
+    assert d["schema"] == SCHEMA and d["termination"] == "completed" and d["solution_status"] == "optimal"
+    old = {k: v for k, v in d.items() if k not in ("schema", "termination", "solution_status")}  # schema 1
+    again = Result.from_dict(old)
+    assert (again.termination, again.solution_status) == (Termination.COMPLETED, SolutionStatus.OPTIMAL)
+    changed = r.with_(status=Status.FEASIBLE)
+    assert changed.solution_status == SolutionStatus.FEASIBLE  # derived again, never stale
+
+
+def test_no_solution_is_none_and_a_proof_of_infeasibility_is_infeasible():
+    inst = tiny([[0], [1]], 3)  # point 2 is seen by no pose
+    r = cpo.solve(inst, cpo.SetCover(), method="highs")
+    assert r.extra["uncoverable_points"] == [2]
+    assert r.solution_status in (SolutionStatus.OPTIMAL, SolutionStatus.FEASIBLE)
+    none = r.with_(status=Status.TIME_LIMIT, objective=None, cameras=())
+    assert none.solution_status == SolutionStatus.NONE and none.termination == Termination.TIME_LIMIT
+
+
+def test_a_deadline_stops_when_its_event_is_set_and_so_do_its_parts():
+    stop = threading.Event()
+    d = Deadline(1e6, stop=stop)
+    part = d.sub(10.0)
+    assert not d.expired() and not part.expired() and part.remaining() > 9
+    stop.set()
+    assert d.expired() and part.expired() and d.remaining(floor=0.5) == 0.5 and d.sub(5).expired()
+    assert Deadline(None, stop=stop).expired() and not Deadline(None).expired()
