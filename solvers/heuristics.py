@@ -1,9 +1,12 @@
-"""The heuristic methods for max coverage, registered with their options, their set-cover
-uses (``rwls``, ``greedy-lazy``) and their k-coverage uses (``greedy``, ``greedy-lazy``,
-``local-search``, ``ils``: gains and swaps by the quality's marginal values; a non-concave
-quality is ranked by its concave majorant in the greedy step, see
-:func:`cpo.models.quality.greedy_marginals`). Each returns the same settled Result as the exact methods,
-honours the seed and the deadline, and carries an upper bound (:mod:`cpo.solvers.bounds`).
+"""The heuristics' common part: the :class:`Heuristic` base class (a method whose
+:meth:`~Heuristic.search` finds the poses; :func:`run_max_coverage` settles them with the
+cheap bound of :mod:`cpo.solvers.bounds`, :func:`run_set_cover` runs set cover), the
+validators of work budgets, and the greedy methods. Every other heuristic lives in the file
+of its algorithm, registered there: ``metropolis``, ``annealing`` (metropolis.py), ``rwls``
+(rwls.py; set cover: rwls_set_cover.py), ``lh-rpso`` (pso.py), ``local-search``, ``ils``
+(local_search.py). k-coverage: gains and swaps by the quality's marginal values; a
+non-concave quality is ranked by its concave majorant in the greedy step
+(:func:`cpo.models.quality.greedy_marginals`).
 
 | method          | what (the thesis's rules where marked *)                                      |
 |-----------------|--------------------------------------------------------------------------------|
@@ -25,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from typing_extensions import override
@@ -37,34 +39,21 @@ from cpo.models.quality import greedy_marginals, quality_check
 
 from .bounds import heuristic_bounds, set_cover_bounds
 from .greedy import greedy_max_coverage, greedy_set_cover, greedy_thesis
-from .local_search import ILS_PATIENCE, ILS_RESTARTS, iterated_swap_search, swap_local_search
-from .metropolis import metropolis_sampling, simulated_annealing
 from .options import Context
-from .pso import lh_rpso
 from .registry import MethodBase, method
 from .result import Result, Status
-from .rwls import rwls_max_coverage
 from .rwls_set_cover import rwls_set_cover
 from .settle import settle
 
 
-@dataclass(frozen=True)
-class AnnealingOptions:
-    """iterations: swap proposals; t_start, t_end: temperatures (None: from the start's gains)."""
-
-    iterations: int = 200_000
-    t_start: float | None = None
-    t_end: float | None = None
-
-
-def _whole(method: str, **values) -> None:
+def whole_budgets(method: str, **values) -> None:
     """Refuse work budgets that are not whole numbers >= 1."""
     for k, v in values.items():
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InputError(f"{method}: {k} must be a whole number >= 1 (a work budget), got {v!r}")
 
 
-def _no_seconds(method: str, value, instead: str) -> None:
+def refuse_seconds(method: str, value, instead: str) -> None:
     if value is not None:
         raise InputError(
             f"{method}: time (seconds) is no longer an option: the search is bounded by work ({instead}), "
@@ -72,60 +61,7 @@ def _no_seconds(method: str, value, instead: str) -> None:
         )
 
 
-@dataclass(frozen=True)
-class RwlsOptions:
-    """iterations: steps of the fixed-n RWLS (the thesis's code: 250); tabu: length of the
-    tabu list; target: set cover only, stop as soon as a cover of at most this many cameras
-    is found; steps: set cover only, the work budget of RWLS's local-search steps (the
-    time limit only caps it)."""
-
-    iterations: int = 250
-    tabu: int = 2
-    target: int | None = None
-    steps: int = 1_000_000
-
-    def __post_init__(self):
-        _whole("rwls", iterations=self.iterations, tabu=self.tabu, steps=self.steps)
-        if self.target is not None and self.target < 1:
-            raise InputError(f"rwls: target must be a positive number of cameras, got {self.target}")
-
-
-@dataclass(frozen=True)
-class PsoOptions:
-    """particles and iterations of the swarm (the thesis's code: 50 x 500)."""
-
-    particles: int = 50
-    iterations: int = 500
-
-    def __post_init__(self):
-        _whole("lh-rpso", particles=self.particles, iterations=self.iterations)
-        if self.particles < 2:
-            raise InputError(
-                f"lh-rpso: need >= 2 particles and >= 1 iteration, got {self.particles}, {self.iterations}"
-            )
-
-
-@dataclass(frozen=True)
-class SwapOptions:
-    """start: pose ids to start from (default: lazy greedy); fixed: pose ids that stay (the
-    designer's locked cameras); restarts: the work budget of the iterated search (ils: kicks,
-    each followed by a swap search); kick: poses replaced per restart (ils); patience:
-    restarts without improvement before it stops (ils). The swap search itself runs to a
-    local optimum. No budget is in seconds: the call's time limit only caps them."""
-
-    start: tuple[int, ...] | None = None
-    fixed: tuple[int, ...] = ()
-    restarts: int = ILS_RESTARTS
-    kick: int = 2
-    patience: int = ILS_PATIENCE
-    time: float | None = None  # refused: the budget is restarts (kept to say so clearly)
-
-    def __post_init__(self):
-        _no_seconds("ils", self.time, "restarts=N, patience=N")
-        _whole("ils", restarts=self.restarts, kick=self.kick, patience=self.patience)
-
-
-def _complete(A, w, sel: list[int], n: int, positions=None) -> list[int]:
+def complete_greedily(A, w, sel: list[int], n: int, positions=None) -> list[int]:
     """Fill a selection with fewer than n distinct poses greedily."""
     sel = list(dict.fromkeys(sel))
     if len(sel) >= n:
@@ -133,7 +69,7 @@ def _complete(A, w, sel: list[int], n: int, positions=None) -> list[int]:
     return greedy_max_coverage(A, w, n, positions, initial=sel)
 
 
-def _ranks(spec: ModelSpec):
+def search_ranks(spec: ModelSpec):
     """(what greedy ranks by, what a search optimizes): None for max coverage; k-coverage:
     the (concave majorant's) marginals and the quality's own marginals."""
     true = None if spec.kind != ModelKind.K_COVERAGE else spec.marginal_values
@@ -248,27 +184,27 @@ class Heuristic(MethodBase):
         raise NotImplementedError
 
 
-_MC = (ModelKind.MAX_COVERAGE,)
-_KC = (ModelKind.MAX_COVERAGE, ModelKind.K_COVERAGE)
-_SC = (ModelKind.MAX_COVERAGE, ModelKind.SET_COVER)
+MC_KINDS = (ModelKind.MAX_COVERAGE,)
+KC_KINDS = (ModelKind.MAX_COVERAGE, ModelKind.K_COVERAGE)
+SC_KINDS = (ModelKind.MAX_COVERAGE, ModelKind.SET_COVER)
 
 
 @method
 class Greedy(Heuristic):
     """the thesis's greedy: first maximum in k-major order, one pose per pick"""
 
-    name, models, one_per_position = "greedy", _KC, False
+    name, models, one_per_position = "greedy", KC_KINDS, False
 
     @override
     def search(self, instance, spec, options, ctx):
-        return greedy_thesis(instance.visibility, instance.weights, spec.n, view_marginals=_ranks(spec)[0]), {}
+        return greedy_thesis(instance.visibility, instance.weights, spec.n, view_marginals=search_ranks(spec)[0]), {}
 
 
 @method
 class GreedyPosition(Heuristic):
     """greedy removing the whole position per pick (Pub1)"""
 
-    name, models = "greedy-position", _MC
+    name, models = "greedy-position", MC_KINDS
 
     @override
     def search(self, instance, spec, options, ctx):
@@ -287,102 +223,4 @@ class GreedyLazy(Heuristic):
     @override
     def search(self, instance, spec, options, ctx):
         A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
-        return greedy_max_coverage(A, w, spec.n, pos, view_marginals=_ranks(spec)[0]), {}
-
-
-@method
-class Metropolis(Heuristic):
-    """the thesis's Metropolis sampling (every pose tried once)"""
-
-    name, models, stochastic, one_per_position = "metropolis", _MC, True, False
-
-    @override
-    def search(self, instance, spec, options, ctx):
-        return metropolis_sampling(instance.visibility, instance.weights, spec.n, instance.position_of_pose, ctx.seed)
-
-
-@method
-class Annealing(Heuristic):
-    """simulated annealing over swaps from greedy-position"""
-
-    name, models, options, stochastic = "annealing", _MC, AnnealingOptions, True
-
-    @override
-    def search(self, instance, spec, options, ctx):
-        A, w, n, pos = instance.visibility, instance.weights, spec.n, instance.position_of_pose
-        start = greedy_thesis(A, w, n, pos)
-        return simulated_annealing(A, w, n, start, options.iterations, options.t_start, options.t_end, ctx.seed)
-
-
-@method
-class Rwls(Heuristic):
-    """the thesis's fixed-n RWLS; unicost set cover: Gao et al.'s RWLS"""
-
-    name, models, options, stochastic, one_per_position = "rwls", _SC, RwlsOptions, True, False
-
-    @override
-    def search(self, instance, spec, options, ctx):
-        A, w, n = instance.visibility, instance.weights, spec.n
-        return rwls_max_coverage(A, w, greedy_thesis(A, w, n), options.iterations, ctx.seed, options.tabu)
-
-
-@method
-class LhRpso(Heuristic):
-    """Latin-hypercube resampling PSO (w 0.8, c1 0.6, c2 1.2)"""
-
-    name, models, options, stochastic, one_per_position = "lh-rpso", _MC, PsoOptions, True, False
-
-    @override
-    def search(self, instance, spec, options, ctx):
-        A, w, n = instance.visibility, instance.weights, spec.n
-        sel, stats = lh_rpso(A, w, n, options.particles, options.iterations, seed=ctx.seed, deadline=ctx.deadline)
-        if len(sel) < n:
-            stats["completed_greedily"] = n - len(sel)
-            sel = _complete(A, w, sel, n)
-        return sel, stats
-
-
-def _swap_start(instance, spec, options) -> tuple[list[int], list[int]]:
-    """(fixed poses, the start: the given poses, completed by lazy greedy)."""
-    fixed = [int(p) for p in options.fixed]
-    start = list(options.start) if options.start is not None else []
-    initial = list(dict.fromkeys(fixed + start))
-    A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
-    return fixed, greedy_max_coverage(A, w, spec.n, pos, view_marginals=_ranks(spec)[0], initial=initial)
-
-
-@method
-class LocalSearch(Heuristic):
-    """best-improvement swap search from lazy greedy"""
-
-    name, models, options = "local-search", _KC, SwapOptions
-
-    @override
-    def search(self, instance, spec, options, ctx):
-        fixed, start = _swap_start(instance, spec, options)
-        A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
-        return swap_local_search(A, w, start, pos, deadline=ctx.deadline, fixed=fixed, marginals=_ranks(spec)[1])
-
-
-@method
-class Ils(Heuristic):
-    """iterated swap search with random kicks from lazy greedy"""
-
-    name, models, options, stochastic = "ils", _KC, SwapOptions, True
-
-    @override
-    def search(self, instance, spec, options, ctx):
-        fixed, start = _swap_start(instance, spec, options)
-        return iterated_swap_search(
-            instance.visibility,
-            instance.weights,
-            start,
-            instance.position_of_pose,
-            restarts=options.restarts,
-            deadline=ctx.deadline,
-            seed=ctx.seed,
-            kick=options.kick,
-            patience=options.patience,
-            fixed=fixed,
-            marginals=_ranks(spec)[1],
-        )
+        return greedy_max_coverage(A, w, spec.n, pos, view_marginals=search_ranks(spec)[0]), {}

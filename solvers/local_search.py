@@ -15,12 +15,18 @@ Any monotone f works (submodular or not): the deltas are exact.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from typing_extensions import override
 
 from cpo.models.objective import Objective
 from cpo.timing import Deadline
+
+from .greedy import greedy_max_coverage
+from .heuristics import KC_KINDS, Heuristic, refuse_seconds, search_ranks, whole_budgets
+from .registry import method
 
 # Work budgets of the iterated swap search (restarts, never seconds), chosen from
 # measurements (README, "Work budgets"): a restart is one kick and one swap search.
@@ -192,3 +198,69 @@ def iterated_swap_search(
         "time_limit_hit": hit,
         "time_s": round(time.perf_counter() - t0, 4),
     }
+
+
+@dataclass(frozen=True)
+class SwapOptions:
+    """start: pose ids to start from (default: lazy greedy); fixed: pose ids that stay (the
+    designer's locked cameras); restarts: the work budget of the iterated search (ils: kicks,
+    each followed by a swap search); kick: poses replaced per restart (ils); patience:
+    restarts without improvement before it stops (ils). The swap search itself runs to a
+    local optimum. No budget is in seconds: the call's time limit only caps them."""
+
+    start: tuple[int, ...] | None = None
+    fixed: tuple[int, ...] = ()
+    restarts: int = ILS_RESTARTS
+    kick: int = 2
+    patience: int = ILS_PATIENCE
+    time: float | None = None  # refused: the budget is restarts (kept to say so clearly)
+
+    def __post_init__(self):
+        refuse_seconds("ils", self.time, "restarts=N, patience=N")
+        whole_budgets("ils", restarts=self.restarts, kick=self.kick, patience=self.patience)
+
+
+def _swap_start(instance, spec, options) -> tuple[list[int], list[int]]:
+    """(fixed poses, the start: the given poses, completed by lazy greedy)."""
+    fixed = [int(p) for p in options.fixed]
+    start = list(options.start) if options.start is not None else []
+    initial = list(dict.fromkeys(fixed + start))
+    A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
+    return fixed, greedy_max_coverage(A, w, spec.n, pos, view_marginals=search_ranks(spec)[0], initial=initial)
+
+
+@method
+class LocalSearch(Heuristic):
+    """best-improvement swap search from lazy greedy"""
+
+    name, models, options = "local-search", KC_KINDS, SwapOptions
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        fixed, start = _swap_start(instance, spec, options)
+        A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
+        return swap_local_search(A, w, start, pos, deadline=ctx.deadline, fixed=fixed, marginals=search_ranks(spec)[1])
+
+
+@method
+class Ils(Heuristic):
+    """iterated swap search with random kicks from lazy greedy"""
+
+    name, models, options, stochastic = "ils", KC_KINDS, SwapOptions, True
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        fixed, start = _swap_start(instance, spec, options)
+        return iterated_swap_search(
+            instance.visibility,
+            instance.weights,
+            start,
+            instance.position_of_pose,
+            restarts=options.restarts,
+            deadline=ctx.deadline,
+            seed=ctx.seed,
+            kick=options.kick,
+            patience=options.patience,
+            fixed=fixed,
+            marginals=search_ranks(spec)[1],
+        )

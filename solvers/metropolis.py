@@ -4,10 +4,16 @@ coverage: both move by swapping one selected pose for an unselected one."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
+from typing_extensions import override
+
+from .greedy import greedy_thesis
+from .heuristics import MC_KINDS, Heuristic
+from .registry import method
 
 
 @nb.njit(cache=True)
@@ -166,3 +172,36 @@ def simulated_annealing(
         A.indptr.astype(np.int64), A.indices.astype(np.int64), w, np.asarray(start, np.int64), cand, slots, u, t0, t1
     )
     return sorted(int(b) for b in best), {"value": float(f), "iterations": iterations}
+
+
+@dataclass(frozen=True)
+class AnnealingOptions:
+    """iterations: swap proposals; t_start, t_end: temperatures (None: from the start's gains)."""
+
+    iterations: int = 200_000
+    t_start: float | None = None
+    t_end: float | None = None
+
+
+@method
+class Metropolis(Heuristic):
+    """the thesis's Metropolis sampling (every pose tried once)"""
+
+    name, models, stochastic, one_per_position = "metropolis", MC_KINDS, True, False
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        return metropolis_sampling(instance.visibility, instance.weights, spec.n, instance.position_of_pose, ctx.seed)
+
+
+@method
+class Annealing(Heuristic):
+    """simulated annealing over swaps from greedy-position"""
+
+    name, models, options, stochastic = "annealing", MC_KINDS, AnnealingOptions, True
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        A, w, n, pos = instance.visibility, instance.weights, spec.n, instance.position_of_pose
+        start = greedy_thesis(A, w, n, pos)
+        return simulated_annealing(A, w, n, start, options.iterations, options.t_start, options.t_end, ctx.seed)

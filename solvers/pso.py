@@ -7,9 +7,17 @@ diversity falls below a threshold, from a Latin hypercube over [0, P) split into
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
+from typing_extensions import override
+
+from cpo.errors import InputError
+
+from .heuristics import MC_KINDS, Heuristic, complete_greedily, whole_budgets
+from .registry import method
 
 
 @nb.njit(cache=True)
@@ -111,3 +119,34 @@ def lh_rpso(
         "iterations": done,
         "time_limit_hit": hit,
     }
+
+
+@dataclass(frozen=True)
+class PsoOptions:
+    """particles and iterations of the swarm (the thesis's code: 50 x 500)."""
+
+    particles: int = 50
+    iterations: int = 500
+
+    def __post_init__(self):
+        whole_budgets("lh-rpso", particles=self.particles, iterations=self.iterations)
+        if self.particles < 2:
+            raise InputError(
+                f"lh-rpso: need >= 2 particles and >= 1 iteration, got {self.particles}, {self.iterations}"
+            )
+
+
+@method
+class LhRpso(Heuristic):
+    """Latin-hypercube resampling PSO (w 0.8, c1 0.6, c2 1.2)"""
+
+    name, models, options, stochastic, one_per_position = "lh-rpso", MC_KINDS, PsoOptions, True, False
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        A, w, n = instance.visibility, instance.weights, spec.n
+        sel, stats = lh_rpso(A, w, n, options.particles, options.iterations, seed=ctx.seed, deadline=ctx.deadline)
+        if len(sel) < n:
+            stats["completed_greedily"] = n - len(sel)
+            sel = complete_greedily(A, w, sel, n)
+        return sel, stats

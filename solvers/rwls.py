@@ -12,9 +12,18 @@ iterations (its paper says 500). Unicost set cover by RWLS is in
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
+from typing_extensions import override
+
+from cpo.errors import InputError
+
+from .greedy import greedy_thesis
+from .heuristics import SC_KINDS, Heuristic, whole_budgets
+from .registry import method
 
 
 @nb.njit(cache=True)
@@ -158,3 +167,33 @@ def rwls_max_coverage(
         int(tabu),
     )
     return sorted(int(b) for b in best), {"value": float(f), "iterations": iterations}
+
+
+@dataclass(frozen=True)
+class RwlsOptions:
+    """iterations: steps of the fixed-n RWLS (the thesis's code: 250); tabu: length of the
+    tabu list; target: set cover only, stop as soon as a cover of at most this many cameras
+    is found; steps: set cover only, the work budget of RWLS's local-search steps (the
+    time limit only caps it)."""
+
+    iterations: int = 250
+    tabu: int = 2
+    target: int | None = None
+    steps: int = 1_000_000
+
+    def __post_init__(self):
+        whole_budgets("rwls", iterations=self.iterations, tabu=self.tabu, steps=self.steps)
+        if self.target is not None and self.target < 1:
+            raise InputError(f"rwls: target must be a positive number of cameras, got {self.target}")
+
+
+@method
+class Rwls(Heuristic):
+    """the thesis's fixed-n RWLS; unicost set cover: Gao et al.'s RWLS"""
+
+    name, models, options, stochastic, one_per_position = "rwls", SC_KINDS, RwlsOptions, True, False
+
+    @override
+    def search(self, instance, spec, options, ctx):
+        A, w, n = instance.visibility, instance.weights, spec.n
+        return rwls_max_coverage(A, w, greedy_thesis(A, w, n), options.iterations, ctx.seed, options.tabu)
