@@ -10,21 +10,22 @@ working for one release: each prints the new spelling on stderr (:data:`LEGACY`)
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
-from cpo import commands as c
 from cpo.errors import Error, InputError
 from cpo.instances.catalog import DEFAULT_INSTANCE
-from cpo.models.problem import ModelKind
 from cpo.params import parse_assignments
 from cpo.provenance import version
 
+# the model kinds as the command line spells them (cpo.models.problem.ModelKind, and pareto);
+# written out so that parsing loads nothing of the models
 MODELS = (
-    ModelKind.MAX_COVERAGE,
-    ModelKind.MAX_COVERAGE_LINEARIZED,
-    ModelKind.MAX_COVERAGE_CONTINUOUS,
-    ModelKind.SET_COVER,
-    ModelKind.K_COVERAGE,
+    "max-coverage",
+    "max-coverage-linearized",
+    "max-coverage-continuous",
+    "set-cover",
+    "k-coverage",
     "biobjective",
     "pareto",
 )
@@ -247,7 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", nargs="?", const="-", metavar="FILE", help="write the summary as JSON (to stdout: -)")
     p.add_argument("--threads", type=int, help="threads of the compiled kernels (default: all cores)")
     _add_dask_options(p, "build the physical profile's poses on Dask")
-    p.set_defaults(func=c.cmd_instance)
+    p.set_defaults(func="cmd_instance")
 
     p = sub.add_parser("solve", help="solve an instance (built first when needed) and write the result")
     _add_source(p, orlib=True)
@@ -260,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--no-scene", action="store_true", help="skip the ParaView scene")
     g.add_argument("--no-picture", action="store_true", help="skip the PNG picture")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.set_defaults(func=c.cmd_solve)
+    p.set_defaults(func="cmd_solve")
 
     p = sub.add_parser("export", help="write a model as MPS or LP for any MIP solver")
     _add_source(p, orlib=True)
@@ -275,7 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="Pyomo's writer or HiGHS's from the sparse model (auto: as for solving)",
     )
-    p.set_defaults(func=c.cmd_export)
+    p.set_defaults(func="cmd_export")
 
     _add_other_commands(sub)
     return ap
@@ -297,53 +298,53 @@ def _add_other_commands(sub) -> None:
     )
     p.add_argument("--threads", type=int, help="solver threads per cell (serial runs)")
     p.add_argument("--solver-threads", dest="threads", type=int, help=argparse.SUPPRESS)  # 0.2
-    p.set_defaults(func=c.cmd_bench)
+    p.set_defaults(func="cmd_bench")
 
     p = sub.add_parser("tables", help="rebuild the thesis's tables from benchmark results")
     p.add_argument("results", nargs="*", help="results files (default: results/bench/*.jsonl)")
     p.add_argument("--out", help="folder (default: results/tables)")
     p.add_argument("--no-plots", action="store_true")
-    p.set_defaults(func=c.cmd_tables)
+    p.set_defaults(func="cmd_tables")
 
     p = sub.add_parser("design", help="the camera designer in the browser (served on 127.0.0.1)")
     _add_source(p, orlib=False)
     p.add_argument("--result", help="open a Result JSON (a saved design, or any cpo solve result)")
     p.add_argument("--port", type=int, default=8080, help="port on 127.0.0.1 (default 8080)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
-    p.set_defaults(func=c.cmd_design, force=False, out=None)
+    p.set_defaults(func="cmd_design", force=False, out=None)
 
     p = sub.add_parser("show", help="redraw a result's picture (top and 3-D view) and re-evaluate its cameras")
     p.add_argument("result", help="a Result JSON file")
     p.add_argument("--out", help="PNG file (default: beside the result)")
-    p.set_defaults(func=c.cmd_show)
+    p.set_defaults(func="cmd_show")
 
     p = sub.add_parser("compare", help="two designs side by side, with what only one of them covers")
     p.add_argument("a", help="a Result JSON file")
     p.add_argument("b", help="another Result JSON file on the same instance")
     p.add_argument("--out", help="PNG file (default: beside B)")
-    p.set_defaults(func=c.cmd_compare)
+    p.set_defaults(func="cmd_compare")
 
-    sub.add_parser("list", help="list the catalog of named instances").set_defaults(func=c.cmd_list)
-    sub.add_parser("presets", help="list the named parameter presets").set_defaults(func=c.cmd_presets)
+    sub.add_parser("list", help="list the catalog of named instances").set_defaults(func="cmd_list")
+    sub.add_parser("presets", help="list the named parameter presets").set_defaults(func="cmd_presets")
     p = sub.add_parser("params", help="the instance parameters of a profile (for -s KEY=VALUE)")
     p.add_argument("profile", choices=PROFILES)
-    p.set_defaults(func=c.cmd_params)
+    p.set_defaults(func="cmd_params")
     p = sub.add_parser("methods", help="list the methods with their families, models and options")
     p.add_argument("--family", choices=["exact", "heuristic", "meta", "continuous"])
     p.add_argument("--markdown", action="store_true", help="the README's table")
-    p.set_defaults(func=c.cmd_methods)
+    p.set_defaults(func="cmd_methods")
 
     p = sub.add_parser("info", help="summarize a built instance (name or folder)")
     p.add_argument("target")
     p.add_argument("--profile", choices=PROFILES)
-    p.set_defaults(func=c.cmd_info)
+    p.set_defaults(func="cmd_info")
 
     p = sub.add_parser("data", help="where the public data (thesis grids and meshes, OR-Library) is, or download it")
     p.add_argument("action", choices=["where", "fetch"])
     p.add_argument(
         "files", nargs="*", help="data files (voxels/bulldoser_256.vtk, orlib-scp/scp41.txt) or collections (orlib-scp)"
     )
-    p.set_defaults(func=c.cmd_data)
+    p.set_defaults(func="cmd_data")
 
 
 def _add_dask_options(p, what: str) -> None:
@@ -384,7 +385,10 @@ def main(argv: list[str] | None = None) -> int:
     _kernel_threads(args.global_threads or (getattr(args, "threads", None) if args.command != "bench" else None))
     restore = _stop_on_ctrl_c()
     try:
-        return int(args.func(args) or 0)
+        # the commands (and with them numpy, scipy, numba and every layer) load when one
+        # runs, so that --help, --version and a mistyped flag answer at once
+        run = getattr(importlib.import_module("cpo.commands"), args.func)
+        return int(run(args) or 0)
     except Error as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

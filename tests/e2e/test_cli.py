@@ -124,3 +124,18 @@ def test_version_names_the_release_and_the_revision(capsys):
     if rev:  # run from a checkout: the revision is the PEP 440 local part
         assert re.fullmatch(re.escape(cpo.RELEASE) + r"\+g[0-9a-f]+(\.dirty)?", cpo.__version__)
         assert rev.split("-")[0] in cpo.__version__
+
+
+def test_parsing_loads_no_layer_below_the_command_line():
+    """--help, --version and a mistyped flag answer at once: the commands (and numpy, scipy,
+    numba, Pyomo with them) load only when one runs."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, cpo.cli; p = cpo.cli.build_parser(); p.parse_args(['solve', 'dozer', '-p', 'n=3']); "
+        "heavy = sorted(m for m in ('numpy', 'scipy', 'numba', 'pyomo', 'cpo.commands', 'cpo.models') "
+        "if m in sys.modules); print(heavy)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
