@@ -51,7 +51,7 @@ __all__ = sorted(_LAZY)
 def __getattr__(name):
     import importlib
 
-    if name == "__version__":  # "0.2.0", or "0.2.0+g1a2b3c4" ("+g1a2b3c4.dirty") run from a checkout
+    if name == "__version__":  # "0.3.0", or "0.3.0+g1a2b3c4" ("+g1a2b3c4.dirty") run from a checkout
         globals()["__version__"] = value = importlib.import_module("cpo.provenance").version()
         return value
     if name in _LAZY:

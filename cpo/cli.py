@@ -151,7 +151,7 @@ def normalize(args) -> argparse.Namespace:
     given = {"s": inst, "p": model, "o": options}
     for flag, where, key, value in getattr(args, "_legacy", []):
         print(
-            f"cpo: {flag} is deprecated (removed in 0.3); write {_new_spelling(where, key, value)}",
+            f"cpo: {flag} is deprecated (removed in 0.4); write {_new_spelling(where, key, value)}",
             file=sys.stderr,
         )
         if key in LIST_KEYS or (where == "o" and key in ("k", "m")):
@@ -379,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
         args.name = DEFAULT_INSTANCE
     if args.global_threads:
         print(
-            f"cpo: cpo --threads N is deprecated (removed in 0.3); write cpo {args.command} ... --threads N",
+            f"cpo: cpo --threads N is deprecated (removed in 0.4); write cpo {args.command} ... --threads N",
             file=sys.stderr,
         )
     _kernel_threads(args.global_threads or (getattr(args, "threads", None) if args.command != "bench" else None))

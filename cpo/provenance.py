@@ -10,7 +10,7 @@ from importlib import metadata
 
 from cpo.paths import checkout_root
 
-RELEASE = "0.2.0"  # the package's version; ``cpo.__version__`` adds the git revision of a checkout
+RELEASE = "0.3.0"  # the package's version; ``cpo.__version__`` adds the git revision of a checkout
 
 _VERSIONED = (
     "numpy",
@@ -32,7 +32,7 @@ _VERSIONED = (
 
 def version() -> str:
     """cpo's version: the release, with the git revision as a PEP 440 local part when cpo
-    runs from a checkout (``0.2.0+g1a2b3c4``, ``0.2.0+g1a2b3c4.dirty`` with local changes)."""
+    runs from a checkout (``0.3.0+g1a2b3c4``, ``0.3.0+g1a2b3c4.dirty`` with local changes)."""
     rev = git_revision()
     if not rev:
         return RELEASE

@@ -139,3 +139,36 @@ def test_parsing_loads_no_layer_below_the_command_line():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]", out
+
+
+def test_solve_lists_at_most_25_options():
+    from cpo.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices["solve"]
+    listed = [a for a in sub._actions if a.option_strings and a.help != "==SUPPRESS=="]
+    assert len(listed) <= 25, [a.option_strings for a in listed]
+
+
+def test_the_flags_of_0_2_work_with_their_new_spelling_and_give_the_same_result(tmp_path, capsys):
+    common = ["solve", "car-S", "--no-picture", "--no-scene", "--quiet", "--time-limit", "300"]
+    old = [*common, "--solver", "ils", "--n", "3", "--at-most", "--solver-seed", "2", "--option", "restarts=5"]
+    new = [*common, "--method", "ils", "-p", "n=3", "-p", "exact_n=false", "--seed", "2", "-o", "restarts=5"]
+    assert main([*old, "--json", str(tmp_path / "old.json")]) == 0
+    err = capsys.readouterr().err
+    for flag, spelling in (("--solver", "--method ils"), ("--n", "-p n=3"), ("--at-most", "-p exact_n=false")):
+        assert f"cpo: {flag} is deprecated" in err and f"write {spelling}" in err, err
+    assert "--option" not in err  # the long name of -o, not deprecated
+    assert main([*new, "--json", str(tmp_path / "new.json")]) == 0
+    assert "deprecated" not in capsys.readouterr().err
+    a, b = (json.loads((tmp_path / f"{w}.json").read_text()) for w in ("old", "new"))
+    assert (a["method"], a["seed"], a["params"]["n"], a["params"]["restarts"]) == ("ils", 2, 3, 5)
+    assert (a["objective"], a["selected"], a["params"]) == (b["objective"], b["selected"], b["params"])
+
+
+def test_instance_parameters_by_short_name_dotted_key_or_old_flag_are_one_instance(tmp_path, capsys):
+    runs = (["-s", "far=8"], ["-s", "camera.far_m=8"], ["--far", "8"])
+    digests = set()
+    for extra in runs:
+        assert main(["instance", "car-S", "--profile", "physical", *extra, "--json", "-"]) == 0
+        digests.add(json.loads(capsys.readouterr().out)["provenance"]["params_digest"])
+    assert len(digests) == 1
