@@ -171,10 +171,6 @@ class Design:
         self._change(self.cameras + [c])
         return len(self.cameras) - 1
 
-    def add_camera(self, c: DesignCamera) -> int:
-        self._change(self.cameras + [c])
-        return len(self.cameras) - 1
-
     def move(self, i: int, point) -> None:
         """Move camera i to the mount nearest to ``point`` (keeping its angles)."""
         m = self.snap(point)

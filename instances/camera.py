@@ -75,10 +75,6 @@ class Camera:
         """Length of the view vector (1 for unit directions; the thesis's pyramids scale with it)."""
         return None if self.view is None else math.hypot(*self.view)
 
-    @property
-    def is_pose(self) -> bool:
-        return self.pose_id is not None
-
     def to_dict(self) -> dict:
         d = {
             "pose_id": self.pose_id,

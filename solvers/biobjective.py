@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from cpo.errors import InputError
 from cpo.models.problem import ModelKind, ModelSpec
 
+from .details import BiobjectiveDetails
 from .options import Context, ExactOptions
 from .registry import MethodBase, get, method
 from .result import Result, Status
@@ -147,6 +148,7 @@ class Lexicographic(MethodBase):
     """Pub1's lexicographic method: the fewest cameras reaching p, then the best coverage with as many"""
 
     name, family, models, options = "biobjective", "meta", (ModelKind.BIOBJECTIVE,), BiobjectiveOptions
+    details = BiobjectiveDetails
 
     def run(self, instance, spec: ModelSpec, options: BiobjectiveOptions, ctx: Context) -> Result:
         inner = ExactOptions(**{f.name: getattr(options, f.name) for f in dataclasses.fields(ExactOptions)})

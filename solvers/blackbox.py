@@ -31,6 +31,7 @@ from cpo.errors import InputError
 from cpo.generators.pub4 import model_of
 from cpo.models.problem import ModelKind, ModelSpec
 
+from .details import BlackBoxDetails
 from .options import Context
 from .registry import MethodBase, method
 from .result import Result, Status
@@ -241,6 +242,7 @@ class BlackBox(MethodBase):
     """A black-box optimizer of the thesis's continuous model (:mod:`cpo.generators.pub4`)."""
 
     family, models, stochastic = "continuous", (ModelKind.MAX_COVERAGE_CONTINUOUS, ModelKind.MAX_COVERAGE), True
+    details = BlackBoxDetails
 
     def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
         return _runner(self.name)(instance, spec, options, ctx)

@@ -40,6 +40,7 @@ from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.reductions import Reduced
 from cpo.progress import SolveProgress
 
+from .details import RefineDetails
 from .lp_fixing import lp_prices
 from .options import Context
 from .registry import MethodBase, get, method
@@ -429,6 +430,8 @@ class Refine(MethodBase):
         (ModelKind.MAX_COVERAGE_CONTINUOUS, ModelKind.MAX_COVERAGE),
         RefineOptions,
     )
+
+    details = RefineDetails
 
     def run(self, instance, spec, options, ctx):
         return run_refine(instance, spec, options, ctx)

@@ -25,6 +25,7 @@ from cpo.models.reductions import Reduced, reduce_problem
 from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend  # noqa: F401 (they register)
 from .backend import get_backend
 from .bounds import lagrangian_bound
+from .details import ExactDetails
 from .greedy import greedy_max_coverage, greedy_set_cover
 from .local_search import iterated_swap_search, swap_local_search
 from .lp_fixing import applies, keep_columns, lp_prices
@@ -419,6 +420,7 @@ class ExactMethod(MethodBase):
     family = "exact"
     models = MIP_MODELS
     options = ExactOptions
+    details = ExactDetails
 
     def run(self, instance, spec, options: ExactOptions, ctx: Context) -> Result:
         return solve_exact(instance, spec, self.name, options, ctx)

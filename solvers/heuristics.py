@@ -38,6 +38,7 @@ from cpo.models.problem import ModelKind, ModelSpec, pose_costs
 from cpo.models.quality import greedy_marginals, quality_check
 
 from .bounds import heuristic_bounds, set_cover_bounds
+from .details import HeuristicDetails
 from .greedy import greedy_max_coverage, greedy_set_cover, greedy_thesis
 from .options import Context
 from .registry import MethodBase, method
@@ -173,6 +174,7 @@ class Heuristic(MethodBase):
     :func:`run_set_cover`."""
 
     family = "heuristic"
+    details = HeuristicDetails
 
     def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
         if spec.kind == ModelKind.SET_COVER:

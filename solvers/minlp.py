@@ -24,6 +24,7 @@ from cpo.models.minlp import pairs_of
 from cpo.models.problem import ModelKind, ModelSpec
 
 from .continuous import ascend
+from .details import MinlpDetails
 from .isolation import run_isolated
 from .options import Context
 from .pyomo_backend import _file_logged_scip
@@ -173,6 +174,8 @@ class Minlp(MethodBase):
         (ModelKind.MAX_COVERAGE_CONTINUOUS, ModelKind.MAX_COVERAGE),
         MinlpOptions,
     )
+
+    details = MinlpDetails
 
     def run(self, instance, spec, options, ctx):
         return run_minlp(instance, spec, options, ctx)

@@ -43,6 +43,7 @@ from cpo.progress import SolveProgress
 from cpo.timing import StepTimer
 
 from .bounds import heuristic_bounds
+from .details import MultiresDetails
 from .options import Context
 from .registry import Method, MethodBase, get, method
 from .result import Result, Status
@@ -445,6 +446,7 @@ class Multires(MethodBase):
     """the thesis's multiresolution method around an inner method (rules: cpo or thesis)"""
 
     name, family, models, options = "multires", "meta", (ModelKind.MAX_COVERAGE,), MultiresOptions
+    details = MultiresDetails
 
     def run(self, instance, spec, options, ctx):
         return run_multires(instance, spec, options, ctx)

@@ -32,6 +32,8 @@ from typing import ClassVar
 from cpo.errors import InputError
 from cpo.params import apply_overrides
 
+from .details import SettleDetails
+
 FAMILIES = ("exact", "heuristic", "meta", "continuous")
 
 
@@ -51,6 +53,7 @@ class Method:
     stochastic: bool = False
     one_per_position: bool = True
     origin: str = ""  # the module.class that registered it
+    details: type = dict  # the TypedDict of what it writes in Result.extra
 
     def make_options(self, values: dict | None = None, base=None):
         """The method's options from ``values`` (strings are converted by the field types)."""
@@ -105,6 +108,7 @@ class MethodBase:
     stochastic: ClassVar[bool] = False
     one_per_position: ClassVar[bool] = True
     summary: ClassVar[str] = ""
+    details: ClassVar[type] = SettleDetails  # what it writes in Result.extra (cpo.solvers.details)
 
     def run(self, instance, spec, options, ctx):
         """Solve ``spec`` on ``instance`` with ``options`` within ``ctx`` (deadline, seed,
@@ -153,6 +157,7 @@ def method(cls: type[MethodBase]) -> type[MethodBase]:
         cls.stochastic,
         cls.one_per_position,
         origin,
+        cls.details,
     )
     register(record)
     cls.record = record

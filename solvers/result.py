@@ -184,11 +184,6 @@ class Result:
     def has_solution(self) -> bool:
         return self.objective is not None
 
-    @property
-    def all_poses(self) -> bool:
-        """Whether every camera is one of the instance's poses."""
-        return all(c.pose_id is not None for c in self.cameras)
-
     def with_(self, **changes) -> Result:
         return replace(self, **changes)
 

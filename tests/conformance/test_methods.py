@@ -58,10 +58,18 @@ def _rules(r, gap: float = 1e-4) -> None:
         assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL)
 
 
+def _declared(method: str) -> set[str]:
+    """The keys a method's details type (cpo.solvers.details) declares, its bases' too."""
+    t = registry.get(method).details
+    return set(t.__optional_keys__) | set(t.__required_keys__)
+
+
 @pytest.mark.parametrize("method, kind", cases())
 def test_a_result_keeps_the_rules(method, kind, instances):
     r = solve(instance_for(method, kind, instances), method, kind)
     _rules(r)
+    if registry.builtin(registry.get(method)):  # what it writes in extra is declared in its details type
+        assert set(r.extra) <= _declared(method), sorted(set(r.extra) - _declared(method))
     assert r.has_solution and r.method.split(":")[0] == method
     assert r.seed == 3 and r.params is not None and r.provenance.get("instance") == r.instance
 
