@@ -15,7 +15,7 @@ GAP      ?=
 ARGS     ?=
 
 .PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-repro bench-budgets bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
+	bench-rwls bench-mr bench-repro bench-behaviour bench-budgets bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -95,6 +95,14 @@ bench-continuous: $(STAMP)
 
 bench-dask: $(STAMP)
 	$(BIN)/python analysis/bench/bench_dask.py $(ARGS)
+
+BEHAVIOUR_OUT ?= results/behaviour
+bench-behaviour: $(STAMP)
+	$(CPO) bench analysis/grids/smoke.toml --out $(BEHAVIOUR_OUT)/smoke.jsonl
+	$(CPO) bench analysis/grids/behaviour-exact32.toml --out $(BEHAVIOUR_OUT)/exact32.jsonl
+	$(CPO) bench analysis/grids/behaviour-greedy.toml --out $(BEHAVIOUR_OUT)/greedy.jsonl
+	$(CPO) solve bulldozer-128 --no-picture --no-scene --json $(BEHAVIOUR_OUT)/headline.json
+	$(if $(BEFORE),$(BIN)/python analysis/bench/compare_runs.py $(foreach f,smoke.jsonl exact32.jsonl greedy.jsonl headline.json,$(BEFORE)/$(f) $(BEHAVIOUR_OUT)/$(f)))
 
 bench-repro: $(STAMP)
 	$(BIN)/python analysis/bench/bench_repro.py $(ARGS)
