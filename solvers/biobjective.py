@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from cpo.errors import InputError
 from cpo.models.problem import ModelKind, ModelSpec
 
-from .details import BiobjectiveDetails
+from .details import BiobjectiveDetails, ParetoDetails
 from .options import Context, ExactOptions
 from .registry import MethodBase, get, method
 from .result import Result, Status
@@ -138,7 +138,8 @@ def pareto(
 
 @dataclass(frozen=True)
 class BiobjectiveOptions(ExactOptions):
-    """inner: the exact method of both stages; every other field is its option."""
+    """inner: the exact method of every stage (the bi-objective method's two, the front's one
+    per n); every other field is its option."""
 
     inner: str = "highs"
 
@@ -154,3 +155,21 @@ class Lexicographic(MethodBase):
         inner = ExactOptions(**{f.name: getattr(options, f.name) for f in dataclasses.fields(ExactOptions)})
         r = lexicographic(instance, spec.cover_fraction, options.inner, ctx, spec.one_per_position, inner)
         return r.with_(method=f"biobjective:{options.inner}")
+
+
+@method
+class ParetoFront(MethodBase):
+    """the best coverage for every n = 1 .. the model's n, each proven or with its gap (the front in the details)"""
+
+    name, family, models, options = "pareto", "meta", (ModelKind.MAX_COVERAGE,), BiobjectiveOptions
+    details = ParetoDetails
+
+    def run(self, instance, spec: ModelSpec, options: BiobjectiveOptions, ctx: Context) -> Result:
+        inner = ExactOptions(**{f.name: getattr(options, f.name) for f in dataclasses.fields(ExactOptions)})
+        front = pareto(instance, spec.n, options.inner, ctx, spec.one_per_position, inner)
+        last = front.results[-1]  # the model's n: the Result; every n in the details
+        return last.with_(
+            method=f"pareto:{options.inner}",
+            extra=last.extra | {"front": front.rows()},
+            time_s=round(ctx.deadline.elapsed(), 4),
+        )

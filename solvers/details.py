@@ -69,6 +69,13 @@ class BiobjectiveDetails(ExactDetails, total=False):
     stage1: dict[str, Any]
 
 
+class ParetoDetails(ExactDetails, total=False):
+    """pareto: the largest n's exact details and the whole front, one row per n (n, status,
+    objective, coverage %, bound, gap, time)."""
+
+    front: list[dict[str, Any]]
+
+
 class BlackBoxDetails(SettleDetails, total=False):
     """fst-pso, bo, cma: the best score, the evaluations made, the run index and the trace."""
 
