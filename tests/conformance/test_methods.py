@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import pytest
 from method_cases import EXAMPLE_METHOD, build_instances, cases, instance_for, solve
+from toys import ChecksDeadline
 
 from cpo.solvers import registry
 from cpo.solvers.result import Status
@@ -17,30 +18,6 @@ EPS = 1e-6
 @pytest.fixture(scope="module")
 def instances(car_s):
     return build_instances(car_s)
-
-
-class ExpiredDeadline:
-    """A deadline that has run out at the first look (no clock: the same on any machine)."""
-
-    def __init__(self):
-        import time
-
-        self.limit, self.user_limit, self.outer, self.start = 1.0, 1.0, None, time.perf_counter()
-
-    def expired(self) -> bool:
-        return True
-
-    def elapsed(self) -> float:
-        return 1.0
-
-    def remaining(self, floor: float = 0.0):
-        return max(floor, 0.01)
-
-    def share(self, fraction: float, floor: float = 0.0):
-        return max(floor, 0.01)
-
-    def sub(self, limit):
-        return self
 
 
 def _rules(r, gap: float = 1e-4) -> None:
@@ -77,7 +54,7 @@ def test_a_result_keeps_the_rules(method, kind, instances):
 @pytest.mark.parametrize("method, kind", cases())
 def test_a_spent_time_limit_still_returns_a_verified_result(method, kind, instances):
     inst = instance_for(method, kind, instances)
-    r = solve(inst, method, kind, time_limit=None, deadline=ExpiredDeadline())
+    r = solve(inst, method, kind, time_limit=None, deadline=ChecksDeadline(0))  # runs out at the first look
     _rules(r)
     assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE), r.status
 

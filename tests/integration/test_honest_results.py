@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from toys import ChecksDeadline
 
 import cpo
 from cpo.cli import main
@@ -160,31 +161,6 @@ def test_the_time_limit_covers_the_whole_command(tmp_path, data_file):
     assert r["time_s"] <= 6 * 2, r["time_s"]  # inside the process (HiGHS phases that do not poll overrun)
     assert wall < 6 + 30, wall  # interpreter start and imports included
     assert r["status"] == "time-limit" and r["bound"] is not None and r["bound"] >= r["objective"] and r["bound_source"]
-
-
-class ChecksDeadline:
-    """A deadline injected into the solver layer that expires after ``checks`` looks at it
-    (no clock): a time limit tested without depending on the machine's speed."""
-
-    def __init__(self, checks: int):
-        self.left, self.limit, self.outer, self.start = checks, 1.0, None, time.perf_counter()
-        self.user_limit = self.limit
-
-    def expired(self) -> bool:
-        self.left -= 1
-        return self.left < 0
-
-    def elapsed(self) -> float:
-        return 0.0
-
-    def remaining(self, floor: float = 0.0):
-        return max(floor, 0.01)
-
-    def share(self, fraction: float, floor: float = 0.0):
-        return max(floor, 0.01)
-
-    def sub(self, limit):
-        return self
 
 
 @pytest.mark.parametrize("method", ["multires:highs", "multires:greedy", "lh-rpso", "ils", "local-search", "refine"])
