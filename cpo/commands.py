@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from datetime import datetime
 from pathlib import Path
 
@@ -29,7 +29,7 @@ from cpo.instances.parameters import overrides_from
 from cpo.models.problem import ModelKind
 from cpo.models.quality import parse
 from cpo.models.specs import Biobjective, KCoverage, MaxCoverage, SetCover, scene_model
-from cpo.params import apply_overrides
+from cpo.params import apply_overrides, coerce
 from cpo.paths import results_dir
 from cpo.solvers import registry
 from cpo.solvers.registry import markdown_table
@@ -66,7 +66,7 @@ def _model_from(args, orlib: bool):
         raise InputError(f"-p {unknown[0]}: not a model field; expected one of {', '.join(MODEL_KEYS)}")
     quality = values.pop("quality", None)
     args.n_max = int(values.pop("n_max", 10))
-    unicost = apply_overrides(_Switch(), {"on": values.pop("unicost", "false")}).on
+    unicost = coerce(values.pop("unicost", "false"), bool, "-p unicost")
     if quality and "view_values" in values:
         raise InputError("give either -p quality=... or -p view_values=..., not both")
     kind = args.model or (ModelKind.K_COVERAGE if (quality or "view_values" in values) else ModelKind.MAX_COVERAGE)
@@ -87,7 +87,7 @@ def _model_from(args, orlib: bool):
         base["continuous"] = True
     if kind == ModelKind.K_COVERAGE and quality:
         base["view_values"] = parse(quality).values
-    cls = {ModelKind.SET_COVER: SetCover, ModelKind.K_COVERAGE: KCoverage, "biobjective": Biobjective}.get(
+    cls = {ModelKind.SET_COVER: SetCover, ModelKind.K_COVERAGE: KCoverage, ModelKind.BIOBJECTIVE: Biobjective}.get(
         kind, MaxCoverage
     )
     try:
@@ -99,11 +99,6 @@ def _model_from(args, orlib: bool):
     return model
 
 
-@dataclass(frozen=True)
-class _Switch:
-    on: bool = False
-
-
 def _open(args, client=None):
     """(instance, folder or None, cache hit, seconds) of the command's source (client: a
     distributed.Client for a physical build)."""
@@ -113,7 +108,7 @@ def _open(args, client=None):
         fmt = params.pop("format", None)
         if params:
             raise InputError(f"--orlib: an OR-Library file takes only -s format=orlib|rail|gecco, got {sorted(params)}")
-        unicost = apply_overrides(_Switch(), {"on": args.model_params.get("unicost", "false")}).on
+        unicost = coerce(args.model_params.get("unicost", "false"), bool, "-p unicost")
         inst = read_set_cover(args.orlib, fmt=fmt, unicost=unicost)
         return inst, None, True, time.perf_counter() - t
     over = overrides_from(params)

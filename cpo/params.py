@@ -146,6 +146,12 @@ def to_dict(obj) -> dict:
     return json.loads(json.dumps(dataclasses.asdict(obj), default=str))
 
 
+def coerce(value: Any, hint: Any, key: str) -> Any:
+    """``value`` (often text from the command line) as the type ``hint`` ("true" -> True, ...),
+    or a clear InputError naming ``key``."""
+    return _coerce(value, hint, key)
+
+
 def parse_assignments(items: list[str] | None) -> dict[str, str]:
     """['camera.far_m=15', 'n_cameras=4'] -> {'camera.far_m': '15', 'n_cameras': '4'}."""
     out = {}

@@ -98,8 +98,7 @@ class ThesisProfile(Profile):
     def build(self, source: Source, params, *, client=None) -> Built:
         t = time.perf_counter()
         if source.kind == "voxels":
-            occ = grid_to_y_up(read_voxels(source.path).occupancy, source.params.up_axis)
-            load_s = time.perf_counter() - t
+            occ, load_s = _grid(source)
             make = pub1_from_grid if source.variant == "pub1" else thesis_from_grid
             return Built(make(occ, params), load_s, None)
         if source.kind == "simulated":
@@ -120,13 +119,12 @@ class PhysicalProfile(Profile):
     def build(self, source: Source, params, *, client=None) -> Built:
         t = time.perf_counter()
         if source.kind == "voxels":
-            occ = grid_to_y_up(read_voxels(source.path).occupancy, source.params.up_axis)
-            load_s = time.perf_counter() - t
-            if source.params.length_m is None:
+            if source.params.length_m is None:  # refused before the file is read
                 raise InputError(
                     "the physical profile needs the vehicle's length for a voxel grid: give -s length=L "
                     "(source.length_m)"
                 )
+            occ, load_s = _grid(source)
             mesh, _ = mesh_io.grid_to_vehicle_mesh(occ, source.params.length_m)
             return Built(_physical(mesh, params, client), load_s, None)
         mesh, report = _vehicle(source, self.name)
@@ -156,6 +154,13 @@ class SceneProfile(Profile):
 PROFILE_BUILDERS: dict[str, Profile] = {
     p.name: p for p in (ThesisProfile(), PhysicalProfile(), Pub4Profile(), SceneProfile())
 }
+
+
+def _grid(source: Source):
+    """The source's voxel grid turned y-up, and the seconds reading it took (a timing, not a budget)."""
+    t = time.perf_counter()
+    occ = grid_to_y_up(read_voxels(source.path).occupancy, source.params.up_axis)
+    return occ, time.perf_counter() - t
 
 
 def _vehicle(source: Source, profile: str):

@@ -137,23 +137,26 @@ def pareto(
 
 
 @dataclass(frozen=True)
-class BiobjectiveOptions(ExactOptions):
+class InnerExactOptions(ExactOptions):
     """inner: the exact method of every stage (the bi-objective method's two, the front's one
     per n); every other field is its option."""
 
     inner: str = "highs"
+
+    def exact(self) -> ExactOptions:
+        """The inner method's own options."""
+        return ExactOptions(**{f.name: getattr(self, f.name) for f in dataclasses.fields(ExactOptions)})
 
 
 @method
 class Lexicographic(MethodBase):
     """Pub1's lexicographic method: the fewest cameras reaching p, then the best coverage with as many"""
 
-    name, family, models, options = "biobjective", "meta", (ModelKind.BIOBJECTIVE,), BiobjectiveOptions
+    name, family, models, options = "biobjective", "meta", (ModelKind.BIOBJECTIVE,), InnerExactOptions
     details = BiobjectiveDetails
 
-    def run(self, instance, spec: ModelSpec, options: BiobjectiveOptions, ctx: Context) -> Result:
-        inner = ExactOptions(**{f.name: getattr(options, f.name) for f in dataclasses.fields(ExactOptions)})
-        r = lexicographic(instance, spec.cover_fraction, options.inner, ctx, spec.one_per_position, inner)
+    def run(self, instance, spec: ModelSpec, options: InnerExactOptions, ctx: Context) -> Result:
+        r = lexicographic(instance, spec.cover_fraction, options.inner, ctx, spec.one_per_position, options.exact())
         return r.with_(method=f"biobjective:{options.inner}")
 
 
@@ -161,12 +164,11 @@ class Lexicographic(MethodBase):
 class ParetoFront(MethodBase):
     """the best coverage for every n = 1 .. the model's n, each proven or with its gap (the front in the details)"""
 
-    name, family, models, options = "pareto", "meta", (ModelKind.MAX_COVERAGE,), BiobjectiveOptions
+    name, family, models, options = "pareto", "meta", (ModelKind.MAX_COVERAGE,), InnerExactOptions
     details = ParetoDetails
 
-    def run(self, instance, spec: ModelSpec, options: BiobjectiveOptions, ctx: Context) -> Result:
-        inner = ExactOptions(**{f.name: getattr(options, f.name) for f in dataclasses.fields(ExactOptions)})
-        front = pareto(instance, spec.n, options.inner, ctx, spec.one_per_position, inner)
+    def run(self, instance, spec: ModelSpec, options: InnerExactOptions, ctx: Context) -> Result:
+        front = pareto(instance, spec.n, options.inner, ctx, spec.one_per_position, options.exact())
         last = front.results[-1]  # the model's n: the Result; every n in the details
         return last.with_(
             method=f"pareto:{options.inner}",

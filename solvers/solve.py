@@ -13,7 +13,6 @@ from cpo.progress import SolveProgress
 from cpo.timing import Deadline
 
 from . import registry
-from .biobjective import BiobjectiveOptions
 from .options import Context, ExactOptions
 
 
@@ -64,8 +63,8 @@ def run_method(
     spec = as_spec(model)
     m, values = registry.for_model(method, spec.kind)
     values = values | method_options
-    if m.name == "biobjective" and type(options) is ExactOptions:  # the inner method's options
-        options = BiobjectiveOptions(**vars(options), inner=values.get("inner", "highs"))
+    if type(options) is ExactOptions and m.options is not ExactOptions and issubclass(m.options, ExactOptions):
+        options = m.options(**vars(options))  # a meta method's inner exact options, given as ExactOptions
     opts = m.make_options(values, options)
     try:
         return m.run(inst, spec, opts, ctx)
