@@ -119,12 +119,12 @@ class PhysicalProfile(Profile):
     def build(self, source: Source, params, *, client=None) -> Built:
         t = time.perf_counter()
         if source.kind == "voxels":
-            if source.params.length_m is None:  # refused before the file is read
+            occ, load_s = _grid(source)  # read first: a damaged file says so before a missing length
+            if source.params.length_m is None:
                 raise InputError(
                     "the physical profile needs the vehicle's length for a voxel grid: give -s length=L "
                     "(source.length_m)"
                 )
-            occ, load_s = _grid(source)
             mesh, _ = mesh_io.grid_to_vehicle_mesh(occ, source.params.length_m)
             return Built(_physical(mesh, params, client), load_s, None)
         mesh, report = _vehicle(source, self.name)
