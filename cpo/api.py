@@ -26,7 +26,7 @@ from cpo.instances.catalog import CATALOG
 from cpo.instances.parameters import overrides_from
 from cpo.instances.presets import PRESETS
 from cpo.models.export import export_model
-from cpo.models.specs import MaxCoverage, as_spec, scene_model
+from cpo.models.specs import MaxCoverage, as_model, scene_model
 from cpo.solvers import registry
 from cpo.solvers.biobjective import pareto as _pareto
 from cpo.solvers.result import load_result as _load
@@ -157,7 +157,7 @@ def export(inst, path: str | os.PathLike, model=None, format: str | None = None,
 
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
-    return export_model(inst, as_spec(model or MaxCoverage()), Path(path), format, modelling)
+    return export_model(inst, as_model(model or MaxCoverage()), Path(path), format, modelling)
 
 
 def bench(

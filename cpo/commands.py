@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import fields
 from datetime import datetime
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from cpo.instances.orlib import read_set_cover
 from cpo.instances.parameters import overrides_from
 from cpo.models.problem import ModelKind
 from cpo.models.quality import parse
-from cpo.models.specs import Biobjective, KCoverage, MaxCoverage, SetCover, scene_model
+from cpo.models.specs import field_names, model_class, scene_model
 from cpo.params import apply_overrides, coerce
 from cpo.paths import results_dir
 from cpo.solvers import registry
@@ -72,30 +71,16 @@ def _model_from(args, orlib: bool):
     kind = args.model or (ModelKind.K_COVERAGE if (quality or "view_values" in values) else ModelKind.MAX_COVERAGE)
     if orlib and kind == ModelKind.MAX_COVERAGE:
         kind = ModelKind.SET_COVER
-    base: dict = {"one_per_position": not orlib}
-    if kind in (
-        ModelKind.MAX_COVERAGE,
-        ModelKind.MAX_COVERAGE_LINEARIZED,
-        ModelKind.MAX_COVERAGE_CONTINUOUS,
-        "pareto",
-        ModelKind.SET_COVER,
-    ):
+    cls, base = model_class(ModelKind.MAX_COVERAGE if kind == "pareto" else kind)
+    base["one_per_position"] = not orlib
+    if "cost_column" in field_names(cls):
         base["cost_column"] = "cost" if orlib and not unicost else None
-    if kind == ModelKind.MAX_COVERAGE_LINEARIZED:
-        base["form"] = "linearized"
-    if kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
-        base["continuous"] = True
     if kind == ModelKind.K_COVERAGE and quality:
         base["view_values"] = parse(quality).values
-    cls = {ModelKind.SET_COVER: SetCover, ModelKind.K_COVERAGE: KCoverage, ModelKind.BIOBJECTIVE: Biobjective}.get(
-        kind, MaxCoverage
-    )
     try:
         model = apply_overrides(cls(**base), values)
     except InputError as e:
-        raise InputError(f"-p: {e} (the fields of {kind}: {', '.join(f.name for f in fields(cls))})") from None
-    if hasattr(model, "spec"):
-        model.spec()  # validates n, p, view values, ...
+        raise InputError(f"-p: {e} (the fields of {kind}: {', '.join(field_names(cls))})") from None
     return model
 
 
@@ -199,8 +184,7 @@ def cmd_solve(args) -> int:
     method.make_options(values)  # validate before building anything
     if args.model == "pareto" and method.family != "exact":
         raise InputError(f"--model pareto needs an exact method, got {method.name}")
-    if hasattr(model, "spec"):
-        registry.for_model(args.method, model.spec().kind)
+    registry.for_model(args.method, model.kind)
     inst, folder, hit, t_inst = _open(args)
     if args.seed and inst.meta.get("variant") == "pub1" and "seed" not in args.instance_params:
         print(
@@ -323,8 +307,7 @@ def cmd_export(args) -> int:
     model = _model_from(args, bool(args.orlib))
     inst, _, _, _ = _open(args)
     model_path, sidecar = api.export(inst, args.out_file, model, args.fmt, args.path)
-    spec = model.spec()
-    print(f"wrote {model_path} ({spec.kind}, {'maximize' if spec.maximize else 'minimize'})")
+    print(f"wrote {model_path} ({model.kind}, {'maximize' if model.maximize else 'minimize'})")
     print(f"      {sidecar} (variable names -> pose ids)")
     return 0
 

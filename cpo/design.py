@@ -24,7 +24,6 @@ from cpo.generators.continuous import continuous_model
 from cpo.generators.orientations import orientation_set
 from cpo.generators.rules import rule_of
 from cpo.instances.camera import Camera
-from cpo.models.problem import ModelKind, ModelSpec
 from cpo.models.quality import parse
 from cpo.models.specs import MaxCoverage, scene_model
 from cpo.solvers.result import Status
@@ -220,10 +219,9 @@ class Design:
     def to_result(self):
         """The design as a settled, verified Result (method "design")."""
 
-        kind = ModelKind.MAX_COVERAGE_CONTINUOUS if self.physical else ModelKind.MAX_COVERAGE
         cams = [self.camera(c) for c in self.cameras]
         cams = [dataclasses.replace(k, pose_id=self._pose_of(c)) for k, c in zip(cams, self.cameras, strict=True)]
-        spec = ModelSpec(kind=kind, n=max(len(cams), 1), exact_n=False)
+        spec = MaxCoverage(n=max(len(cams), 1), exact_n=False, continuous=self.physical)
         # the thesis rule reports its own rejections; a physical camera turned outside its
         # mount's box is still seen by the rule, so the design reports it
         problems = [

@@ -1,12 +1,13 @@
-"""cpo.models: what is optimized (ModelSpec), exact reductions, and the formulations -
-Pyomo (the modelling layer of record: max_coverage, linearized, set_cover, k_coverage) and
-the direct sparse-matrix path (matrix)."""
+"""cpo.models: what is optimized (the models of specs.py: MaxCoverage, SetCover, KCoverage,
+Biobjective), exact reductions, and the formulations - Pyomo (the modelling layer of
+record: max_coverage, linearized, set_cover, k_coverage) and the direct sparse-matrix path
+(matrix)."""
 
 from . import k_coverage, linearized, max_coverage, set_cover
-from .problem import KINDS, ModelKind, ModelSpec
+from .problem import KINDS, Model, ModelKind
 
 
-def pyomo_model(red, spec: ModelSpec):
+def pyomo_model(red, spec: Model):
     """The Pyomo model of ``spec`` on a reduced problem."""
 
     builder = {
@@ -18,4 +19,4 @@ def pyomo_model(red, spec: ModelSpec):
     return builder.build(red, spec)
 
 
-__all__ = ["KINDS", "ModelSpec", "pyomo_model"]
+__all__ = ["KINDS", "Model", "ModelKind", "pyomo_model"]

@@ -17,14 +17,14 @@ from .highs_model import write_model
 from .matrix import build_matrix
 from .minlp import build, write_nl
 from .paths import choose_path
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind
 from .reductions import reduce_problem
 
 FORMATS = ("mps", "lp")  # and "nl" for the continuous-orientation MINLP
 
 
 def export_model(
-    instance, spec: ModelSpec, path: str | os.PathLike, fmt: str | None = None, modelling: str = "auto"
+    instance, spec: Model, path: str | os.PathLike, fmt: str | None = None, modelling: str = "auto"
 ) -> tuple[Path, Path]:
     """Write ``spec`` on ``instance`` to ``path``; returns (model file, sidecar file).
 
@@ -90,7 +90,7 @@ def export_model(
     )
 
 
-def _export_minlp(instance, spec: ModelSpec, path: Path) -> tuple[Path, Path]:
+def _export_minlp(instance, spec: Model, path: Path) -> tuple[Path, Path]:
     """The continuous-orientation MINLP (:mod:`cpo.models.minlp`) as an AMPL .nl file, with
     a sidecar naming its mount variables (x[m]: camera at mount m; psi[m], theta[m]: its yaw
     offset from the mount's heading and its pitch, radians)."""
@@ -129,7 +129,7 @@ def _export_minlp(instance, spec: ModelSpec, path: Path) -> tuple[Path, Path]:
     )
 
 
-def _sidecar(path: Path, instance, spec: ModelSpec, fields: dict) -> Path:
+def _sidecar(path: Path, instance, spec: Model, fields: dict) -> Path:
     """The JSON beside a model file: the instance, its provenance, the model and ``fields``."""
     sidecar = path.with_name(path.name + ".json")
     head = {"instance": instance.name, "provenance": instance.provenance(), "model": spec.kind, "n": spec.n}

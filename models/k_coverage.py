@@ -14,12 +14,12 @@ cameras", f = (0, 1)) the y are binary with y_jk <= y_j(k-1), which forces that 
 
 from __future__ import annotations
 
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind
 from .pyomo_common import base_model, covering_poses, side_constraints
 from .reductions import Reduced
 
 
-def build(red: Reduced, spec: ModelSpec):
+def build(red: Reduced, spec: Model):
     import pyomo.environ as pyo
 
     marg = [float(v) for v in spec.marginal_values]

@@ -6,7 +6,7 @@ section 8): a binary v_jp = c_j * x_p for every (point, pose) pair, linearized b
 
 with c binary, sum x = n and one orientation per position. It is equivalent to the compact
 form but J * P times larger with a weak LP bound; the product variables must be binary.
-Meant for small instances and to show the equivalence. ``ModelSpec.products = "seen"``
+Meant for small instances and to show the equivalence. ``Model.products = "seen"``
 keeps only the products with g_jp = 1 (nnz of them instead of J * P): the others have
 coefficient 0 in every cover row, so the optimum is the same and the model far smaller.
 """
@@ -17,12 +17,12 @@ import numpy as np
 
 from cpo.errors import InputError
 
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind
 from .pyomo_common import base_model, side_constraints
 from .reductions import Reduced
 
 
-def product_pairs(red: Reduced, spec: ModelSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def product_pairs(red: Reduced, spec: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The product variables as (j, p, g): point and pose of each, (n_prod,) int64, sorted by
     j then p, and g_jp (n_prod,) float, its coefficient in point j's cover row."""
     J, P = red.n_points, red.n_poses
@@ -36,13 +36,13 @@ def product_pairs(red: Reduced, spec: ModelSpec) -> tuple[np.ndarray, np.ndarray
     return j, p, red.A.astype(np.float64).toarray().ravel()
 
 
-def size(red: Reduced, spec: ModelSpec) -> tuple[int, int]:
+def size(red: Reduced, spec: Model) -> tuple[int, int]:
     """(product variables, constraints) the linearized form would have."""
     n = int(red.A.nnz) if spec.products == "seen" else red.n_points * red.n_poses
     return n, 3 * n + red.n_points
 
 
-def check_size(red: Reduced, spec: ModelSpec) -> None:
+def check_size(red: Reduced, spec: Model) -> None:
     """Refuse, with the size it would have, a linearized model above ``spec.max_products``."""
     n_prod, n_cons = size(red, spec)
     if n_prod > spec.max_products:
@@ -54,7 +54,7 @@ def check_size(red: Reduced, spec: ModelSpec) -> None:
         )
 
 
-def build(red: Reduced, spec: ModelSpec):
+def build(red: Reduced, spec: Model):
     import pyomo.environ as pyo
 
     check_size(red, spec)

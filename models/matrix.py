@@ -17,7 +17,7 @@ import scipy.sparse as sp
 from cpo.errors import InputError
 
 from .linearized import check_size, product_pairs
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind
 from .reductions import Reduced
 
 
@@ -150,7 +150,7 @@ class _Builder:
         )
 
 
-def _common_rows(b: _Builder, red: Reduced, spec: ModelSpec) -> None:
+def _common_rows(b: _Builder, red: Reduced, spec: Model) -> None:
     if spec.one_per_position:
         pr = _position_rows(red.positions)
         if pr.shape[0]:
@@ -159,12 +159,12 @@ def _common_rows(b: _Builder, red: Reduced, spec: ModelSpec) -> None:
         b.row("budget", {"x": sp.csr_matrix(red.costs.reshape(1, -1))}, -np.inf, spec.budget)
 
 
-def _cardinality(b: _Builder, spec: ModelSpec, n_x: int) -> None:
+def _cardinality(b: _Builder, spec: Model, n_x: int) -> None:
     ones = sp.csr_matrix(np.ones((1, n_x)))
     b.row("cardinality", {"x": ones}, spec.n if spec.exact_n else -np.inf, spec.n)
 
 
-def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
+def build_matrix(red: Reduced, spec: Model) -> MatrixModel:
     """The MatrixModel of ``spec`` on the reduced problem ``red``."""
     P, J = red.n_poses, red.n_points
     G = red.A.astype(np.float64).tocsr()  # (J, P)
@@ -194,10 +194,10 @@ def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
         _cardinality(b, spec, P)
     elif spec.kind == ModelKind.SET_COVER:
         b.var("x", P, red.costs, 0.0, 1.0, True)
-        if spec.cover_fraction >= 1.0:
+        if spec.p >= 1.0:
             b.row("cover", {"x": G}, 1.0, np.inf)
         else:
-            need = spec.cover_fraction * red.total_weight
+            need = spec.p * red.total_weight
             b.var("c", J, 0.0, 0.0, 1.0, False)
             b.row("cover", {"c": sp.identity(J, format="csr"), "x": -G}, -np.inf, 0.0)
             b.row("fraction", {"c": sp.csr_matrix(red.weights.reshape(1, -1))}, need, np.inf)
@@ -218,13 +218,13 @@ def build_matrix(red: Reduced, spec: ModelSpec) -> MatrixModel:
             )
             b.row("view_order", {"y": order}, -np.inf, 0.0)
         _cardinality(b, spec, P)
-    else:  # pragma: no cover - ModelSpec validates the kind
+    else:  # pragma: no cover - Model validates the kind
         raise InputError(spec.kind)
     _common_rows(b, red, spec)
     return b.build()
 
 
-def solution_vector(model: MatrixModel, red: Reduced, spec: ModelSpec, columns) -> np.ndarray:
+def solution_vector(model: MatrixModel, red: Reduced, spec: Model, columns) -> np.ndarray:
     """A full variable vector for a selection of reduced columns (a warm start)."""
     x = np.zeros(model.n_x)
     x[np.asarray(list(columns), dtype=np.int64)] = 1.0

@@ -12,12 +12,12 @@ c may be continuous: at an optimum with integral x, c_j = min(1, sum x) is integ
 
 from __future__ import annotations
 
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind
 from .pyomo_common import base_model, covering_poses, side_constraints
 from .reductions import Reduced
 
 
-def build(red: Reduced, spec: ModelSpec):
+def build(red: Reduced, spec: Model):
     import pyomo.environ as pyo
 
     m = base_model(red, ModelKind.MAX_COVERAGE)

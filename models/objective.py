@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .problem import ModelKind, ModelSpec, pose_costs
+from .problem import Model, ModelKind, pose_costs
 from .quality import Quality
+from .specs import KCoverage, MaxCoverage
 
 
 @dataclass(frozen=True)
@@ -22,15 +23,15 @@ class Objective:
     quality given by its marginal values f(k) - f(k - 1) instead (the local search's form;
     evaluated by :class:`cpo.models.quality.Quality`)."""
 
-    spec: ModelSpec
+    spec: Model
     marginals: tuple[float, ...] | None = None
 
     @classmethod
     def of_marginals(cls, marginals=None) -> Objective:
         """Max coverage (``marginals`` None) or the k-coverage of these marginal values."""
         if marginals is None:  # f = 1 for a point seen at least once, evaluated as a quality
-            return cls(ModelSpec(ModelKind.MAX_COVERAGE), (1.0,))
-        return cls(ModelSpec(ModelKind.K_COVERAGE), tuple(float(v) for v in marginals))
+            return cls(MaxCoverage(), (1.0,))
+        return cls(KCoverage(), tuple(float(v) for v in marginals))
 
     @property
     def maximize(self) -> bool:
@@ -66,15 +67,15 @@ class Objective:
         return v if self.maximize else -v
 
     def feasible(self, A, weights, cols, total_weight: float) -> bool:
-        """Set cover: the columns cover every point of ``A`` (or the share cover_fraction of
+        """Set cover: the columns cover every point of ``A`` (or the share p of
         ``total_weight``); else: n columns (at most n without exact_n)."""
         cols = list(cols)
         spec = self.spec
         if spec.kind == ModelKind.SET_COVER:
             covered = self.views(A, cols) > 0
-            if spec.cover_fraction >= 1.0:
+            if spec.p >= 1.0:
                 return bool(covered.all())
-            return float(weights[covered].sum()) >= spec.cover_fraction * total_weight - 1e-9
+            return float(weights[covered].sum()) >= spec.p * total_weight - 1e-9
         return len(cols) == spec.n or (not spec.exact_n and len(cols) <= spec.n)
 
     def trivial_bound(self, weights: np.ndarray, seen_by: np.ndarray) -> float | None:
@@ -92,7 +93,7 @@ class Objective:
         return float(weights[seen_by > 0].sum())
 
 
-def objective_value(instance, spec: ModelSpec, selected, views: np.ndarray | None = None) -> float:
+def objective_value(instance, spec: Model, selected, views: np.ndarray | None = None) -> float:
     """The model's objective for a selection of pose ids, computed from the instance alone."""
     obj = Objective(spec)
     if spec.kind == ModelKind.SET_COVER:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from cpo.errors import InputError
 
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind
 from .reductions import Reduced
 
 PATHS = ("auto", "pyomo", "matrix")
@@ -16,7 +16,7 @@ PATHS = ("auto", "pyomo", "matrix")
 PYOMO_MAX_NNZ = 100_000
 
 
-def nnz_estimate(red: Reduced, spec: ModelSpec) -> int:
+def nnz_estimate(red: Reduced, spec: Model) -> int:
     """About how many nonzeros the model of ``spec`` on ``red`` has."""
     if spec.kind == ModelKind.MAX_COVERAGE_LINEARIZED:
         return 7 * (red.A.nnz if spec.products == "seen" else red.n_points * red.n_poses)
@@ -24,7 +24,7 @@ def nnz_estimate(red: Reduced, spec: ModelSpec) -> int:
     return int(red.A.nnz + k * red.n_points + 2 * red.n_poses)
 
 
-def choose_path(path: str, red: Reduced, spec: ModelSpec, matrix_only: bool = False) -> str:
+def choose_path(path: str, red: Reduced, spec: Model, matrix_only: bool = False) -> str:
     """ "pyomo" or "matrix": ``path`` itself unless "auto", which takes Pyomo up to
     PYOMO_MAX_NNZ nonzeros. matrix_only: the consumer has no Pyomo interface (cvxpy)."""
     if path not in PATHS:

@@ -10,21 +10,17 @@ k-coverage               maximize sum_j w_j f(views_j) for a non-decreasing f gi
 max-coverage-continuous  max coverage with each camera's yaw and pitch free in its mount's
                          box (the MINLP of cpo.models.minlp; solved by the continuous methods)
 biobjective              Pub1's lexicographic model: the fewest cameras reaching a share p
-                         (cover_fraction) of the weight, then the best coverage with as many
+                         of the weight, then the best coverage with as many
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import fields as dc_fields
 from enum import StrEnum
 
 import numpy as np
 
 from cpo.errors import InputError
-
-from .quality import Quality
-
-PRODUCTS = ("all", "seen")
 
 
 class ModelKind(StrEnum):
@@ -42,69 +38,54 @@ class ModelKind(StrEnum):
 KINDS = tuple(ModelKind)
 
 
-@dataclass(frozen=True)
-class ModelSpec:
-    """kind: one of KINDS. n: number of cameras (max / k coverage); exact_n: sum x = n (else
-    <= n); one_per_position: at most one orientation per mount position; cost_column: a
-    poses column holding camera costs (None: every camera costs 1); budget: largest total
-    cost; cover_fraction: set cover: share of the total point weight to cover (1: every
-    coverable point); view_values: k-coverage f(1), f(2), ... (non-decreasing, f(0) = 0,
-    constant after the last; concave for a submodular objective); max_products: the
-    linearized form refuses to build more product variables than this; products: the
-    linearized form's products, "all" (one per (point, pose) pair, J * P, as the thesis
-    built it) or "seen" (only the pairs with
-    g_jp = 1; the others have coefficient 0 in every cover row, so the optimum is the same);
-    reduce: apply the exact reductions before solving."""
+class Model:
+    """What every model answers: its ``kind``, whether it is maximized, and the
+    constraints it shares. The typed models of :mod:`cpo.models.specs` (MaxCoverage,
+    SetCover, KCoverage, Biobjective) are the models: formulations, reductions, methods and
+    verification take them as they are. The class attributes here are what a model without
+    such a field means: no cardinality (``n`` None), no camera costs, no budget."""
 
-    kind: ModelKind = ModelKind.MAX_COVERAGE
-    n: int = 5
-    exact_n: bool = True
-    one_per_position: bool = True
+    n: int | None = None
+    exact_n: bool = False
     cost_column: str | None = None
     budget: float | None = None
-    cover_fraction: float = 1.0
-    view_values: tuple[float, ...] = (1.0, 1.5)
-    max_products: int = 2_000_000
-    products: str = "all"
     reduce: bool = True
 
-    def __post_init__(self):
-        if self.kind not in KINDS:
-            raise InputError(f"unknown model {self.kind!r}; expected one of {', '.join(KINDS)}")
-        object.__setattr__(self, "kind", ModelKind(self.kind))
-        if self.kind != ModelKind.SET_COVER and self.n < 1:
-            raise InputError(f"the number of cameras must be >= 1, got {self.n}")
-        if not (0 < self.cover_fraction <= 1):
-            raise InputError(f"cover_fraction must be in (0, 1], got {self.cover_fraction}")
-        if self.products not in PRODUCTS:
-            raise InputError(f"products must be one of {', '.join(PRODUCTS)}, got {self.products!r}")
-        if self.budget is not None and self.budget < 0:
-            raise InputError(f"budget must be >= 0, got {self.budget}")
-        v = np.asarray(self.view_values, dtype=float)
-        if len(v) == 0 or not np.all(np.isfinite(v)) or v[-1] <= 0 or np.any(np.diff(np.concatenate([[0.0], v])) < 0):
-            raise InputError(
-                f"view_values must be non-negative, non-decreasing and end above 0, got {self.view_values}"
-            )
+    @property
+    def kind(self) -> ModelKind:
+        raise NotImplementedError
 
     @property
     def maximize(self) -> bool:
         return self.kind != ModelKind.SET_COVER
 
-    @property
-    def concave(self) -> bool:
-        """k-coverage: whether f is concave (the objective monotone submodular; the MIP's
-        views need no binary variables). A non-concave f (e.g. "seen by >= 2") is solved
-        with ordered binary views."""
-
-        return Quality(tuple(float(v) for v in self.marginal_values)).submodular
-
-    @property
-    def marginal_values(self) -> np.ndarray:
-        """f(k) - f(k-1) for k = 1..K."""
-        return np.diff(np.concatenate([[0.0], np.asarray(self.view_values, dtype=float)]))
+    def fields(self) -> dict:
+        """The model's own fields ({name: value}, tuples as lists): what a Result records."""
+        return {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v for f in dc_fields(self)}
 
 
-def pose_costs(instance, spec: ModelSpec) -> np.ndarray:
+def check_cameras(n: int) -> None:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InputError(f"the number of cameras must be an integer >= 1, got {n!r}")
+
+
+def check_share(p: float, name: str = "p") -> None:
+    if not (0 < p <= 1):
+        raise InputError(f"{name} must be in (0, 1], got {p}")
+
+
+def check_view_values(view_values) -> tuple[float, ...]:
+    """view_values as floats, refused unless non-negative, non-decreasing and ending above 0."""
+    try:
+        v = np.asarray(view_values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"view_values must be numbers f(1), f(2), ..., got {view_values!r}") from None
+    if len(v) == 0 or not np.all(np.isfinite(v)) or v[-1] <= 0 or np.any(np.diff(np.concatenate([[0.0], v])) < 0):
+        raise InputError(f"view_values must be non-negative, non-decreasing and end above 0, got {view_values}")
+    return tuple(float(x) for x in v)
+
+
+def pose_costs(instance, spec: Model) -> np.ndarray:
     """(n_poses,) camera costs."""
     if spec.cost_column is None:
         return np.ones(instance.n_poses)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .problem import ModelSpec
+from .problem import Model
 from .reductions import Reduced
 
 
@@ -26,7 +26,7 @@ def covering_poses(red: Reduced) -> list[np.ndarray]:
     return [R.indices[R.indptr[j] : R.indptr[j + 1]] for j in range(R.shape[0])]
 
 
-def side_constraints(m, red: Reduced, spec: ModelSpec, cardinality: bool) -> None:
+def side_constraints(m, red: Reduced, spec: Model, cardinality: bool) -> None:
     import pyomo.environ as pyo
 
     if cardinality:

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 
 from cpo.errors import InputError
 
-from .problem import ModelKind, ModelSpec, pose_costs
+from .problem import Model, ModelKind, pose_costs
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,7 @@ class Reduced:
             report,
         )
 
-    def drop_dominated(self, spec: ModelSpec, keep=()) -> Reduced:
+    def drop_dominated(self, spec: Model, keep=()) -> Reduced:
         """This problem without the poses another pose dominates across positions, for
         compact max coverage (no costs or budget): pose a goes when some pose b sees every
         point a sees (and more, or the same points at a lower index) and b is free whenever
@@ -297,7 +297,7 @@ def _merge_identical_points(A, w, point_ids, full_cover: bool, report: dict):
     return A, w, point_ids
 
 
-def _kept_poses(A, costs, positions, spec: ModelSpec, report: dict) -> np.ndarray:
+def _kept_poses(A, costs, positions, spec: Model, report: dict) -> np.ndarray:
     """(P,) bool: the poses kept after dropping identical, dominated and empty ones (all
     when too few would remain for exactly n cameras)."""
     # identical poses: same position (or anywhere without the one-per-position rule)
@@ -357,7 +357,7 @@ def _drop_implied_points(A, w, point_ids, report: dict):
     return A, w, point_ids
 
 
-def reduce_problem(instance, spec: ModelSpec) -> Reduced:
+def reduce_problem(instance, spec: Model) -> Reduced:
     """Apply the reductions of the module docstring to ``instance`` for ``spec``."""
     t0 = time.perf_counter()
     A = sp.csc_matrix(instance.visibility, dtype=bool)
@@ -373,7 +373,7 @@ def reduce_problem(instance, spec: ModelSpec) -> Reduced:
     report["uncoverable_points"] = len(uncoverable)
     keep_rows = seen.copy()
     k_cov = spec.kind == ModelKind.K_COVERAGE
-    full_cover = spec.kind == ModelKind.SET_COVER and spec.cover_fraction >= 1.0
+    full_cover = spec.kind == ModelKind.SET_COVER and spec.p >= 1.0
     if spec.maximize:
         zero = keep_rows & (w <= 0)
         keep_rows &= w > 0

@@ -13,22 +13,22 @@ it is infeasible when the coverable weight is below the share asked for.
 
 from __future__ import annotations
 
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind
 from .pyomo_common import base_model, covering_poses, side_constraints
 from .reductions import Reduced
 
 
-def build(red: Reduced, spec: ModelSpec):
+def build(red: Reduced, spec: Model):
     import pyomo.environ as pyo
 
     m = base_model(red, ModelKind.SET_COVER)
     cover = covering_poses(red)
-    if spec.cover_fraction >= 1.0:
+    if spec.p >= 1.0:
         m.cover = pyo.Constraint(m.J, rule=lambda m, j: sum(m.x[int(p)] for p in cover[j]) >= 1)
     else:
         m.c = pyo.Var(m.J, bounds=(0, 1))
         m.cover = pyo.Constraint(m.J, rule=lambda m, j: m.c[j] <= sum(m.x[int(p)] for p in cover[j]))
-        need = spec.cover_fraction * red.total_weight
+        need = spec.p * red.total_weight
         m.fraction = pyo.Constraint(expr=sum(float(red.weights[j]) * m.c[j] for j in m.J) >= need)
     side_constraints(m, red, spec, cardinality=False)
     m.objective = pyo.Objective(expr=sum(float(red.costs[p]) * m.x[p] for p in m.P), sense=pyo.minimize)

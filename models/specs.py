@@ -1,5 +1,5 @@
-"""The typed model specifications of the Python API. Each turns into the internal
-:class:`cpo.models.problem.ModelSpec` that formulations, reductions and verification share.
+"""The models (each kind its own type; formulations, reductions, methods and verification
+take them as they are):
 
     cpo.MaxCoverage(n=5)                       best coverage with n cameras (compact form)
     cpo.MaxCoverage(n=5, form="linearized")    the thesis's linearized-product form
@@ -10,25 +10,29 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+
+import numpy as np
 
 from cpo.errors import InputError
 
-from .problem import ModelKind, ModelSpec
+from .problem import Model, ModelKind, check_cameras, check_share, check_view_values
 from .quality import Quality, parse
 
 FORMS = ("compact", "linearized")
+PRODUCTS = ("all", "seen")
 
 
 @dataclass(frozen=True)
-class MaxCoverage:
+class MaxCoverage(Model):
     """n cameras maximizing the weight of the points they see. exact_n: exactly n (else at
     most n); one_per_position: at most one camera per mount; cost_column, budget: a poses
     column of camera costs and the largest total cost; form: "compact" (c_j <= sum x) or
-    "linearized" (the thesis's product variables; products "all" as the thesis or "seen";
-    refused above max_products); reduce: apply the exact reductions; continuous: each
-    camera's yaw and pitch free in its mount's range (the continuous methods: refine, minlp,
-    and on pub4 instances fst-pso, bo, cma)."""
+    "linearized" (the thesis's product variables; products "all", one per (point, pose)
+    pair as the thesis built it, or "seen", only the pairs with g_jp = 1, which have the
+    same optimum; refused above max_products); reduce: apply the exact reductions;
+    continuous: each camera's yaw and pitch free in its mount's range (the continuous
+    methods: refine, minlp, and on pub4 instances fst-pso, bo, cma)."""
 
     n: int = 5
     exact_n: bool = True
@@ -41,27 +45,34 @@ class MaxCoverage:
     reduce: bool = True
     continuous: bool = False
 
-    def spec(self) -> ModelSpec:
+    def __post_init__(self):
+        check_cameras(self.n)
         if self.form not in FORMS:
             raise InputError(f"form must be one of {', '.join(FORMS)}, got {self.form!r}")
-        kind = ModelKind.MAX_COVERAGE if self.form == "compact" else ModelKind.MAX_COVERAGE_LINEARIZED
+        if self.products not in PRODUCTS:
+            raise InputError(f"products must be one of {', '.join(PRODUCTS)}, got {self.products!r}")
+        if self.budget is not None and self.budget < 0:
+            raise InputError(f"budget must be >= 0, got {self.budget}")
+        if self.continuous and self.form != "compact":
+            raise InputError("a continuous-orientation model has no linearized form")
+
+    @property
+    def kind(self) -> ModelKind:
         if self.continuous:
-            kind = ModelKind.MAX_COVERAGE_CONTINUOUS
-        return ModelSpec(
-            kind=kind,
-            n=self.n,
-            exact_n=self.exact_n,
-            one_per_position=self.one_per_position,
-            cost_column=self.cost_column,
-            budget=self.budget,
-            products=self.products,
-            max_products=self.max_products,
-            reduce=self.reduce,
-        )
+            return ModelKind.MAX_COVERAGE_CONTINUOUS
+        return ModelKind.MAX_COVERAGE if self.form == "compact" else ModelKind.MAX_COVERAGE_LINEARIZED
+
+    # max coverage is k-coverage with f = 1 for a point seen at least once
+    view_values = (1.0,)
+    concave = True
+
+    @property
+    def marginal_values(self) -> np.ndarray:
+        return np.ones(1)
 
 
 @dataclass(frozen=True)
-class SetCover:
+class SetCover(Model):
     """The fewest (or cheapest, with cost_column) cameras seeing every coverable point
     (p = 1) or a share p of the point weight."""
 
@@ -70,21 +81,17 @@ class SetCover:
     cost_column: str | None = None
     reduce: bool = True
 
-    def spec(self) -> ModelSpec:
-        return ModelSpec(
-            kind=ModelKind.SET_COVER,
-            cover_fraction=self.p,
-            one_per_position=self.one_per_position,
-            cost_column=self.cost_column,
-            reduce=self.reduce,
-        )
+    def __post_init__(self):
+        check_share(self.p)
+
+    kind = ModelKind.SET_COVER
 
 
 @dataclass(frozen=True)
-class KCoverage:
+class KCoverage(Model):
     """n cameras maximizing sum_j w_j f(views_j) for f(1), f(2), ... = view_values
-    (non-decreasing, constant after the last; concave for a submodular objective, e.g.
-    :func:`cpo.models.quality.random_decreasing`; non-concave such as
+    (non-decreasing, f(0) = 0, constant after the last; concave for a submodular objective,
+    e.g. :func:`cpo.models.quality.random_decreasing`; non-concave such as
     :func:`cpo.models.quality.at_least` (2) is solved exactly with binary views)."""
 
     n: int = 5
@@ -93,19 +100,27 @@ class KCoverage:
     one_per_position: bool = True
     reduce: bool = True
 
-    def spec(self) -> ModelSpec:
-        return ModelSpec(
-            kind=ModelKind.K_COVERAGE,
-            n=self.n,
-            view_values=tuple(self.view_values),
-            exact_n=self.exact_n,
-            one_per_position=self.one_per_position,
-            reduce=self.reduce,
-        )
+    def __post_init__(self):
+        check_cameras(self.n)
+        object.__setattr__(self, "view_values", check_view_values(self.view_values))
+
+    kind = ModelKind.K_COVERAGE
+
+    @property
+    def marginal_values(self) -> np.ndarray:
+        """f(k) - f(k-1) for k = 1..K."""
+        return np.diff(np.concatenate([[0.0], np.asarray(self.view_values, dtype=float)]))
+
+    @property
+    def concave(self) -> bool:
+        """Whether f is concave (the objective monotone submodular; the MIP's views need no
+        binary variables). A non-concave f (e.g. "seen by >= 2") is solved with ordered
+        binary views."""
+        return Quality(tuple(float(v) for v in self.marginal_values)).submodular
 
 
 @dataclass(frozen=True)
-class Biobjective:
+class Biobjective(Model):
     """Pub1's lexicographic method: the fewest cameras reaching a share p of the weight,
     then the best coverage with that many."""
 
@@ -113,20 +128,41 @@ class Biobjective:
     one_per_position: bool = True
 
     def __post_init__(self):
-        if not 0 < self.p <= 1:
-            raise InputError(f"p must be in (0, 1], got {self.p}")
+        check_share(self.p)
 
-    def spec(self) -> ModelSpec:
-        return ModelSpec(kind=ModelKind.BIOBJECTIVE, cover_fraction=self.p, one_per_position=self.one_per_position)
+    kind = ModelKind.BIOBJECTIVE
 
 
-def as_spec(model) -> ModelSpec:
-    """The ModelSpec of a typed model (or of a ModelSpec itself)."""
-    if isinstance(model, ModelSpec):
+MODELS: dict[ModelKind, type[Model]] = {
+    ModelKind.MAX_COVERAGE: MaxCoverage,
+    ModelKind.SET_COVER: SetCover,
+    ModelKind.K_COVERAGE: KCoverage,
+    ModelKind.BIOBJECTIVE: Biobjective,
+}
+
+
+def model_class(kind: ModelKind | str) -> tuple[type[Model], dict]:
+    """The model type of a kind and the fields that select it ({"form": "linearized"} for
+    max-coverage-linearized, {"continuous": True} for max-coverage-continuous)."""
+    if kind not in tuple(ModelKind):
+        raise InputError(f"unknown model {kind!r}; expected one of {', '.join(ModelKind)}")
+    kind = ModelKind(kind)
+    if kind == ModelKind.MAX_COVERAGE_LINEARIZED:
+        return MaxCoverage, {"form": "linearized"}
+    if kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
+        return MaxCoverage, {"continuous": True}
+    return MODELS[kind], {}
+
+
+def field_names(cls: type[Model]) -> list[str]:
+    return [f.name for f in fields(cls)]
+
+
+def as_model(model) -> Model:
+    """``model`` itself, checked to be one."""
+    if isinstance(model, Model):
         return model
-    if hasattr(model, "spec"):
-        return model.spec()
-    raise InputError(f"expected a model (cpo.MaxCoverage, cpo.SetCover, cpo.KCoverage), got {model!r}")
+    raise InputError(f"expected a model (cpo.MaxCoverage, cpo.SetCover, cpo.KCoverage, cpo.Biobjective), got {model!r}")
 
 
 def scene_model(inst, n: int | None = None, quality=None, view_values=None, **kw):

@@ -14,7 +14,8 @@ import dataclasses
 from dataclasses import dataclass
 
 from cpo.errors import InputError
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
+from cpo.models.specs import MaxCoverage, SetCover
 
 from .details import BiobjectiveDetails, ParetoDetails
 from .options import Context, ExactOptions
@@ -43,7 +44,7 @@ def lexicographic(
     opts = opts or ExactOptions()
     s1 = m.run(
         instance,
-        ModelSpec(kind=ModelKind.SET_COVER, cover_fraction=p, one_per_position=one_per_position),
+        SetCover(p=p, one_per_position=one_per_position),
         opts,
         ctx.limited(ctx.deadline.share(0.5)),
     )
@@ -62,7 +63,7 @@ def lexicographic(
     n_star = len(s1.cameras)
     s2 = m.run(
         instance,
-        ModelSpec(kind=ModelKind.MAX_COVERAGE, n=n_star, one_per_position=one_per_position),
+        MaxCoverage(n=n_star, one_per_position=one_per_position),
         dataclasses.replace(opts, start=tuple(s1.selected)),
         ctx,
     )
@@ -127,7 +128,7 @@ def pareto(
         share = ctx.deadline.share(1.0 / (n_max - n + 1))
         r = m.run(
             instance,
-            ModelSpec(kind=ModelKind.MAX_COVERAGE, n=n, one_per_position=one_per_position),
+            MaxCoverage(n=n, one_per_position=one_per_position),
             dataclasses.replace(opts, start=prev or None),
             ctx.limited(share),
         )
@@ -155,8 +156,8 @@ class Lexicographic(MethodBase):
     name, family, models, options = "biobjective", "meta", (ModelKind.BIOBJECTIVE,), InnerExactOptions
     details = BiobjectiveDetails
 
-    def run(self, instance, spec: ModelSpec, options: InnerExactOptions, ctx: Context) -> Result:
-        r = lexicographic(instance, spec.cover_fraction, options.inner, ctx, spec.one_per_position, options.exact())
+    def run(self, instance, spec: Model, options: InnerExactOptions, ctx: Context) -> Result:
+        r = lexicographic(instance, spec.p, options.inner, ctx, spec.one_per_position, options.exact())
         return r.with_(method=f"biobjective:{options.inner}")
 
 
@@ -167,7 +168,7 @@ class ParetoFront(MethodBase):
     name, family, models, options = "pareto", "meta", (ModelKind.MAX_COVERAGE,), InnerExactOptions
     details = ParetoDetails
 
-    def run(self, instance, spec: ModelSpec, options: InnerExactOptions, ctx: Context) -> Result:
+    def run(self, instance, spec: Model, options: InnerExactOptions, ctx: Context) -> Result:
         front = pareto(instance, spec.n, options.inner, ctx, spec.one_per_position, options.exact())
         last = front.results[-1]  # the model's n: the Result; every n in the details
         return last.with_(

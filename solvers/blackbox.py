@@ -29,7 +29,7 @@ import numpy as np
 
 from cpo.errors import InputError
 from cpo.generators.pub4 import model_of
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
 
 from .details import BlackBoxDetails
 from .options import Context
@@ -184,7 +184,7 @@ RUNNERS = {"fst-pso": _run_fstpso, "bo": _run_bo, "cma": _run_cma}
 
 
 def _runner(name: str):
-    def run(instance, spec: ModelSpec, opts, ctx: Context) -> Result:
+    def run(instance, spec: Model, opts, ctx: Context) -> Result:
 
         model = model_of(instance)
         validity = opts.validity or model.params.validity
@@ -195,7 +195,7 @@ def _runner(name: str):
         lo, hi = _bounds(model, spec.n)
         RUNNERS[name](ev, opts, lo, hi)
         t_opt = time.perf_counter() - t
-        cspec = dataclasses.replace(spec, kind=ModelKind.MAX_COVERAGE_CONTINUOUS, exact_n=validity == "literal")
+        cspec = dataclasses.replace(spec, continuous=True, exact_n=validity == "literal")
         params = {"n": spec.n, **dataclasses.asdict(opts), "validity": validity, "time_limit": ctx.deadline.user_limit}
         extra = {
             "evaluations": ev.count,
@@ -244,7 +244,7 @@ class BlackBox(MethodBase):
     family, models, stochastic = "continuous", (ModelKind.MAX_COVERAGE_CONTINUOUS, ModelKind.MAX_COVERAGE), True
     details = BlackBoxDetails
 
-    def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
+    def run(self, instance, spec: Model, options, ctx: Context) -> Result:
         return _runner(self.name)(instance, spec, options, ctx)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from cpo.models.highs_model import to_highs
 from cpo.models.matrix import build_matrix
 from cpo.models.objective import objective_value
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
 from cpo.models.quality import Quality, greedy_marginals
 from cpo.models.reductions import reduce_problem
 from cpo.timing import Deadline
@@ -29,7 +29,7 @@ LAGRANGIAN_ITERATIONS = 400
 _cache: dict[tuple, dict] = {}
 
 
-def greedy_certificate(instance, n: int, spec: ModelSpec | None = None, sel=None) -> float | None:
+def greedy_certificate(instance, n: int, spec: Model | None = None, sel=None) -> float | None:
     """Upper bound on the best objective of any n poses, from the greedy's guarantee: max
     coverage, or k-coverage with a concave f (monotone submodular); None for a non-concave
     f, where greedy has no guarantee. sel: the greedy's picks when already made."""
@@ -47,7 +47,7 @@ def greedy_certificate(instance, n: int, spec: ModelSpec | None = None, sel=None
     return instance.coverage(sel) / ratio
 
 
-def lp_relaxation(instance, spec: ModelSpec, deadline: Deadline | None = None) -> float | None:
+def lp_relaxation(instance, spec: Model, deadline: Deadline | None = None) -> float | None:
     """The optimum of the LP relaxation of ``spec`` on ``instance`` (after the exact
     reductions), or None when the instance has more than LP_BOUND_MAX_NNZ nonzeros, the
     deadline leaves no time, or the LP does not solve to optimality."""
@@ -137,14 +137,14 @@ def lagrangian_bound(
     }
 
 
-def _key(instance, spec: ModelSpec):
+def _key(instance, spec: Model):
     key = instance.meta.get("cache_key")
     if key is None:
         return None  # only built instances have a stable identity
-    return (key, spec.kind, spec.n, spec.one_per_position, spec.cover_fraction, spec.cost_column, spec.view_values)
+    return (key, spec)  # a model is a frozen, hashable value
 
 
-def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None) -> dict[str, float | None]:
+def heuristic_bounds(instance, spec: Model, deadline: Deadline | None = None) -> dict[str, float | None]:
     """{"LP relaxation": ..., "greedy certificate": ...} (and, where the LP is too large,
     "Lagrangian (LP dual)" after LAGRANGIAN_ITERATIONS subgradient steps) for a max-coverage or
     k-coverage ``spec``. The key "time_limit_cut" is present (True) when the whole call's
@@ -171,7 +171,7 @@ def heuristic_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None
     return dict(out)
 
 
-def set_cover_bounds(instance, spec: ModelSpec, deadline: Deadline | None = None) -> dict[str, float | None]:
+def set_cover_bounds(instance, spec: Model, deadline: Deadline | None = None) -> dict[str, float | None]:
     """{"LP relaxation": ...} for a set-cover ``spec`` (the settle step rounds it up)."""
     key = _key(instance, spec)
     if key in _cache:

@@ -36,8 +36,9 @@ from cpo.generators.continuous import Cells, cell_matrix, cells_by_mount, contin
 from cpo.generators.rules import share_rule
 from cpo.generators.tables import poses_table
 from cpo.instances.instance import Instance
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
 from cpo.models.reductions import Reduced
+from cpo.models.specs import MaxCoverage
 from cpo.progress import SolveProgress
 
 from .details import RefineDetails
@@ -228,7 +229,7 @@ def _solve_pool(instance, model, orients, n, start, inner: str, ctx) -> list[tup
     m = get(inner)
     r = m.run(
         pool,
-        ModelSpec(n=n),
+        MaxCoverage(n=n),
         m.make_options({"start": start_ids} if start_ids else {}),
         dataclasses.replace(ctx, progress=_silent()),
     )
@@ -310,7 +311,7 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
     lower = model.coverage(best)
     cells = Cells.grid(model, opts.cell, opts.cell)
     bound = math.inf
-    spec = ModelSpec(n=n)
+    spec = MaxCoverage(n=n)
     while True:
         A, ok = cell_matrix(model, cells, inflated=True)
         keep = ok & (np.diff(A.indptr) > 0)
@@ -365,7 +366,7 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
         cells = Cells.concat([cells.take(np.flatnonzero(small)), cells.take(np.flatnonzero(~small)).split()])
 
 
-def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> Result:
+def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Result:
 
     t = time.perf_counter()
     model = continuous_model(instance)
@@ -373,7 +374,7 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
     inner = get(opts.inner)
     discrete = inner.run(
         instance,
-        ModelSpec(n=spec.n),
+        MaxCoverage(n=spec.n),
         inner.make_options(),
         dataclasses.replace(ctx, progress=_silent()),
     )
@@ -394,7 +395,7 @@ def run_refine(instance, spec: ModelSpec, opts: RefineOptions, ctx: Context) -> 
         for m, y, p in best
         if not model.valid(np.array([m]), np.array([y]), np.array([p]))[0]
     ]
-    cspec = dataclasses.replace(spec, kind=ModelKind.MAX_COVERAGE_CONTINUOUS)
+    cspec = dataclasses.replace(spec, continuous=True)
     return settle(
         instance,
         cspec,

@@ -18,7 +18,7 @@ from cpo.models import pyomo_model
 from cpo.models.matrix import build_matrix, solution_vector
 from cpo.models.objective import Objective
 from cpo.models.paths import choose_path
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
 from cpo.models.quality import greedy_marginals, quality_check
 from cpo.models.reductions import Reduced, reduce_problem
 
@@ -38,18 +38,18 @@ EXACT = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")
 MIP_MODELS = (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.SET_COVER, ModelKind.K_COVERAGE)
 
 
-def _value(red: Reduced, spec: ModelSpec, cols) -> float:
+def _value(red: Reduced, spec: Model, cols) -> float:
     """The reduced objective of a selection of reduced columns (higher is better)."""
     return Objective(spec).score(red.A, red.weights, cols, red.costs)
 
 
-def _feasible(red: Reduced, spec: ModelSpec, cols) -> bool:
+def _feasible(red: Reduced, spec: Model, cols) -> bool:
     return Objective(spec).feasible(red.A, red.weights, cols, red.total_weight)
 
 
 def warm_start(
     red: Reduced,
-    spec: ModelSpec,
+    spec: Model,
     restarts: int,
     given=None,
     fixed=(),
@@ -72,7 +72,7 @@ def warm_start(
     best, stats = None, {"restarts": 0, "time_limit_hit": False}
     if not fixed:
         if spec.kind == ModelKind.SET_COVER:
-            need = None if spec.cover_fraction >= 1.0 else spec.cover_fraction * red.total_weight
+            need = None if spec.p >= 1.0 else spec.p * red.total_weight
             cols = greedy_set_cover(red.A, red.weights, red.costs, need, pos)
         else:
             marg = greedy_marginals(spec)
@@ -100,7 +100,7 @@ def warm_start(
     return best, stats
 
 
-def solve_exact(instance, spec: ModelSpec, solver: str, opts: ExactOptions, ctx: Context) -> Result:
+def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Context) -> Result:
     """Solve ``spec`` on ``instance`` with the MIP solver ``solver`` (see the module docstring)."""
     t0 = ctx.deadline.start
     timings: dict[str, float] = {}
@@ -196,7 +196,7 @@ def _lagrangian(instance, spec, red, start_cols, solver, opts, ctx, timings, wor
     return _settle_exact(*args, None, extra_bounds, work)
 
 
-def _model(red: Reduced, spec: ModelSpec, path: str, fixed_cols, start_cols):
+def _model(red: Reduced, spec: Model, path: str, fixed_cols, start_cols):
     """The model on the chosen path (Pyomo or matrix) with the fixed poses fixed, the warm
     start as the solver's start vector, and its size."""
     if path == "pyomo":
@@ -217,7 +217,7 @@ FIXING_MIN_NNZ = 1_000_000
 WORK_BUDGETS = ("warm_restarts", "warm_restarts_fixing", "lp_search_restarts", "lagrangian_iterations")
 
 
-def _fixing_applies(red: Reduced, spec: ModelSpec, opts: ExactOptions, fixed) -> bool:
+def _fixing_applies(red: Reduced, spec: Model, opts: ExactOptions, fixed) -> bool:
 
     if opts.fixing == "off" or fixed or not applies(spec):
         return False
@@ -249,7 +249,7 @@ def _x_of(red: Reduced, cols) -> np.ndarray:
     return x
 
 
-def _fix(red: Reduced, spec: ModelSpec, start_cols, ctx: Context, timings: dict, opts: ExactOptions, work: dict):
+def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, timings: dict, opts: ExactOptions, work: dict):
     """LP reduced-cost fixing (:mod:`cpo.solvers.lp_fixing`): returns (the reduced problem
     over the poses a better solution may use, the start in it, the LP bound, whether the
     start is proven optimal). A local search over the LP's most promising poses first tries
@@ -384,13 +384,7 @@ def _reported(raw: RawSolution, red: Reduced, spec, start_cols):
 def _params(spec, ctx: Context, solver: str, path: str, opts: ExactOptions) -> dict:
     """What an exact Result records as its parameters (the model's, the limits, the budgets)."""
     return {
-        "n": spec.n,
-        "exact_n": spec.exact_n,
-        "one_per_position": spec.one_per_position,
-        "budget": spec.budget,
-        "cover_fraction": spec.cover_fraction,
-        "cost_column": spec.cost_column,
-        "view_values": list(spec.view_values),
+        **spec.fields(),
         "time_limit": ctx.deadline.user_limit,
         "gap": ctx.gap,
         "threads": ctx.threads,

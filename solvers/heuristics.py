@@ -34,7 +34,7 @@ from typing_extensions import override
 
 from cpo.errors import InputError
 from cpo.models.objective import objective_value
-from cpo.models.problem import ModelKind, ModelSpec, pose_costs
+from cpo.models.problem import Model, ModelKind, pose_costs
 from cpo.models.quality import greedy_marginals, quality_check
 
 from .bounds import heuristic_bounds, set_cover_bounds
@@ -70,14 +70,14 @@ def complete_greedily(A, w, sel: list[int], n: int, positions=None) -> list[int]
     return greedy_max_coverage(A, w, n, positions, initial=sel)
 
 
-def search_ranks(spec: ModelSpec):
+def search_ranks(spec: Model):
     """(what greedy ranks by, what a search optimizes): None for max coverage; k-coverage:
     the (concave majorant's) marginals and the quality's own marginals."""
     true = None if spec.kind != ModelKind.K_COVERAGE else spec.marginal_values
     return greedy_marginals(spec), true
 
 
-def run_max_coverage(instance, spec: ModelSpec, method: Heuristic, opts, ctx: Context) -> Result:
+def run_max_coverage(instance, spec: Model, method: Heuristic, opts, ctx: Context) -> Result:
     """One heuristic run on a max-coverage model; settled with its cheap bound."""
     t = time.perf_counter()
     sel, stats = method.search(instance, spec, opts, ctx)
@@ -121,14 +121,14 @@ def _work_stats(stats: dict) -> dict:
     return {k: v for k, v in stats.items() if k not in ("history", "time_s")}
 
 
-def run_set_cover(instance, spec: ModelSpec, method: Heuristic, opts, ctx: Context) -> Result:
+def run_set_cover(instance, spec: Model, method: Heuristic, opts, ctx: Context) -> Result:
     """Unicost set cover of every coverable point (RWLS or lazy greedy), or of a share p of
     the point weight (lazy greedy). Uncoverable points are reported in
     extra["uncoverable_points"]; the bound is the LP relaxation, rounded up, when small."""
 
     if not np.all(pose_costs(instance, spec) == 1.0):
         raise InputError(f"{method.name} solves unicost set cover: use -p unicost=true (or an exact method for costs)")
-    if spec.cover_fraction < 1.0 and method.name == "rwls":
+    if spec.p < 1.0 and method.name == "rwls":
         raise InputError(
             "rwls covers every coverable point; for a share p of the weight use greedy-lazy or an exact method"
         )
@@ -141,10 +141,10 @@ def run_set_cover(instance, spec: ModelSpec, method: Heuristic, opts, ctx: Conte
         sel, stats = rwls_set_cover(
             sub, max_steps=opts.steps, seed=ctx.seed, target=opts.target, progress=ctx.progress, deadline=ctx.deadline
         )
-    elif spec.cover_fraction >= 1.0:
+    elif spec.p >= 1.0:
         sel = greedy_set_cover(sub, np.ones(sub.shape[0]), np.ones(sub.shape[1]))
     else:
-        need = spec.cover_fraction * float(instance.weights.sum())
+        need = spec.p * float(instance.weights.sum())
         sel = greedy_set_cover(A.tocsc(), instance.weights, np.ones(A.shape[1]), need)
     t_solve = time.perf_counter() - t
     spec = dataclasses.replace(spec, one_per_position=False)
@@ -176,12 +176,12 @@ class Heuristic(MethodBase):
     family = "heuristic"
     details = HeuristicDetails
 
-    def run(self, instance, spec: ModelSpec, options, ctx: Context) -> Result:
+    def run(self, instance, spec: Model, options, ctx: Context) -> Result:
         if spec.kind == ModelKind.SET_COVER:
             return run_set_cover(instance, spec, self, options, ctx)
         return run_max_coverage(instance, spec, self, options, ctx)
 
-    def search(self, instance, spec: ModelSpec, options, ctx: Context) -> tuple[list[int], dict]:
+    def search(self, instance, spec: Model, options, ctx: Context) -> tuple[list[int], dict]:
         """(pose ids, work stats) of this heuristic on a max-coverage or k-coverage model."""
         raise NotImplementedError
 

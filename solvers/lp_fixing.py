@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from cpo.models.highs_model import new_highs
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
 from cpo.models.reductions import Reduced
 from cpo.timing import Deadline
 
@@ -44,7 +44,7 @@ class LPPrices:
     seconds: float
 
 
-def applies(spec: ModelSpec) -> bool:
+def applies(spec: Model) -> bool:
     """Whether the pruning covers this model (compact max coverage without costs or budget)."""
     return spec.kind == ModelKind.MAX_COVERAGE and spec.budget is None and spec.cost_column is None
 
@@ -54,7 +54,7 @@ class _Master:
     round restarts from the last basis. Rows: the J cover rows c_j - sum x <= 0, the
     cardinality row, then one row per mount of the core (sum of its x <= 1)."""
 
-    def __init__(self, A: sp.csc_matrix, w: np.ndarray, positions: np.ndarray, spec: ModelSpec):
+    def __init__(self, A: sp.csc_matrix, w: np.ndarray, positions: np.ndarray, spec: Model):
         import highspy
 
         self.A, self.positions, self.spec = A, positions, spec
@@ -125,7 +125,7 @@ class _Master:
 
 def lp_prices(
     red: Reduced,
-    spec: ModelSpec,
+    spec: Model,
     start: list[int] | None,
     deadline: Deadline | None = None,
     core_size: int = 1500,

@@ -21,7 +21,7 @@ from cpo.errors import InputError
 from cpo.generators.continuous import continuous_model
 from cpo.models import minlp
 from cpo.models.minlp import pairs_of
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
 
 from .continuous import ascend
 from .details import MinlpDetails
@@ -97,7 +97,7 @@ def _solve_in_child(model, n: int, opts: MinlpOptions, time_limit: float | None,
     }
 
 
-def run_minlp(instance, spec: ModelSpec, opts: MinlpOptions, ctx: Context) -> Result:
+def run_minlp(instance, spec: Model, opts: MinlpOptions, ctx: Context) -> Result:
     import math
 
     model = continuous_model(instance)
@@ -118,7 +118,7 @@ def run_minlp(instance, spec: ModelSpec, opts: MinlpOptions, ctx: Context) -> Re
         ctx.seed,
         timeout=None if left is None else left + 60,
     )
-    cspec = dataclasses.replace(spec, kind=ModelKind.MAX_COVERAGE_CONTINUOUS)
+    cspec = dataclasses.replace(spec, continuous=True)
     if not out.ok:
         return settle(
             instance,

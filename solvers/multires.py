@@ -38,7 +38,7 @@ from cpo.generators.rules import rule_of
 from cpo.generators.thesis import PyramidModel, assemble_instance, build_pyramid_instance
 from cpo.instances.camera import Camera
 from cpo.instances.instance import Instance
-from cpo.models.problem import ModelKind, ModelSpec
+from cpo.models.problem import Model, ModelKind
 from cpo.progress import SolveProgress
 from cpo.timing import StepTimer
 
@@ -133,7 +133,7 @@ class _Level:
 class _Run:
     """One multiresolution run (one K and m) on an instance."""
 
-    def __init__(self, instance, spec: ModelSpec, inner: Method, opts: MultiresOptions, k: int, m: float, ctx):
+    def __init__(self, instance, spec: Model, inner: Method, opts: MultiresOptions, k: int, m: float, ctx):
         self.instance, self.spec, self.inner, self.opts, self.k, self.m, self.ctx = (
             instance,
             spec,
@@ -329,7 +329,7 @@ def _with_cameras(sub, cameras):
     return Instance(poses, sub.points, vis, sub.positions, sub.meta, sub.vehicle, sub.occluders)
 
 
-def _checked(instance, spec: ModelSpec, opts: MultiresOptions) -> tuple[MultiresOptions, Method]:
+def _checked(instance, spec: Model, opts: MultiresOptions) -> tuple[MultiresOptions, Method]:
     """The options resolved for ``instance`` and the inner method, or a clear refusal."""
     opts = opts.resolved(instance)
     inner = get(opts.inner)
@@ -347,7 +347,7 @@ def _checked(instance, spec: ModelSpec, opts: MultiresOptions) -> tuple[Multires
     return opts, inner
 
 
-def _sweep(instance, spec: ModelSpec, inner: Method, opts: MultiresOptions, ctx: Context):
+def _sweep(instance, spec: Model, inner: Method, opts: MultiresOptions, ctx: Context):
     """Every (K, m) run in turn under the deadline: (the best run or None, the sweep's
     records, the phases the time limit cut)."""
     runs = [(k, m) for k in opts.k for m in opts.m]
@@ -375,7 +375,7 @@ def _sweep(instance, spec: ModelSpec, inner: Method, opts: MultiresOptions, ctx:
     return best, sweep, cut
 
 
-def run_multires(instance, spec: ModelSpec, opts: MultiresOptions, ctx: Context) -> Result:
+def run_multires(instance, spec: Model, opts: MultiresOptions, ctx: Context) -> Result:
     """The multiresolution method: the (K, m) of the sweep run in turn under the whole call's
     deadline (an outer cap: when it stops the sweep, the Result says so); the best
     run's best level wins. extra["levels"] holds its per-level trace, extra["sweep"] every

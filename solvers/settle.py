@@ -105,12 +105,12 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
             problems.append(f"cost {spent:.6g} exceeds the budget {spec.budget:.6g}")
     if spec.kind == ModelKind.SET_COVER:
         coverable = np.asarray(instance.by_point.getnnz(axis=1)).ravel() > 0
-        if spec.cover_fraction >= 1.0:
+        if spec.p >= 1.0:
             missed = int((coverable & (views == 0)).sum())
             if missed:
                 problems.append(f"{missed} coverable points are not covered")
-        elif covered < spec.cover_fraction * total * (1 - tol) - tol:
-            problems.append(f"covered weight {covered:.6g} is below {spec.cover_fraction:.4g} of {total:.6g}")
+        elif covered < spec.p * total * (1 - tol) - tol:
+            problems.append(f"covered weight {covered:.6g} is below {spec.p:.4g} of {total:.6g}")
     return problems
 
 

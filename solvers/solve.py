@@ -8,7 +8,7 @@ import dataclasses
 from typing import Any
 
 from cpo.errors import InputError
-from cpo.models.specs import MaxCoverage, as_spec, scene_model
+from cpo.models.specs import MaxCoverage, as_model, scene_model
 from cpo.progress import SolveProgress
 from cpo.timing import Deadline
 
@@ -60,7 +60,7 @@ def run_method(
         model = scene_model(inst, n=n) if inst.meta.get("profile") == "scene" else MaxCoverage(n=5 if n is None else n)
     elif n is not None:
         raise InputError("give the number of cameras either as n= or in the model, not both")
-    spec = as_spec(model)
+    spec = as_model(model)
     m, values = registry.for_model(method, spec.kind)
     values = values | method_options
     if type(options) is ExactOptions and m.options is not ExactOptions and issubclass(m.options, ExactOptions):

@@ -14,8 +14,8 @@ import platform
 import time
 
 import cpo
-from cpo.models.problem import ModelSpec
 from cpo.models.reductions import reduce_problem
+from cpo.models.specs import MaxCoverage
 from cpo.solvers.exact import _value, warm_start
 from cpo.timing import Deadline
 
@@ -38,7 +38,7 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|")
     for name in args.instances.split(","):
         inst = cpo.instance(name)
-        spec = ModelSpec(n=args.n)
+        spec = MaxCoverage(n=args.n)
         red = reduce_problem(inst, spec)
         runs = [(f"{s} s (old)", 10**9, Deadline(float(s))) for s in args.seconds.split(",") if s]
         runs += [(f"{r} restarts", int(r), None) for r in args.restarts.split(",") if r]

@@ -23,14 +23,14 @@ import cpo
 from cpo.instances.build import get_instance
 from cpo.models import pyomo_model
 from cpo.models.matrix import build_matrix
-from cpo.models.problem import ModelSpec
 from cpo.models.reductions import reduce_problem
+from cpo.models.specs import MaxCoverage
 
 VEHICLES = ["bulldozer", "jcb", "mining-truck", "tractor-scraper"]
 FORMS = {
-    "compact": {"kind": "max-coverage"},
-    "linearized-all": {"kind": "max-coverage-linearized", "products": "all"},
-    "linearized-seen": {"kind": "max-coverage-linearized", "products": "seen"},
+    "compact": {},
+    "linearized-all": {"form": "linearized", "products": "all"},
+    "linearized-seen": {"form": "linearized", "products": "seen"},
 }
 
 
@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores")
     if "build" in args.parts:
         inst = get_instance("bulldozer-128")
-        spec = ModelSpec(n=5)
+        spec = MaxCoverage(n=5)
         t = time.perf_counter()
         red = reduce_problem(inst, spec)
         t_red = time.perf_counter() - t
@@ -66,7 +66,7 @@ def main(argv=None) -> int:
         for v in args.vehicles:
             inst = get_instance(f"{v}-32")
             for form in args.forms:
-                spec = ModelSpec(n=5, max_products=10**9, **FORMS[form])
+                spec = MaxCoverage(n=5, max_products=10**9, **FORMS[form])
                 r = cpo.solve(inst, spec, "highs", time_limit=args.time_limit, path="matrix")
                 size = r.extra["model_size"]
                 print(

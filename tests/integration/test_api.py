@@ -106,9 +106,9 @@ def test_the_cli_and_the_harness_dispatch_through_the_registry(tmp_path, capsys)
 
 def test_typed_models_validate():
     with pytest.raises(cpo.InputError, match="number of cameras"):
-        cpo.MaxCoverage(n=0).spec()
+        cpo.MaxCoverage(n=0)
     with pytest.raises(cpo.InputError, match="form"):
-        cpo.MaxCoverage(form="dense").spec()
+        cpo.MaxCoverage(form="dense")
     with pytest.raises(cpo.InputError, match="non-decreasing"):
-        cpo.KCoverage(view_values=(1, 0.5)).spec()
-    assert cpo.SetCover(p=0.9).spec().cover_fraction == 0.9
+        cpo.KCoverage(view_values=(1, 0.5))
+    assert cpo.SetCover(p=0.9).p == 0.9 and cpo.SetCover(p=0.9).kind == "set-cover"

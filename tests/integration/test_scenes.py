@@ -102,17 +102,17 @@ def test_greedy_certificate_for_a_submodular_quality_is_a_valid_bound():
     model = cpo.KCoverage(n=3, view_values=q.values, one_per_position=False)
     from cpo.solvers.bounds import greedy_certificate
 
-    cert = greedy_certificate(inst, 3, model.spec())
+    cert = greedy_certificate(inst, 3, model)
     assert cert >= _brute_force(inst, 3, q.marginals) - 1e-9
-    assert greedy_certificate(inst, 3, cpo.KCoverage(n=3, view_values=at_least(2).values).spec()) is None
+    assert greedy_certificate(inst, 3, cpo.KCoverage(n=3, view_values=at_least(2).values)) is None
 
 
 def test_view_values_must_be_monotone():
     with pytest.raises(InputError, match="non-decreasing"):
-        cpo.KCoverage(n=2, view_values=(1.0, 0.5)).spec()
+        cpo.KCoverage(n=2, view_values=(1.0, 0.5))
     with pytest.raises(InputError, match="non-decreasing"):
-        cpo.KCoverage(n=2, view_values=(0.0, 0.0)).spec()
-    assert not cpo.KCoverage(n=2, view_values=(0.0, 1.0)).spec().concave
+        cpo.KCoverage(n=2, view_values=(0.0, 0.0))
+    assert not cpo.KCoverage(n=2, view_values=(0.0, 1.0)).concave
 
 
 # ---------------------------------------------------------------- the scene profile
@@ -263,7 +263,7 @@ def test_the_builtin_scenes_are_built_from_primitives():
 
 @pytest.mark.parametrize("marginals", [None, (0.0, 1.0), (0.5, 0.3, 0.2), (0.2, 0.8)])
 def test_the_lagrangian_bound_is_valid_and_at_least_the_lp(marginals):
-    from cpo.models.problem import ModelSpec
+    from cpo.models.specs import KCoverage, MaxCoverage
     from cpo.solvers.bounds import lagrangian_bound, lp_relaxation
 
     for seed in range(3):
@@ -275,8 +275,10 @@ def test_the_lagrangian_bound_is_valid_and_at_least_the_lp(marginals):
         assert bound >= best - 1e-9 and stats["iterations"] >= 1
         assert stats["majorant"] == (not Quality(m).submodular)
         if Quality(m).submodular:  # the LP dual: never below the LP relaxation
-            kind = "max-coverage" if marginals is None else "k-coverage"
-            spec = ModelSpec(kind=kind, n=3, one_per_position=False, view_values=tuple(np.cumsum(m)))
+            if marginals is None:
+                spec = MaxCoverage(n=3, one_per_position=False)
+            else:
+                spec = KCoverage(n=3, one_per_position=False, view_values=tuple(np.cumsum(m)))
             assert bound >= lp_relaxation(inst, spec) - 1e-6
 
 

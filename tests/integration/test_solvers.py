@@ -43,11 +43,11 @@ def test_time_limit_returns_the_incumbent_and_covers_the_whole_call():
 def test_optimal_only_with_a_bound_within_the_gap(car_m):
     """Every backend's claim is settled in one place: without a bound within the requested
     gap there is no 'optimal'."""
-    from cpo.models.problem import ModelSpec
+    from cpo.models.specs import MaxCoverage
     from cpo.solvers.settle import settle
 
     r = cpo.solve(car_m, n=5, method="highs")
-    spec = ModelSpec(n=5)
+    spec = MaxCoverage(n=5)
     claims = {"solver": r.objective + 3.0}  # a bound 3 points above the solution
     s = settle(
         car_m,
@@ -104,10 +104,10 @@ def test_cbc_reports_its_final_bound(car_s):
 def test_verification_catches_a_corrupted_result(car_m):
     from dataclasses import replace
 
-    from cpo.models.problem import ModelSpec
+    from cpo.models.specs import MaxCoverage
     from cpo.solvers.settle import settle
 
-    spec = ModelSpec(n=5)
+    spec = MaxCoverage(n=5)
     r = cpo.solve(car_m, n=5, method="highs")
     assert r.verified
 
@@ -224,8 +224,8 @@ def test_biobjective_and_pareto(car_s):
 def test_lp_fixing_keeps_the_optimum_and_its_proof(seed):
     """Reduced-cost fixing against the warm start is exact: with and without it the same
     optimum is proven; the column-generated LP equals the whole LP relaxation."""
-    from cpo.models.problem import ModelSpec
     from cpo.models.reductions import reduce_problem
+    from cpo.models.specs import MaxCoverage
     from cpo.solvers.bounds import lp_relaxation
     from cpo.solvers.lp_fixing import lp_prices
 
@@ -233,7 +233,7 @@ def test_lp_fixing_keeps_the_optimum_and_its_proof(seed):
     inst = Instance.from_matrix(
         rng.random((80, 400)) < 0.06, positions=np.arange(400) // 4, weights=rng.integers(1, 4, 80).astype(float)
     )
-    spec = ModelSpec(n=4)
+    spec = MaxCoverage(n=4)
     red = reduce_problem(inst, spec)
     prices = lp_prices(red, spec, None, core_size=3, add=5)
     assert prices.rounds > 1 and prices.value == pytest.approx(lp_relaxation(inst, spec), abs=1e-6)

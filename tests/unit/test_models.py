@@ -7,7 +7,8 @@ from toys import tiny
 import cpo
 from cpo.errors import InputError
 from cpo.instances.instance import Instance
-from cpo.models.problem import ModelSpec
+from cpo.models.problem import ModelKind
+from cpo.models.specs import KCoverage, MaxCoverage, SetCover, model_class
 
 SOLVERS = [
     ("highs", "matrix"),
@@ -32,16 +33,16 @@ BASE = [[0, 1], [1, 2], [2, 3], [0], [4]]
 @pytest.mark.parametrize("solver, path", SOLVERS)
 def test_max_coverage_known_optimum(solver, path):
     inst = tiny(BASE, 6)
-    r = solve(inst, ModelSpec(n=2), solver, path)
+    r = solve(inst, MaxCoverage(n=2), solver, path)
     assert r.status == "optimal" and r.verified, r.verification
     assert r.objective == 4 and r.selected == (0, 2)
     assert r.coverage_pct == pytest.approx(100 * 4 / 6)
     assert r.extra["uncoverable_points"] == [5]
     # p0 and p2 at the same mount position: one of them only
     inst2 = tiny(BASE, 6, positions=[0, 1, 0, 2, 3])
-    r2 = solve(inst2, ModelSpec(n=2), solver, path)
+    r2 = solve(inst2, MaxCoverage(n=2), solver, path)
     assert r2.objective == 3 and r2.verified
-    r3 = solve(inst2, ModelSpec(n=2, one_per_position=False), solver, path)
+    r3 = solve(inst2, MaxCoverage(n=2, one_per_position=False), solver, path)
     assert r3.objective == 4
 
 
@@ -53,8 +54,8 @@ def test_linearized_equals_compact(solver, path, products):
     rng = np.random.default_rng(4)
     A = rng.random((25, 18)) < 0.2
     inst = Instance.from_matrix(A, positions=np.arange(18) // 2)
-    compact = solve(inst, ModelSpec(n=3), solver, path)
-    spec = ModelSpec(kind="max-coverage-linearized", n=3, products=products, reduce=False)
+    compact = solve(inst, MaxCoverage(n=3), solver, path)
+    spec = MaxCoverage(form="linearized", n=3, products=products, reduce=False)
     lin = solve(inst, spec, solver, path)
     assert lin.status == compact.status == "optimal"
     assert lin.objective == compact.objective and lin.verified
@@ -67,43 +68,43 @@ def test_linearized_products_pairs():
     from cpo.models.reductions import reduce_problem
 
     inst = tiny(BASE, 6)
-    red = reduce_problem(inst, ModelSpec(reduce=False))
+    red = reduce_problem(inst, MaxCoverage(reduce=False))
     G = red.A.toarray()
-    j, p, g = product_pairs(red, ModelSpec(kind="max-coverage-linearized", products="seen"))
+    j, p, g = product_pairs(red, MaxCoverage(form="linearized", products="seen"))
     assert len(j) == G.sum() and G[j, p].all() and (g == 1).all()
     assert np.all(np.diff(j * G.shape[1] + p) > 0)  # sorted by point, then pose
-    j, p, g = product_pairs(red, ModelSpec(kind="max-coverage-linearized"))
+    j, p, g = product_pairs(red, MaxCoverage(form="linearized"))
     assert len(j) == G.size and np.array_equal(g, G[j, p].astype(float))
 
 
 def test_linearized_refuses_large_models():
     inst = Instance.from_matrix(np.ones((100, 100), bool))
     with pytest.raises(InputError, match="10,000 product variables"):
-        solve(inst, ModelSpec(kind="max-coverage-linearized", n=2, max_products=5000, reduce=False))
+        solve(inst, MaxCoverage(form="linearized", n=2, max_products=5000, reduce=False))
     sparse = Instance.from_matrix(np.eye(100, dtype=bool))
     with pytest.raises(InputError, match=r"100 product variables \(seen"):
-        solve(sparse, ModelSpec(kind="max-coverage-linearized", products="seen", n=2, max_products=99, reduce=False))
+        solve(sparse, MaxCoverage(form="linearized", products="seen", n=2, max_products=99, reduce=False))
     with pytest.raises(InputError, match="products must be one of all, seen"):
-        ModelSpec(products="some")
+        MaxCoverage(products="some")
 
 
 @pytest.mark.parametrize("solver, path", SOLVERS)
 def test_set_cover(solver, path):
     inst = tiny(BASE, 6)
-    r = solve(inst, ModelSpec(kind="set-cover"), solver, path)
+    r = solve(inst, SetCover(), solver, path)
     assert r.status == "optimal" and r.verified
     assert r.objective == 3 and set(r.selected) == {0, 2, 4}  # every coverable point, not the unseen one
-    half = solve(inst, ModelSpec(kind="set-cover", cover_fraction=0.5), solver, path)
+    half = solve(inst, SetCover(p=0.5), solver, path)
     assert half.objective == 2 and half.verified and half.covered_weight >= 3
-    bad = solve(inst, ModelSpec(kind="set-cover", cover_fraction=0.9), solver, path)
+    bad = solve(inst, SetCover(p=0.9), solver, path)
     assert bad.status == "infeasible" and not bad.has_solution  # 5 of 6 points are coverable
 
 
 def test_weighted_set_cover_and_budget():
     inst = tiny(BASE, 6, costs=[5, 1, 1, 1, 1])
-    r = solve(inst, ModelSpec(kind="set-cover", cost_column="cost"))
+    r = solve(inst, SetCover(cost_column="cost"))
     assert r.objective == 4 and set(r.selected) == {1, 2, 3, 4}
-    m = solve(inst, ModelSpec(n=2, exact_n=False, cost_column="cost", budget=2))
+    m = solve(inst, MaxCoverage(n=2, exact_n=False, cost_column="cost", budget=2))
     assert m.verified and m.objective == 3  # p0 is too expensive
 
 
@@ -112,39 +113,47 @@ def test_k_coverage(solver, path):
     # p0 and p1 both see points 0..3; p2 sees 4, 5, 6: with f = (1, 1.5) two views of 4 points
     # (6) beat one view of 4 plus one of 3 (7) only if ... check the arithmetic below
     inst = tiny([[0, 1, 2, 3], [0, 1, 2, 3], [4, 5, 6]], 7)
-    r = solve(inst, ModelSpec(kind="k-coverage", n=2, view_values=(1.0, 1.5)), solver, path)
+    r = solve(inst, KCoverage(n=2, view_values=(1.0, 1.5)), solver, path)
     assert r.verified and r.objective == 7 and 2 in r.selected
-    r2 = solve(inst, ModelSpec(kind="k-coverage", n=2, view_values=(1.0, 2.0)), solver, path)
+    r2 = solve(inst, KCoverage(n=2, view_values=(1.0, 2.0)), solver, path)
     assert r2.objective == 8 and set(r2.selected) == {0, 1}  # stereo pays more than the extra points
 
 
 def test_bad_specs():
-    for bad in (
-        {"kind": "best"},
-        {"n": 0},
-        {"cover_fraction": 0},
-        {"view_values": (1.0, 0.5)},
-        {"view_values": (0.0,)},
-        {"budget": -1},
+    for cls, bad in (
+        (MaxCoverage, {"n": 0}),
+        (MaxCoverage, {"n": 2.5}),
+        (MaxCoverage, {"products": "some"}),
+        (MaxCoverage, {"form": "linearized", "continuous": True}),
+        (SetCover, {"p": 0}),
+        (KCoverage, {"view_values": (1.0, 0.5)}),
+        (KCoverage, {"view_values": (0.0,)}),
+        (KCoverage, {"view_values": "many"}),
+        (MaxCoverage, {"budget": -1}),
     ):
         with pytest.raises(InputError):
-            ModelSpec(**bad)
+            cls(**bad)
+    with pytest.raises(InputError, match="unknown model 'best'"):
+        model_class("best")
+    assert model_class("max-coverage-linearized") == (MaxCoverage, {"form": "linearized"})
+    assert MaxCoverage(form="linearized").kind == ModelKind.MAX_COVERAGE_LINEARIZED
+    assert SetCover(p=0.5).fields() == {"p": 0.5, "one_per_position": True, "cost_column": None, "reduce": True}
     # a convex f is a valid (non-submodular) k-coverage model, solved with binary views
-    assert not ModelSpec(kind="k-coverage", view_values=(1.0, 3.0)).concave
+    assert not KCoverage(view_values=(1.0, 3.0)).concave
     with pytest.raises(InputError, match="unknown method"):
-        solve(tiny(BASE, 6), ModelSpec(), "gurobi")
+        solve(tiny(BASE, 6), MaxCoverage(), "gurobi")
 
 
 def test_reductions_map_back_to_original_ids():
     # pose 3 duplicates pose 0 at the same position, pose 4 is dominated by pose 1 at its position
     cols = [[0, 1], [2, 3, 4], [5], [0, 1], [2, 3], [6]]
     inst = tiny(cols, 8, positions=[0, 1, 2, 0, 1, 3])
-    r = solve(inst, ModelSpec(n=3))
+    r = solve(inst, MaxCoverage(n=3))
     red = r.extra["reductions"]
     assert red["identical_poses"] == 1 and red["dominated_poses"] == 1 and red["uncoverable_points"] == 1
     assert r.objective == 6 and r.verified
     assert set(r.selected) <= {0, 1, 2, 5} and len(r.selected) == 3
-    plain = solve(inst, ModelSpec(n=3, reduce=False))
+    plain = solve(inst, MaxCoverage(n=3, reduce=False))
     assert plain.objective == r.objective
 
 
@@ -158,10 +167,10 @@ def test_pyomo_and_matrix_paths_agree(seed):
         A, positions=rng.integers(0, 18, size=P), weights=w, costs=rng.integers(1, 5, size=P).astype(float)
     )
     for spec in (
-        ModelSpec(n=4),
-        ModelSpec(kind="set-cover", one_per_position=False, cost_column="cost"),
-        ModelSpec(kind="k-coverage", n=3, view_values=(1.0, 1.6, 1.8)),
-        ModelSpec(kind="set-cover", cover_fraction=0.7, one_per_position=False),
+        MaxCoverage(n=4),
+        SetCover(one_per_position=False, cost_column="cost"),
+        KCoverage(n=3, view_values=(1.0, 1.6, 1.8)),
+        SetCover(p=0.7, one_per_position=False),
     ):
         a = solve(inst, spec, "highs", "pyomo")
         b = solve(inst, spec, "highs", "matrix")
@@ -202,7 +211,7 @@ def test_reductions_after_fixing_keep_the_optimum():
         positions = np.sort(rng.integers(0, 10, size=P))
         inst = Instance.from_matrix(A, positions=positions, weights=rng.integers(1, 4, J).astype(float))
         for exact_n, one in ((True, True), (False, True), (True, False)):
-            spec = ModelSpec(n=3, exact_n=exact_n, one_per_position=one)
+            spec = MaxCoverage(n=3, exact_n=exact_n, one_per_position=one)
             red = reduce_problem(inst, spec)
             if (len(np.unique(red.positions)) if one else red.n_poses) < 3:
                 continue
@@ -223,7 +232,7 @@ def test_reductions_after_fixing_keep_the_optimum():
     from toys import tiny
 
     inst = tiny([[0, 1, 2, 3], [0, 4, 5], [4, 5], [0], [6]], 7, positions=[0, 0, 1, 2, 3])
-    spec = ModelSpec(n=2)
+    spec = MaxCoverage(n=2)
     red = reduce_problem(inst, spec).merge_points()
     after = red.drop_dominated(spec)
     assert 2 in after.pose_ids and _best_coverage(after, 2, True, True) == 6
