@@ -22,6 +22,7 @@ _os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp workqueue tbb")
 _LAZY = {
     "RELEASE": "cpo.provenance",
     "instance": "cpo.api",
+    "parts": "cpo.api",
     "solve": "cpo.api",
     "pareto": "cpo.api",
     "export": "cpo.api",

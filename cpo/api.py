@@ -21,7 +21,7 @@ from cpo.analysis.dask_grid import run_grid_dask
 from cpo.analysis.harness import Grid, load_grid, run_grid
 from cpo.errors import InputError
 from cpo.guards import memory_limit
-from cpo.instances.build import build_instance, open_instance
+from cpo.instances.build import build_instance, model_parts, open_instance
 from cpo.instances.catalog import CATALOG
 from cpo.instances.parameters import overrides_from
 from cpo.instances.presets import PRESETS
@@ -85,6 +85,16 @@ def instance(
         return open_instance(name, **common).instance
     with memory_limit(max_memory):
         return build_instance(mesh=mesh, voxels=voxels, scene=scene, **build).instance
+
+
+def parts(mesh: str | os.PathLike, max_memory: str | int | None = None, **params: Any) -> list[dict]:
+    """The parts of a vehicle model (a file or a folder of part files) before building:
+    one dict per part with name, material, triangles, extents (metres, after the physical
+    profile's normalization) and whether cameras may be mounted on it under ``params``
+    (unit, up, length, mount_parts, no_mount_parts, ... as for :func:`instance`)."""
+    with memory_limit(max_memory):
+        rows, _ = model_parts(mesh, overrides_from(params))
+    return rows
 
 
 def solve(

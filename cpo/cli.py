@@ -334,9 +334,15 @@ def _add_other_commands(sub) -> None:
     p.add_argument("--markdown", action="store_true", help="the README's table")
     p.set_defaults(func="cmd_methods")
 
-    p = sub.add_parser("info", help="summarize a built instance (name or folder)")
+    p = sub.add_parser(
+        "info", help="summarize a built instance (name or folder), or list the parts of a mesh file or folder"
+    )
     p.add_argument("target")
     p.add_argument("--profile", choices=PROFILES)
+    p.add_argument(
+        "-s", "--set", action="append", metavar="KEY=VALUE", help="a mesh's parameters: up, unit, mount_parts, ..."
+    )
+    p.add_argument("--max-memory", help="refuse reading a mesh estimated above this (e.g. 8G)")
     p.set_defaults(func="cmd_info")
 
     p = sub.add_parser("data", help="where the public data (thesis grids and meshes, OR-Library) is, or download it")

@@ -18,9 +18,10 @@ from cpo.analysis.tables import build_tables
 from cpo.atomic import atomic_write_text
 from cpo.design import start_poses
 from cpo.errors import InputError
+from cpo.generators.mesh_parts import MESH_SUFFIXES
 from cpo.generators.rules import rule_of
 from cpo.guards import memory_limit
-from cpo.instances.build import build_instance, instance_of_result, open_instance, parameter_table
+from cpo.instances.build import build_instance, instance_of_result, model_parts, open_instance, parameter_table
 from cpo.instances.catalog import CATALOG
 from cpo.instances.data import FILES, DataStore
 from cpo.instances.orlib import read_set_cover
@@ -35,7 +36,7 @@ from cpo.solvers.registry import markdown_table
 from cpo.solvers.result import load_result
 from cpo.timing import Deadline
 
-from .report import front_table, instance_summary, result_summary
+from .report import front_table, instance_summary, parts_table, result_summary
 
 MODEL_KEYS = {
     "n": "cameras (default 5; on a scene, the scene's)",
@@ -381,6 +382,16 @@ def cmd_methods(args) -> int:
 
 def cmd_info(args) -> int:
 
+    target = Path(args.target)
+    if (target.is_dir() and not (target / "meta.json").is_file()) or target.suffix.lower() in MESH_SUFFIXES:
+        with memory_limit(args.max_memory):
+            rows, rep = model_parts(target, overrides_from(args.instance_params))
+        ext = " x ".join(f"{e:.3g}" for e in rep["extents"])
+        print(f"{target}: {len(rows)} parts, {rep['n_faces']} triangles; vehicle {ext} m, up axis {rep['up_axis']}")
+        print(parts_table(rows, [r["mountable"] for r in rows], "m"))
+        for n in rep["notes"]:
+            print(f"  note: {n}")
+        return 0
     res = open_instance(args.target, profile=args.profile)
     print(instance_summary(res.instance, res.folder, True))
     return 0

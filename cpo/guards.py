@@ -18,6 +18,7 @@ import re
 from cpo.errors import InputError, ResourceError
 
 PLAUSIBLE_M = (0.5, 60.0)
+UNIT_GUESSES = (("mm", 1e-3), ("cm", 1e-2), ("dm", 0.1), ("in", 0.0254), ("ft", 0.3048))
 DEFAULT_SHARE = 0.6
 _UNITS = {"": 1, "B": 1, "K": 2**10, "KB": 2**10, "M": 2**20, "MB": 2**20, "G": 2**30, "GB": 2**30, "T": 2**40}
 
@@ -91,29 +92,26 @@ def check_memory(estimate: float, what: str, detail: str, budget: int, hint: str
         )
 
 
-def check_vehicle_extents(extents, length_given: bool, unit_given: bool, source: str) -> None:
+def check_vehicle_extents(extents, length_given: bool, unit_given: bool, source: str, up: str = "") -> None:
     """Refuse a vehicle whose longest horizontal side is outside PLAUSIBLE_M metres when
-    neither its length nor its file's unit was given."""
+    neither its length nor its file's unit was given, naming the unit that would make it
+    about the size of a typical vehicle; ``up``: how the up axis was chosen."""
     longest = max(float(extents[0]), float(extents[1]))
     lo, hi = PLAUSIBLE_M
     if length_given or unit_given or lo <= longest <= hi:
         return
     ext = " x ".join(f"{e:.4g}" for e in extents)
-    guess = ""
     fits = [
-        (abs(math.log(longest * f / 6.0)), unit)
-        for unit, f in (("mm", 1e-3), ("cm", 1e-2), ("in", 0.0254))
-        if lo <= longest * f <= hi
+        (abs(math.log(longest * f / 6.0)), unit, f) for unit, f in UNIT_GUESSES if lo <= longest * f <= hi
     ]  # the unit that makes it the size of a typical vehicle (about 6 m)
+    guess = ""
     if fits:
-        unit = min(fits)[1]
-        guess = (
-            f" (in {unit} it would be {longest * {'mm': 1e-3, 'cm': 1e-2, 'in': 0.0254}[unit]:.3g} m: --unit {unit})"
-        )
+        _, unit, f = min(fits)
+        guess = f"; read in {unit} it would be {longest * f:.3g} m long: -s unit={unit}"
     raise InputError(
         f"{source}: the vehicle measures {ext} units; read as metres its longest side would be {longest:.4g} m, "
-        f"outside the plausible {lo:g}-{hi:g} m: give its length (--length METRES) or the file's unit "
-        f"(--unit mm|cm|m|in|ft){guess}"
+        f"outside the plausible {lo:g}-{hi:g} m: give its length (-s length=METRES) or the file's unit "
+        f"(-s unit=mm|cm|dm|m|in|ft){guess}" + (f" (up axis: {up})" if up and up != "given" else "")
     )
 
 

@@ -31,7 +31,21 @@ def instance_summary(inst, folder: Path | None, cache_hit: bool) -> str:
     t = meta.get("timings_s", {})
     if t:
         lines.append("  time (s): " + ", ".join(f"{k}={v:.3f}" for k, v in t.items()))
-    for n in (src.get("mesh_report") or {}).get("notes", []):
+    rep = src.get("mesh_report") or {}
+    if rep.get("extents"):
+        units = meta.get("frame", {}).get("units") or "units"
+        ext = " x ".join(f"{e:.3g}" for e in rep["extents"])
+        lines.append(
+            f"  vehicle: {ext} {units} (x by y by z, z up), {rep.get('scale', 1.0):.4g} {units} per file unit, "
+            f"up axis {rep.get('up_axis', '?')}" + ("" if rep.get("up_reason", "given") == "given" else " (auto)")
+        )
+    mp = meta.get("mount_parts") or {}
+    if len(mp.get("parts", [])) > 1:
+        on = [p["name"] for p in mp["parts"] if p["mountable"]]
+        lines.append(
+            f"  parts: {len(mp['parts'])}, cameras on {len(on)}: {', '.join(on[:8])}" + (" ..." if len(on) > 8 else "")
+        )
+    for n in [*rep.get("notes", []), *mp.get("notes", [])]:
         lines.append(f"  note: {n}")
     if folder is not None:
         lines.append(f"  files: {folder}/")
@@ -62,6 +76,8 @@ def result_summary(inst, r) -> str:
         units = inst.meta.get("frame", {}).get("units", "")
         lines.append(f"  cameras ({len(r.cameras)}; position and view in {units or 'instance units'}):")
         lines.append("      pose  position orient        x        y        z   view dx     dy     dz  source")
+        names = [p["name"] for p in (inst.meta.get("mount_parts") or {}).get("parts", [])]
+        part_of = inst.positions.column("part").to_pylist() if "part" in inst.positions.column_names else None
         for c in r.cameras:
             pose = "-" if c.pose_id is None else str(c.pose_id)
             pos = "-" if c.position_id is None else str(c.position_id)
@@ -69,6 +85,8 @@ def result_summary(inst, r) -> str:
             x, y, z = c.position
             dx, dy, dz = c.view
             source = c.source
+            if part_of is not None and c.position_id is not None and 0 <= part_of[c.position_id] < len(names):
+                source += f", on {names[part_of[c.position_id]]}"
             if c.yaw_deg is not None and c.orientation is None:
                 off = "" if c.yaw_offset_deg is None else f" = mount heading {c.yaw_offset_deg:+.3f}"
                 source += f" (yaw {c.yaw_deg:.3f}{off}, pitch {c.pitch_deg:.3f} deg)"
@@ -106,4 +124,15 @@ def front_table(front) -> str:
             f"| {row['n']:2} | {row['status']} | {row['coverage_pct']:.2f} | {_num(row['objective'])} | "
             f"{_num(row['bound'])} | {gap} | {row['time_s']:.1f} |"
         )
+    return "\n".join(lines)
+
+
+def parts_table(rows: list[dict], mountable: list[bool], units: str) -> str:
+    """The parts of a model, one line each: name, material, triangles, extents, cameras."""
+    width = max([len(r["name"]) for r in rows] + [4])
+    lines = [f"  {'part':<{width}}  {'triangles':>9}  {'extents (' + units + ')':>22}  cameras  material"]
+    for r, ok in zip(rows, mountable, strict=True):
+        ext = " x ".join(f"{e:.3g}" for e in r["extents"])
+        cams = "yes" if ok else "no"
+        lines.append(f"  {r['name']:<{width}}  {r['triangles']:>9}  {ext:>22}  {cams:>7}  {r['material'] or '-'}")
     return "\n".join(lines)

@@ -1,4 +1,4 @@
-"""Vehicle meshes: loading (OBJ, PLY, STL, GLB/GLTF, OFF through trimesh), normalizing to
+"""Vehicle meshes: loading (with their parts, :mod:`cpo.generators.mesh_parts`), normalizing to
 cpo's vehicle frame, voxelizing, and turning a voxel grid into a surface mesh.
 
 The vehicle frame is metric-free and z-up: the footprint is centred on the origin in x-y
@@ -15,14 +15,30 @@ import numpy as np
 
 from cpo.errors import InputError
 
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".off")
+from .mesh_parts import PartMesh, decimate, merge_parts, read_parts
+from .up_axis import choose_up, rotation
+
 UP_AXES = ("x", "y", "z", "-x", "-y", "-z")
 CUBE_SIZES = (32, 64, 128, 256)
+# the up axis a format's files use by convention (glTF and COLLADA's default: y; OBJ as
+# Blender and most DCC tools export it: y; CAD formats, URDF (ROS): z)
+CONVENTIONAL_UP = {
+    ".glb": "y",
+    ".gltf": "y",
+    ".obj": "y",
+    ".dae": "y",
+    ".urdf": "z",
+    ".stl": "z",
+    ".ply": "z",
+    ".off": "z",
+}
 
 
 @dataclass(frozen=True)
 class MeshReport:
-    """What normalization found and did."""
+    """What loading and normalization found and did: sizes, the closed-surface checks, the
+    ground plane removed, the vehicle's extents (x, y, z) in its final units, the up axis
+    and why, the scale from file units, and the parts with triangle counts and extents."""
 
     n_vertices: int
     n_faces: int
@@ -32,6 +48,10 @@ class MeshReport:
     removed_ground_faces: int
     extents: tuple[float, float, float]
     notes: tuple[str, ...] = field(default_factory=tuple)
+    up_axis: str = "z"
+    up_reason: str = ""
+    scale: float = 1.0
+    parts: tuple[dict, ...] = ()
 
     def as_dict(self) -> dict:
         return {
@@ -43,71 +63,65 @@ class MeshReport:
             "removed_ground_faces": self.removed_ground_faces,
             "extents": list(self.extents),
             "notes": list(self.notes),
+            "up_axis": self.up_axis,
+            "up_reason": self.up_reason,
+            "scale": self.scale,
+            "parts": [dict(p) for p in self.parts],
         }
 
 
-def load_mesh(path: str | os.PathLike):
-    """Load a triangle mesh with trimesh; scenes (GLB/GLTF) are flattened into one mesh."""
+def load_mesh(path: str | os.PathLike, max_faces: int | None = None):
+    """Load a vehicle model (a file or a folder of part files, see
+    :func:`cpo.generators.mesh_parts.read_parts`) as one welded triangle mesh whose
+    ``metadata`` keeps its parts: "face_part" (F,) part index of each face, "part_names",
+    "part_materials", the "source_path" and "load_notes". max_faces: decimate a larger
+    model to about this many triangles (each part to its share)."""
     import trimesh
 
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such mesh file")
-    if path.suffix.lower() not in MESH_SUFFIXES:
-        raise InputError(f"{path}: unknown mesh format {path.suffix!r}; expected one of {', '.join(MESH_SUFFIXES)}")
-    if path.stat().st_size == 0:
-        raise InputError(f"{path}: the file is empty")
-    try:
-        mesh = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds on corrupt input
-        raise InputError(f"{path}: cannot read the mesh ({type(e).__name__}: {e})") from None
-    if not isinstance(mesh, trimesh.Trimesh):
-        raise InputError(f"{path}: expected a triangle mesh, found {type(mesh).__name__}")
-    if len(mesh.faces) == 0:
-        raise InputError(f"{path}: the mesh has no faces")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise InputError(f"{path}: the mesh has NaN or infinite vertex coordinates")
-    mesh.metadata["source_path"] = str(path)
+    pm = merge_parts(read_parts(path), str(path))
+    notes = []
+    if max_faces is not None and len(pm.faces) > max_faces:
+        pm, note = decimate(pm, max_faces)
+        notes.append(note)
+    mesh = trimesh.Trimesh(pm.vertices, pm.faces, process=False, validate=False)
+    mesh.metadata.update(
+        source_path=str(path),
+        face_part=pm.face_part,
+        part_names=pm.names,
+        part_materials=pm.materials,
+        load_notes=notes,
+    )
     return mesh
 
 
-def _up_rotation(up_axis: str) -> np.ndarray:
-    """3x3 rotation taking the given axis of the file to +z (right-handed)."""
-    if up_axis not in UP_AXES:
-        raise InputError(f"unknown up axis {up_axis!r}; expected one of {', '.join(UP_AXES)}")
-    r = {
-        "z": np.eye(3),
-        "-z": np.diag([1.0, -1.0, -1.0]),
-        "y": np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]]),  # (x, y, z) -> (x, -z, y)
-        "-y": np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]]),
-        "x": np.array([[0, 0, -1.0], [0, 1.0, 0], [1.0, 0, 0]]),
-        "-x": np.array([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]]),
-    }[up_axis]
-    return r
+def part_mesh(mesh) -> PartMesh:
+    """The parts of a mesh from :func:`load_mesh` (one part for any other mesh)."""
+    md = getattr(mesh, "metadata", {}) or {}
+    f = np.asarray(mesh.faces, np.int64)
+    if "face_part" in md and len(md["face_part"]) == len(f):
+        return PartMesh(np.asarray(mesh.vertices), f, md["face_part"], md["part_names"], md["part_materials"])
+    return PartMesh(np.asarray(mesh.vertices), f, np.zeros(len(f), np.int64), ("vehicle",), (None,))
 
 
-def _ground_plane(m, remove_ground: str, ground_tol: float, notes: list[str]):
-    """Remove (or report) the faces on the lowest height that reach beyond the rest of the
-    footprint, as remove_ground says; (mesh, faces removed). Notes go to ``notes``."""
-    import trimesh
-
+def _ground_plane(m, remove_ground: str, ground_tol: float, notes: list[str]) -> np.ndarray:
+    """(F,) bool: the faces to keep after removing (or reporting) the faces on the lowest
+    height that reach beyond the rest of the footprint, as remove_ground says. Notes go to
+    ``notes``."""
     zmin = m.vertices[:, 2].min()
     height = np.ptp(m.vertices[:, 2])
     tol = max(ground_tol * max(height, 1e-12), 1e-9)
     on_floor = np.all(m.vertices[m.faces][:, :, 2] <= zmin + tol, axis=1)
+    keep = np.ones(len(m.faces), bool)
     if not on_floor.any() or on_floor.all():
-        return m, 0
+        return keep
     rest = m.vertices[np.unique(m.faces[~on_floor])]
     floor = m.vertices[np.unique(m.faces[on_floor])]
     lo, hi = rest[:, :2].min(0), rest[:, :2].max(0)
     span = np.maximum(hi - lo, 1e-12)
     beyond = np.any(floor[:, :2] < lo - 0.05 * span) or np.any(floor[:, :2] > hi + 0.05 * span)
     if remove_ground == "yes" or (remove_ground == "auto" and beyond):
-        removed = int(on_floor.sum())
-        m = trimesh.Trimesh(m.vertices, m.faces[~on_floor], process=True, validate=False)
-        m.remove_unreferenced_vertices()
-        notes.append(f"removed a ground plane of {removed} faces")
-        return m, removed
+        notes.append(f"removed a ground plane of {int(on_floor.sum())} faces")
+        return ~on_floor
     if remove_ground == "no" and beyond:
         f_ext = np.ptp(floor[:, :2], axis=0)
         notes.append(
@@ -115,7 +129,19 @@ def _ground_plane(m, remove_ground: str, ground_tol: float, notes: list[str]):
             f"the rest of the mesh ({span[0]:.3g} x {span[1]:.3g}) and dominates its extents; it is kept because "
             "ground removal is off (--remove-ground auto removes it)"
         )
-    return m, 0
+    return keep
+
+
+def resolve_up(mesh, up_axis: str) -> tuple[str, str]:
+    """(axis, why): ``up_axis`` itself, or for "auto" the choice of
+    :func:`cpo.generators.up_axis.choose_up` with the file format's convention."""
+    if up_axis != "auto":
+        rotation(up_axis)  # refuses an unknown axis
+        return up_axis, "given"
+    suffix = Path(str((mesh.metadata or {}).get("source_path", ""))).suffix.lower()
+    return choose_up(
+        np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64), CONVENTIONAL_UP.get(suffix)
+    )
 
 
 def normalize_mesh(
@@ -127,10 +153,11 @@ def normalize_mesh(
     ground_tol: float = 1e-3,
     scale: float = 1.0,
 ):
-    """Rotate ``up_axis`` to +z, scale by ``scale`` (the file's unit in metres), optionally
-    remove a ground plane baked into the mesh, centre the footprint on the origin, put the
-    lowest point on z = 0 and scale the longest horizontal side to ``length_m``. Returns
-    (new mesh, MeshReport).
+    """Rotate ``up_axis`` ("auto": see :func:`resolve_up`) to +z, scale by ``scale`` (the
+    file's unit in metres), optionally remove a ground plane baked into the mesh, centre
+    the footprint on the origin, put the lowest point on z = 0 and scale the longest
+    horizontal side to ``length_m``. The parts of a mesh from :func:`load_mesh` are kept.
+    Returns (new mesh, MeshReport).
 
     remove_ground: "auto" removes near-horizontal faces at the lowest height when they
     reach beyond the rest of the mesh's footprint (a ground plate); "yes" removes all faces
@@ -145,38 +172,65 @@ def normalize_mesh(
         raise InputError(f"vehicle length must be positive, got {length_m}")
     if not scale > 0:
         raise InputError(f"unit scale must be positive, got {scale}")
-    v = (np.asarray(mesh.vertices, dtype=np.float64) @ _up_rotation(up_axis).T) * float(scale)
-    f = np.asarray(mesh.faces, dtype=np.int64)
-    m = trimesh.Trimesh(v, f, process=True, validate=False)
+    pm = part_mesh(mesh)
+    axis, why = resolve_up(mesh, up_axis)
+    v = (pm.vertices.astype(np.float64) @ rotation(axis).T) * float(scale)
+    m = trimesh.Trimesh(v, pm.faces, process=True, validate=False)  # merges vertices; the faces keep their order
     if len(m.faces) == 0:
         raise InputError("the mesh has no non-degenerate faces")
-    notes: list[str] = []
-    m, removed = _ground_plane(m, remove_ground, ground_tol, notes)
+    notes: list[str] = list((mesh.metadata or {}).get("load_notes", []))
+    notes += [f"up axis {axis} (auto): {why}"] if up_axis == "auto" else []
+    keep = _ground_plane(m, remove_ground, ground_tol, notes)
+    face_part = pm.face_part[keep]
+    if not keep.all():
+        m = trimesh.Trimesh(m.vertices, m.faces[keep], process=False, validate=False)
+        m.remove_unreferenced_vertices()
     lo, hi = m.bounds
     shift = np.array([-(lo[0] + hi[0]) / 2 if centre else 0.0, -(lo[1] + hi[1]) / 2 if centre else 0.0, -lo[2]])
     m.apply_translation(shift)
+    total = float(scale)
     if length_m is not None:
         ext = m.extents
         longest = max(ext[0], ext[1])
         if longest <= 0:
             raise InputError("the mesh has no horizontal extent")
         m.apply_scale(length_m / longest)
+        total *= length_m / longest
+    if m.extents[2] > max(m.extents[0], m.extents[1]):
+        notes.append(
+            f"the vehicle is taller ({m.extents[2]:.3g}) than it is long ({max(m.extents[:2]):.3g}) with {axis} up: "
+            "check the up axis (-s up=...)"
+        )
+    m.metadata.update(
+        source_path=(mesh.metadata or {}).get("source_path"),
+        face_part=face_part,
+        part_names=pm.names,
+        part_materials=pm.materials,
+    )
     boundary_edges = len(trimesh.grouping.group_rows(m.edges_sorted, require_count=1))
     watertight = bool(m.is_watertight)
     if not watertight:
+        _, uses = np.unique(m.edges_sorted, axis=0, return_counts=True)
+        what = [f"{boundary_edges} boundary edges"] if boundary_edges else []
+        what += [f"{int((uses > 2).sum())} edges shared by more than two faces"] if (uses > 2).any() else []
         notes.append(
-            f"the mesh is not watertight ({boundary_edges} boundary edges): interior fill follows the "
+            f"the mesh is not watertight ({', '.join(what) or 'inconsistent winding'}): interior fill follows the "
             "voxelized surface and may leak where the surface has gaps"
         )
+    parts = PartMesh(np.asarray(m.vertices), np.asarray(m.faces), face_part, pm.names, pm.materials)
     report = MeshReport(
         n_vertices=len(m.vertices),
         n_faces=len(m.faces),
         watertight=watertight,
         winding_consistent=bool(m.is_winding_consistent),
         n_boundary_edges=boundary_edges,
-        removed_ground_faces=removed,
+        removed_ground_faces=int((~keep).sum()),
         extents=tuple(float(e) for e in m.extents),
         notes=tuple(notes),
+        up_axis=axis,
+        up_reason=why,
+        scale=total,
+        parts=tuple(parts.table()),
     )
     return m, report
 

@@ -18,6 +18,7 @@ from scipy import ndimage
 
 from cpo.errors import InputError
 
+from .mesh_parts import WHEEL_PATTERNS
 from .orientations import OrientationSpec, normalize, view_from_yaw_pitch
 from .raycast import RayCaster
 from .thesis_grid import sobel_kernels
@@ -28,7 +29,12 @@ class MountSpec:
     """spacing_m: voxel pitch of the candidate shell (about the distance between mounts);
     offset_m: how far in front of the surface the camera sits; min/max_height_m: allowed
     mount heights; max_down_deg: how far below horizontal a mount normal may point;
-    normals: "mesh" (face normals, oriented outwards) or "grid" (unit Sobel gradient)."""
+    normals: "mesh" (face normals, oriented outwards) or "grid" (unit Sobel gradient);
+    parts: glob patterns of the parts cameras may be mounted on (part names, node paths or
+    materials; empty: every part); exclude_parts: patterns of parts without cameras unless
+    ``parts`` names them (default: wheels, tyres and tracks); keep_out: regions without
+    cameras in vehicle coordinates (metres), "box:x0,y0,z0,x1,y1,z1" or
+    "sphere:x,y,z,r", separated by ";". Parts without cameras still occlude."""
 
     spacing_m: float = 0.25
     offset_m: float = 0.02
@@ -36,6 +42,9 @@ class MountSpec:
     max_height_m: float | None = None
     max_down_deg: float = 30.0
     normals: str = "mesh"
+    parts: tuple[str, ...] = ()
+    exclude_parts: tuple[str, ...] = WHEEL_PATTERNS
+    keep_out: str = ""
 
     def __post_init__(self):
         if not self.spacing_m > 0 or self.offset_m < 0:
@@ -46,17 +55,53 @@ class MountSpec:
             raise InputError(f"normals must be 'mesh' or 'grid', got {self.normals!r}")
         if not (0 <= self.max_down_deg <= 90):
             raise InputError(f"max_down_deg must be in [0, 90], got {self.max_down_deg}")
+        keep_out_regions(self.keep_out)  # refuses a malformed region
+
+
+def keep_out_regions(text: str) -> list[tuple[str, np.ndarray]]:
+    """The keep-out regions of ``text`` ("box:x0,y0,z0,x1,y1,z1;sphere:x,y,z,r") as
+    (kind, numbers) pairs."""
+    out = []
+    for item in filter(None, (t.strip() for t in str(text or "").split(";"))):
+        kind, _, nums = item.partition(":")
+        want = {"box": 6, "sphere": 4}.get(kind.strip().lower())
+        try:
+            v = np.array([float(x) for x in nums.split(",")])
+        except ValueError:
+            v = np.zeros(0)
+        if want is None or len(v) != want or not np.all(np.isfinite(v)):
+            raise InputError(
+                f"keep-out region {item!r}: expected box:x0,y0,z0,x1,y1,z1 or sphere:x,y,z,r (metres, vehicle frame)"
+            )
+        if kind.strip().lower() == "sphere" and v[3] <= 0:
+            raise InputError(f"keep-out region {item!r}: the radius must be > 0")
+        out.append((kind.strip().lower(), v))
+    return out
+
+
+def in_keep_out(points: np.ndarray, text: str) -> np.ndarray:
+    """(N,) bool: which of the (N, 3) points lie in a keep-out region of ``text``."""
+    inside = np.zeros(len(points), bool)
+    for kind, v in keep_out_regions(text):
+        if kind == "box":
+            lo, hi = np.minimum(v[:3], v[3:]), np.maximum(v[:3], v[3:])
+            inside |= np.all((points >= lo) & (points <= hi), axis=1)
+        else:
+            inside |= np.linalg.norm(points - v[:3], axis=1) <= v[3]
+    return inside
 
 
 @dataclass(frozen=True)
 class Mounts:
     """positions: (N, 3) camera positions; normals: (N, 3) unit outward normals;
-    headings: (N,) radians, the azimuth orientations are measured from."""
+    headings: (N,) radians, the azimuth orientations are measured from; faces: (N,) the
+    mesh face each mount sits on."""
 
     positions: np.ndarray
     normals: np.ndarray
     headings: np.ndarray
     counts: dict
+    faces: np.ndarray | None = None
 
 
 def shell_mounts(
@@ -66,9 +111,12 @@ def shell_mounts(
     caster: RayCaster,
     spec: MountSpec,
     face_normals: np.ndarray | None,
+    face_mountable: np.ndarray | None = None,
 ) -> Mounts:
     """Candidate mounts from a [z, y, x] z-up occupancy grid with voxel (0,0,0) centred at
-    ``origin`` and voxel size ``pitch`` (see the module docstring, step 1)."""
+    ``origin`` and voxel size ``pitch`` (see the module docstring, step 1); a mount whose
+    nearest face is not ``face_mountable`` (F,) or that lies in a keep-out region is
+    dropped."""
     occ = np.pad(np.asarray(occupancy, dtype=bool), 2)
     origin = np.asarray(origin, dtype=np.float64) - 2 * pitch
     dil = ndimage.binary_dilation(occ, structure=np.ones((3, 3, 3), bool))
@@ -98,19 +146,28 @@ def shell_mounts(
         ok &= mount[:, 2] <= spec.max_height_m
     ok &= n[:, 2] >= -math.sin(math.radians(spec.max_down_deg)) - 1e-12
     counts["dropped_far_from_surface"] = int((~near).sum())
-    mount, n = mount[ok], n[ok]
+    if face_mountable is not None:
+        on_part = np.asarray(face_mountable, bool)[tri]
+        counts["dropped_on_excluded_parts"] = int((ok & ~on_part).sum())
+        ok &= on_part
+    if spec.keep_out:
+        kept_out = in_keep_out(mount, spec.keep_out)
+        counts["dropped_in_keep_out"] = int((ok & kept_out).sum())
+        ok &= ~kept_out
+    mount, n, tri = mount[ok], n[ok], tri[ok]
     # several shell voxels snap to the same place (edges, corners): keep one per half-pitch cell
     cell = np.floor(mount / (0.5 * pitch)).astype(np.int64)
     _, first = np.unique(cell, axis=0, return_index=True)
     first = np.sort(first)
-    mount, n = mount[first], n[first]
+    mount, n, tri = mount[first], n[first], tri[first]
     counts["n_mounts"] = len(mount)
     if len(mount) == 0:
         raise InputError(
-            "no candidate mount position survives the mount filters (height, normal direction); "
-            "relax --min-height or --set mounts.max_down_deg=..., or check the mesh's up axis (--up)"
+            "no candidate mount position survives the mount filters (height, normal direction, parts, keep-out "
+            "regions); relax -s min_height= or -s mounts.max_down_deg=..., the parts (-s mount_parts=, "
+            "-s no_mount_parts=) or the keep-out regions, or check the mesh's up axis (-s up=)"
         )
-    return Mounts(mount, n, mount_headings(mount, n), counts)
+    return Mounts(mount, n, mount_headings(mount, n), counts, np.asarray(tri, np.int64))
 
 
 def mount_headings(positions: np.ndarray, normals: np.ndarray) -> np.ndarray:

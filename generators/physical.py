@@ -28,7 +28,8 @@ from cpo.timing import StepTimer
 from .camera_model import CameraModel
 from .control_points import PointsSpec, control_points
 from .filters import cov_min_rule
-from .mesh_io import voxelize
+from .mesh_io import part_mesh, voxelize
+from .mesh_parts import mountable_parts
 from .mounts import MountSpec, mount_orientations, shell_mounts
 from .orientations import OrientationSpec, normalize
 from .pose_blocks import blocks_on_dask, pose_block
@@ -75,6 +76,8 @@ def physical_instance(
     timer: StepTimer | None = None,
     extra_meta: dict | None = None,
     client=None,
+    face_mountable: np.ndarray | None = None,
+    face_part: np.ndarray | None = None,
 ):
     """Build a physical-profile instance.
 
@@ -83,6 +86,8 @@ def physical_instance(
     ``grid_origin`` and voxel size ``pitch`` (the mount spacing). client: a
     distributed.Client to build the line of sight and the poses as Dask tasks of mount
     blocks (:mod:`cpo.generators.pose_blocks`; the same instance as the serial build).
+    face_mountable: (F,) bool, the faces cameras may be mounted on (None: all; every face
+    occludes); face_part: (F,) the part of each face (recorded per mount position).
     """
 
     timer = timer or StepTimer()
@@ -91,7 +96,7 @@ def physical_instance(
     caster = RayCaster(verts, faces, backend=params.ray_backend)
     tri = verts[faces]
     face_normals = normalize(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
-    mounts = shell_mounts(occupancy, grid_origin, pitch, caster, params.mounts, face_normals)
+    mounts = shell_mounts(occupancy, grid_origin, pitch, caster, params.mounts, face_normals, face_mountable)
     timer.lap("mounts")
     lo, hi = verts.min(0), verts.max(0)
     half_extent = (max(abs(lo[0]), abs(hi[0])), max(abs(lo[1]), abs(hi[1])))
@@ -127,7 +132,9 @@ def physical_instance(
         poses_table(cols, kept.matrix, extra),
         points_table(points, weights),
         kept.matrix,
-        positions_table(mounts.positions, mounts.normals),
+        positions_table(
+            mounts.positions, mounts.normals, None if face_part is None else np.asarray(face_part)[mounts.faces]
+        ),
         meta,
         (verts, faces),
     )
@@ -197,10 +204,27 @@ def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_me
 
     timer = StepTimer()
     pitch = params.mounts.spacing_m
+    parts = part_mesh(mesh)
+    ok, notes = mountable_parts(parts, params.mounts.parts, params.mounts.exclude_parts)
     occ, origin = voxelize(mesh, pitch, fill=True)
     if not occ.any():
         raise InputError("the mesh voxelizes to an empty grid; is the mount spacing larger than the vehicle?")
     timer.lap("voxelize")
+    meta = dict(extra_meta or {})
+    meta["mount_parts"] = {
+        "parts": [{"name": n, "mountable": bool(o)} for n, o in zip(parts.names, ok, strict=True)],
+        "notes": notes,
+    }
     return physical_instance(
-        np.asarray(mesh.vertices), np.asarray(mesh.faces), occ, origin, pitch, params, timer, extra_meta, client
+        np.asarray(mesh.vertices),
+        np.asarray(mesh.faces),
+        occ,
+        origin,
+        pitch,
+        params,
+        timer,
+        meta,
+        client,
+        face_mountable=None if ok.all() else ok[parts.face_part],
+        face_part=parts.face_part if len(parts.names) > 1 else None,
     )

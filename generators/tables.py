@@ -51,15 +51,18 @@ def points_table(points: np.ndarray, weights: np.ndarray | None = None, extra: d
     return pa.table(data)
 
 
-def positions_table(positions: np.ndarray, normals: np.ndarray) -> pa.Table:
-    return pa.table(
-        {
-            "position_id": np.arange(len(positions), dtype=np.int32),
-            "x": positions[:, 0],
-            "y": positions[:, 1],
-            "z": positions[:, 2],
-            "nx": normals[:, 0],
-            "ny": normals[:, 1],
-            "nz": normals[:, 2],
-        }
-    )
+def positions_table(positions: np.ndarray, normals: np.ndarray, parts: np.ndarray | None = None) -> pa.Table:
+    """The mount positions (N, 3) with unit normals (N, 3) and, for a model with parts, the
+    part index (N,) each mount sits on (into the instance's meta["mount_parts"])."""
+    cols = {
+        "position_id": np.arange(len(positions), dtype=np.int32),
+        "x": positions[:, 0],
+        "y": positions[:, 1],
+        "z": positions[:, 2],
+        "nx": normals[:, 0],
+        "ny": normals[:, 1],
+        "nz": normals[:, 2],
+    }
+    if parts is not None:
+        cols["part"] = np.asarray(parts, np.int32)
+    return pa.table(cols)

@@ -29,6 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from cpo.errors import InputError
+from cpo.generators.mesh_io import load_mesh, normalize_mesh, part_mesh
+from cpo.generators.mesh_parts import load_bytes, model_digest, mountable_parts
 from cpo.generators.physical import PhysicalParams
 from cpo.generators.pub1 import Pub1Params
 from cpo.generators.pub4 import Pub4Params
@@ -37,6 +39,7 @@ from cpo.generators.scene_spec import SceneSpec
 from cpo.generators.scenes import BUILTINS, builtin_spec
 from cpo.generators.simulated import SimulatedParams
 from cpo.generators.thesis import ThesisParams
+from cpo.guards import check_memory, memory_budget
 from cpo.params import apply_overrides, to_dict
 from cpo.paths import instance_dir
 from cpo.provenance import package_versions
@@ -49,7 +52,7 @@ from .presets import PRESETS, preset_overrides
 from .profiles import PROFILE_BUILDERS, UNITS, Source, SourceParams
 
 # bump when a generator's output changes for the same parameters
-GENERATOR_VERSION = "2"
+GENERATOR_VERSION = "3"
 # bump one variant's entry when only that variant's output changes (other digests stay)
 # code-1: the Pub1 code's rules (spec section 13); scene-2: scene poses carry yaw_offset_deg
 VARIANT_VERSIONS = {"pub1": "code-1", "scene": "scene-2"}
@@ -206,7 +209,7 @@ def resolve(
             src_defaults["cube_size"] = int(e.size)
     else:
         path = Path(next(x for x in (voxels, mesh, scene) if x is not None))
-        if not path.is_file():
+        if not (path.is_file() or (mesh is not None and path.is_dir())):
             raise InputError(f"{path}: no such file")
         kind = "voxels" if voxels is not None else "mesh" if mesh is not None else "scene"
         profile = profile or ("scene" if kind == "scene" else "physical")
@@ -244,7 +247,8 @@ def _locate(r: Resolved, store: DataStore) -> tuple[Path | None, dict]:
     if e.kind in ("voxels", "mesh"):
         src_path = store.path(e.source) if r.from_catalog else Path(e.source)
         file = e.source if r.from_catalog else str(src_path)
-        return src_path, {"kind": e.kind, "file": file, "sha256": sha256_of(src_path)}
+        digest = model_digest(src_path) if e.kind == "mesh" and not r.from_catalog else sha256_of(src_path)
+        return src_path, {"kind": e.kind, "file": file, "sha256": digest}
     return None, {"kind": e.kind, "shape": e.source, "size": e.size}
 
 
@@ -465,3 +469,28 @@ def get_instance(name: str, profile: str | None = None, **kw) -> Instance:
 
 
 __all__ = ["PRESETS", "UNITS", "BuildResult", "SourceParams", "build_instance", "get_instance", "open_instance"]
+
+
+def model_parts(mesh: str | os.PathLike, overrides: dict[str, Any] | None = None) -> tuple[list[dict], dict]:
+    """The parts of a vehicle model before anything is built: (one row per part: name,
+    material, triangles, extents in metres after the physical profile's normalization
+    (``source.*`` overrides: unit, up axis, length), mountable under the ``mounts.*``
+    overrides (parts, exclude_parts); the mesh report)."""
+    path = Path(mesh)
+    if not (path.is_file() or path.is_dir()):
+        raise InputError(f"{path}: no such mesh file or folder")
+    src_over, prof_over = _split_overrides(overrides)
+    sp = apply_overrides(SourceParams(), src_over)
+    params = apply_overrides(PhysicalParams(), prof_over)
+    need, detail = load_bytes(path)
+    check_memory(need, f"reading {path.name}", detail, memory_budget(), "raise --max-memory")
+    raw = load_mesh(path, sp.max_faces)
+    norm, rep = normalize_mesh(
+        raw, up_axis=sp.up_axis, length_m=sp.length_m, remove_ground=sp.remove_ground, scale=UNITS[sp.unit]
+    )
+    pm = part_mesh(norm)
+    ok, notes = mountable_parts(pm, params.mounts.parts, params.mounts.exclude_parts)
+    rows = [r | {"mountable": bool(o)} for r, o in zip(pm.table(), ok, strict=True)]
+    report = rep.as_dict()
+    report["notes"] += notes
+    return rows, report

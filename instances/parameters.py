@@ -19,6 +19,9 @@ SHORTCUTS = {
     # physical profile
     "spacing": "mounts.spacing_m",
     "min_height": "mounts.min_height_m",
+    "mount_parts": "mounts.parts",
+    "no_mount_parts": "mounts.exclude_parts",
+    "keep_out": "mounts.keep_out",
     "camera": "camera.model",
     "hfov": "camera.hfov_deg",
     "vfov": "camera.vfov_deg",

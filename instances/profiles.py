@@ -22,6 +22,7 @@ from typing_extensions import override
 
 from cpo.errors import InputError
 from cpo.generators import mesh_io
+from cpo.generators.mesh_parts import load_bytes
 from cpo.generators.physical import physical_from_mesh
 from cpo.generators.pub1 import pub1_from_grid
 from cpo.generators.pub4 import Pub4Params, pub4_instance
@@ -34,28 +35,34 @@ from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physi
 
 from .instance import Instance
 
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
 @dataclass(frozen=True)
 class SourceParams:
-    """How a source file becomes a vehicle: up_axis of the file ("y" for the thesis data);
-    unit: the file's length unit (m, cm, mm, in, ft) for the physical profile; length_m:
+    """How a source file becomes a vehicle: up_axis of the file ("auto": decided from the
+    model's ground contact, extents and the format's convention, see
+    :mod:`cpo.generators.up_axis`; a voxel grid's "auto" is the thesis data's y);
+    unit: the file's length unit (m, dm, cm, mm, in, ft) for the physical profile; length_m:
     vehicle length in metres (None: the catalog's nominal length; meshes without it keep
     their own units, scaled by ``unit``); remove_ground: auto / yes / no; cube_size: voxel
     cube a mesh is voxelized into for the thesis profile; centre: centre a mesh's footprint
-    on the origin (off: keep its x-y placement)."""
+    on the origin (off: keep its x-y placement); max_faces: decimate a mesh with more
+    triangles to about this many (each part to its share) right after reading it."""
 
-    up_axis: str = "y"
+    up_axis: str = "auto"
     unit: str = "m"
     length_m: float | None = None
     remove_ground: str = "auto"
     cube_size: int = 64
     centre: bool = True
+    max_faces: int | None = None
 
     def __post_init__(self):
         if self.unit not in UNITS:
             raise InputError(f"unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
+        if self.max_faces is not None and self.max_faces < 4:
+            raise InputError(f"max_faces must be >= 4, got {self.max_faces}")
 
 
 @dataclass(frozen=True)
@@ -159,7 +166,8 @@ PROFILE_BUILDERS: dict[str, Profile] = {
 def _grid(source: Source):
     """The source's voxel grid turned y-up, and the seconds reading it took (a timing, not a budget)."""
     t = time.perf_counter()
-    occ = grid_to_y_up(read_voxels(source.path).occupancy, source.params.up_axis)
+    up = "y" if source.params.up_axis == "auto" else source.params.up_axis
+    occ = grid_to_y_up(read_voxels(source.path).occupancy, up)
     return occ, time.perf_counter() - t
 
 
@@ -169,7 +177,15 @@ def _vehicle(source: Source, profile: str):
     if source.kind in ("simulated", "synthetic"):
         return vehicle_mesh(source.text), None
     sp = source.params
-    raw = mesh_io.load_mesh(source.path)
+    need, detail = load_bytes(source.path)
+    check_memory(
+        need,
+        f"reading {source.path.name}",
+        detail,
+        memory_budget(),
+        "simplify the model in a mesh tool first, or raise --max-memory (-s max_faces=N decimates after reading)",
+    )
+    raw = mesh_io.load_mesh(source.path, sp.max_faces)
     physical = profile in ("physical", "pub4")
     mesh, rep = mesh_io.normalize_mesh(
         raw,
@@ -180,7 +196,7 @@ def _vehicle(source: Source, profile: str):
         scale=UNITS[sp.unit] if physical else 1.0,
     )
     if physical:
-        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(source.path))
+        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(source.path), rep.up_reason)
     return mesh, rep.as_dict()
 
 
@@ -190,11 +206,14 @@ def _physical(mesh, params, client=None):
     if isinstance(params, Pub4Params):
         return pub4_instance(mesh, params)
     need, detail = physical_estimate(mesh.extents, float(mesh.area), params)
+    ext = " x ".join(f"{e:.3g}" for e in mesh.extents)
     check_memory(
         need,
         "building this instance",
         detail,
         memory_budget(),
-        "use a coarser -s spacing=, fewer orientations, a coarser -s point_spacing=, or --max-memory",
+        "use a coarser -s spacing=, fewer orientations, a coarser -s point_spacing=, or --max-memory; "
+        f"the vehicle measures {ext} m (x by y by z, z up): if that is not its size, check the file's "
+        "unit (-s unit=) and up axis (-s up=)",
     )
     return physical_from_mesh(mesh, params, client=client)

@@ -54,7 +54,7 @@ def test_implausible_extents_are_refused_before_any_work(tmp_path, capsys):
     crane = _box_mesh(tmp_path / "crane.obj", (743.0, 153.0, 150.0))  # a crane in centimetres
     assert main(["instance", "--mesh", str(crane), "--up", "z", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "743 x 153 x 150" in err and "--length" in err and "--unit cm" in err
+    assert "743 x 153 x 150" in err and "-s length=" in err and "-s unit=cm" in err
     assert not any((tmp_path / "o").rglob("*.parquet"))  # refused before any work: nothing was built
     assert (
         main(
