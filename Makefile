@@ -15,7 +15,7 @@ GAP      ?=
 ARGS     ?=
 
 .PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-repro bench-behaviour bench-budgets bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
+	bench-rwls bench-mr bench-repro bench-cad bench-behaviour bench-budgets bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -59,7 +59,7 @@ OUT ?= model.mps
 export: $(STAMP)
 	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) $(if $(MODEL),--model $(MODEL)) $(if $(N),-p n=$(N)) --out $(OUT) $(ARGS)
 
-bench: bench-repro bench-budgets bench-instances bench-exact bench-scale bench-scenes bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
+bench: bench-repro bench-budgets bench-cad bench-instances bench-exact bench-scale bench-scenes bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
 
 tables: $(STAMP)
 	$(CPO) tables $(ARGS)
@@ -89,6 +89,9 @@ bench-scale: $(STAMP)
 
 bench-scenes: $(STAMP)
 	$(BIN)/python analysis/bench/bench_scenes.py $(ARGS)
+
+bench-cad: $(STAMP)
+	$(BIN)/python analysis/bench/bench_cad.py $(ARGS)
 
 bench-continuous: $(STAMP)
 	$(BIN)/python analysis/bench/bench_continuous.py $(ARGS)

@@ -3,6 +3,7 @@ Python API (:mod:`cpo.api`), prints the report and writes the files."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -144,6 +145,19 @@ def cmd_instance(args) -> int:
 
 
 PICTURE_S = 1.5  # about what a result picture costs (matplotlib's import and drawing)
+OUTPUTS_S = PICTURE_S + 1.5  # the picture, the scene file, the JSON and what a method overruns by
+
+
+def _leave_time_for_outputs(args, deadline: Deadline) -> Deadline:
+    """The deadline the solve gets: the command's, less the time its picture and scene file
+    take when they are wanted and the limit leaves room for them (same start, so a
+    Result's time still counts from the command's start)."""
+    if deadline.limit is None or (args.no_picture and args.no_scene):
+        return deadline
+    left = deadline.remaining()
+    if left is None or left < 4 * OUTPUTS_S:
+        return deadline
+    return dataclasses.replace(deadline, limit=deadline.limit - OUTPUTS_S, outer=deadline.user_limit)
 
 
 def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline=None) -> None:
@@ -173,7 +187,6 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
 
 
 def cmd_solve(args) -> int:
-    import dataclasses
 
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: the time limit must be positive (seconds), got {args.time_limit}")
@@ -200,6 +213,7 @@ def cmd_solve(args) -> int:
         model = apply_overrides(scene_model(inst, quality=args.model_params.get("quality")), given)
         registry.check_model(method, ModelKind.K_COVERAGE)
     progress = None if not args.quiet else False
+    solve_by = _leave_time_for_outputs(args, deadline)
     if args.model == "pareto":
         front = api.pareto(
             inst,
@@ -210,7 +224,7 @@ def cmd_solve(args) -> int:
             threads=args.threads,
             one_per_position=model.one_per_position,
             progress=progress,
-            deadline=deadline,
+            deadline=solve_by,
         )
 
         results = list(front.results)
@@ -230,7 +244,7 @@ def cmd_solve(args) -> int:
                 seed=args.seed,
                 threads=args.threads,
                 progress=progress,
-                deadline=deadline,
+                deadline=solve_by,
                 **args.options,
                 **extra,
             )

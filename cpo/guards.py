@@ -115,6 +115,21 @@ def check_vehicle_extents(extents, length_given: bool, unit_given: bool, source:
     )
 
 
+TYPICAL_M = (2.5, 25.0)  # from a small car to an articulated bus or a large mining truck
+
+
+def size_notes(extents) -> list[str]:
+    """A note when a plausible size is still unusual for a vehicle (e.g. a 1 m tractor)."""
+    longest = max(float(extents[0]), float(extents[1]))
+    lo, hi = TYPICAL_M
+    if lo <= longest <= hi:
+        return []
+    return [
+        f"the vehicle is {longest:.3g} m long, unusual for a vehicle (cars 3.5-5.5 m, vans and trucks 5-12 m, "
+        "buses 10-18 m, mining trucks up to 15 m): if that is not its size, give -s length=METRES or -s unit="
+    ]
+
+
 def physical_estimate(extents, area: float, params) -> tuple[float, str]:
     """(bytes, what) a physical-profile build of a vehicle with ``extents`` (m) and surface
     ``area`` (m^2) will need at its peak: the voxel grid of the mounts, the mount-point

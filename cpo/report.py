@@ -69,6 +69,8 @@ def result_summary(inst, r) -> str:
         lines.append(f"  verification: {r.verification}")
     if r.extra.get("status_note"):
         lines.append(f"  note: {r.extra['status_note']}")
+    if r.extra.get("bound_note"):
+        lines.append(f"  bound: {r.extra['bound_note']}")
     if r.cameras and not inst.has_geometry:  # e.g. an OR-Library file: the file's columns
         cols = " ".join(str(p + 1) for p in r.selected)
         lines.append(f"  columns ({len(r.selected)}; numbered from 1 as in the file): {cols}")

@@ -257,14 +257,17 @@ def cells_by_mount(model: ContinuousModel, cells: Cells):
             yield int(m), order[bounds[m] : bounds[m + 1]], idx
 
 
-def cell_matrix(model: ContinuousModel, cells: Cells, inflated: bool) -> tuple[sp.csc_matrix, np.ndarray]:
+def cell_matrix(model: ContinuousModel, cells: Cells, inflated: bool, deadline=None):
     """(J, C) CSC bool: the points each cell's centre orientation sees (exact), or that any
     orientation of the cell can see (inflated); and (C,) whether the cell can hold a valid
-    orientation (its centre is valid; inflated: the view-to-normal limit grown by delta)."""
+    orientation (its centre is valid; inflated: the view-to-normal limit grown by delta).
+    (None, None) when ``deadline`` (a cpo.timing.Deadline) passes on the way."""
     yc, pc = cells.centre
     rows, cols = [], []
     slack = model.cell_slack(*cells.size) if inflated else np.zeros(len(cells))
     for m, ids, idx in cells_by_mount(model, cells):
+        if deadline is not None and deadline.expired():
+            return None, None
         ok = model.seen(int(m), yc[ids], pc[ids], slack[ids])
         k, l_ = np.nonzero(ok)
         rows.append(idx[l_])

@@ -38,7 +38,8 @@ CONVENTIONAL_UP = {
 class MeshReport:
     """What loading and normalization found and did: sizes, the closed-surface checks, the
     ground plane removed, the vehicle's extents (x, y, z) in its final units, the up axis
-    and why, the scale from file units, and the parts with triangle counts and extents."""
+    and why, the scale from file units, the parts with triangle counts and extents, and the
+    4x4 transform from file coordinates to the vehicle frame."""
 
     n_vertices: int
     n_faces: int
@@ -52,6 +53,7 @@ class MeshReport:
     up_reason: str = ""
     scale: float = 1.0
     parts: tuple[dict, ...] = ()
+    to_vehicle: tuple[tuple[float, ...], ...] = ()
 
     def as_dict(self) -> dict:
         return {
@@ -67,6 +69,7 @@ class MeshReport:
             "up_reason": self.up_reason,
             "scale": self.scale,
             "parts": [dict(p) for p in self.parts],
+            "to_vehicle": [list(r) for r in self.to_vehicle],
         }
 
 
@@ -189,6 +192,9 @@ def normalize_mesh(
     shift = np.array([-(lo[0] + hi[0]) / 2 if centre else 0.0, -(lo[1] + hi[1]) / 2 if centre else 0.0, -lo[2]])
     m.apply_translation(shift)
     total = float(scale)
+    to_vehicle = np.eye(4)  # file coordinates -> the vehicle frame
+    to_vehicle[:3, :3] = rotation(axis) * float(scale)
+    to_vehicle[:3, 3] = shift
     if length_m is not None:
         ext = m.extents
         longest = max(ext[0], ext[1])
@@ -196,6 +202,7 @@ def normalize_mesh(
             raise InputError("the mesh has no horizontal extent")
         m.apply_scale(length_m / longest)
         total *= length_m / longest
+        to_vehicle = np.diag([length_m / longest] * 3 + [1.0]) @ to_vehicle
     if m.extents[2] > max(m.extents[0], m.extents[1]):
         notes.append(
             f"the vehicle is taller ({m.extents[2]:.3g}) than it is long ({max(m.extents[:2]):.3g}) with {axis} up: "
@@ -203,6 +210,7 @@ def normalize_mesh(
         )
     m.metadata.update(
         source_path=(mesh.metadata or {}).get("source_path"),
+        to_vehicle=to_vehicle,
         face_part=face_part,
         part_names=pm.names,
         part_materials=pm.materials,
@@ -231,6 +239,7 @@ def normalize_mesh(
         up_reason=why,
         scale=total,
         parts=tuple(parts.table()),
+        to_vehicle=tuple(tuple(float(x) for x in row) for row in to_vehicle),
     )
     return m, report
 

@@ -34,7 +34,9 @@ class MountSpec:
     materials; empty: every part); exclude_parts: patterns of parts without cameras unless
     ``parts`` names them (default: wheels, tyres and tracks); keep_out: regions without
     cameras in vehicle coordinates (metres), "box:x0,y0,z0,x1,y1,z1" or
-    "sphere:x,y,z,r", separated by ";". Parts without cameras still occlude."""
+    "sphere:x,y,z,r", separated by ";"; surface: a mesh file of the surface cameras may be
+    mounted on, in the vehicle file's coordinates (a face of the vehicle within half the
+    spacing of it takes cameras). Parts without cameras still occlude."""
 
     spacing_m: float = 0.25
     offset_m: float = 0.02
@@ -45,6 +47,7 @@ class MountSpec:
     parts: tuple[str, ...] = ()
     exclude_parts: tuple[str, ...] = WHEEL_PATTERNS
     keep_out: str = ""
+    surface: str = ""
 
     def __post_init__(self):
         if not self.spacing_m > 0 or self.offset_m < 0:

@@ -28,13 +28,15 @@ from cpo.timing import StepTimer
 from .camera_model import CameraModel
 from .control_points import PointsSpec, control_points
 from .filters import cov_min_rule
-from .mesh_io import part_mesh, voxelize
+from .mesh_io import load_mesh, part_mesh, voxelize
 from .mesh_parts import mountable_parts
 from .mounts import MountSpec, mount_orientations, shell_mounts
 from .orientations import OrientationSpec, normalize
 from .pose_blocks import blocks_on_dask, pose_block
 from .raycast import RayCaster
 from .tables import points_table, poses_table, positions_table
+
+FEW_MOUNTS = 40  # fewer candidate mounts than this is worth a word
 
 __all__ = ["MountSpec", "OrientationSpec", "PhysicalParams", "physical_from_mesh", "physical_instance"]
 
@@ -128,6 +130,11 @@ def physical_instance(
     if dask_report is not None:
         meta["built_on_dask"] = dask_report
     meta.update(extra_meta or {})
+    if len(mounts.positions) < FEW_MOUNTS:
+        meta.setdefault("mount_parts", {"parts": [], "notes": []}).setdefault("notes", []).append(
+            f"only {len(mounts.positions)} candidate mounts at a spacing of {pitch:g} m on a vehicle "
+            f"{max(hi[:2] - lo[:2]):.3g} m long: check its size (-s length=, -s unit=) or use a finer -s spacing="
+        )
     return Instance(
         poses_table(cols, kept.matrix, extra),
         points_table(points, weights),
@@ -198,6 +205,27 @@ def _meta(params: PhysicalParams, cov_min: int, caster, extents, counts: dict, t
     }
 
 
+def on_surface(mesh, surface: str, tol: float) -> np.ndarray:
+    """(F,) bool: the faces of the normalized vehicle ``mesh`` whose centre lies within
+    ``tol`` of the mesh file ``surface`` (given in the vehicle file's coordinates, brought
+    into the vehicle frame by the same transform)."""
+    to_vehicle = (mesh.metadata or {}).get("to_vehicle")
+    if to_vehicle is None:
+        raise InputError("a mountable surface (mounts.surface) needs a vehicle given as a mesh file")
+    surf = load_mesh(surface)
+    v = np.asarray(surf.vertices) @ np.asarray(to_vehicle)[:3, :3].T + np.asarray(to_vehicle)[:3, 3]
+    caster = RayCaster(v, np.asarray(surf.faces, np.int64))
+    centres = np.asarray(mesh.triangles_center)
+    closest, _ = caster.closest_points(centres)
+    near = np.linalg.norm(closest - centres, axis=1) <= tol
+    if not near.any():
+        raise InputError(
+            f"mounts.surface {surface}: no face of the vehicle lies within {tol:g} m of it; is it in the "
+            "vehicle file's coordinates and units?"
+        )
+    return near
+
+
 def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_meta: dict | None = None, client=None):
     """Physical-profile instance of a normalized vehicle mesh (metres, z up, ground z = 0);
     client: build the poses on Dask (see :func:`physical_instance`)."""
@@ -206,6 +234,11 @@ def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_me
     pitch = params.mounts.spacing_m
     parts = part_mesh(mesh)
     ok, notes = mountable_parts(parts, params.mounts.parts, params.mounts.exclude_parts)
+    face_ok = None if ok.all() else ok[parts.face_part]
+    if params.mounts.surface:
+        near = on_surface(mesh, params.mounts.surface, 0.5 * pitch)
+        notes.append(f"cameras only within {0.5 * pitch:g} m of {params.mounts.surface} ({int(near.sum())} faces)")
+        face_ok = near if face_ok is None else face_ok & near
     occ, origin = voxelize(mesh, pitch, fill=True)
     if not occ.any():
         raise InputError("the mesh voxelizes to an empty grid; is the mount spacing larger than the vehicle?")
@@ -225,6 +258,6 @@ def physical_from_mesh(mesh, params: PhysicalParams = PhysicalParams(), extra_me
         timer,
         meta,
         client,
-        face_mountable=None if ok.all() else ok[parts.face_part],
+        face_mountable=face_ok,
         face_part=parts.face_part if len(parts.names) > 1 else None,
     )

@@ -248,7 +248,11 @@ def _locate(r: Resolved, store: DataStore) -> tuple[Path | None, dict]:
         src_path = store.path(e.source) if r.from_catalog else Path(e.source)
         file = e.source if r.from_catalog else str(src_path)
         digest = model_digest(src_path) if e.kind == "mesh" and not r.from_catalog else sha256_of(src_path)
-        return src_path, {"kind": e.kind, "file": file, "sha256": digest}
+        out = {"kind": e.kind, "file": file, "sha256": digest}
+        surface = getattr(getattr(r.params, "mounts", None), "surface", "")
+        if surface:  # the mountable surface decides the instance too
+            out["mount_surface_sha256"] = model_digest(surface)
+        return src_path, out
     return None, {"kind": e.kind, "shape": e.source, "size": e.size}
 
 

@@ -22,6 +22,7 @@ SHORTCUTS = {
     "mount_parts": "mounts.parts",
     "no_mount_parts": "mounts.exclude_parts",
     "keep_out": "mounts.keep_out",
+    "mount_surface": "mounts.surface",
     "camera": "camera.model",
     "hfov": "camera.hfov_deg",
     "vfov": "camera.vfov_deg",

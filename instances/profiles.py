@@ -31,7 +31,7 @@ from cpo.generators.simulated import simulated_thesis_instance
 from cpo.generators.synthetic import vehicle_mesh
 from cpo.generators.thesis import thesis_from_grid
 from cpo.generators.voxel_io import grid_to_y_up, read_voxels
-from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physical_estimate
+from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physical_estimate, size_notes
 
 from .instance import Instance
 
@@ -195,9 +195,12 @@ def _vehicle(source: Source, profile: str):
         centre=sp.centre,
         scale=UNITS[sp.unit] if physical else 1.0,
     )
+    out = rep.as_dict()
     if physical:
         check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(source.path), rep.up_reason)
-    return mesh, rep.as_dict()
+        if sp.length_m is None:
+            out["notes"] += size_notes(mesh.extents)
+    return mesh, out
 
 
 def _physical(mesh, params, client=None):

@@ -35,6 +35,7 @@ from cpo.errors import InputError
 from cpo.generators.continuous import Cells, cell_matrix, cells_by_mount, continuous_model
 from cpo.generators.rules import share_rule
 from cpo.generators.tables import poses_table
+from cpo.guards import human, memory_budget
 from cpo.instances.instance import Instance
 from cpo.models.problem import Model, ModelKind
 from cpo.models.reductions import Reduced
@@ -241,13 +242,16 @@ def _silent():
     return SolveProgress.silent()
 
 
-def _mount_best(model, need: np.ndarray, step: float, mounts) -> list[tuple[int, float, float]]:
-    """Each mount's best orientation on a grid of ``step`` for the ``need``-weighted points."""
+def _mount_best(model, need: np.ndarray, step: float, mounts, deadline=None) -> list[tuple[int, float, float]]:
+    """Each mount's best orientation on a grid of ``step`` for the ``need``-weighted points
+    (the mounts reached before ``deadline`` passes)."""
 
     cells = Cells.grid(model, step, step, mounts)
     yc, pc = cells.centre
     out = []
     for m, ids, idx in cells_by_mount(model, cells):
+        if deadline is not None and deadline.expired():
+            break
         ok = model.valid(np.full(len(ids), m), yc[ids], pc[ids])
         if not ok.any():
             continue
@@ -281,7 +285,8 @@ def lower_bound(
             cut.append("pool rounds")
             break
         need = (~_coverage_mask(model, best)).astype(float)
-        pool += _mount_best(model, need, opts.scan_step, None)  # every mount's best view of what is missed
+        # every mount's best view of what is missed
+        pool += _mount_best(model, need, opts.scan_step, None, ctx.deadline)
         chosen = _solve_pool(instance, model, pool, n, best, opts.inner, ctx)
         cand = ascend(model, chosen)
         v = model.coverage(cand)
@@ -302,6 +307,16 @@ def _centre_candidates(instance, model, cells, n, best, inner, ctx):
     return ascend(model, chosen)
 
 
+def cell_matrix_bytes(model, cells, nnz: float | None = None) -> float:
+    """At most how many bytes the inflated cell matrix of ``cells`` takes while it is built
+    (row and column indices, their concatenation and the CSC copy: 40 per nonzero), from a
+    bound on its nonzeros (``nnz``; None: every cell may see every point in its mount's
+    line of sight)."""
+    if nnz is None:
+        nnz = float(np.diff(model.los.indptr)[cells.mount].sum())
+    return 40.0 * nnz
+
+
 def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: list, integral: bool, cut: list):
     """The upper bound of the module docstring, improving the lower bound on the way:
     every round also solves the MIP over the centres of the most promising cells. Returns
@@ -312,8 +327,22 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
     cells = Cells.grid(model, opts.cell, opts.cell)
     bound = math.inf
     spec = MaxCoverage(n=n)
+    next_nnz = None
     while True:
-        A, ok = cell_matrix(model, cells, inflated=True)
+        need = cell_matrix_bytes(model, cells, next_nnz)
+        if need > memory_budget():  # stop refining, keep the bound proved so far
+            history.append(
+                {
+                    "t_s": round(ctx.deadline.elapsed(), 2),
+                    "stopped": f"the next round's {len(cells)} cells would need about {human(need)} of memory, "
+                    f"more than the allowed {human(memory_budget())} (--max-memory)",
+                }
+            )
+            return best, lower, bound, len(cells)
+        A, ok = cell_matrix(model, cells, inflated=True, deadline=ctx.deadline)
+        if A is None:
+            cut.append("cell refinement")
+            return best, lower, bound, len(cells)
         keep = ok & (np.diff(A.indptr) > 0)
         cells, A = cells.take(np.flatnonzero(keep)), A[:, keep]
         if len(cells) == 0:
@@ -345,8 +374,8 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
         value = model.coverage(cand)
         if value > lower + 1e-9:
             best, lower = cand, value
-        cut = lower + 1 - 1e-6 if integral else lower + 1e-9
-        alive = prices.potential >= cut
+        threshold = lower + 1 - 1e-6 if integral else lower + 1e-9
+        alive = prices.potential >= threshold
         history.append(
             {
                 "t_s": round(ctx.deadline.elapsed(), 2),
@@ -360,10 +389,42 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
         if bound - lower <= ctx.gap * max(lower, 1e-9):
             return best, lower, bound, int(alive.sum())
         cells = cells.take(np.flatnonzero(alive))
+        seen = np.diff(A.indptr)[np.flatnonzero(alive)]
         small = np.maximum(*cells.size) <= opts.min_cell + 1e-9
         if small.all():
             return best, lower, bound, len(cells)
+        # a quarter of a cell sees at most what the cell sees: the next matrix's size is bounded
+        next_nnz = float(seen[small].sum()) + 4.0 * float(seen[~small].sum())
         cells = Cells.concat([cells.take(np.flatnonzero(small)), cells.take(np.flatnonzero(~small)).split()])
+
+
+def _bound_note(lower: float, ub: float, history: list, opts: RefineOptions, gap: float) -> str:
+    """Which part of an uncertified bracket is loose and how to tighten it ("" when the
+    bounds meet within ``gap``)."""
+    if math.isfinite(ub) and ub - lower <= gap * max(lower, 1e-9):
+        return ""
+    stopped = "".join(f"cell refinement stopped: {h['stopped']}; " for h in history if "stopped" in h)
+    return stopped + _loose_part(ub, history, opts)
+
+
+def _loose_part(ub: float, history: list, opts: RefineOptions) -> str:
+    rounds = [h for h in history if "max_cell" in h]
+    if not math.isfinite(ub) or not rounds:
+        return (
+            "no round of the cells finished: the bound is the weight some orientation could see; give more "
+            f"time, or start from coarser cells (-o cell=, now {opts.cell:g} deg)"
+        )
+    widest = rounds[-1]["max_cell"]
+    if widest > opts.min_cell + 1e-9:
+        return (
+            f"the bound is loose in the orientation cells: the widest still spans {widest:g} deg and each cell's "
+            f"inflated view overstates what it sees; more time splits them (down to -o min_cell={opts.min_cell:g}); "
+            f"the lower bound is the pose pool's (more -o pool_rounds=, a finer -o scan_step= find better cameras)"
+        )
+    return (
+        f"the cells are at -o min_cell={opts.min_cell:g} deg: what is left is the LP relaxation of choosing the "
+        "mounts; a smaller -o min_cell= or more time for the MIP over the cells tightens it"
+    )
 
 
 def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Result:
@@ -396,6 +457,7 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
         if not model.valid(np.array([m]), np.array([y]), np.array([p]))[0]
     ]
     cspec = dataclasses.replace(spec, continuous=True)
+    note = _bound_note(lower, ub, history, opts, ctx.gap)
     return settle(
         instance,
         cspec,
@@ -414,6 +476,7 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
             "model_coverage": lower,
             "history": history,
             "cells_left": cells_left,
+            **({"bound_note": note} if note else {}),
             "time_model_s": round(t_model, 3),
         },
         problems=problems,

@@ -90,6 +90,7 @@ class RefineDetails(SettleDetails, total=False):
     """refine: the discrete pool's optimum, bound and status, the certified cells left, the
     bracket's history and the model's coverage."""
 
+    bound_note: str
     cells_left: int
     discrete_bound: float | None
     discrete_optimum: float | None

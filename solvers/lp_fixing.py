@@ -111,10 +111,14 @@ class _Master:
         )
         self.cols += cols.tolist()
 
-    def solve(self):
-        """(value, y (J,), mu, {mount: pi}) of the master LP, or None."""
+    def solve(self, deadline: Deadline | None = None):
+        """(value, y (J,), mu, {mount: pi}) of the master LP, or None (also when the
+        deadline passes inside HiGHS)."""
         import highspy
 
+        left = None if deadline is None else deadline.remaining()
+        if left is not None:
+            self.h.setOptionValue("time_limit", max(float(left), 1e-3))
         self.h.run()
         if self.h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return None
@@ -151,7 +155,7 @@ def lp_prices(
         rounds += 1
         if deadline is not None and deadline.expired():
             break
-        out = master.solve()
+        out = master.solve(deadline)
         if out is None:
             break
         value, y, mu, pi = out

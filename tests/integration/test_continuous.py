@@ -97,3 +97,29 @@ def test_minlp_export_and_size_guard(car_s_physical, tmp_path):
         cpo.export(toy, tmp_path / "toy.mps", model=cpo.MaxCoverage(n=2, continuous=True))
     with pytest.raises(cpo.InputError, match="refine method"):
         cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "minlp")
+
+
+def test_refine_keeps_within_the_memory_budget_and_says_what_is_loose(car_s_physical):
+    from cpo.guards import memory_limit
+
+    with memory_limit("64K"):  # not even the first round of cells fits
+        r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", gap=1e-9)
+    assert r.verified and r.status == Status.FEASIBLE and r.objective >= r.extra["discrete_optimum"]
+    note = r.extra["bound_note"]
+    assert note.startswith("cell refinement stopped: the next round's") and "--max-memory" in note
+    assert "no round of the cells finished" in note
+    assert r.bound == pytest.approx(float(car_s_physical.weights.sum()))  # only the trivial bound is proved
+
+
+def test_a_timed_solve_leaves_its_outputs_time():
+    import argparse
+
+    from cpo.commands import OUTPUTS_S, _leave_time_for_outputs
+    from cpo.timing import Deadline
+
+    d = Deadline.of(60.0)
+    args = argparse.Namespace(no_picture=False, no_scene=False)
+    part = _leave_time_for_outputs(args, d)
+    assert part.start == d.start and part.limit == pytest.approx(60.0 - OUTPUTS_S) and part.user_limit == 60.0
+    assert _leave_time_for_outputs(argparse.Namespace(no_picture=True, no_scene=True), d) is d
+    assert _leave_time_for_outputs(args, Deadline.of(None)).limit is None

@@ -93,6 +93,20 @@ def test_wheels_are_excluded_by_default_and_can_be_asked_for(glb):
     assert body["triangles"] == 12 and np.allclose(body["extents"], (4.0, 2.0, 1.5))
 
 
+def test_a_mountable_surface_mesh_limits_the_mounts(tmp_path, glb):
+    surface = scene_of({k: v for k, v in machine().items() if k == "bucket"}, "y").to_mesh()  # the file's frame
+    surface.export(tmp_path / "bucket-surface.stl")
+    inst = cpo.instance(mesh=glb, mount_surface=str(tmp_path / "bucket-surface.stl"), **SMALL)
+    names = [p["name"] for p in inst.meta["mount_parts"]["parts"]]
+    on = {names[k] for k in inst.positions.column("part").to_pylist()}
+    assert on == {"bucket"} and inst.meta["source"]["mount_surface_sha256"]
+    with pytest.raises(InputError, match="no face of the vehicle lies within"):
+        far = trimesh.creation.box((1, 1, 1))
+        far.apply_translation((50, 50, 50))
+        far.export(tmp_path / "far.stl")
+        cpo.instance(mesh=glb, mount_surface=str(tmp_path / "far.stl"), **SMALL)
+
+
 def test_keep_out_regions_drop_mounts(glb):
     inst = cpo.instance(mesh=glb, keep_out="box:-5,-5,2.0,5,5,9;sphere:0,0,0,0.5", **SMALL)
     z = np.asarray(inst.positions.column("z").to_pylist())
@@ -269,6 +283,10 @@ def test_units_and_size_messages(tmp_path):
     inst = cpo.instance(mesh=dm, up="z", unit="dm", **SMALL)
     rep = inst.meta["source"]["mesh_report"]
     assert rep["scale"] == pytest.approx(0.1) and np.allclose(rep["extents"], (6.4, 2.65, 3.1), atol=1e-6)
+    toy = _export(tmp_path / "toy", "z", "glb", scale=6.4)  # plausible in metres, but a 1 m "vehicle"
+    inst = cpo.instance(mesh=toy, up="z", **SMALL)
+    assert any("1 m long, unusual for a vehicle" in n for n in inst.meta["source"]["mesh_report"]["notes"])
+    assert any(n.startswith("only ") and "candidate mounts" in n for n in inst.meta["mount_parts"]["notes"])
 
 
 def test_cpo_info_lists_the_parts_of_a_file(glb, capsys):
