@@ -14,6 +14,7 @@ import importlib
 import sys
 
 from cpo.errors import Error, InputError
+from cpo.guards import memory_limit
 from cpo.instances.catalog import DEFAULT_INSTANCE
 from cpo.params import parse_assignments
 from cpo.provenance import version
@@ -193,7 +194,10 @@ def _add_source(p: argparse.ArgumentParser, orlib: bool) -> None:
         help="an instance parameter: a short name or dotted key (`cpo params PROFILE`), e.g. -s length=9.5",
     )
     g.add_argument("--name", dest="instance_name", help="name of the instance folder")
-    g.add_argument("--max-memory", help="refuse builds estimated above this (e.g. 8G; default 60%% of RAM)")
+    g.add_argument(
+        "--max-memory",
+        help="the memory budget of the whole command: builds refuse, refine stops above it (e.g. 8G; default 60%% RAM)",
+    )
     kept = [f for f, v in LEGACY.items() if v[0] == "s" and f != "--seed" and (orlib or v[1] != "format")]
     # instance and design have no method seed, so 0.2's --seed (the Pub1 sampling) keeps its meaning there
     _add_legacy(p, kept + ([] if orlib else ["--seed"]))
@@ -394,7 +398,8 @@ def main(argv: list[str] | None = None) -> int:
         # the commands (and with them numpy, scipy, numba and every layer) load when one
         # runs, so that --help, --version and a mistyped flag answer at once
         run = getattr(importlib.import_module("cpo.commands"), args.func)
-        return int(run(args) or 0)
+        with memory_limit(getattr(args, "max_memory", None)):  # the whole command, builds and solves
+            return int(run(args) or 0)
     except Error as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

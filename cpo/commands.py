@@ -53,6 +53,7 @@ MODEL_KEYS = {
     "products": "linearized form: all (the thesis) or seen",
     "max_products": "linearized form: most product variables allowed",
     "reduce": "apply the exact reductions (default true)",
+    "min_distance_m": "no two cameras closer than this (metres)",
     "continuous": "max coverage with free yaw and pitch",
     "unicost": "an OR-Library file: ignore its costs",
 }

@@ -19,6 +19,7 @@ from cpo.errors import InputError
 from .linearized import check_size, product_pairs
 from .problem import Model, ModelKind
 from .reductions import Reduced
+from .spacing import spacing_rows
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,9 @@ def _common_rows(b: _Builder, red: Reduced, spec: Model) -> None:
         pr = _position_rows(red.positions)
         if pr.shape[0]:
             b.row("one_per_position", {"x": pr}, -np.inf, 1.0)
+    sr = spacing_rows(red.near, red.positions)
+    if sr.shape[0]:
+        b.row("min_distance", {"x": sr}, -np.inf, 1.0)
     if spec.budget is not None:
         b.row("budget", {"x": sp.csr_matrix(red.costs.reshape(1, -1))}, -np.inf, spec.budget)
 

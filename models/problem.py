@@ -50,6 +50,7 @@ class Model:
     cost_column: str | None = None
     budget: float | None = None
     reduce: bool = True
+    min_distance_m: float | None = None
 
     @property
     def kind(self) -> ModelKind:
@@ -62,6 +63,17 @@ class Model:
     def fields(self) -> dict:
         """The model's own fields ({name: value}, tuples as lists): what a Result records."""
         return {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v for f in dc_fields(self)}
+
+
+def check_spacing(model) -> None:
+    """Refuse a negative minimum camera distance, or one without one camera per mount."""
+    d = model.min_distance_m
+    if d is None:
+        return
+    if not (isinstance(d, (int, float)) and d >= 0 and np.isfinite(d)):
+        raise InputError(f"min_distance_m must be a distance >= 0 (metres), got {d!r}")
+    if d > 0 and not model.one_per_position:
+        raise InputError("min_distance_m keeps cameras apart, so it needs one camera per mount (one_per_position)")
 
 
 def check_cameras(n: int) -> None:

@@ -7,6 +7,7 @@ import numpy as np
 
 from .problem import Model
 from .reductions import Reduced
+from .spacing import spacing_rows
 
 
 def base_model(red: Reduced, name: str):
@@ -37,5 +38,10 @@ def side_constraints(m, red: Reduced, spec: Model, cardinality: bool) -> None:
         groups = [np.flatnonzero(inv == g) for g in np.flatnonzero(counts > 1)] if len(uniq) else []
         m.POS = pyo.RangeSet(0, len(groups) - 1) if groups else pyo.Set(initialize=[])
         m.one_per_position = pyo.Constraint(m.POS, rule=lambda m, g: sum(m.x[int(p)] for p in groups[g]) <= 1)
+    pairs = spacing_rows(red.near, red.positions)
+    if pairs.shape[0]:
+        rows = [pairs.indices[pairs.indptr[k] : pairs.indptr[k + 1]] for k in range(pairs.shape[0])]
+        m.CLOSE = pyo.RangeSet(0, len(rows) - 1)
+        m.min_distance = pyo.Constraint(m.CLOSE, rule=lambda m, k: sum(m.x[int(p)] for p in rows[k]) <= 1)
     if spec.budget is not None:
         m.budget = pyo.Constraint(expr=sum(float(red.costs[p]) * m.x[p] for p in m.P) <= spec.budget)

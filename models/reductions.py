@@ -33,6 +33,7 @@ import scipy.sparse as sp
 from cpo.errors import InputError
 
 from .problem import Model, ModelKind, pose_costs
+from .spacing import near_positions
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,8 @@ class Reduced:
     original pose of each column; positions: (P',) mount position of each column;
     point_ids: (J',) a representative original point of each row; uncoverable: original
     ids of points no pose sees; total_weight: weight of all the instance's points;
-    report: what each rule removed."""
+    report: what each rule removed; near: the mount positions closer than the model's
+    minimum camera distance (:func:`cpo.models.spacing.near_positions`; None: no rule)."""
 
     A: sp.csc_matrix
     weights: np.ndarray
@@ -52,6 +54,7 @@ class Reduced:
     uncoverable: np.ndarray
     total_weight: float
     report: dict = field(default_factory=dict)
+    near: sp.csr_matrix | None = None
 
     @property
     def n_poses(self) -> int:
@@ -76,6 +79,7 @@ class Reduced:
             self.uncoverable,
             self.total_weight,
             report,
+            self.near,
         )
 
     def merge_points(self) -> Reduced:
@@ -108,6 +112,7 @@ class Reduced:
             self.uncoverable,
             self.total_weight,
             report,
+            self.near,
         )
 
     def drop_dominated(self, spec: Model, keep=()) -> Reduced:
@@ -122,6 +127,8 @@ class Reduced:
         start). Skipped (the problem returned as it is) when fewer than n positions would
         remain. Each pose is compared only with the poses that see its least-seen point."""
         if spec.kind != ModelKind.MAX_COVERAGE or spec.budget is not None or spec.cost_column is not None:
+            return self
+        if self.near is not None:  # b may be too close to another camera where a is not
             return self
         A = self.A
         P = A.shape[1]
@@ -365,6 +372,7 @@ def reduce_problem(instance, spec: Model) -> Reduced:
     w = instance.weights.astype(np.float64).copy()
     costs = pose_costs(instance, spec)
     positions = instance.position_of_pose.copy()
+    near = near_positions(instance, spec.min_distance_m)
     pose_ids = np.arange(instance.n_poses, dtype=np.int64)
     total = float(w.sum())
     report: dict = {"n_poses_in": int(A.shape[1]), "n_points_in": int(A.shape[0])}
@@ -383,7 +391,7 @@ def reduce_problem(instance, spec: Model) -> Reduced:
     w = w[point_ids]
     if not spec.reduce:
         report["time_s"] = round(time.perf_counter() - t0, 4)
-        return Reduced(A, w, costs, pose_ids, positions, point_ids, uncoverable, total, report)
+        return Reduced(A, w, costs, pose_ids, positions, point_ids, uncoverable, total, report, near)
 
     A, w, point_ids = _merge_identical_points(A, w, point_ids, full_cover, report)
     if not k_cov:
@@ -398,4 +406,4 @@ def reduce_problem(instance, spec: Model) -> Reduced:
     report["time_s"] = round(time.perf_counter() - t0, 4)
     if A.shape[1] == 0 and spec.kind != ModelKind.SET_COVER:
         raise InputError("the instance has no pose that sees any point")
-    return Reduced(A, w, costs, pose_ids, positions, point_ids, uncoverable, total, report)
+    return Reduced(A, w, costs, pose_ids, positions, point_ids, uncoverable, total, report, near)

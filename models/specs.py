@@ -16,7 +16,7 @@ import numpy as np
 
 from cpo.errors import InputError
 
-from .problem import Model, ModelKind, check_cameras, check_share, check_view_values
+from .problem import Model, ModelKind, check_cameras, check_share, check_spacing, check_view_values
 from .quality import Quality, parse
 
 FORMS = ("compact", "linearized")
@@ -32,7 +32,8 @@ class MaxCoverage(Model):
     pair as the thesis built it, or "seen", only the pairs with g_jp = 1, which have the
     same optimum; refused above max_products); reduce: apply the exact reductions;
     continuous: each camera's yaw and pitch free in its mount's range (the continuous
-    methods: refine, minlp, and on pub4 instances fst-pso, bo, cma)."""
+    methods: refine, minlp, and on pub4 instances fst-pso, bo, cma); min_distance_m: no two
+    cameras closer than this (metres, between mount positions)."""
 
     n: int = 5
     exact_n: bool = True
@@ -44,9 +45,11 @@ class MaxCoverage(Model):
     max_products: int = 2_000_000
     reduce: bool = True
     continuous: bool = False
+    min_distance_m: float | None = None
 
     def __post_init__(self):
         check_cameras(self.n)
+        check_spacing(self)
         if self.form not in FORMS:
             raise InputError(f"form must be one of {', '.join(FORMS)}, got {self.form!r}")
         if self.products not in PRODUCTS:
@@ -74,15 +77,17 @@ class MaxCoverage(Model):
 @dataclass(frozen=True)
 class SetCover(Model):
     """The fewest (or cheapest, with cost_column) cameras seeing every coverable point
-    (p = 1) or a share p of the point weight."""
+    (p = 1) or a share p of the point weight; min_distance_m: no two cameras closer."""
 
     p: float = 1.0
     one_per_position: bool = True
     cost_column: str | None = None
     reduce: bool = True
+    min_distance_m: float | None = None
 
     def __post_init__(self):
         check_share(self.p)
+        check_spacing(self)
 
     kind = ModelKind.SET_COVER
 
@@ -99,9 +104,11 @@ class KCoverage(Model):
     exact_n: bool = True
     one_per_position: bool = True
     reduce: bool = True
+    min_distance_m: float | None = None
 
     def __post_init__(self):
         check_cameras(self.n)
+        check_spacing(self)
         object.__setattr__(self, "view_values", check_view_values(self.view_values))
 
     kind = ModelKind.K_COVERAGE

@@ -73,13 +73,21 @@ def warm_start(
     if not fixed:
         if spec.kind == ModelKind.SET_COVER:
             need = None if spec.p >= 1.0 else spec.p * red.total_weight
-            cols = greedy_set_cover(red.A, red.weights, red.costs, need, pos)
+            cols = greedy_set_cover(red.A, red.weights, red.costs, need, pos, near=red.near)
         else:
             marg = greedy_marginals(spec)
-            cols = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg)
+            cols = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, near=red.near)
             if swap and cols:
                 cols, st = iterated_swap_search(
-                    red.A, red.weights, cols, pos, restarts=restarts, seed=seed, marginals=true, deadline=deadline
+                    red.A,
+                    red.weights,
+                    cols,
+                    pos,
+                    restarts=restarts,
+                    seed=seed,
+                    marginals=true,
+                    deadline=deadline,
+                    near=red.near,
                 )
                 stats = {"restarts": st["restarts"], "stopped": st["stopped"], "time_limit_hit": st["time_limit_hit"]}
         best = cols if _feasible(red, spec, cols) else None
@@ -87,9 +95,13 @@ def warm_start(
         g = list(given)
         if spec.kind != ModelKind.SET_COVER and len(g) < spec.n:
             marg = greedy_marginals(spec)
-            g = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g)
+            g = greedy_max_coverage(
+                red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g, near=red.near
+            )
         if swap and g:
-            g, st = swap_local_search(red.A, red.weights, g, pos, deadline=deadline, fixed=fixed, marginals=true)
+            g, st = swap_local_search(
+                red.A, red.weights, g, pos, deadline=deadline, fixed=fixed, marginals=true, near=red.near
+            )
             stats["time_limit_hit"] = stats["time_limit_hit"] or st["time_limit_hit"]
         if (
             set(fixed) <= set(g)
@@ -271,7 +283,14 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, timings: dict, opt
         local = list(sub.from_original(red.to_original(best)))
         pos = sub.positions if spec.one_per_position else None
         cand, st = iterated_swap_search(
-            sub.A, sub.weights, local, pos, restarts=opts.lp_search_restarts, seed=ctx.seed, deadline=ctx.deadline
+            sub.A,
+            sub.weights,
+            local,
+            pos,
+            restarts=opts.lp_search_restarts,
+            seed=ctx.seed,
+            deadline=ctx.deadline,
+            near=sub.near,
         )
         work["lp_guided_search"] = {k: st[k] for k in ("restarts", "stopped", "time_limit_hit")}
         cand = list(red.from_original(sub.to_original(cand)))
@@ -412,6 +431,7 @@ class ExactMethod(MethodBase):
     """A MIP solver on the exact path (:func:`solve_exact`)."""
 
     family = "exact"
+    keeps_distance = True
     models = MIP_MODELS
     options = ExactOptions
     details = ExactDetails

@@ -14,6 +14,14 @@ import heapq
 import numpy as np
 import scipy.sparse as sp
 
+from cpo.models.spacing import near_of
+
+
+def _block(used: set[int], near, position) -> None:
+    """Mark ``position`` and the positions too close to it as taken."""
+    used.add(int(position))
+    used.update(int(q) for q in near_of(near, position))
+
 
 def _cols(A: sp.csc_matrix, p: int) -> np.ndarray:
     return A.indices[A.indptr[p] : A.indptr[p + 1]]
@@ -28,12 +36,15 @@ def greedy_max_coverage(
     budget: float | None = None,
     view_marginals: np.ndarray | None = None,
     initial: list[int] | None = None,
+    near=None,
 ) -> list[int]:
     """Pick up to n columns greedily by the weight of newly covered points (or, with
     ``view_marginals``, by the k-coverage gain sum_j w_j (f(v_j + 1) - f(v_j))).
 
     positions: at most one column per position; costs, budget: total cost stays within
-    budget; initial: columns already chosen (kept, and completed up to n).
+    budget; initial: columns already chosen (kept, and completed up to n); near: the
+    positions too close to each other to both hold a camera
+    (:func:`cpo.models.spacing.near_positions`).
     """
     A = sp.csc_matrix(A)
     w = np.asarray(weights, dtype=np.float64)
@@ -48,7 +59,10 @@ def greedy_max_coverage(
 
     init = np.asarray(A.T @ w).ravel() * (1.0 if marg is None else marg[0])
     chosen: list[int] = list(dict.fromkeys(int(p) for p in (initial or [])))[:n]
-    used_pos: set[int] = set() if positions is None else {int(positions[p]) for p in chosen}
+    used_pos: set[int] = set()
+    if positions is not None:
+        for p in chosen:
+            _block(used_pos, near, positions[p])
     spent = 0.0 if costs is None else float(np.asarray(costs)[chosen].sum())
     for p in chosen:
         views[_cols(A, p)] += 1
@@ -69,7 +83,7 @@ def greedy_max_coverage(
         chosen.append(p)
         spent += c
         if positions is not None:
-            used_pos.add(int(positions[p]))
+            _block(used_pos, near, positions[p])
         views[_cols(A, p)] += 1
     return chosen
 
@@ -80,6 +94,7 @@ def greedy_set_cover(
     costs: np.ndarray,
     need: float | None = None,
     positions: np.ndarray | None = None,
+    near=None,
 ) -> list[int]:
     """Greedy cover by newly covered points (or weight) per unit cost, until every point is
     covered (``need`` None) or the covered weight reaches ``need``. May stop short when the
@@ -116,7 +131,7 @@ def greedy_set_cover(
         covered[new] = True
         chosen.append(p)
         if positions is not None:
-            used_pos.add(int(positions[p]))
+            _block(used_pos, near, positions[p])
     # drop columns made redundant by later picks (cheapest improvement, keeps feasibility)
     counts = np.asarray(A[:, chosen].sum(axis=1)).ravel() if chosen else np.zeros(A.shape[0])
     for p in sorted(chosen, key=lambda q: -costs[q]):
@@ -134,6 +149,7 @@ def greedy_thesis(
     positions: np.ndarray | None = None,
     order: np.ndarray | None = None,
     view_marginals: np.ndarray | None = None,
+    near=None,
 ) -> list[int]:
     """The thesis's greedy (spec section 9): rank every pose by the weight of the
     still-uncovered points it sees, take the first maximum (lowest pose id, i.e. k-major
@@ -161,5 +177,5 @@ def greedy_thesis(
         views[_cols(A, p)] += 1
         available[p] = False
         if positions is not None:
-            available[positions == positions[p]] = False
+            available[np.isin(positions, [int(positions[p]), *near_of(near, positions[p])])] = False
     return chosen

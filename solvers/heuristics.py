@@ -36,6 +36,7 @@ from cpo.errors import InputError
 from cpo.models.objective import objective_value
 from cpo.models.problem import Model, ModelKind, pose_costs
 from cpo.models.quality import greedy_marginals, quality_check
+from cpo.models.spacing import near_positions
 
 from .bounds import heuristic_bounds, set_cover_bounds
 from .details import HeuristicDetails
@@ -128,6 +129,8 @@ def run_set_cover(instance, spec: Model, method: Heuristic, opts, ctx: Context) 
 
     if not np.all(pose_costs(instance, spec) == 1.0):
         raise InputError(f"{method.name} solves unicost set cover: use -p unicost=true (or an exact method for costs)")
+    if spec.min_distance_m:
+        raise InputError(f"{method.name} covers without the mount rules: use an exact method for min_distance_m")
     if spec.p < 1.0 and method.name == "rwls":
         raise InputError(
             "rwls covers every coverable point; for a share p of the weight use greedy-lazy or an exact method"
@@ -207,13 +210,16 @@ class GreedyPosition(Heuristic):
     """greedy removing the whole position per pick (Pub1)"""
 
     name, models = "greedy-position", MC_KINDS
+    keeps_distance = True
 
     @override
     def search(self, instance, spec, options, ctx):
         pos = instance.position_of_pose  # Pub1's code scans position-major
         names = instance.poses.column_names
         orient = instance.poses.column("orientation").to_numpy() if "orientation" in names else np.zeros(len(pos))
-        return greedy_thesis(instance.visibility, instance.weights, spec.n, pos, order=np.lexsort((orient, pos))), {}
+        near = near_positions(instance, spec.min_distance_m)
+        order = np.lexsort((orient, pos))
+        return greedy_thesis(instance.visibility, instance.weights, spec.n, pos, order=order, near=near), {}
 
 
 @method
@@ -221,8 +227,10 @@ class GreedyLazy(Heuristic):
     """lazy greedy, one camera per position; set cover by ratio"""
 
     name, models = "greedy-lazy", (ModelKind.MAX_COVERAGE, ModelKind.SET_COVER, ModelKind.K_COVERAGE)
+    keeps_distance = True
 
     @override
     def search(self, instance, spec, options, ctx):
         A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
-        return greedy_max_coverage(A, w, spec.n, pos, view_marginals=search_ranks(spec)[0]), {}
+        near = near_positions(instance, spec.min_distance_m)
+        return greedy_max_coverage(A, w, spec.n, pos, view_marginals=search_ranks(spec)[0], near=near), {}

@@ -22,6 +22,7 @@ import scipy.sparse as sp
 from typing_extensions import override
 
 from cpo.models.objective import Objective
+from cpo.models.spacing import near_of, near_positions
 from cpo.timing import Deadline
 
 from .greedy import greedy_max_coverage
@@ -54,13 +55,15 @@ def swap_local_search(
     max_rounds: int = 10_000,
     fixed=(),
     marginals=None,
+    near=None,
 ) -> tuple[list[int], dict]:
     """Best-improvement 1-swap local search. Returns (selection, stats).
 
     A: (J, P) point x pose; weights: (J,); start: initial columns; positions: forbid two
     selected poses at one position (None: no such rule); fixed: columns never swapped out;
     marginals: k-coverage m(0), m(1), ... = f(1) - f(0), f(2) - f(1), ... (None: max
-    coverage). The search is bounded by work: at most ``max_rounds`` exchanges (it usually
+    coverage); near: positions too close to both hold a camera (with ``positions``). The
+    search is bounded by work: at most ``max_rounds`` exchanges (it usually
     ends at a local optimum long before). ``deadline`` is the caller's outer cap only:
     when it stops the search, stats["time_limit_hit"] is True (and only then may the
     result depend on the machine's speed)."""
@@ -101,7 +104,7 @@ def swap_local_search(
             delta[sel] = -np.inf
             if positions is not None:
                 others = np.delete(used_pos, k)
-                delta[np.isin(positions, others)] = -np.inf
+                delta[np.isin(positions, np.r_[others, near_of(near, others)])] = -np.inf
             q = int(np.argmax(delta))
             if delta[q] > best[0]:
                 best = (float(delta[q]), k, q)
@@ -136,6 +139,7 @@ def iterated_swap_search(
     fixed=(),
     marginals=None,
     deadline: Deadline | None = None,
+    near=None,
 ) -> tuple[list[int], dict]:
     """Iterated local search: swap search, then repeatedly replace ``kick`` random selected
     poses by random poses among the best single additions and search again; keep the best.
@@ -152,7 +156,7 @@ def iterated_swap_search(
         return objective(A, w, sel, marginals)
 
     keep = {int(f) for f in fixed}
-    kw = {"fixed": keep, "marginals": marginals, "deadline": deadline}
+    kw = {"fixed": keep, "marginals": marginals, "deadline": deadline, "near": near}
     best, st = swap_local_search(A, w, start, positions, **kw)
     hit = st["time_limit_hit"]
     best_v = value(best)
@@ -179,7 +183,10 @@ def iterated_swap_search(
         stale += 1
         for k in rng.choice(free, size=min(kick, len(free)), replace=False):
             taken = set(cur)
-            used = set() if positions is None else {int(positions[c]) for c in cur}
+            used = set()
+            if positions is not None:
+                at = [int(positions[c]) for c in cur]
+                used = {*at, *(int(q) for q in near_of(near, at))}
             cands = [int(q) for q in pool if q not in taken and (positions is None or int(positions[q]) not in used)]
             if cands:
                 cur[k] = int(rng.choice(cands))
@@ -226,7 +233,10 @@ def _swap_start(instance, spec, options) -> tuple[list[int], list[int]]:
     start = list(options.start) if options.start is not None else []
     initial = list(dict.fromkeys(fixed + start))
     A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
-    return fixed, greedy_max_coverage(A, w, spec.n, pos, view_marginals=search_ranks(spec)[0], initial=initial)
+    near = near_positions(instance, spec.min_distance_m)
+    return fixed, greedy_max_coverage(
+        A, w, spec.n, pos, view_marginals=search_ranks(spec)[0], initial=initial, near=near
+    )
 
 
 @method
@@ -234,12 +244,15 @@ class LocalSearch(Heuristic):
     """best-improvement swap search from lazy greedy"""
 
     name, models, options = "local-search", KC_KINDS, SwapOptions
+    keeps_distance = True
 
     @override
     def search(self, instance, spec, options, ctx):
         fixed, start = _swap_start(instance, spec, options)
         A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
-        return swap_local_search(A, w, start, pos, deadline=ctx.deadline, fixed=fixed, marginals=search_ranks(spec)[1])
+        near = near_positions(instance, spec.min_distance_m)
+        marginals = search_ranks(spec)[1]
+        return swap_local_search(A, w, start, pos, deadline=ctx.deadline, fixed=fixed, marginals=marginals, near=near)
 
 
 @method
@@ -247,6 +260,7 @@ class Ils(Heuristic):
     """iterated swap search with random kicks from lazy greedy"""
 
     name, models, options, stochastic = "ils", KC_KINDS, SwapOptions, True
+    keeps_distance = True
 
     @override
     def search(self, instance, spec, options, ctx):
@@ -263,4 +277,5 @@ class Ils(Heuristic):
             patience=options.patience,
             fixed=fixed,
             marginals=search_ranks(spec)[1],
+            near=near_positions(instance, spec.min_distance_m),
         )

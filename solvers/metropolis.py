@@ -11,6 +11,8 @@ import numpy as np
 import scipy.sparse as sp
 from typing_extensions import override
 
+from cpo.models.spacing import near_positions
+
 from .greedy import greedy_thesis
 from .heuristics import MC_KINDS, Heuristic
 from .registry import method
@@ -119,8 +121,25 @@ def metropolis_sampling(A: sp.csc_matrix, weights: np.ndarray, n: int, positions
 
 
 @nb.njit(cache=True)
-def _anneal(indptr, indices, w, start, cand, slots, u, t0, t1):
+def _blocked(pos, count, nptr, nidx, p, q) -> bool:
+    """Whether q may not replace p: another camera sits at q's position or at a position
+    too close to it (``nptr``/``nidx``: the close positions' CSR)."""
+    a = pos[q]
+    if count[a] - (1 if pos[p] == a else 0) > 0:
+        return True
+    for i in range(nptr[a], nptr[a + 1]):
+        r = nidx[i]
+        if count[r] - (1 if pos[p] == r else 0) > 0:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _anneal(indptr, indices, w, start, cand, slots, u, t0, t1, pos, nptr, nidx):
     views, mark, sel, in_sel, f = _start_state(indptr, indices, w, start)
+    count = np.zeros(len(nptr) - 1, np.int64)
+    for s in sel:
+        count[pos[s]] += 1
     best = sel.copy()
     best_f = f
     m = len(cand)
@@ -133,12 +152,16 @@ def _anneal(indptr, indices, w, start, cand, slots, u, t0, t1):
             continue
         k = slots[it]
         p = sel[k]
+        if _blocked(pos, count, nptr, nidx, p, q):
+            continue
         d = _swap_delta(indptr, indices, w, views, mark, p, q)
         if d >= 0 or u[it] < math.exp(d / temp):
             _apply(indptr, indices, views, p, -1)
             _apply(indptr, indices, views, q, 1)
             in_sel[p] = False
             in_sel[q] = True
+            count[pos[p]] -= 1
+            count[pos[q]] += 1
             sel[k] = q
             f += d
             if f > best_f + 1e-12:
@@ -156,9 +179,13 @@ def simulated_annealing(
     t_start: float | None = None,
     t_end: float | None = None,
     seed: int = 0,
+    positions: np.ndarray | None = None,
+    near=None,
 ):
     """Simulated annealing from ``start`` with random swaps and a geometric temperature
-    schedule from t_start (default: the mean point weight times 2) to t_end (1 % of it)."""
+    schedule from t_start (default: the mean point weight times 2) to t_end (1 % of it).
+    positions: (P,) a swap never puts two cameras at one position (nor, with ``near``, at
+    positions too close to each other; :func:`cpo.models.spacing.near_positions`)."""
     A = sp.csc_matrix(A)
     rng = np.random.default_rng(seed)
     w = np.asarray(weights, np.float64)
@@ -168,8 +195,27 @@ def simulated_annealing(
     cand = rng.integers(0, A.shape[1], size=iterations).astype(np.int64)
     slots = rng.integers(0, n, size=iterations).astype(np.int64)
     u = rng.random(iterations)
+    pos = np.arange(A.shape[1], dtype=np.int64) if positions is None else np.asarray(positions, np.int64)
+    n_pos = int(pos.max(initial=-1)) + 1
+    if near is None:
+        nptr, nidx = np.zeros(n_pos + 1, np.int64), np.zeros(0, np.int64)
+    else:
+        nptr, nidx = near.indptr.astype(np.int64), near.indices.astype(np.int64)
+        if len(nptr) < n_pos + 1:
+            nptr = np.r_[nptr, np.full(n_pos + 1 - len(nptr), nptr[-1])]
     best, f = _anneal(
-        A.indptr.astype(np.int64), A.indices.astype(np.int64), w, np.asarray(start, np.int64), cand, slots, u, t0, t1
+        A.indptr.astype(np.int64),
+        A.indices.astype(np.int64),
+        w,
+        np.asarray(start, np.int64),
+        cand,
+        slots,
+        u,
+        t0,
+        t1,
+        pos,
+        nptr,
+        nidx,
     )
     return sorted(int(b) for b in best), {"value": float(f), "iterations": iterations}
 
@@ -199,9 +245,13 @@ class Annealing(Heuristic):
     """simulated annealing over swaps from greedy-position"""
 
     name, models, options, stochastic = "annealing", MC_KINDS, AnnealingOptions, True
+    keeps_distance = True
 
     @override
     def search(self, instance, spec, options, ctx):
         A, w, n, pos = instance.visibility, instance.weights, spec.n, instance.position_of_pose
-        start = greedy_thesis(A, w, n, pos)
-        return simulated_annealing(A, w, n, start, options.iterations, options.t_start, options.t_end, ctx.seed)
+        near = near_positions(instance, spec.min_distance_m)
+        start = greedy_thesis(A, w, n, pos, near=near)
+        return simulated_annealing(
+            A, w, n, start, options.iterations, options.t_start, options.t_end, ctx.seed, pos, near
+        )

@@ -42,7 +42,9 @@ class Method:
     """name: as users spell it; family: one of FAMILIES; models: the model kinds it solves;
     options: its options dataclass (every field has a default); run(instance, spec,
     options, context) -> Result; summary: one line for the tables; stochastic: its result
-    depends on the seed; one_per_position: it keeps at most one camera per mount."""
+    depends on the seed; one_per_position: it keeps at most one camera per mount;
+    keeps_distance: it keeps a model's minimum distance between cameras (min_distance_m;
+    a method that does not refuses such a model)."""
 
     name: str
     family: str
@@ -54,6 +56,7 @@ class Method:
     one_per_position: bool = True
     origin: str = ""  # the module.class that registered it
     details: type = dict  # the TypedDict of what it writes in Result.extra
+    keeps_distance: bool = False
 
     def make_options(self, values: dict | None = None, base=None):
         """The method's options from ``values`` (strings are converted by the field types)."""
@@ -98,8 +101,9 @@ class MethodBase:
     FAMILIES; models: the model kinds it solves; options: its frozen options dataclass
     (every field with a default); stochastic: its result depends on the seed;
     one_per_position: it keeps at most one camera per mount (else its Results are checked
-    against the model without that rule); summary: one line for the tables (default: the
-    first line of the docstring)."""
+    against the model without that rule); keeps_distance: it keeps a model's minimum
+    distance between cameras (else it refuses such a model); summary: one line for the
+    tables (default: the first line of the docstring)."""
 
     name: ClassVar[str]
     family: ClassVar[str]
@@ -107,6 +111,7 @@ class MethodBase:
     options: ClassVar[type] = NoOptions
     stochastic: ClassVar[bool] = False
     one_per_position: ClassVar[bool] = True
+    keeps_distance: ClassVar[bool] = False
     summary: ClassVar[str] = ""
     details: ClassVar[type] = SettleDetails  # what it writes in Result.extra (cpo.solvers.details)
 
@@ -158,6 +163,7 @@ def method(cls: type[MethodBase]) -> type[MethodBase]:
         cls.one_per_position,
         origin,
         cls.details,
+        cls.keeps_distance,
     )
     register(record)
     cls.record = record

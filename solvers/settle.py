@@ -17,6 +17,7 @@ import numpy as np
 from cpo.generators.rules import rule_of
 from cpo.models.objective import Objective
 from cpo.models.problem import ModelKind, pose_costs
+from cpo.models.spacing import too_close
 from cpo.provenance import result_provenance
 
 from .result import Result, Status, Termination, termination_of
@@ -98,6 +99,11 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
         pos = [c.position_id for c in cameras if c.position_id is not None]
         if len(set(pos)) != len(pos):
             problems.append("two cameras share a mount position")
+    if spec.min_distance_m:
+        close = too_close(np.array([c.position for c in cameras], dtype=np.float64).reshape(-1, 3), spec.min_distance_m)
+        problems += [
+            f"cameras {i} and {j} are {d:.3g} m apart, closer than {spec.min_distance_m:g} m" for i, j, d in close
+        ]
     if spec.budget is not None:
         costs = pose_costs(instance, spec)
         spent = float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))

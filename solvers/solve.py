@@ -62,6 +62,9 @@ def run_method(
         raise InputError("give the number of cameras either as n= or in the model, not both")
     spec = as_model(model)
     m, values = registry.for_model(method, spec.kind)
+    if spec.min_distance_m and not m.keeps_distance:
+        keep = ", ".join(x.name for x in registry.methods() if x.keeps_distance and spec.kind in x.models)
+        raise InputError(f"{m.name} does not keep a minimum distance between cameras (min_distance_m); use {keep}")
     values = values | method_options
     if type(options) is ExactOptions and m.options is not ExactOptions and issubclass(m.options, ExactOptions):
         options = m.options(**vars(options))  # a meta method's inner exact options, given as ExactOptions

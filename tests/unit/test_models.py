@@ -137,7 +137,13 @@ def test_bad_specs():
         model_class("best")
     assert model_class("max-coverage-linearized") == (MaxCoverage, {"form": "linearized"})
     assert MaxCoverage(form="linearized").kind == ModelKind.MAX_COVERAGE_LINEARIZED
-    assert SetCover(p=0.5).fields() == {"p": 0.5, "one_per_position": True, "cost_column": None, "reduce": True}
+    assert SetCover(p=0.5).fields() == {
+        "p": 0.5,
+        "one_per_position": True,
+        "cost_column": None,
+        "reduce": True,
+        "min_distance_m": None,
+    }
     # a convex f is a valid (non-submodular) k-coverage model, solved with binary views
     assert not KCoverage(view_values=(1.0, 3.0)).concave
     with pytest.raises(InputError, match="unknown method"):
