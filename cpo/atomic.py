@@ -77,3 +77,20 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def reserve(folder: str | os.PathLike, stem: str, suffix: str, limit: int = 10_000) -> Path:
+    """A new file ``folder/stem<suffix>`` (or ``stem-2<suffix>``, ``stem-3<suffix>``, ...),
+    created empty and exclusively, so that runs started in the same second (two processes,
+    two threads) never get the same name; an atomic write then fills it."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for k in range(1, limit + 1):
+        path = folder / (f"{stem}{suffix}" if k == 1 else f"{stem}-{k}{suffix}")
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return path
+    raise FileExistsError(f"{folder}: {limit} files named {stem}*{suffix} exist already")

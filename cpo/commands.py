@@ -16,7 +16,7 @@ from cpo.analysis.harness import load_grid, read_results
 from cpo.analysis.pictures import compare_picture, front_picture, result_picture
 from cpo.analysis.scene import write_scene
 from cpo.analysis.tables import build_tables
-from cpo.atomic import atomic_write_text
+from cpo.atomic import atomic_write_text, reserve
 from cpo.design import start_poses
 from cpo.errors import InputError
 from cpo.generators.mesh_parts import MESH_SUFFIXES
@@ -169,8 +169,17 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
         if summaries:
             print(result_summary(inst, r))
         run = f"{stamp}-{r.model}-{r.method.replace(':', '-')}-n{len(r.cameras)}"
-        target = Path(args.json) if args.json and len(results) == 1 else out_dir / f"{run}.json"
-        r.to_json(target)
+        if args.json and len(results) == 1:
+            target = Path(args.json)
+            r.to_json(target)
+        else:  # a name of its own even when another run started in the same second
+            target = reserve(out_dir, run, ".json")
+            run = target.stem
+            try:
+                r.to_json(target)
+            except BaseException:
+                target.unlink(missing_ok=True)  # no empty file left behind
+                raise
         print(f"  files: {target}" if summaries else f"  n = {len(r.cameras)}: {target}")
         if not summaries:
             continue

@@ -107,3 +107,40 @@ def test_missing_solver_packages_are_refused_clearly(built, hide_package):
             cpo.solve(built.instance, n=5, method=method, path="matrix")
     r = cpo.solve(built.instance, n=5, method="highs")  # the others still work
     assert r.verified
+
+
+def test_runs_in_the_same_second_get_their_own_result_files(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from cpo.atomic import reserve
+
+    with ThreadPoolExecutor(8) as pool:
+        names = list(pool.map(lambda _: reserve(tmp_path, "20261218-093358-max-coverage-rwls-n5", ".json"), range(8)))
+    assert len(set(names)) == 8 and all(p.is_file() for p in names)
+    assert sorted(p.name for p in names)[:2] == [
+        "20261218-093358-max-coverage-rwls-n5-2.json",
+        "20261218-093358-max-coverage-rwls-n5-3.json",
+    ]
+
+
+def test_two_solves_in_one_second_keep_both_results(tmp_path, monkeypatch):
+    import datetime as dt
+
+    import cpo.commands
+    from cpo.cli import main
+
+    class Frozen(dt.datetime):
+        @classmethod
+        def now(cls, tz=None):
+            return dt.datetime(2026, 12, 18, 9, 33, 58, tzinfo=tz)
+
+    monkeypatch.setattr(cpo.commands, "datetime", Frozen)  # both runs start in the same second
+    for seed in (1, 2):
+        args = ["solve", "dozer", "--method", "rwls", "--seed", str(seed), "--out", str(tmp_path)]
+        assert main([*args, "--no-picture", "--no-scene", "--quiet"]) == 0
+    files = sorted(tmp_path.glob("*-max-coverage-rwls-n5*.json"))
+    assert [f.name for f in files] == [
+        "20261218-093358-max-coverage-rwls-n5-2.json",
+        "20261218-093358-max-coverage-rwls-n5.json",
+    ]
+    assert {json.loads(f.read_text())["seed"] for f in files} == {1, 2}
