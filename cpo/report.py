@@ -65,6 +65,13 @@ def result_summary(inst, r) -> str:
     gap = "-" if r.gap is None else f"{100 * r.gap:.3f} %"
     lines.append(f"  objective={_num(r.objective)}  bound={_num(r.bound)} ({r.bound_source or '-'})  gap={gap}")
     lines.append(f"  coverage: {r.coverage_pct:.2f} % of the point weight ({r.n_covered} of {r.n_points} points)")
+    top = (r.params.get("view_values") or [None])[-1] if r.model == "k-coverage" else None
+    total = float(inst.weights.sum()) if inst is not None and inst.n_points else 0.0
+    if top and total > 0 and r.objective is not None:  # what the quality scores, beside "seen at all"
+        lines.append(
+            f"  quality: {r.objective:.6g} = {100 * r.objective / (top * total):.2f} % of its most "
+            f"(every point at f's top value {top:g}; f = {', '.join(f'{v:g}' for v in r.params['view_values'])})"
+        )
     if not r.verified:
         lines.append(f"  verification: {r.verification}")
     if r.extra.get("status_note"):

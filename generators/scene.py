@@ -197,7 +197,11 @@ def sample_aoi(spec: SceneSpec, caster, spacing: float | None = None, seed_offse
         free = ~caster.inside(points)
         points, weights = points[free], weights[free]
     if len(points) == 0:
-        raise InputError(f"scene {spec.name!r}: no area-of-interest sample lies in free space")
+        raise InputError(
+            f"scene {spec.name!r}: no area-of-interest sample lies in free space; is the mesh in metres with z up "
+            "(-s unit=, -s up=), and do its faces face into the rooms? (a room exported as one closed box has "
+            "its normals outwards, so its inside reads as solid: flip them, or set free_space = false)"
+        )
     return np.ascontiguousarray(points), weights
 
 

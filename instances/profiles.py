@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
+import numpy as np
 from typing_extensions import override
 
 from cpo.errors import InputError
@@ -30,6 +31,7 @@ from cpo.generators.scene import scene_instance, scene_mesh
 from cpo.generators.simulated import simulated_thesis_instance
 from cpo.generators.synthetic import vehicle_mesh
 from cpo.generators.thesis import thesis_from_grid
+from cpo.generators.up_axis import rotation
 from cpo.generators.voxel_io import grid_to_y_up, read_voxels
 from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physical_estimate, size_notes
 
@@ -153,9 +155,27 @@ class SceneProfile(Profile):
     @override
     def build(self, source: Source, params, *, client=None) -> Built:
         t = time.perf_counter()
-        mesh = scene_mesh(params)
+        mesh = _scene_frame(scene_mesh(params), params, source.params)
         load_s = time.perf_counter() - t
         return Built(scene_instance(params, mesh), load_s, None)
+
+
+def _scene_frame(mesh, spec, sp: SourceParams):
+    """A scene's mesh in the scene's frame (metres, z up, as its regions are given): a user
+    mesh turned by ``-s up=`` and scaled by ``-s unit=`` (no centring: the scene's
+    coordinates stay where they are); a built-in scene refuses both."""
+    up = "z" if sp.up_axis == "auto" else sp.up_axis
+    if up == "z" and sp.unit == "m":
+        return mesh
+    if spec.builtin is not None:
+        raise InputError(
+            f"the built-in scene {spec.builtin!r} is in metres with z up: -s unit= and -s up= apply to a "
+            "scene's own mesh"
+        )
+    import trimesh
+
+    v = (np.asarray(mesh.vertices, np.float64) @ rotation(up).T) * UNITS[sp.unit]
+    return trimesh.Trimesh(v, np.asarray(mesh.faces), process=False, validate=False)
 
 
 PROFILE_BUILDERS: dict[str, Profile] = {

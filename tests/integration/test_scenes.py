@@ -317,3 +317,21 @@ def test_a_huge_scene_sampling_is_refused_before_allocation(scene_file, monkeypa
     scene_file.write_text(SCENE_TOML.replace("spacing_m = 0.5", "spacing_m = 0.001"))
     with pytest.raises(cpo.ResourceError, match="area-of-interest box"):
         cpo.instance(scene=scene_file)
+
+
+def test_a_scene_mesh_in_mm_with_y_up_is_read_with_unit_and_up(tmp_path, scene_file):
+    from cpo.generators.up_axis import rotation
+
+    room = trimesh.load(tmp_path / "room.ply", process=False)
+    copy = room.copy()
+    copy.vertices = (np.asarray(room.vertices) @ rotation("y")) * 1000.0  # z-up metres -> y-up millimetres
+    copy.export(tmp_path / "room_mm.ply")
+    f = tmp_path / "room_mm.toml"
+    f.write_text(SCENE_TOML.replace('mesh = "room.ply"', 'mesh = "room_mm.ply"'))
+    original = cpo.instance(scene=scene_file)
+    converted = cpo.instance(scene=f, unit="mm", up="y")
+    assert converted.n_poses == original.n_poses and (converted.visibility != original.visibility).nnz == 0
+    with pytest.raises(InputError, match="no area-of-interest sample lies in free space"):
+        cpo.instance(scene=f)  # read as metres with z up, the room is a 6 km tall slab: not the scene
+    with pytest.raises(InputError, match="built-in scene 'office' is in metres with z up"):
+        cpo.instance("bogaerts-office", unit="mm")
