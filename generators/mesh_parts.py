@@ -11,6 +11,7 @@ Loading is deterministic: the vertices are snapped to a grid of 1e-6 of the mode
 from __future__ import annotations
 
 import fnmatch
+import functools
 import json
 import math
 import os
@@ -48,10 +49,9 @@ class PartMesh:
     names: tuple[str, ...]
     materials: tuple[str | None, ...]
 
-    def table(self, vertices: np.ndarray | None = None) -> list[dict]:
-        """One row per part: name, material, triangles, extents (of ``vertices``, e.g. the
-        normalized ones; default this mesh's)."""
-        v = self.vertices if vertices is None else vertices
+    def table(self) -> list[dict]:
+        """One row per part: name, material, triangles, extents."""
+        v = self.vertices
         rows = []
         for k, (name, mat) in enumerate(zip(self.names, self.materials, strict=True)):
             f = self.faces[self.face_part == k]
@@ -93,11 +93,24 @@ def mountable_parts(mesh: PartMesh, parts=(), exclude=WHEEL_PATTERNS) -> tuple[n
 
 
 def gltf_header(path: Path) -> dict:
-    """The JSON of a .gltf file or of a .glb file's first chunk ({} when unreadable)."""
+    """The JSON of a .gltf file or of a .glb file's first chunk ({} when unreadable),
+    parsed once per file version: estimating, checking, reading and hashing a model all
+    ask for it."""
+    path = Path(path)
+    try:
+        st = path.stat()
+    except OSError:
+        return {}
+    return _gltf_json(str(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=16)
+def _gltf_json(path: str, mtime_ns: int, size: int) -> dict:
+    del mtime_ns, size  # the cache key: a changed file is read again
     try:
         with open(path, "rb") as fh:
             head = fh.read(20)
-            if path.suffix.lower() == ".glb":
+            if path.lower().endswith(".glb"):
                 if len(head) < 20 or head[:4] != b"glTF":
                     return {}
                 n = struct.unpack("<I", head[12:16])[0]
@@ -368,8 +381,12 @@ def _sha256(path: Path) -> str:
 
 
 # bytes per triangle that reading, welding and normalizing a model holds at its peak
-# (trimesh's arrays, the weld's sort, the edges; Python lists for a multi-part OBJ)
-LOAD_BYTES_PER_FACE = {"text": 900, "binary": 600}
+# (trimesh's arrays, the weld's sort, the edges; Python lists for a multi-part OBJ), measured
+# on three spheres of 327,680 triangles each (983,040 in all; peak RSS less the interpreter's):
+# binary STL 710 (three unshared vertices per face before the weld), GLB 500, multi-part OBJ
+# 470 per face (its face-line count is doubled for polygons, so 500 per counted triangle is
+# about twice the need of an all-triangle OBJ and right for quads)
+LOAD_BYTES_PER_FACE = {"stl": 800, "text": 500, "binary": 600}
 
 
 def face_estimate(path: str | os.PathLike) -> tuple[int, str]:
@@ -431,8 +448,15 @@ def face_estimate(path: str | os.PathLike) -> tuple[int, str]:
 def load_bytes(path: str | os.PathLike) -> tuple[float, str]:
     """(bytes reading the model will need at its peak, what that is)."""
     n, how = face_estimate(path)
-    text = Path(path).suffix.lower() in (".obj", ".dae", ".urdf", ".gltf") or Path(path).is_dir()
-    return float(n) * LOAD_BYTES_PER_FACE["text" if text else "binary"], f"about {n:,} triangles, from {how}"
+    suffix = Path(path).suffix.lower()
+    kind = (
+        "stl"
+        if suffix == ".stl" or Path(path).is_dir()
+        else "text"
+        if suffix in (".obj", ".dae", ".urdf")
+        else "binary"
+    )
+    return float(n) * LOAD_BYTES_PER_FACE[kind], f"about {n:,} triangles, from {how}"
 
 
 def decimate(pm: PartMesh, max_faces: int) -> tuple[PartMesh, str]:

@@ -39,24 +39,28 @@ def rotation(axis: str) -> np.ndarray:
     return r
 
 
-def contact(vertices: np.ndarray, faces: np.ndarray, axis: str) -> tuple[float, float, float, float]:
+def contact(vertices: np.ndarray, faces: np.ndarray, axis: str, cross: np.ndarray | None = None):
     """The ground contact with ``axis`` up: (share of the footprint covered by the faces
     looking down in the lowest slab, how densely they fill their own bounding box (wheels
     and tracks: sparsely; a roof or a side: densely; 0 without such faces), height, longest
-    horizontal side). vertices (V, 3), faces (F, 3)."""
-    v = vertices @ rotation(axis).T
-    tri = v[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    horizontal side). vertices (V, 3), faces (F, 3); cross: (F, 3) the faces' edge cross
+    products in file coordinates (computed once for all six axes: a rotation turns them
+    with the faces)."""
+    R = rotation(axis)
+    if cross is None:
+        tri = vertices[faces]
+        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
-    nz = np.divide(cross[:, 2], area2, out=np.zeros(len(area2)), where=area2 > 0)
+    nz = np.divide(cross @ R[2], area2, out=np.zeros(len(area2)), where=area2 > 0)
+    v = vertices @ R.T
     ext = np.ptp(v, axis=0)
-    low = tri[:, :, 2].max(axis=1) <= v[:, 2].min() + SLAB * max(ext[2], 1e-12)
+    low = v[faces, 2].max(axis=1) <= v[:, 2].min() + SLAB * max(ext[2], 1e-12)
     sel = low & (nz <= -DOWN)
     footprint = max(float(ext[0] * ext[1]), 1e-30)
     down = float(area2[sel].sum()) / 2
     fill = 0.0
     if sel.any():
-        box = np.ptp(tri[sel].reshape(-1, 3)[:, :2], axis=0)
+        box = np.ptp(v[faces[sel].ravel(), :2], axis=0)
         fill = min(down / max(float(box[0] * box[1]), 1e-30), 1.0)
     return down / footprint, fill, float(ext[2]), float(max(ext[0], ext[1]))
 
@@ -83,7 +87,9 @@ def asymmetry(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 def choose_up(vertices: np.ndarray, faces: np.ndarray, convention: str | None) -> tuple[str, str]:
     """(axis, why) for a model in file coordinates; convention: the format's up axis."""
-    c = {a: contact(vertices, faces, a) for a in AXES}
+    tri = vertices[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    c = {a: contact(vertices, faces, a, cross) for a in AXES}
     asym = asymmetry(vertices, faces)
     order = np.argsort(asym, kind="stable")
     if asym[order[0]] < CLEAR * asym[order[1]]:

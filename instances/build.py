@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from cpo.errors import InputError
-from cpo.generators.mesh_io import load_mesh, normalize_mesh, part_mesh
-from cpo.generators.mesh_parts import load_bytes, model_digest, mountable_parts
+from cpo.generators.mesh_io import part_mesh
+from cpo.generators.mesh_parts import model_digest, mountable_parts
 from cpo.generators.physical import PhysicalParams
 from cpo.generators.pub1 import Pub1Params
 from cpo.generators.pub4 import Pub4Params
@@ -39,7 +39,6 @@ from cpo.generators.scene_spec import SceneSpec
 from cpo.generators.scenes import BUILTINS, builtin_spec
 from cpo.generators.simulated import SimulatedParams
 from cpo.generators.thesis import ThesisParams
-from cpo.guards import check_memory, memory_budget
 from cpo.params import apply_overrides, to_dict
 from cpo.paths import instance_dir
 from cpo.provenance import package_versions
@@ -49,7 +48,7 @@ from .data import DataStore, sha256_of
 from .instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
 from .parameters import SHORTCUTS
 from .presets import PRESETS, preset_overrides
-from .profiles import PROFILE_BUILDERS, UNITS, Source, SourceParams
+from .profiles import PROFILE_BUILDERS, UNITS, Source, SourceParams, read_vehicle
 
 # bump when a generator's output changes for the same parameters
 GENERATOR_VERSION = "3"
@@ -486,15 +485,9 @@ def model_parts(mesh: str | os.PathLike, overrides: dict[str, Any] | None = None
     src_over, prof_over = _split_overrides(overrides)
     sp = apply_overrides(SourceParams(), src_over)
     params = apply_overrides(PhysicalParams(), prof_over)
-    need, detail = load_bytes(path)
-    check_memory(need, f"reading {path.name}", detail, memory_budget(), "raise --max-memory")
-    raw = load_mesh(path, sp.max_faces)
-    norm, rep = normalize_mesh(
-        raw, up_axis=sp.up_axis, length_m=sp.length_m, remove_ground=sp.remove_ground, scale=UNITS[sp.unit]
-    )
+    norm, report = read_vehicle(path, sp, physical=True)  # as the physical profile reads it
     pm = part_mesh(norm)
     ok, notes = mountable_parts(pm, params.mounts.parts, params.mounts.exclude_parts)
     rows = [r | {"mountable": bool(o)} for r, o in zip(pm.table(), ok, strict=True)]
-    report = rep.as_dict()
     report["notes"] += notes
     return rows, report

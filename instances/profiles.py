@@ -196,17 +196,22 @@ def _vehicle(source: Source, profile: str):
     profiles refuse implausible metric extents) and the mesh report (None for shapes)."""
     if source.kind in ("simulated", "synthetic"):
         return vehicle_mesh(source.text), None
-    sp = source.params
-    need, detail = load_bytes(source.path)
+    return read_vehicle(source.path, source.params, profile in ("physical", "pub4"))
+
+
+def read_vehicle(path: Path, sp: SourceParams, physical: bool):
+    """A vehicle mesh file read (after the memory estimate of reading it) and normalized
+    as ``sp`` says; the physical profiles scale by the unit and refuse implausible metric
+    extents. Returns (mesh, the mesh report as a dict)."""
+    need, detail = load_bytes(path)
     check_memory(
         need,
-        f"reading {source.path.name}",
+        f"reading {path.name}",
         detail,
         memory_budget(),
         "simplify the model in a mesh tool first, or raise --max-memory (-s max_faces=N decimates after reading)",
     )
-    raw = mesh_io.load_mesh(source.path, sp.max_faces)
-    physical = profile in ("physical", "pub4")
+    raw = mesh_io.load_mesh(path, sp.max_faces)
     mesh, rep = mesh_io.normalize_mesh(
         raw,
         up_axis=sp.up_axis,
@@ -217,7 +222,7 @@ def _vehicle(source: Source, profile: str):
     )
     out = rep.as_dict()
     if physical:
-        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(source.path), rep.up_reason)
+        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(path), rep.up_reason)
         if sp.length_m is None:
             out["notes"] += size_notes(mesh.extents)
     return mesh, out

@@ -14,9 +14,15 @@ import scipy.sparse as sp
 from cpo.errors import InputError
 
 
+def metres_per_unit(instance) -> float:
+    """The length of one of the instance's coordinate units in metres (the thesis profile's
+    voxels: 0.25 m at 128³; metric profiles: 1)."""
+    return float((instance.meta.get("frame") or {}).get("metres_per_unit", 1.0))
+
+
 def near_positions(instance, d: float | None) -> sp.csr_matrix | None:
     """(N, N) symmetric bool CSR over the instance's position ids, without the diagonal:
-    the mounts closer than ``d`` (None when there is no such rule)."""
+    the mounts closer than ``d`` metres (None when there is no such rule)."""
     if not d:
         return None
     pos = instance.positions
@@ -27,7 +33,8 @@ def near_positions(instance, d: float | None) -> sp.csr_matrix | None:
     ids = pos.column("position_id").to_numpy().astype(np.int64)
     xyz = np.stack([pos.column(c).to_numpy() for c in ("x", "y", "z")], axis=1).astype(np.float64)
     n = int(max(ids.max(initial=-1), instance.position_of_pose.max(initial=-1))) + 1
-    pairs = cKDTree(xyz).query_pairs(r=np.nextafter(float(d), 0.0), output_type="ndarray")
+    r = np.nextafter(float(d) / metres_per_unit(instance), 0.0)  # d in the instance's units
+    pairs = cKDTree(xyz).query_pairs(r=r, output_type="ndarray")
     a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
     m = sp.coo_matrix((np.ones(2 * len(a), bool), (np.r_[a, b], np.r_[b, a])), shape=(n, n))
     return m.tocsr()

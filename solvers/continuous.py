@@ -308,10 +308,10 @@ def _centre_candidates(instance, model, cells, n, best, inner, ctx):
 
 
 def cell_matrix_bytes(model, cells, nnz: float | None = None) -> float:
-    """At most how many bytes the inflated cell matrix of ``cells`` takes while it is built
-    (row and column indices, their concatenation and the CSC copy: 40 per nonzero), from a
-    bound on its nonzeros (``nnz``; None: every cell may see every point in its mount's
-    line of sight)."""
+    """About how many bytes the inflated cell matrix of ``cells`` takes while it is built
+    (row and column indices, their concatenation and the CSC copy: about 40 per nonzero),
+    from a bound on its nonzeros (``nnz``; None: every cell may see every point in its
+    mount's line of sight)."""
     if nnz is None:
         nnz = float(np.diff(model.los.indptr)[cells.mount].sum())
     return 40.0 * nnz

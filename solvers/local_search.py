@@ -227,16 +227,16 @@ class SwapOptions:
         whole_budgets("ils", restarts=self.restarts, kick=self.kick, patience=self.patience)
 
 
-def _swap_start(instance, spec, options) -> tuple[list[int], list[int]]:
-    """(fixed poses, the start: the given poses, completed by lazy greedy)."""
+def _swap_start(instance, spec, options) -> tuple[list[int], list[int], object]:
+    """(fixed poses, the start: the given poses completed by lazy greedy, the mounts too
+    close to each other under the model's minimum distance)."""
     fixed = [int(p) for p in options.fixed]
     start = list(options.start) if options.start is not None else []
     initial = list(dict.fromkeys(fixed + start))
     A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
     near = near_positions(instance, spec.min_distance_m)
-    return fixed, greedy_max_coverage(
-        A, w, spec.n, pos, view_marginals=search_ranks(spec)[0], initial=initial, near=near
-    )
+    start = greedy_max_coverage(A, w, spec.n, pos, view_marginals=search_ranks(spec)[0], initial=initial, near=near)
+    return fixed, start, near
 
 
 @method
@@ -248,9 +248,8 @@ class LocalSearch(Heuristic):
 
     @override
     def search(self, instance, spec, options, ctx):
-        fixed, start = _swap_start(instance, spec, options)
+        fixed, start, near = _swap_start(instance, spec, options)
         A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
-        near = near_positions(instance, spec.min_distance_m)
         marginals = search_ranks(spec)[1]
         return swap_local_search(A, w, start, pos, deadline=ctx.deadline, fixed=fixed, marginals=marginals, near=near)
 
@@ -264,7 +263,7 @@ class Ils(Heuristic):
 
     @override
     def search(self, instance, spec, options, ctx):
-        fixed, start = _swap_start(instance, spec, options)
+        fixed, start, near = _swap_start(instance, spec, options)
         return iterated_swap_search(
             instance.visibility,
             instance.weights,
@@ -277,5 +276,5 @@ class Ils(Heuristic):
             patience=options.patience,
             fixed=fixed,
             marginals=search_ranks(spec)[1],
-            near=near_positions(instance, spec.min_distance_m),
+            near=near,
         )

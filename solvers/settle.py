@@ -17,7 +17,7 @@ import numpy as np
 from cpo.generators.rules import rule_of
 from cpo.models.objective import Objective
 from cpo.models.problem import ModelKind, pose_costs
-from cpo.models.spacing import too_close
+from cpo.models.spacing import metres_per_unit, too_close
 from cpo.provenance import result_provenance
 
 from .result import Result, Status, Termination, termination_of
@@ -100,7 +100,8 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
         if len(set(pos)) != len(pos):
             problems.append("two cameras share a mount position")
     if spec.min_distance_m:
-        close = too_close(np.array([c.position for c in cameras], dtype=np.float64).reshape(-1, 3), spec.min_distance_m)
+        at = np.array([c.position for c in cameras], dtype=np.float64).reshape(-1, 3) * metres_per_unit(instance)
+        close = too_close(at, spec.min_distance_m)
         problems += [
             f"cameras {i} and {j} are {d:.3g} m apart, closer than {spec.min_distance_m:g} m" for i, j, d in close
         ]

@@ -148,10 +148,8 @@ def test_the_same_geometry_in_two_formats_gives_the_same_instance(tmp_path):
     a = cpo.instance(mesh=tmp_path / "car.off", up="z", **SMALL)
     b = cpo.instance(mesh=tmp_path / "car.ply", up="z", **SMALL)
     assert a.n_poses == b.n_poses and (a.visibility != b.visibility).nnz == 0
-    pa = np.stack([a.column("poses", c) for c in ("x", "y", "z")], axis=1) if "x" in a.poses.column_names else None
-    if pa is not None:
-        pb = np.stack([b.column("poses", c) for c in ("x", "y", "z")], axis=1)
-        assert np.array_equal(pa, pb)
+    pa, pb = (np.stack([i.column("poses", c) for c in ("x", "y", "z")], axis=1) for i in (a, b))
+    assert np.array_equal(pa, pb)  # the same camera positions, to the last bit
 
 
 def test_multi_part_formats_keep_their_parts(tmp_path):

@@ -97,3 +97,12 @@ def test_the_conflicts(car):
     assert rows.shape == (int((used & (a < b)).sum()), car.n_poses)  # one row per close pair with poses
     assert set(np.asarray(rows.sum(axis=1)).ravel()) <= set(range(2, 2 * 45 + 1))
     assert too_close(np.array([[0, 0, 0], [1.0, 0, 0], [3.0, 0, 0]]), D) == [(0, 1, 1.0)]
+
+
+def test_the_distance_is_in_metres_on_a_voxel_instance():
+    inst = cpo.instance("bulldozer-32")  # thesis profile: coordinates in voxels of 0.25 m
+    scale = inst.meta["frame"]["metres_per_unit"]
+    free = cpo.solve(inst, cpo.MaxCoverage(n=5), "highs")
+    assert _closest(free) * scale < 1.0  # the rule binds (two of its cameras are 0.71 m apart)
+    r = cpo.solve(inst, cpo.MaxCoverage(n=5, min_distance_m=1.0), "highs")
+    assert r.verified and r.status == "optimal" and _closest(r) * scale >= 1.0 - 1e-9
