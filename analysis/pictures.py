@@ -19,6 +19,7 @@ import numpy as np
 
 from cpo.atomic import atomic_write_bytes
 from cpo.generators.rules import rule_of
+from cpo.models.quality import quality_label
 
 from .scene import camera_frame
 
@@ -109,6 +110,16 @@ def _faces(instance):
     return v, f
 
 
+def _plan_columns(xy: np.ndarray, views: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct (x, y) columns (C, 2) of 3-D samples xy (J, 2) and, for each, the view
+    count class most of its samples have (0, 1 or 2 for "2 or more"; ties to the higher)."""
+    cols, inv = np.unique(np.round(xy, 6), axis=0, return_inverse=True)
+    cls = np.minimum(np.asarray(views), 2)
+    tally = np.zeros((len(cols), 3), np.int64)
+    np.add.at(tally, (inv.ravel(), cls), 1)
+    return cols, 2 - np.argmax(tally[:, ::-1], axis=1)
+
+
 def draw_top(ax, instance, cameras, views, title: str = "") -> None:
     from matplotlib.collections import PolyCollection
     from matplotlib.patches import Polygon
@@ -116,14 +127,37 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
     ia, ib, _ = _axes_of(instance)
     v, f = _faces(instance)
     if v is not None:
-        ax.add_collection(PolyCollection(v[f][:, :, [ia, ib]], facecolor="#555555", edgecolor="none", alpha=0.35))
+        on_top = instance.meta.get("profile") == "scene"  # walls and furniture over the floor plan's cells
+        ax.add_collection(
+            PolyCollection(
+                v[f][:, :, [ia, ib]],
+                facecolor="#555555",
+                edgecolor="none",
+                alpha=0.5 if on_top else 0.35,
+                zorder=2 if on_top else 1,
+            )
+        )
     pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)
-    size = 60.0 / math.sqrt(max(len(pts), 1)) + 2.0
-    ax.scatter(pts[:, ia], pts[:, ib], c=_point_colours(views), s=size, linewidths=0)
+    scene = instance.meta.get("profile") == "scene"
+    if scene:  # a floor plan: each column of samples by what most of it is (not seen, once, 2+)
+        cols, col_views = _plan_columns(pts[:, [ia, ib]], views)
+        steps = [np.diff(np.unique(cols[:, i])) for i in (0, 1)]
+        cell = min((float(st.min()) for st in steps if len(st)), default=1.0)
+        plan = float(np.ptp(cols, axis=0).max()) + cell
+        side = 0.8 * cell / plan * ax.get_window_extent().width * 72.0 / ax.figure.dpi  # a cell, in points
+        ax.scatter(cols[:, 0], cols[:, 1], c=_point_colours(col_views), s=side**2, marker="s", linewidths=0, zorder=1)
+    else:
+        size = 60.0 / math.sqrt(max(len(pts), 1)) + 2.0
+        ax.scatter(pts[:, ia], pts[:, ib], c=_point_colours(views), s=size, linewidths=0)
+    span = float(np.ptp(pts[:, [ia, ib]], axis=0).max()) if len(pts) else 1.0
     for k, cam in enumerate(cameras):
-        poly = ground_footprint(instance, cam)
-        ax.add_patch(Polygon(poly, closed=True, facecolor=CAMERA, edgecolor=CAMERA, alpha=0.12, lw=0.8))
-        ax.plot(cam.position[ia], cam.position[ib], marker="^", color=CAMERA, ms=7, mec="black", mew=0.5)
+        if scene:  # its heading (a range-long footprint would cross the walls it cannot see through)
+            d = np.array(cam.view, float)[[ia, ib]]
+            ax.arrow(cam.position[ia], cam.position[ib], *(0.05 * span * d), color=CAMERA, width=0.004 * span, zorder=3)
+        else:
+            poly = ground_footprint(instance, cam)
+            ax.add_patch(Polygon(poly, closed=True, facecolor=CAMERA, edgecolor=CAMERA, alpha=0.12, lw=0.8))
+        ax.plot(cam.position[ia], cam.position[ib], marker="^", color=CAMERA, ms=7, mec="black", mew=0.5, zorder=4)
         ax.annotate(
             str(k + 1),
             (cam.position[ia], cam.position[ib]),
@@ -190,9 +224,16 @@ def draw_3d(ax, instance, cameras, views) -> None:
 
 def _title(instance, result) -> str:
     prov = result.provenance or {}
+    seen = f"{result.coverage_pct:.2f} % covered"
+    values = result.params.get("view_values") if result.model == "k-coverage" else None
+    total = float(instance.weights.sum()) if instance.n_points else 0.0
+    if values and values[-1] and total > 0 and result.objective is not None:
+        share = 100 * result.objective / (values[-1] * total)
+        label = quality_label(values)
+        seen = (f"{label}: {share:.2f} %" if label else f"quality {share:.2f} % of its most") + f" ({seen})"
     return (
         f"{instance.name} ({prov.get('profile', instance.meta.get('profile'))}) · {result.method} · "
-        f"{len(result.cameras)} cameras · {result.coverage_pct:.2f} % covered · {result.status.value}"
+        f"{len(result.cameras)} cameras · {seen} · {result.status.value}"
     )
 
 

@@ -264,6 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--json", help="write the Result here (default: in --out)")
     g.add_argument("--no-scene", action="store_true", help="skip the ParaView scene")
     g.add_argument("--no-picture", action="store_true", help="skip the PNG picture")
+    g.add_argument(
+        "--no-dense", action="store_true", help="skip a scene's dense evaluation (its evaluation_spacing_m sampling)"
+    )
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func="cmd_solve")
 

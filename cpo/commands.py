@@ -21,6 +21,7 @@ from cpo.design import start_poses
 from cpo.errors import InputError
 from cpo.generators.mesh_parts import MESH_SUFFIXES
 from cpo.generators.rules import rule_of
+from cpo.generators.scene import dense_seconds, evaluate_dense, evaluation_points, spec_of
 from cpo.guards import memory_limit
 from cpo.instances.build import build_instance, instance_of_result, model_parts, open_instance, parameter_table
 from cpo.instances.catalog import CATALOG
@@ -149,16 +150,54 @@ PICTURE_S = 1.5  # about what a result picture costs (matplotlib's import and dr
 OUTPUTS_S = PICTURE_S + 1.5  # the picture, the scene file, the JSON and what a method overruns by
 
 
-def _leave_time_for_outputs(args, deadline: Deadline) -> Deadline:
+def _leave_time_for_outputs(args, deadline: Deadline, dense_s: float = 0.0) -> Deadline:
     """The deadline the solve gets: the command's, less the time its picture and scene file
-    take when they are wanted and the limit leaves room for them (same start, so a
-    Result's time still counts from the command's start)."""
-    if deadline.limit is None or (args.no_picture and args.no_scene):
+    (and a scene's dense evaluation, ``dense_s``) take when they are wanted and the limit
+    leaves room for them (same start, so a Result's time still counts from the command's
+    start)."""
+    reserve = (0.0 if args.no_picture and args.no_scene else OUTPUTS_S) + dense_s
+    if deadline.limit is None or reserve == 0.0:
         return deadline
     left = deadline.remaining()
-    if left is None or left < 4 * OUTPUTS_S:
+    if left is None or left < 4 * reserve:
         return deadline
-    return dataclasses.replace(deadline, limit=deadline.limit - OUTPUTS_S, outer=deadline.user_limit)
+    return dataclasses.replace(deadline, limit=deadline.limit - reserve, outer=deadline.user_limit)
+
+
+def _dense_seconds(args, inst, model) -> float:
+    """What a scene's dense evaluation of the design will take (0 when none is wanted)."""
+    if inst.meta.get("profile") != "scene" or args.no_dense or args.model == "pareto":
+        return 0.0
+    return dense_seconds(spec_of(inst), int(getattr(model, "n", None) or spec_of(inst).n_cameras))
+
+
+def _with_dense(args, inst, results, deadline: Deadline) -> list:
+    """Each scene Result with its score on the scene's dense evaluation sampling
+    (``extra["dense_evaluation"]``, :func:`cpo.generators.scene.evaluate_dense`), or the
+    reason it has none (``extra["dense_note"]``: the time limit is spent)."""
+    if inst.meta.get("profile") != "scene" or args.no_dense or spec_of(inst).evaluation_spacing_m is None:
+        return results
+    spec, points, out = spec_of(inst), None, []
+    for r in results:
+        if not r.cameras:
+            out.append(r)
+            continue
+        need, left = dense_seconds(spec, len(r.cameras)), deadline.remaining()
+        if left is not None and left < need + OUTPUTS_S:
+            note = (
+                f"not computed: it takes about {need:.0f} s and {max(0.0, left):.0f} s of the time limit are left "
+                "(a longer --time-limit, or evaluate_dense in Python)"
+            )
+            out.append(dataclasses.replace(r, extra={**r.extra, "dense_note": note}))
+            continue
+        if points is None:
+            points = evaluation_points(spec, rule_of(inst).caster)
+        out.append(
+            dataclasses.replace(
+                r, extra={**r.extra, "dense_evaluation": evaluate_dense(inst, r.cameras, points=points)}
+            )
+        )
+    return out
 
 
 def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline=None) -> None:
@@ -223,7 +262,7 @@ def cmd_solve(args) -> int:
         model = apply_overrides(scene_model(inst, quality=args.model_params.get("quality")), given)
         registry.check_model(method, ModelKind.K_COVERAGE)
     progress = None if not args.quiet else False
-    solve_by = _leave_time_for_outputs(args, deadline)
+    solve_by = _leave_time_for_outputs(args, deadline, _dense_seconds(args, inst, model))
     if args.model == "pareto":
         front = api.pareto(
             inst,
@@ -260,6 +299,8 @@ def cmd_solve(args) -> int:
             )
         ]
     results = [dataclasses.replace(r, timings_s={"instance": round(t_inst, 4), **r.timings_s}) for r in results]
+    if args.model != "pareto":
+        results = _with_dense(args, inst, results, deadline)
     _write_outputs(args, inst, results, folder, summaries=args.model != "pareto", deadline=deadline)
     if args.model == "pareto":
         print(f"pareto front with {method.name} on {inst.name} (profile {inst.meta.get('profile')}):")

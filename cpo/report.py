@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cpo.generators.scene import scene_lines, spec_of
+from cpo.models.quality import quality_label
+
 
 def instance_summary(inst, folder: Path | None, cache_hit: bool) -> str:
     meta = inst.meta
@@ -28,6 +31,8 @@ def instance_summary(inst, folder: Path | None, cache_hit: bool) -> str:
     rest = {k: v for k, v in c.items() if k not in keys}
     if rest:
         lines.append("          " + ", ".join(f"{k}={v}" for k, v in rest.items()))
+    if meta.get("profile") == "scene":
+        lines += [f"  {line}" for line in scene_lines(spec_of(inst), c)]
     t = meta.get("timings_s", {})
     if t:
         lines.append("  time (s): " + ", ".join(f"{k}={v:.3f}" for k, v in t.items()))
@@ -65,13 +70,30 @@ def result_summary(inst, r) -> str:
     gap = "-" if r.gap is None else f"{100 * r.gap:.3f} %"
     lines.append(f"  objective={_num(r.objective)}  bound={_num(r.bound)} ({r.bound_source or '-'})  gap={gap}")
     lines.append(f"  coverage: {r.coverage_pct:.2f} % of the point weight ({r.n_covered} of {r.n_points} points)")
-    top = (r.params.get("view_values") or [None])[-1] if r.model == "k-coverage" else None
+    values = r.params.get("view_values") if r.model == "k-coverage" else None
     total = float(inst.weights.sum()) if inst is not None and inst.n_points else 0.0
-    if top and total > 0 and r.objective is not None:  # what the quality scores, beside "seen at all"
+    if values and values[-1] and total > 0 and r.objective is not None:  # the objective beside "seen at all"
+        share = 100 * r.objective / (values[-1] * total)
+        label = quality_label(values)
+        if label:
+            lines.append(
+                f"  objective, {label}: {share:.2f} % of the point weight; seen by >= 1: {r.coverage_pct:.2f} %"
+            )
+        else:
+            lines.append(
+                f"  quality: {r.objective:.6g} = {share:.2f} % of its most (every point at f's top value "
+                f"{values[-1]:g}; f = {', '.join(f'{v:g}' for v in values)}); seen by >= 1: {r.coverage_pct:.2f} %"
+            )
+    dense = r.extra.get("dense_evaluation")
+    if dense:
+        label = quality_label(values) if values else None
+        parts = [f"{label} {dense['value_pct']:.2f} %" if label else f"quality {dense['value_pct']:.2f} % of its most"]
+        parts += [f"seen by >= {k} {dense[f'seen_{k}_pct']:.2f} %" for k in (1, 2) if label != f"seen by >= {k}"]
         lines.append(
-            f"  quality: {r.objective:.6g} = {100 * r.objective / (top * total):.2f} % of its most "
-            f"(every point at f's top value {top:g}; f = {', '.join(f'{v:g}' for v in r.params['view_values'])})"
+            f"  dense evaluation ({dense['n_points']:,} samples at {dense['spacing_m']:g} m): " + ", ".join(parts)
         )
+    elif r.extra.get("dense_note"):
+        lines.append(f"  dense evaluation: {r.extra['dense_note']}")
     if not r.verified:
         lines.append(f"  verification: {r.verification}")
     if r.extra.get("status_note"):

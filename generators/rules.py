@@ -172,6 +172,31 @@ class PhysicalRule:
         )
         return Evaluation(_void(seen, valid), valid, problems)
 
+    def view_counts(self, cameras, points: np.ndarray, pairs_per_block: int = 1_000_000) -> np.ndarray:
+        """(Q,) int32: how many of the cameras see each of ``points`` (Q, 3), by this rule
+        (field of view and range, line of sight; a camera without a frame sees nothing).
+        The points are taken in blocks of about ``pairs_per_block`` (camera, point) pairs,
+        so the memory is bounded by the block, not by Q (:func:`evaluate` lists every pair)."""
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        out = np.zeros(len(pts), np.int32)
+        arr = camera_arrays(cameras)
+        C = len(arr["position"])
+        if C == 0 or len(pts) == 0:
+            return out
+        view, right, up = self.frames(arr)
+        ok = np.linalg.norm(right, axis=1) > 0
+        pos, view, right, up = (np.ascontiguousarray(x[ok]) for x in (arr["position"], view, right, up))
+        if len(pos) == 0:
+            return out
+        step = max(1, pairs_per_block // len(pos))
+        cam = self.camera.as_array()
+        for a in range(0, len(pts), step):
+            q = pts[a : a + step]
+            cc, jj = np.nonzero(cameras_in_view(pos, view, right, up, q, cam))
+            free = self.line_of_sight(pos[cc], q[jj])
+            out[a : a + len(q)] = np.bincount(jj[free], minlength=len(q))
+        return out
+
 
 class MatrixRule:
     """Instances without geometry: a camera is one of the instance's poses."""

@@ -45,8 +45,8 @@ from .field_of_view import count_all_in_view, list_all_in_view
 from .mounts import mount_headings
 from .orientations import normalize, view_from_yaw_pitch
 from .raycast import RayCaster
-from .rules import PhysicalRule
 from .scene_spec import (
+    PAPER_VFOV_DEG,
     AoiBox,
     MountRegion,
     OrientationSampling,
@@ -163,39 +163,66 @@ def orientation_frames(spec: OrientationSampling, n_mounts: int, rng: np.random.
     return view, right, up, np.asarray(yaw), np.asarray(pitch)
 
 
-def _guard(count: int, what: str, per_item: int) -> None:
+# Measured peaks (tracemalloc and RSS, the 1,600 m2 office's 4.6 M evaluation samples):
+# about 60 B per kept sample (points, weights, the joined arrays) plus a block's working
+# memory (the grid, the free-space rays and open3d's answers: ~330 B per sample of a block).
+SAMPLE_BYTES = 64
+SAMPLE_BLOCK = 500_000  # samples generated and tested for free space at once
+BLOCK_SAMPLE_BYTES = 330
+
+
+def _guard(count: int, what: str, per_item: int, key: str = "use a coarser sampling") -> None:
     """Refuse, before allocating, a sampling whose arrays would exceed the memory budget."""
 
-    check_memory(count * per_item, what, f"{count:,} samples", memory_budget(), "use a coarser sampling")
+    need = count * per_item + min(count, SAMPLE_BLOCK) * BLOCK_SAMPLE_BYTES
+    check_memory(need, what, f"{count:,} samples", memory_budget(), key)
 
 
-def _box_samples(box: AoiBox, spacing: float | None, rng: np.random.Generator) -> np.ndarray:
+def _box_count(box: AoiBox, spacing: float | None) -> int:
+    if spacing is None and box.count is not None:
+        return int(box.count)
+    step = spacing if spacing is not None else box.spacing_m
+    return int(np.prod([max(1, round((box.hi[i] - box.lo[i]) / step)) for i in range(3)], dtype=np.int64))
+
+
+def _box_blocks(box: AoiBox, spacing: float | None, rng: np.random.Generator):
+    """The samples of one box in blocks of about SAMPLE_BLOCK (M, 3): grid cell centres (x
+    slowest, z fastest) or ``box.count`` uniform random points (one draw)."""
     lo, hi = np.asarray(box.lo), np.asarray(box.hi)
     if spacing is None and box.count is not None:
-        _guard(box.count, f"area-of-interest box {box.name!r}", 24 * 4)
-        return lo + rng.uniform(size=(box.count, 3)) * (hi - lo)
+        yield lo + rng.uniform(size=(box.count, 3)) * (hi - lo)
+        return
     step = spacing if spacing is not None else box.spacing_m
-    sizes = [max(1, round((hi[i] - lo[i]) / step)) for i in range(3)]
-    _guard(int(np.prod(sizes, dtype=np.int64)), f"area-of-interest box {box.name!r}", 24 * 4)
     axes = [lo[i] + _grid_1d(hi[i] - lo[i], step) * (hi[i] - lo[i]) for i in range(3)]
-    g = np.meshgrid(*axes, indexing="ij")
-    return np.stack([a.ravel() for a in g], axis=1)
+    per_x = len(axes[1]) * len(axes[2])
+    yz = np.stack([a.ravel() for a in np.meshgrid(axes[1], axes[2], indexing="ij")], axis=1)
+    rows = max(1, SAMPLE_BLOCK // per_x)
+    for a in range(0, len(axes[0]), rows):
+        xs = axes[0][a : a + rows]
+        block = np.empty((len(xs) * per_x, 3))
+        block[:, 0] = np.repeat(xs, per_x)
+        block[:, 1:] = np.tile(yz, (len(xs), 1))
+        yield block
 
 
 def sample_aoi(spec: SceneSpec, caster, spacing: float | None = None, seed_offset: int = 0):
     """The area of interest's samples (J, 3) and weights (J,); ``spacing`` resamples every
     box on that grid (the evaluation sampling), else each box's own sampling. Samples
-    inside the environment's solids are dropped when ``spec.free_space``."""
+    inside the environment's solids are dropped when ``spec.free_space``. Generated and
+    tested in blocks; the memory is checked (SAMPLE_BYTES per sample) before any block."""
     rng = np.random.default_rng([spec.seed, 2, seed_offset])
+    total = sum(_box_count(box, spacing) for box in spec.aoi)
+    what = "the evaluation sampling" if spacing is not None else "the area-of-interest sampling"
+    key = "raise evaluation_spacing_m" if spacing is not None else "raise the boxes' spacing_m or lower their count"
+    _guard(total, f"{what} of scene {spec.name!r}", SAMPLE_BYTES, key)
     pts, wts = [], []
     for box in spec.aoi:
-        q = _box_samples(box, spacing, rng)
-        pts.append(q)
-        wts.append(np.full(len(q), box.weight))
+        for q in _box_blocks(box, spacing, rng):
+            if spec.free_space and len(q):
+                q = q[~caster.inside(q)]
+            pts.append(q)
+            wts.append(np.full(len(q), box.weight))
     points, weights = np.concatenate(pts), np.concatenate(wts)
-    if spec.free_space and len(points):
-        free = ~caster.inside(points)
-        points, weights = points[free], weights[free]
     if len(points) == 0:
         raise InputError(
             f"scene {spec.name!r}: no area-of-interest sample lies in free space; is the mesh in metres with z up "
@@ -215,32 +242,117 @@ def evaluation_points(spec: SceneSpec, caster) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- visibility
 
 
+# Measured: a visible pair costs 4 B in the blocks' kept indices, 4 B in the joined array,
+# 1 B of matrix data and 5 B more in the row-wise copy the counts take; a pair of a block
+# being listed and cast about 120 B (indices, owners, both ends, the rays).
+VISIBLE_PAIR_BYTES = 14
+BLOCK_PAIR_BYTES = 120
+ESTIMATE_ABOVE = 50_000_000  # pose x point pairs above which the pass is estimated first
+ESTIMATE_POSES, ESTIMATE_POINTS, ESTIMATE_RAYS = 256, 50_000, 200_000
+
+
+def _visibility_need(visible: float, in_view: float) -> float:
+    return VISIBLE_PAIR_BYTES * visible + BLOCK_PAIR_BYTES * min(in_view, PAIRS_PER_BLOCK)
+
+
+def estimate_visibility(positions, views, rights, ups, points, camera: CameraModel, caster, occlusion=True) -> dict:
+    """What the visibility pass would take, from a sample before any full pass: up to
+    ESTIMATE_POSES poses (evenly spaced) x ESTIMATE_POINTS points (evenly spaced) through the
+    field-of-view test, and up to ESTIMATE_RAYS of their pairs in view ray cast (a fixed
+    subset). Returns the estimated pairs in view and visible pairs, the memory
+    (:func:`_visibility_need`) and the seconds the full pass would take on this machine
+    (for messages only; nothing depends on it)."""
+    import time
+
+    f = np.float64
+    P, J = len(positions), len(points)
+    pi = np.unique(np.linspace(0, P - 1, min(P, ESTIMATE_POSES)).astype(np.int64))
+    ji = np.unique(np.linspace(0, J - 1, min(J, ESTIMATE_POINTS)).astype(np.int64))
+    arrs = [np.ascontiguousarray(np.asarray(a, f)[pi]) for a in (positions, views, rights, ups)]
+    q = np.ascontiguousarray(np.asarray(points, f)[ji])
+    cam = camera.as_array()
+    counts = np.empty(len(pi), np.int64)
+    count_all_in_view(*(a[:1] for a in arrs), q[:1], cam, counts[:1])  # loads the compiled test: not timed
+    t0 = time.perf_counter()
+    count_all_in_view(*arrs, q, cam, counts)
+    fov_s = (time.perf_counter() - t0) / max(1, len(pi) * len(ji))
+    share_in_view = counts.sum() / max(1, len(pi) * len(ji))
+    share_visible, ray_s = share_in_view, 0.0
+    if occlusion and counts.sum():
+        ptr = np.zeros(len(pi) + 1, np.int64)
+        np.cumsum(counts, out=ptr[1:])
+        idx = np.empty(int(ptr[-1]), np.int64)
+        list_all_in_view(*arrs, q, cam, ptr, idx)
+        owner = np.repeat(np.arange(len(pi)), counts)
+        sel = np.unique(np.linspace(0, len(idx) - 1, min(len(idx), ESTIMATE_RAYS)).astype(np.int64))
+        t0 = time.perf_counter()
+        blocked = caster.segment_blocked(arrs[0][owner[sel]], q[idx[sel]])
+        ray_s = (time.perf_counter() - t0) / len(sel)
+        share_visible = share_in_view * (1.0 - float(blocked.mean()))
+    in_view, visible = share_in_view * P * J, share_visible * P * J
+    return {
+        "pairs": P * J,
+        "pairs_in_view": in_view,
+        "visible_pairs": visible,
+        "bytes": _visibility_need(visible, in_view),
+        "seconds": 2 * fov_s * P * J + ray_s * in_view,
+    }
+
+
 def visibility(
-    positions, views, rights, ups, points, camera: CameraModel, caster, occlusion=True, progress=None, budget=None
+    positions,
+    views,
+    rights,
+    ups,
+    points,
+    camera: CameraModel,
+    caster,
+    occlusion=True,
+    progress=None,
+    budget=None,
+    estimate: dict | None = None,
 ):
     """(J, P) CSC bool: pose p sees point j (in view and range, free line of sight).
 
-    positions, views, rights, ups: (P, 3); points: (J, 3). The field-of-view test runs over
-    all pairs (compiled, counting first); before anything is listed, the memory the pairs in
-    view need is checked against ``budget`` (bytes; default :func:`cpo.guards.memory_budget`).
-    Rays are cast only for the pairs in view, in blocks of poses of about PAIRS_PER_BLOCK
-    pairs. Returns the matrix and counts of the pairs."""
+    positions, views, rights, ups: (P, 3); points: (J, 3). The memory is checked against
+    ``budget`` (bytes; default :func:`cpo.guards.memory_budget`) before any full pass, from
+    ``estimate`` (:func:`estimate_visibility`, computed here when the pass is large), again
+    after the field-of-view test has counted the pairs in view, and while the blocks are
+    cast. The field-of-view test runs over all pairs (compiled, counting first); rays are
+    cast only for the pairs in view, in blocks of poses of about PAIRS_PER_BLOCK pairs.
+    Returns the matrix and counts of the pairs."""
 
     f = np.float64
-    P = len(positions)
+    P, J = len(positions), len(points)
     cam = camera.as_array()
+    budget = memory_budget() if budget is None else budget
+    hint = "use fewer mounts or orientations, or a coarser area-of-interest sampling"
+    if estimate is None and P * J > ESTIMATE_ABOVE:
+        estimate = estimate_visibility(positions, views, rights, ups, points, camera, caster, occlusion)
+    if estimate is not None:
+        check_memory(
+            estimate["bytes"],
+            "the visibility matrix",
+            f"{P:,} poses x {J:,} points, about {estimate['visible_pairs']:,.0f} visible pairs estimated from a "
+            "sample of them",
+            budget,
+            hint,
+        )
     arrs = [np.ascontiguousarray(a, f) for a in (positions, views, rights, ups, points)]
     counts = np.empty(P, np.int64)
     count_all_in_view(*arrs[:4], arrs[4], cam, counts)
     in_view = int(counts.sum())
-    # 4 B per kept index, twice (blocks, then the joined array), and ~120 B per pair of a block
-    need = 8 * in_view + 120 * min(in_view, PAIRS_PER_BLOCK)
+    share = (
+        1.0
+        if estimate is None or not estimate["pairs_in_view"]
+        else estimate["visible_pairs"] / estimate["pairs_in_view"]
+    )
     check_memory(
-        need,
+        _visibility_need(min(1.0, 1.25 * share) * in_view, in_view),
         "the visibility matrix",
-        f"{P:,} poses x {len(points):,} points, {in_view:,} pairs in view",
-        memory_budget() if budget is None else budget,
-        "use fewer mounts or orientations, or a coarser area-of-interest sampling",
+        f"{P:,} poses x {J:,} points, {in_view:,} pairs in view",
+        budget,
+        hint,
     )
     indptr_parts, index_parts = [np.zeros(1, np.int64)], []
     total = 0
@@ -265,6 +377,15 @@ def visibility(
         index_parts.append(idx.astype(np.int32))
         indptr_parts.append(total + np.cumsum(kept))
         total += int(kept.sum())
+        # the visible pairs so far, extrapolated over the pairs in view still to cast
+        done = int(cum[b - 1])
+        check_memory(
+            _visibility_need(total * in_view / max(1, done), in_view),
+            "the visibility matrix",
+            f"{P:,} poses x {J:,} points: {total:,} visible pairs in the first {b:,} poses",
+            budget,
+            hint,
+        )
         if progress is not None:
             progress(b, P)
         a = b
@@ -288,6 +409,15 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
     caster = RayCaster(verts, faces, backend=spec.ray_backend)
     rng = np.random.default_rng([spec.seed, 1])
     positions, normals, region_of = _mounts(spec, mesh, rng)
+    n_sampled = len(positions)
+    if spec.free_space:  # a camera cannot hang inside a wall, a lintel or a pillar
+        keep = ~caster.inside(positions)
+        positions, normals, region_of = positions[keep], normals[keep], region_of[keep]
+        if len(positions) == 0:
+            raise InputError(
+                f"scene {spec.name!r}: every one of the {n_sampled:,} mounts lies inside a solid of the "
+                "environment; check the mount regions' offset_m and normal, and the mesh's units and up axis"
+            )
     timer.lap("mounts")
     view, right, up, yaw, pitch = orientation_frames(spec.orientations, len(positions), rng)
     timer.lap("orientations")
@@ -295,28 +425,21 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
     timer.lap("points")
     N, K = view.shape[:2]
     P = N * K
-    if P * len(points) > spec.max_pairs:
-        raise InputError(
-            f"scene {spec.name!r}: {P:,} poses x {len(points):,} points = {P * len(points):,} pairs to test, more "
-            f"than max_pairs = {spec.max_pairs:,}; use fewer mounts or a coarser area-of-interest sampling"
-        )
     # pose p = mount p // K, orientation p % K (mount-major)
     mount = np.repeat(np.arange(N), K)
     kk = np.tile(np.arange(K), N)
-    A, pair_counts = visibility(
-        positions[mount],
-        view.reshape(-1, 3),
-        right.reshape(-1, 3),
-        up.reshape(-1, 3),
-        points,
-        spec.camera,
-        caster,
-        spec.occlusion,
-        progress,
-    )
+    frames = (positions[mount], view.reshape(-1, 3), right.reshape(-1, 3), up.reshape(-1, 3), points)
+    estimate = None
+    if P * len(points) > min(ESTIMATE_ABOVE, spec.max_pairs):
+        estimate = estimate_visibility(*frames, spec.camera, caster, spec.occlusion)
+    if P * len(points) > spec.max_pairs:
+        raise InputError(_max_pairs_message(spec, P, len(points), estimate))
+    A, pair_counts = visibility(*frames, spec.camera, caster, spec.occlusion, progress, estimate=estimate)
     timer.lap("visibility")
     cols, extra = _pose_columns(positions, normals, region_of, mount, kk, view, right, up, yaw, pitch)
     counts = {
+        "n_mounts_sampled": int(n_sampled),
+        "n_mounts_in_solids": int(n_sampled - N),
         "n_positions": int(N),
         "n_orientations": int(K),
         "n_candidate_poses": int(P),
@@ -335,6 +458,18 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
         positions_table(positions, normals),
         meta,
         (verts, faces),
+    )
+
+
+def _max_pairs_message(spec: SceneSpec, P: int, J: int, estimate: dict) -> str:
+    from cpo.guards import human
+
+    return (
+        f"scene {spec.name!r}: {P:,} poses x {J:,} points = {P * J:,} pairs to test, more than max_pairs = "
+        f"{spec.max_pairs:,}; use fewer mounts or a coarser area-of-interest sampling, or raise the limit "
+        f"(-s max_pairs={P * J}, or max_pairs = {P * J} in the scene file): from a sample of the pairs the build "
+        f"would take about {estimate['seconds']:,.0f} s on this machine and its matrix about "
+        f"{human(estimate['bytes'])} of memory ({estimate['visible_pairs']:,.0f} visible pairs)"
     )
 
 
@@ -420,7 +555,9 @@ def evaluate_dense(instance, cameras, quality=None, points=None) -> dict:
     (every sample at f(K)), and the shares seen by >= 1 and >= 2 cameras.
 
     quality: a :class:`cpo.models.quality.Quality` (default: the scene's); points: a
-    precomputed (points, weights) pair from :func:`evaluation_points` (reused across designs)."""
+    precomputed (points, weights) pair from :func:`evaluation_points` (reused across designs).
+    The samples are scored in blocks (:meth:`PhysicalRule.view_counts`), so the memory is
+    the samples' own (checked before they are drawn) plus one block."""
 
     spec = spec_of(instance)
     q = parse(spec.quality) if quality is None else quality
@@ -428,9 +565,7 @@ def evaluate_dense(instance, cameras, quality=None, points=None) -> dict:
     if points is None:
         points = evaluation_points(spec, rule.caster)
     pts, w = points
-    dense = PhysicalRule(rule.camera, pts, instance.vehicle, rule.occlusion, rule.ray_backend)
-    ev = dense.evaluate(list(cameras))
-    views = ev.views
+    views = rule.view_counts(list(cameras), pts)
     top = float(q.value(np.array([len(q.marginals)]))[0])
     total = float(w.sum())
     return {
@@ -441,3 +576,58 @@ def evaluate_dense(instance, cameras, quality=None, points=None) -> dict:
         "seen_1_pct": round(100.0 * float(w[views >= 1].sum()) / total, 4),
         "seen_2_pct": round(100.0 * float(w[views >= 2].sum()) / total, 4),
     }
+
+
+# Measured on the 2-core development machine (the 1,600 m2 office, 4.69 M samples, 25
+# cameras): drawing and testing the samples about 0.9 us per sample, scoring about 90 ns per
+# (camera, sample) pair. Only to leave a command's time limit room for it.
+DENSE_S_PER_SAMPLE, DENSE_S_PER_PAIR = 1.0e-6, 1.0e-7
+
+
+def dense_seconds(spec: SceneSpec, n_cameras: int) -> float:
+    """About how long :func:`evaluate_dense` takes for a design of ``n_cameras`` (0 when
+    the scene has no evaluation sampling)."""
+    if spec.evaluation_spacing_m is None:
+        return 0.0
+    n = sum(_box_count(box, spec.evaluation_spacing_m) for box in spec.aoi)
+    return n * (DENSE_S_PER_SAMPLE + n_cameras * DENSE_S_PER_PAIR)
+
+
+def scene_lines(spec: SceneSpec, counts: dict | None = None) -> list[str]:
+    """What a person needs to know about a scene (``cpo info``, instance summaries): the area
+    of interest's extent and floor area, the camera and its reading of the paper's, the
+    viewpoints (and those dropped inside solids), the quality and the evaluation sampling."""
+    counts = counts or {}
+    lo = np.min([b.lo for b in spec.aoi], axis=0)
+    hi = np.max([b.hi for b in spec.aoi], axis=0)
+    floor = sum((b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]) for b in _footprints(spec.aoi))
+    cam = spec.camera
+    paper = abs(cam.hfov_deg - 90.0) < 1e-9 and abs(cam.vfov_deg - PAPER_VFOV_DEG) < 1e-6
+    lines = [
+        f"area of interest: {hi[0] - lo[0]:g} x {hi[1] - lo[1]:g} x {hi[2] - lo[2]:g} m (x by y by z), "
+        f"{floor:,.0f} m2 of floor under its boxes",
+        f"camera: {cam.hfov_deg:g} x {cam.vfov_deg:.2f} deg"
+        + (" (the paper's 90 deg at 2:1, read as 90 deg horizontal)" if paper else "")
+        + f", range {cam.near_m:g}-{cam.far_m:g} m",
+    ]
+    sampled, dropped = counts.get("n_mounts_sampled"), counts.get("n_mounts_in_solids")
+    where = f" ({dropped:,} of {sampled:,} sampled lie inside solids and are dropped)" if dropped else ""
+    if "n_positions" in counts:
+        lines.append(
+            f"viewpoints: {counts['n_positions']:,} mounts x {counts.get('n_orientations', 1)} orientations{where}"
+        )
+    ev = f"; dense evaluation on a {spec.evaluation_spacing_m:g} m grid" if spec.evaluation_spacing_m else ""
+    lines.append(f"model: {spec.n_cameras} cameras, quality {parse(spec.quality).name}{ev}")
+    return lines
+
+
+def _footprints(boxes) -> list[AoiBox]:
+    """The boxes whose floor is not inside an earlier box's (overlapping layers count once)."""
+    out = []
+    for b in boxes:
+        inside = any(
+            o.lo[0] <= b.lo[0] and o.lo[1] <= b.lo[1] and b.hi[0] <= o.hi[0] and b.hi[1] <= o.hi[1] for o in out
+        )
+        if not inside:
+            out.append(b)
+    return out

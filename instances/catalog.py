@@ -10,7 +10,8 @@
   simulated vehicles, the physical profile a metric mesh meshed at the size's resolution)
   and ``dozer``, a crawler dozer, the embedded default;
 * scenes built by cpo from primitives (the ``scene`` profile, :mod:`cpo.generators.scenes`):
-  ``bogaerts-office`` and ``bogaerts-crane``, the two experiments of Bogaerts et al. 2019.
+  ``bogaerts-office`` (10,000 viewpoints), ``bogaerts-office-40k`` and ``bogaerts-crane``, the
+  two experiments of Bogaerts et al. 2019, and ``bogaerts-room``, a small office.
 
 Every vehicle entry has a default profile (``thesis`` for the thesis data, ``physical``
 for the rest) and can be built with either; scenes have only the ``scene`` profile.
@@ -127,10 +128,12 @@ def _entries() -> dict[str, CatalogEntry]:
         size=64,
     )
     for name, desc in (
-        ("bogaerts-office", "furnished office, 40,000 ceiling viewpoints, free space seen twice (Bogaerts 2019)"),
+        ("bogaerts-office", "partitioned 40 x 40 m office, 10,000 ceiling viewpoints, seen twice (Bogaerts 2019)"),
+        ("bogaerts-office-40k", "the same office with 40,000 ceiling viewpoints (Bogaerts 2019's second run)"),
+        ("bogaerts-room", "furnished 16 x 10 m room, 40,000 ceiling viewpoints seeing up to 5 m, seen twice"),
         ("bogaerts-crane", "container yard under a gantry crane, 2 beams x 20 mounts x 15 views (Bogaerts 2019)"),
     ):
-        out[name] = CatalogEntry(name, "scene", name.split("-", 1)[1], "scene", desc)
+        out[name] = CatalogEntry(name, "scene", name.split("-", 1)[1], "scene", desc, up_axis="z")
     return out
 
 

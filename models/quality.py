@@ -142,3 +142,11 @@ def quality_check(spec) -> dict:
     if spec.kind != "k-coverage":
         return {}
     return {"quality": Quality(tuple(float(v) for v in spec.marginal_values)).check()}
+
+
+def quality_label(view_values) -> str | None:
+    """ "seen by >= K" for the quality f(k) = [k >= K] (view values 0, ..., 0, 1), else None."""
+    v = [float(x) for x in view_values]
+    if v and v[-1] == 1.0 and all(x == 0.0 for x in v[:-1]):
+        return f"seen by >= {len(v)}"
+    return None

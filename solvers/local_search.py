@@ -28,6 +28,7 @@ from cpo.timing import Deadline
 from .greedy import greedy_max_coverage
 from .heuristics import KC_KINDS, Heuristic, refuse_seconds, search_ranks, whole_budgets
 from .registry import method
+from .settle import trivial_bound
 
 # Work budgets of the iterated swap search (restarts, never seconds), chosen from
 # measurements (README, "Work budgets"): a restart is one kick and one swap search.
@@ -46,6 +47,10 @@ def objective(A: sp.csc_matrix, w: np.ndarray, sel, marginals=None) -> float:
     return Objective.of_marginals(marginals).value(A, w, sel)
 
 
+def _at_ceiling(value: float, ceiling: float | None) -> bool:
+    return ceiling is not None and value >= ceiling - 1e-9 * max(1.0, abs(ceiling))
+
+
 def swap_local_search(
     A: sp.csc_matrix,
     weights: np.ndarray,
@@ -56,17 +61,20 @@ def swap_local_search(
     fixed=(),
     marginals=None,
     near=None,
+    ceiling: float | None = None,
 ) -> tuple[list[int], dict]:
     """Best-improvement 1-swap local search. Returns (selection, stats).
 
     A: (J, P) point x pose; weights: (J,); start: initial columns; positions: forbid two
     selected poses at one position (None: no such rule); fixed: columns never swapped out;
     marginals: k-coverage m(0), m(1), ... = f(1) - f(0), f(2) - f(1), ... (None: max
-    coverage); near: positions too close to both hold a camera (with ``positions``). The
-    search is bounded by work: at most ``max_rounds`` exchanges (it usually
-    ends at a local optimum long before). ``deadline`` is the caller's outer cap only:
-    when it stops the search, stats["time_limit_hit"] is True (and only then may the
-    result depend on the machine's speed)."""
+    coverage); near: positions too close to both hold a camera (with ``positions``);
+    ceiling: a value no selection exceeds (a valid upper bound): the search stops when it
+    reaches it (stats["stopped"] "reached the bound"). The search is bounded by work: at
+    most ``max_rounds`` exchanges (it usually ends at a local optimum long before).
+    ``deadline`` is the caller's outer cap only: when it stops the search,
+    stats["time_limit_hit"] is True (and only then may the result depend on the machine's
+    speed)."""
     t0 = time.perf_counter()
     A = sp.csc_matrix(A, dtype=np.float64)
     AT = A.T.tocsr()
@@ -80,6 +88,9 @@ def swap_local_search(
     rounds = improvements = 0
     stopped = "local optimum"
     while True:
+        if _at_ceiling(value, ceiling):
+            stopped = "reached the bound"
+            break
         if rounds >= max_rounds:
             stopped = "round budget"
             break
@@ -140,13 +151,15 @@ def iterated_swap_search(
     marginals=None,
     deadline: Deadline | None = None,
     near=None,
+    ceiling: float | None = None,
 ) -> tuple[list[int], dict]:
     """Iterated local search: swap search, then repeatedly replace ``kick`` random selected
     poses by random poses among the best single additions and search again; keep the best.
     A work budget: at most ``restarts`` restarts, and it stops after ``patience`` restarts
     without improvement, so the result is the same for a given seed on any machine.
     ``deadline`` is only the caller's outer cap (stats["time_limit_hit"] says whether it
-    stopped the search). fixed: columns that stay; marginals: k-coverage (see :func:`swap_local_search`)."""
+    stopped the search). fixed: columns that stay; marginals: k-coverage; ceiling: stop on
+    reaching this upper bound (see :func:`swap_local_search`)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A = sp.csc_matrix(A, dtype=np.float64)
@@ -156,7 +169,7 @@ def iterated_swap_search(
         return objective(A, w, sel, marginals)
 
     keep = {int(f) for f in fixed}
-    kw = {"fixed": keep, "marginals": marginals, "deadline": deadline, "near": near}
+    kw = {"fixed": keep, "marginals": marginals, "deadline": deadline, "near": near, "ceiling": ceiling}
     best, st = swap_local_search(A, w, start, positions, **kw)
     hit = st["time_limit_hit"]
     best_v = value(best)
@@ -165,6 +178,9 @@ def iterated_swap_search(
     done = stale = 0
     stopped = "time limit" if hit else "one camera: nothing to kick"
     while len(best) > 1:
+        if _at_ceiling(best_v, ceiling):
+            stopped = "reached the bound"
+            break
         if done >= restarts:
             stopped = "restart budget"
             break
@@ -251,7 +267,17 @@ class LocalSearch(Heuristic):
         fixed, start, near = _swap_start(instance, spec, options)
         A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
         marginals = search_ranks(spec)[1]
-        return swap_local_search(A, w, start, pos, deadline=ctx.deadline, fixed=fixed, marginals=marginals, near=near)
+        return swap_local_search(
+            A,
+            w,
+            start,
+            pos,
+            deadline=ctx.deadline,
+            fixed=fixed,
+            marginals=marginals,
+            near=near,
+            ceiling=trivial_bound(instance, spec),
+        )
 
 
 @method
@@ -277,4 +303,5 @@ class Ils(Heuristic):
             fixed=fixed,
             marginals=search_ranks(spec)[1],
             near=near,
+            ceiling=trivial_bound(instance, spec),
         )

@@ -1,20 +1,24 @@
 """Benchmark (not a test): the two experiments of Bogaerts et al. 2019 rebuilt on cpo's own
-scenes (:mod:`cpo.generators.scenes`), with greedy (the paper's method), lazy greedy, swap
-local search and the exact MIP with its proven bound.
+scenes (:mod:`cpo.generators.scenes`) at the paper's scale, with greedy (the paper's method),
+lazy greedy, swap local search and the exact MIP with its proven bound.
 
-    python analysis/bench/bench_scenes.py [--parts office crane] [--mip-time 600] [--out DIR]
+    python analysis/bench/bench_scenes.py [--parts office crane] [--variants bogaerts-office
+        bogaerts-office-40k] [--mip-time 600] [--out DIR]
 
-office: the whole command "build the instance + greedy + local search" in a fresh process
-        (wall, peak memory; target 2 min and 4 GB), then each method's objective on the
-        optimization sampling and on the dense evaluation sampling, and HiGHS after
-        --mip-time seconds (its bound and gap);
+office: for the 10,000- and the 40,000-viewpoint office, the whole command `cpo solve NAME
+        --method greedy` in a fresh process with an empty instance cache (build from nothing,
+        greedy, the dense 0.1 m evaluation, the outputs: wall and peak memory, the target 4
+        GB), then greedy, lazy greedy, swap search and HiGHS (after --mip-time seconds, with
+        its bound) on the optimization samples and on the dense evaluation sampling, side by
+        side with the paper's greedy (74 % at 10 k, 77 % at 40 k);
 crane:  60 random s_1 > ... > s_6 qualities; for each, greedy, lazy greedy and local search
         (value, time); the cross-evaluation table of the paper's Fig. 6 (the design found
         for quality i, scored under quality j, in % of the best design for j) and each
         design's coverage; HiGHS on the first --mip-qualities qualities for their bounds.
 
 Writes DIR/scenes.md (the tables), DIR/crane_cross.csv, DIR/scenes.json and pictures of the
-office designs (local search, HiGHS) and of the crane's first local-search design.
+office designs (swap search, HiGHS) and of the crane's first local-search design. The
+instances are built once into DIR/instances (CPO_INSTANCE_DIR).
 """
 
 from __future__ import annotations
@@ -39,26 +43,37 @@ from cpo.generators.scene import evaluate_dense, evaluation_points, spec_of
 from cpo.models.quality import random_decreasing
 from cpo.solvers.local_search import objective
 
+PAPER_GREEDY = {"bogaerts-office": 74.0, "bogaerts-office-40k": 77.0}  # % of the dense samples seen by > 1
 
-def _fresh_office(n: int, limit: float) -> dict:
-    """Build office from scratch and solve it by local search in a new process."""
-    code = (
-        "import resource, sys, time, json\n"
-        "t = time.perf_counter()\n"
-        "import cpo\n"
-        "inst = cpo.instance('bogaerts-office')\n"
-        "tb = time.perf_counter() - t\n"
-        f"r = cpo.solve(inst, cpo.api.scene_model(inst, n={n}), 'local-search', time_limit={limit})\n"
-        "print(json.dumps({'build_s': round(tb, 1), 'wall_s': round(time.perf_counter() - t, 1), "
-        "'objective': r.objective, 'status': r.status, "
-        "'peak_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024}))\n"
-    )
+
+def _fresh_command(name: str) -> dict:
+    """`cpo solve NAME --method greedy` in a new process with an empty instance cache: its
+    wall time, peak memory (the child's maximum resident set) and Result."""
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, CPO_INSTANCE_DIR=tmp, CPO_PROGRESS="0")
+        out = Path(tmp) / "r.json"
+        argv = ["cpo", "solve", name, "--method", "greedy", "--quiet", "--no-scene", "--out", tmp, "--json", str(out)]
+        code = (  # the command itself, then its own peak resident memory on the last line
+            "import resource, runpy, sys\n"
+            f"sys.argv = {argv!r}\n"
+            "try:\n    runpy.run_module('cpo', run_name='__main__')\n"
+            "finally:\n    print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024, flush=True)\n"
+        )
+        t = time.perf_counter()
         p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
-    if p.returncode != 0:
-        return {"error": p.stderr[-800:]}
-    return json.loads(p.stdout.strip().splitlines()[-1])
+        wall = time.perf_counter() - t
+        peaks = [line.split()[1] for line in p.stdout.splitlines() if line.startswith("PEAK ")]
+        peak_mb = int(peaks[-1]) if peaks else -1
+        if p.returncode != 0 or not out.is_file():
+            return {"error": (p.stdout + p.stderr)[-800:]}
+        res = json.loads(out.read_text())
+    return {
+        "wall_s": round(wall, 1),
+        "peak_mb": peak_mb,
+        "objective": res["objective"],
+        "dense": res["extra"].get("dense_evaluation"),
+        "timings_s": res["timings_s"],
+    }
 
 
 def _row(cells) -> str:
@@ -67,58 +82,74 @@ def _row(cells) -> str:
 
 def office(args, out: list[str], record: dict) -> None:
 
-    fresh = _fresh_office(25, 120.0)
-    record["office_fresh"] = fresh
-    out.append("\n## Office: 25 ceiling cameras, free space seen by >= 2 cameras\n")
+    out.append("\n## Office: 25 ceiling cameras, free space seen by >= 2 cameras (the paper: by more than one)\n")
     out.append(
-        f"Whole command in a fresh process (build from nothing + lazy greedy + swap local search): "
-        f"{fresh.get('wall_s')} s wall (build {fresh.get('build_s')} s), peak {fresh.get('peak_mb')} MB "
-        f"(target: 120 s, 4 GB)."
+        "cpo's reconstruction of a partitioned 40 x 40 x 3 m office (1,600 m2; the paper publishes its floor plan "
+        "only as a figure, so the walls, rooms and furniture are cpo's own and the numbers follow the paper's "
+        "experiment without being its figures). Camera: 90 deg horizontal at 2:1 (53.13 deg vertical), range "
+        "0.1-60 m (no cap inside the office). Optimization samples: the free space on a 0.4 m grid; evaluation: "
+        "the paper's 0.1 m grid.\n"
     )
-    inst = cpo.instance("bogaerts-office")
-    c = inst.meta["counts"]
     out.append(
-        f"\nInstance: {c['n_poses']:,} candidates, {c['n_points']:,} optimization samples (0.4 m), "
-        f"{c['nnz']:,} visible pairs ({c['n_pairs_occluded']:,} of {c['n_pairs_in_view']:,} pairs in view occluded)."
+        "| viewpoints | method | status | seen >= 2, opt. samples % | bound % | gap % | bound from "
+        "| seen >= 2, dense 0.1 m % | seen >= 1, dense % | the paper's greedy % | solve s | total s |"
     )
-    model = cpo.api.scene_model(inst)
-    spec = spec_of(inst)
-    dense_pts = evaluation_points(spec, rule_of(inst).caster)
-    out.append(f"Dense evaluation: {len(dense_pts[0]):,} samples at {spec.evaluation_spacing_m} m.\n")
-    total = float(inst.weights.sum())
-    rows = []
-    for method in ("greedy", "greedy-lazy", "local-search", "highs"):
-        kw = {"params": {"mip_lp_solver": "ipm"}} if method == "highs" else {}
-        limit = args.mip_time if method == "highs" else 120.0
-        r = cpo.solve(inst, model, method, time_limit=limit, **kw)
-        d = evaluate_dense(inst, r.cameras, points=dense_pts)
-        gap = "-" if r.gap is None else f"{100 * r.gap:.2f}"
-        rows.append(
-            [
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    table_at = len(out)
+    notes = []
+    for name in args.variants:
+        fresh = _fresh_command(name)
+        record.setdefault("office_fresh", {})[name] = fresh
+        inst = cpo.instance(name)
+        c = inst.meta["counts"]
+        dense = fresh.get("dense") or {}
+        notes.append(
+            f"* `{name}`: {c['n_positions']:,} viewpoints ({c['n_mounts_in_solids']:,} of {c['n_mounts_sampled']:,} "
+            f"sampled inside walls, lintels or pillars dropped) x {c['n_points']:,} optimization samples, "
+            f"{c['nnz']:,} visible pairs ({c['n_pairs_occluded']:,} of {c['n_pairs_in_view']:,} pairs in view "
+            f"occluded). The whole command `cpo solve {name} --method greedy` in a fresh process with an empty "
+            f"cache (build, greedy, the dense evaluation of {dense.get('n_points', 0):,} samples, the JSON and the "
+            f"picture): **{fresh.get('wall_s')} s wall, peak {fresh.get('peak_mb')} MB** (target 4 GB)"
+            + (f"; error: {fresh['error']}" if "error" in fresh else "")
+            + "."
+        )
+        print(notes[-1], flush=True)
+        model = cpo.api.scene_model(inst)
+        dense_pts = evaluation_points(spec_of(inst), rule_of(inst).caster)
+        total = float(inst.weights.sum())
+        for method in args.methods:
+            kw = {"params": {"mip_lp_solver": "ipm"}} if method == "highs" else {}
+            limit = args.mip_time if method == "highs" else 600.0
+            r = cpo.solve(inst, model, method, time_limit=limit, **kw)
+            d = evaluate_dense(inst, r.cameras, points=dense_pts)
+            row = [
+                f"{c['n_positions']:,}",
                 method,
                 r.status,
                 f"{100 * r.objective / total:.2f}",
                 f"{100 * r.bound / total:.2f}" if r.bound is not None else "-",
-                gap,
+                "-" if r.gap is None else f"{100 * r.gap:.2f}",
                 r.bound_source or "-",
-                f"{d['seen_2_pct']:.2f}",
+                f"**{d['seen_2_pct']:.2f}**",
                 f"{d['seen_1_pct']:.2f}",
+                (f"{PAPER_GREEDY[name]:g}" if name in PAPER_GREEDY else "-") if method == "greedy" else "",
                 f"{r.timings_s.get('solve', r.time_s):.1f}",
                 f"{r.time_s:.1f}",
             ]
-        )
-        if method in ("local-search", "highs"):
-            result_picture(inst, r, Path(args.out) / f"office-{method}.png")
-        record.setdefault("office", []).append(
-            {"method": method, "result": {k: v for k, v in r.to_dict().items() if k != "cameras"}, "dense": d}
-        )
-        print(_row(rows[-1]), flush=True)
-    out.append(
-        "| method | status | seen >= 2 (opt. samples) % | bound % | gap % | bound from | seen >= 2 (dense) % "
-        "| seen >= 1 (dense) % | solve s | total s (with bound and verification) |"
-    )
-    out.append("|---|---|---|---|---|---|---|---|---|---|")
-    out += [_row(r) for r in rows]
+            out.insert(table_at + sum(1 for x in out[table_at:] if x.startswith("| ")), _row(row))
+            print(_row(row), flush=True)
+            if method in ("local-search", "highs"):
+                result_picture(inst, r, Path(args.out) / f"{name}-{method}.png")
+            record.setdefault("office", []).append(
+                {
+                    "instance": name,
+                    "method": method,
+                    "result": {k: v for k, v in r.to_dict().items() if k != "cameras"},
+                    "dense": d,
+                }
+            )
+    out.append("")
+    out += notes
 
 
 def crane(args, out: list[str], record: dict) -> None:
@@ -128,7 +159,8 @@ def crane(args, out: list[str], record: dict) -> None:
     c = inst.meta["counts"]
     out.append("\n## Crane: 10 cameras on 2 beams x 20 mounts x 15 orientations, 60 random qualities\n")
     out.append(
-        f"Instance: {c['n_poses']} candidates, {c['n_points']:,} samples (yard 0.55 m + aisles 0.32 m), "
+        f"Instance: {c['n_poses']} candidates, {c['n_points']:,} samples (the yard on a 0.55 m grid + 16,000 "
+        "drawn at random in the aisles), "
         f"{c['nnz']:,} visible pairs."
     )
     qs = [random_decreasing(i) for i in range(args.qualities)]
@@ -204,6 +236,8 @@ def crane(args, out: list[str], record: dict) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--parts", nargs="*", default=["office", "crane"], choices=["office", "crane"])
+    ap.add_argument("--variants", nargs="*", default=list(PAPER_GREEDY), help="office: the catalog's office entries")
+    ap.add_argument("--methods", nargs="*", default=["greedy", "greedy-lazy", "local-search", "highs"])
     ap.add_argument("--mip-time", type=float, default=600.0, help="seconds for each exact MIP")
     ap.add_argument("--qualities", type=int, default=60, help="crane: number of random qualities")
     ap.add_argument("--mip-qualities", type=int, default=2, help="crane: qualities also solved by the MIP")
@@ -211,6 +245,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     os.environ.setdefault("CPO_PROGRESS", "0")
     Path(args.out).mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("CPO_INSTANCE_DIR", str(Path(args.out).resolve() / "instances"))
     out = [
         "# Scenes of Bogaerts et al. 2019, rebuilt",
         f"\nmachine: {platform.machine()}, {os.cpu_count()} cores; {time.strftime('%Y-%m-%d %H:%M')}",

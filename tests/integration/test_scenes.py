@@ -184,8 +184,12 @@ def scene_file(tmp_path):
 def test_a_scene_file_builds_an_instance_the_rule_reproduces(scene_file):
     inst = cpo.instance(scene=scene_file)
     c = inst.meta["counts"]
-    assert inst.meta["profile"] == "scene" and c["n_positions"] == 60 + 5 and c["n_orientations"] == 2
-    assert c["n_poses"] == 130 and c["n_pairs_occluded"] > 0  # the pillar hides points
+    assert inst.meta["profile"] == "scene" and c["n_mounts_sampled"] == 60 + 5 and c["n_orientations"] == 2
+    # the ceiling mounts that fall inside the pillar are dropped
+    assert c["n_mounts_in_solids"] == 3 and c["n_positions"] == 62
+    mounts = np.stack([inst.column("positions", a) for a in "xyz"], axis=1)
+    assert not np.any(np.all((mounts > [2.5, 1.5, 0.0]) & (mounts < [3.5, 2.5, 3.0]), axis=1))
+    assert c["n_poses"] == 124 and c["n_pairs_occluded"] > 0  # the pillar hides points
     pts = np.stack([inst.column("points", a) for a in "xyz"], axis=1)
     in_pillar = np.all((pts > [2.5, 1.5, 0.0]) & (pts < [3.5, 2.5, 3.0]), axis=1)
     assert not in_pillar.any() and len(pts) == 12 * 8 * 4 - 2 * 2 * 4  # the pillar's samples are dropped
@@ -226,6 +230,21 @@ def test_the_cli_builds_and_solves_a_scene(scene_file, tmp_path, capsys):
     res = json.loads(out.read_text())
     assert res["params"]["n"] == 3 and res["model"] == "k-coverage"
     assert res["params"]["view_values"] == [0.0, 1.0]
+    # the user sees the objective (seen by >= 2) beside the coverage, and the dense evaluation
+    text = capsys.readouterr().out
+    inst = cpo.instance(scene=scene_file)
+    share = 100 * res["objective"] / float(inst.weights.sum())
+    assert f"objective, seen by >= 2: {share:.2f} % of the point weight; seen by >= 1: " in text
+    dense = res["extra"]["dense_evaluation"]
+    from cpo.generators.scene import evaluate_dense
+
+    again = evaluate_dense(inst, cpo.load_result(out).cameras)
+    assert dense == again and dense["spacing_m"] == 0.25 and dense["n_points"] > inst.n_points
+    assert (
+        f"dense evaluation ({dense['n_points']:,} samples at 0.25 m): seen by >= 2 {dense['value_pct']:.2f} %" in text
+    )
+    assert main(["solve", "--scene", str(scene_file), "--method", "greedy-lazy", "--json", str(out), "--no-dense"]) == 0
+    assert "dense_evaluation" not in json.loads(out.read_text())["extra"]
 
 
 @pytest.mark.parametrize(
@@ -246,9 +265,9 @@ def test_bad_scene_files_are_refused_clearly(scene_file, edit, message):
 
 def test_the_builtin_scenes_are_built_from_primitives():
     from cpo.generators.scene import scene_instance
-    from cpo.generators.scenes import crane_mesh, crane_spec, office_spec
+    from cpo.generators.scenes import crane_mesh, crane_spec, room_spec
 
-    spec = office_spec()
+    spec = room_spec()
     assert spec.mounts[0].count == 40_000 and spec.n_cameras == 25 and spec.quality == "at-least:2"
     small = dataclasses.replace(spec, mounts=(dataclasses.replace(spec.mounts[0], count=200),))
     inst = scene_instance(small)
@@ -257,8 +276,140 @@ def test_the_builtin_scenes_are_built_from_primitives():
     assert np.allclose(z, 2.95)
     crane = crane_spec()
     assert sum(1 for r in crane.mounts) == 2 and crane.orientations.per_mount == 15
+    aisles = [b for b in crane.aoi if b.name.startswith("aisle")]
+    assert len(aisles) == 3 and sum(b.count for b in aisles) == 16_000 and all(b.spacing_m is None for b in aisles)
     mesh = crane_mesh()
     assert mesh.bounds[1][2] == pytest.approx(15.0)  # the beams' top
+
+
+def _small_office(viewpoints=300, spacing=1.0):
+    from cpo.generators.scenes import office_spec
+
+    spec = office_spec()
+    return dataclasses.replace(
+        spec,
+        mounts=(dataclasses.replace(spec.mounts[0], count=viewpoints),),
+        aoi=(dataclasses.replace(spec.aoi[0], spacing_m=spacing),),
+        evaluation_spacing_m=0.5,
+    )
+
+
+def test_the_paper_scale_office():
+    from cpo.generators.scene import scene_instance, scene_lines
+    from cpo.generators.scenes import office_boxes, office_spec
+
+    boxes = office_boxes()
+    lo, hi = np.array([b[0] for b in boxes]), np.array([b[1] for b in boxes])
+    assert np.all(hi > lo)
+    overlap = np.all(np.minimum(hi[:, None], hi[None]) - np.maximum(lo[:, None], lo[None]) > 1e-9, axis=2)
+    np.fill_diagonal(overlap, False)
+    assert not overlap.any()  # touching solids only: "inside a solid" is well defined
+    ten, forty = office_spec(), office_spec(40_000)
+    assert ten.mounts[0].count == 10_000 and forty.mounts[0].count == 40_000
+    assert ten.camera.far_m >= 40 * 2**0.5 and ten.evaluation_spacing_m == 0.1 and ten.n_cameras == 25
+    text = "\n".join(scene_lines(ten))
+    assert "1,600 m2 of floor" in text and "range 0.1-60 m" in text and "read as 90 deg horizontal" in text
+    inst = scene_instance(_small_office())
+    c = inst.meta["counts"]
+    # ceiling mounts inside walls, lintels and pillars are dropped and counted
+    assert c["n_mounts_sampled"] == 300 and 0 < c["n_mounts_in_solids"] < 30
+    assert c["n_positions"] == 300 - c["n_mounts_in_solids"]
+    caster = rule_of(inst).caster
+    pos = np.stack([inst.column("positions", a) for a in "xyz"], axis=1)
+    assert not caster.inside(pos).any()
+    walls = np.array([[b[0], b[1]] for b in boxes if b[1][2] - b[0][2] >= 2.9 and b[0][2] == 0.0])
+    assert len(walls) > 40  # partitioned: walls and pillars standing floor to ceiling
+    assert c["n_pairs_occluded"] > c["nnz"]  # the walls hide most of what is in view
+
+
+def test_the_office_as_a_user_mesh_in_mm_with_y_up(tmp_path):
+    from cpo.generators.scenes import office_mesh
+    from cpo.generators.up_axis import rotation
+
+    mesh = office_mesh()
+    mesh.export(tmp_path / "office.ply")
+    copy = mesh.copy()
+    copy.vertices = (np.asarray(mesh.vertices) @ rotation("y")) * 1000.0
+    copy.export(tmp_path / "office_mm.ply")
+    spec = dataclasses.asdict(_small_office(150, 1.5))
+    spec = {k: v for k, v in spec.items() if k not in ("builtin", "name")}
+    for name, file in (("office", "office.ply"), ("office_mm", "office_mm.ply")):
+        (tmp_path / f"{name}.json").write_text(json.dumps({**spec, "name": "office", "mesh": file}))
+    original = cpo.instance(scene=tmp_path / "office.json")
+    converted = cpo.instance(scene=tmp_path / "office_mm.json", unit="mm", up="y")
+    assert original.meta["counts"]["n_mounts_in_solids"] > 0
+    assert converted.meta["counts"] == original.meta["counts"]
+    assert (converted.visibility != original.visibility).nnz == 0
+    for col in ("x", "y", "z", "dx", "dy", "dz"):
+        assert np.allclose(converted.column("poses", col), original.column("poses", col), atol=1e-6)
+
+
+def test_the_dense_evaluation_is_blocked_and_the_same(scene_file):
+    inst = cpo.instance(scene=scene_file)
+    r = cpo.solve(inst, method="greedy-lazy")
+    pts = np.stack([inst.column("points", a) for a in "xyz"], axis=1)
+    rule = rule_of(inst)
+    whole = rule.evaluate(r.cameras).views
+    for block in (1, 7, 10_000_000):  # one point per block, a few, everything at once
+        assert np.array_equal(rule.view_counts(r.cameras, pts, pairs_per_block=block), whole)
+
+
+def test_the_visibility_memory_is_refused_from_a_sample_before_the_pass(monkeypatch):
+    from cpo.generators import field_of_view, scene
+
+    counted = []
+    real = scene.count_all_in_view
+
+    def spy(positions, *rest):
+        counted.append(len(positions))
+        return real(positions, *rest)
+
+    monkeypatch.setattr(scene, "count_all_in_view", spy)
+    monkeypatch.setattr(scene, "ESTIMATE_ABOVE", 0)
+    monkeypatch.setenv("CPO_MAX_MEMORY", "10M")  # the samples fit, the pairs do not
+    with pytest.raises(cpo.ResourceError, match="estimated from a sample") as e:
+        scene.scene_instance(_small_office(400, 0.8))
+    assert "visible pairs" in str(e.value) and "--max-memory" in str(e.value)
+    assert counted and max(counted) <= scene.ESTIMATE_POSES  # only the sample was counted
+    assert field_of_view.count_all_in_view is real
+
+
+def test_a_pass_above_max_pairs_says_how_to_raise_it_and_what_it_costs():
+    from cpo.generators.scene import scene_instance
+
+    spec = dataclasses.replace(_small_office(), max_pairs=1000)
+    with pytest.raises(InputError, match=r"-s max_pairs=\d+") as e:
+        scene_instance(spec)
+    msg = str(e.value)
+    assert "max_pairs = " in msg and " s on this machine" in msg and "of memory" in msg
+
+
+def test_the_estimate_of_the_visibility_pass_is_close():
+    from cpo.generators.scene import estimate_visibility, scene_instance
+
+    spec = _small_office(400, 0.8)
+    inst = scene_instance(spec)
+    c = inst.meta["counts"]
+    P = inst.n_poses
+    pos = np.stack([inst.column("poses", a) for a in "xyz"], axis=1)
+    frames = [np.stack([inst.column("poses", f"{k}{a}") for a in "xyz"], axis=1) for k in ("d", "r", "u")]
+    pts = np.stack([inst.column("points", a) for a in "xyz"], axis=1)
+    est = estimate_visibility(pos, *frames, pts, spec.camera, rule_of(inst).caster)
+    assert est["pairs"] == P * inst.n_points
+    assert abs(est["pairs_in_view"] - c["n_pairs_in_view"]) < 0.1 * c["n_pairs_in_view"]
+    assert abs(est["visible_pairs"] - c["nnz"]) < 0.2 * c["nnz"]
+
+
+def test_swap_search_stops_when_it_reaches_the_bound():
+    A = sp.csc_matrix(np.array([[1, 0, 1], [0, 1, 1], [1, 1, 0]], bool))
+    w = np.ones(3)
+    sel, st = swap_local_search(A, w, [0, 1], ceiling=3.0)
+    assert st["stopped"] == "reached the bound" and st["rounds"] == 0 and sorted(sel) == [0, 1]
+    sel, st = swap_local_search(A, w, [0, 1])
+    assert st["stopped"] == "local optimum" and st["rounds"] == 1
+    inst = cpo.Instance.from_matrix(A, weights=w)
+    r = cpo.solve(inst, cpo.MaxCoverage(n=2, one_per_position=False), "local-search")
+    assert r.extra["stats"]["stopped"] == "reached the bound" and r.status == "optimal"
 
 
 @pytest.mark.parametrize("marginals", [None, (0.0, 1.0), (0.5, 0.3, 0.2), (0.2, 0.8)])
@@ -315,7 +466,7 @@ def test_the_designer_model_works_on_a_scene(scene_file):
 def test_a_huge_scene_sampling_is_refused_before_allocation(scene_file, monkeypatch):
     monkeypatch.setenv("CPO_MAX_MEMORY", "200M")
     scene_file.write_text(SCENE_TOML.replace("spacing_m = 0.5", "spacing_m = 0.001"))
-    with pytest.raises(cpo.ResourceError, match="area-of-interest box"):
+    with pytest.raises(cpo.ResourceError, match="area-of-interest sampling of scene 'room'"):
         cpo.instance(scene=scene_file)
 
 
