@@ -60,7 +60,8 @@ def _fresh_command(name: str) -> dict:
             "finally:\n    print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024, flush=True)\n"
         )
         t = time.perf_counter()
-        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        # run from the empty folder: a checkout's own cpo/ folder must not shadow the installed package
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp)
         wall = time.perf_counter() - t
         peaks = [line.split()[1] for line in p.stdout.splitlines() if line.startswith("PEAK ")]
         peak_mb = int(peaks[-1]) if peaks else -1
