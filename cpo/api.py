@@ -163,7 +163,8 @@ def pareto(
 def export(inst, path: str | os.PathLike, model=None, format: str | None = None, modelling: str = "auto"):
     """Write ``model`` (default cpo.MaxCoverage(n=5)) on ``inst`` as MPS or LP (format from
     the suffix by default); modelling: "pyomo", "matrix" or "auto" as in solving. Returns
-    (model file, sidecar mapping variable names to pose ids)."""
+    an :class:`cpo.models.export.Exported`: the model file, the names file (variable names
+    -> pose ids), the rows, columns and nonzeros read back from the file, and its size."""
 
     if not hasattr(inst, "visibility"):
         inst = instance(inst)

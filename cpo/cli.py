@@ -322,7 +322,8 @@ def _add_other_commands(sub) -> None:
 
     p = sub.add_parser("show", help="redraw a result's picture (top and 3-D view) and re-evaluate its cameras")
     p.add_argument("result", help="a Result JSON file")
-    p.add_argument("--out", help="PNG file (default: beside the result)")
+    p.add_argument("--out", help="PNG file (default: beside the result, a new name when that picture exists)")
+    p.add_argument("--overwrite", action="store_true", help="replace the picture beside the result")
     p.set_defaults(func="cmd_show")
 
     p = sub.add_parser("compare", help="two designs side by side, with what only one of them covers")

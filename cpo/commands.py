@@ -146,6 +146,7 @@ def cmd_instance(args) -> int:
     return 0
 
 
+EXIT_INFEASIBLE = 3  # the model has no solution (the Result, with the reason, is still written)
 PICTURE_S = 1.5  # about what a result picture costs (matplotlib's import and drawing)
 OUTPUTS_S = PICTURE_S + 1.5  # the picture, the scene file, the JSON and what a method overruns by
 
@@ -207,7 +208,8 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
     for r in results:
         if summaries:
             print(result_summary(inst, r))
-        run = f"{stamp}-{r.model}-{r.method.replace(':', '-')}-n{len(r.cameras)}"
+        what = f"n{len(r.cameras)}" if r.cameras else r.status.value  # "infeasible", not "n0"
+        run = f"{stamp}-{r.model}-{r.method.replace(':', '-')}-{what}"
         if args.json and len(results) == 1:
             target = Path(args.json)
             r.to_json(target)
@@ -314,7 +316,9 @@ def cmd_solve(args) -> int:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
             print(f"  front: {front_picture(front, out_dir / f'{stamp}-pareto-n1-{args.n_max}.png')}")
     bad = [r for r in results if r.status == "error" or (r.has_solution and not r.verified)]
-    return 1 if bad else 0
+    if bad:
+        return 1
+    return EXIT_INFEASIBLE if any(r.status == "infeasible" for r in results) else 0
 
 
 def cmd_show(args) -> int:
@@ -328,7 +332,15 @@ def cmd_show(args) -> int:
         same = "the same as saved" if seen == r.covered_weight else "DIFFERENT from the saved value"
         print(f"  re-evaluated now: {100 * seen / float(inst.weights.sum()):.2f} % ({same})")
     out = Path(args.out) if args.out else Path(args.result).with_suffix(".png")
-    print(f"  picture: {result_picture(inst, r, out)}")
+    fresh = not args.out and not args.overwrite and out.exists()
+    if fresh:  # the solve's own picture stays
+        out = reserve(out.parent, out.stem + "-shown", ".png")
+    try:
+        print(f"  picture: {result_picture(inst, r, out)}")
+    except BaseException:
+        if fresh:
+            out.unlink(missing_ok=True)  # no empty file left behind
+        raise
     return 0
 
 
@@ -372,9 +384,11 @@ def cmd_export(args) -> int:
 
     model = _model_from(args, bool(args.orlib))
     inst, _, _, _ = _open(args)
-    model_path, sidecar = api.export(inst, args.out_file, model, args.fmt, args.path)
-    print(f"wrote {model_path} ({model.kind}, {'maximize' if model.maximize else 'minimize'})")
-    print(f"      {sidecar} (variable names -> pose ids)")
+    done = api.export(inst, args.out_file, model, args.fmt, args.path)
+    print(f"wrote {done.summary()}; {model.kind}, {'maximize' if model.maximize else 'minimize'}")
+    print(f"      {done.names_file} (variable names -> pose ids)")
+    if done.note:
+        print(f"note: {done.note}")
     return 0
 
 

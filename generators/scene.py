@@ -6,7 +6,9 @@ A scene (:class:`SceneSpec`, from code or a TOML/JSON file, :func:`load_scene`) 
   floors as slabs) so that "inside an obstacle" is well defined;
 * mount regions (:class:`MountRegion`): plane patches (a ceiling), line segments (the beams
   of a crane) or surfaces of the mesh (faces inside a box, facing a direction), sampled
-  regularly or at random; a mount sits ``offset_m`` off its surface along its normal;
+  regularly or at random; a mount sits ``offset_m`` off its surface along its normal, and
+  a mount inside a solid (a ceiling mount in a wall, a lintel or a pillar) is dropped and
+  counted (``n_mounts_in_solids``) when ``free_space``;
 * orientations (:class:`OrientationSampling`): a grid of yaw x pitch (plus nadir), or
   random directions uniform over the directions not pointing upward (pitch within a range),
   a fresh draw at every mount; cameras are level (no roll);
@@ -163,12 +165,13 @@ def orientation_frames(spec: OrientationSampling, n_mounts: int, rng: np.random.
     return view, right, up, np.asarray(yaw), np.asarray(pitch)
 
 
-# Measured peaks (tracemalloc and RSS, the 1,600 m2 office's 4.6 M evaluation samples):
-# about 60 B per kept sample (points, weights, the joined arrays) plus a block's working
-# memory (the grid, the free-space rays and open3d's answers: ~330 B per sample of a block).
+# Measured on the office's 0.1 m evaluation grid (4,689,643 samples kept of 4.8 M): a
+# traced peak of 286 MB, 64 B per kept sample (points and weights, 32 B, twice while the
+# blocks are joined), and 307 MB of resident memory, the rest a block's working memory
+# (the free-space rays and open3d's answers) well under 100 B per sample of a block.
 SAMPLE_BYTES = 64
 SAMPLE_BLOCK = 500_000  # samples generated and tested for free space at once
-BLOCK_SAMPLE_BYTES = 330
+BLOCK_SAMPLE_BYTES = 100
 
 
 def _guard(count: int, what: str, per_item: int, key: str = "use a coarser sampling") -> None:
@@ -242,9 +245,11 @@ def evaluation_points(spec: SceneSpec, caster) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- visibility
 
 
-# Measured: a visible pair costs 4 B in the blocks' kept indices, 4 B in the joined array,
+# Counted: a visible pair costs 4 B in the blocks' kept indices, 4 B in the joined array,
 # 1 B of matrix data and 5 B more in the row-wise copy the counts take; a pair of a block
-# being listed and cast about 120 B (indices, owners, both ends, the rays).
+# being listed and cast about 120 B (indices, owners, both ends, the rays). Checked on the
+# 40,000-viewpoint office: 49.7 M visible pairs, 14 x 49.7 M + 120 x 4 M = 1.18 GB
+# estimated, a peak resident memory of 1.12 GB for the whole build.
 VISIBLE_PAIR_BYTES = 14
 BLOCK_PAIR_BYTES = 120
 ESTIMATE_ABOVE = 50_000_000  # pose x point pairs above which the pass is estimated first

@@ -43,7 +43,7 @@ from cpo.params import apply_overrides, to_dict
 from cpo.paths import instance_dir
 from cpo.provenance import package_versions
 
-from .catalog import CATALOG, PROFILES, CatalogEntry, entry, folder_name
+from .catalog import CATALOG, PROFILES, CatalogEntry, entry, folder_name, suggestions
 from .data import DataStore, sha256_of
 from .instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
 from .parameters import SHORTCUTS
@@ -426,7 +426,7 @@ def open_instance(
         return build_instance(target, profile=profile, overrides=overrides, preset=preset, **kw)
     folder = _built_folder(target, Path(kw.get("out_dir") or instance_dir()))
     if folder is None:
-        close = [n for n in CATALOG if target.split("-")[0] in n][:6]
+        close = suggestions(target)
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise InputError(
             f"unknown instance {target!r}: not in the catalog (`cpo list`){hint}, not an instance folder, and no "

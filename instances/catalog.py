@@ -19,6 +19,7 @@ for the rest) and can be built with either; scenes have only the ``scene`` profi
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field
 
 from cpo.errors import InputError
@@ -140,11 +141,19 @@ def _entries() -> dict[str, CatalogEntry]:
 CATALOG: dict[str, CatalogEntry] = _entries()
 
 
+def suggestions(name: str, most: int = 6) -> list[str]:
+    """Catalog names close to a mistyped ``name`` (``carS``: car-S first), then those sharing
+    its first word."""
+    close = difflib.get_close_matches(name, CATALOG, n=4, cutoff=0.6)
+    close += [n for n in CATALOG if name.split("-")[0] in n and n not in close]
+    return close[:most]
+
+
 def entry(name: str) -> CatalogEntry:
     try:
         return CATALOG[name]
     except KeyError:
-        close = [n for n in CATALOG if name.split("-")[0] in n][:8]
+        close = suggestions(name)
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise InputError(f"unknown instance {name!r}{hint}; `cpo list` shows the catalog") from None
 

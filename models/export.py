@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from cpo.atomic import atomic_write_text, publish_mode
@@ -13,7 +14,7 @@ from cpo.errors import InputError
 from cpo.generators.continuous import continuous_model
 
 from . import pyomo_model
-from .highs_model import write_model
+from .highs_model import new_highs, write_model
 from .matrix import build_matrix
 from .minlp import build, write_nl
 from .paths import choose_path
@@ -22,11 +23,51 @@ from .reductions import reduce_problem
 
 FORMATS = ("mps", "lp")  # and "nl" for the continuous-orientation MINLP
 
+NOT_IN_THE_FILE = (
+    "the file holds the model after cpo's exact reductions only: not its LP-based fixing, warm start or "
+    "Lagrangian bound, so a MIP solver given the file may work much harder than `cpo solve --method highs`, "
+    "which uses them"
+)
+
+
+@dataclass(frozen=True)
+class Exported:
+    """What :func:`export_model` wrote: the model file, the names file (JSON: variable
+    names -> pose ids and point ids, the reductions, the instance's provenance), the model's
+    size as the file states it (rows, columns, nonzeros, read back; None for .nl) and bytes."""
+
+    model_file: Path
+    names_file: Path
+    format: str
+    rows: int | None
+    columns: int | None
+    nonzeros: int | None
+    size_bytes: int
+    note: str = ""
+
+    def summary(self) -> str:
+        size = (
+            f"{self.rows:,} rows x {self.columns:,} columns, {self.nonzeros:,} nonzeros, "
+            if self.rows is not None
+            else ""
+        )
+        return f"{self.model_file} ({self.format}: {size}{self.size_bytes / 2**20:.1f} MiB)"
+
+
+def _read_back(path: Path) -> tuple[int, int, int]:
+    """(rows, columns, nonzeros) of an MPS or LP file, as HiGHS reads it."""
+    import highspy
+
+    h = new_highs()
+    if h.readModel(str(path)) != highspy.HighsStatus.kOk:
+        raise InputError(f"{path}: HiGHS cannot read back the model file just written")
+    return int(h.getNumRow()), int(h.getNumCol()), int(h.getNumNz())
+
 
 def export_model(
     instance, spec: Model, path: str | os.PathLike, fmt: str | None = None, modelling: str = "auto"
-) -> tuple[Path, Path]:
-    """Write ``spec`` on ``instance`` to ``path``; returns (model file, sidecar file).
+) -> Exported:
+    """Write ``spec`` on ``instance`` to ``path``; returns what was written (:class:`Exported`).
 
     fmt: "mps" or "lp" (default: from the suffix); modelling: "pyomo" (Pyomo's writers,
     symbolic names), "matrix" (HiGHS's writer from the sparse model) or "auto", chosen as
@@ -65,12 +106,13 @@ def export_model(
             if "c" in mm.blocks:
                 a, b = mm.blocks["c"]
                 c_names = {names[a + j]: int(red.point_ids[j]) for j in range(b - a)}
+        rows, cols, nnz = _read_back(Path(tmp))  # the temporary file has the format's suffix
         publish_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path, _sidecar(
+    names = _sidecar(
         path,
         instance,
         spec,
@@ -86,11 +128,16 @@ def export_model(
             "reductions": red.report,
             "note": "the objective of the file equals the model's objective on the instance: reductions are exact; "
             "merged points carry summed weights",
+            "not_in_the_file": NOT_IN_THE_FILE,
+            "rows": rows,
+            "columns": cols,
+            "nonzeros": nnz,
         },
     )
+    return Exported(path, names, fmt, rows, cols, nnz, path.stat().st_size, NOT_IN_THE_FILE)
 
 
-def _export_minlp(instance, spec: Model, path: Path) -> tuple[Path, Path]:
+def _export_minlp(instance, spec: Model, path: Path) -> Exported:
     """The continuous-orientation MINLP (:mod:`cpo.models.minlp`) as an AMPL .nl file, with
     a sidecar naming its mount variables (x[m]: camera at mount m; psi[m], theta[m]: its yaw
     offset from the mount's heading and its pitch, radians)."""
@@ -114,7 +161,7 @@ def _export_minlp(instance, spec: Model, path: Path) -> tuple[Path, Path]:
         for f in (Path(tmp), Path(tmp).with_suffix(".row"), Path(tmp).with_suffix(".col")):
             f.unlink(missing_ok=True)
         raise
-    return path, _sidecar(
+    names = _sidecar(
         path,
         instance,
         spec,
@@ -127,6 +174,7 @@ def _export_minlp(instance, spec: Model, path: Path) -> tuple[Path, Path]:
             "pairs": len(m._pairs[0]),
         },
     )
+    return Exported(path, names, "nl", None, None, None, path.stat().st_size)
 
 
 def _sidecar(path: Path, instance, spec: Model, fields: dict) -> Path:

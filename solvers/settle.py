@@ -177,6 +177,24 @@ def _status(status: Status, solved: bool, verified: bool, rgap: float | None, ga
     return status, notes
 
 
+def _cover_infeasible(instance, spec, total: float) -> str:
+    """Why a set cover has no solution: the most any selection can cover, and the largest
+    share p that is feasible."""
+    seen = np.asarray(instance.by_point.getnnz(axis=1)).ravel() > 0
+    most = float(instance.weights[seen].sum())
+    share = most / total if total > 0 else 0.0
+    if spec.p * total <= most * (1 + 1e-9):
+        return (
+            f"the poses together cover {100 * share:.2f} % of the point weight (p = {spec.p:g} asks for less), but "
+            "no selection with one camera per mount position reaches p: allow several (one_per_position=False)"
+        )
+    most_p = math.floor(share * 1e4) / 1e4
+    return (
+        f"no selection covers p = {spec.p:g} of the point weight: at most {int(seen.sum())} of {instance.n_points} "
+        f"points ({100 * share:.2f} % of the weight) are seen by any pose; ask for p <= {most_p:g}"
+    )
+
+
 def settle(
     instance,
     spec,
@@ -223,6 +241,8 @@ def settle(
     verified = solved and not problems
     status, notes = _status(status, solved, verified, rgap, gap)
     ext = dict(extra or {}) | ({"time_limit_cut": list(dict.fromkeys(cut))} if cut else {})
+    if status == Status.INFEASIBLE and spec.kind == ModelKind.SET_COVER:
+        notes = [*notes, _cover_infeasible(instance, spec, total)]
     ext |= {"status_note": "; ".join(notes)} if notes else {}
     if cut and solved and status == Status.FEASIBLE:
         status = Status.TIME_LIMIT

@@ -62,6 +62,9 @@ def test_export_command(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     side = json.loads((tmp_path / "m.lp.json").read_text())
     assert side["model"] == "set-cover" and side["sense"] == "minimize"
+    out = capsys.readouterr().out
+    assert f"{side['rows']:,} rows x {side['columns']:,} columns, {side['nonzeros']:,} nonzeros" in out
+    assert "note: the file holds the model after cpo's exact reductions only: not its LP-based fixing" in out
 
 
 def test_solve_errors(tmp_path, capsys):
@@ -135,3 +138,32 @@ def test_export_format_option_and_linearized_products(tmp_path):
     h.run()
     assert abs(h.getInfo().objective_function_value - r["objective"]) < 1e-6 and r["status"] == "optimal"
     assert side["model"] == "max-coverage-linearized"
+
+
+def test_an_infeasible_set_cover_says_why_and_exits_3(tmp_path, capsys):
+    rc = main(["solve", "car-S", "--model", "set-cover", "-p", "p=0.99", "--out", str(tmp_path), "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 3 and "status=infeasible" in out
+    note = out.split("note: ", 1)[1].splitlines()[0]
+    assert note.startswith("no selection covers p = 0.99 of the point weight: at most ")
+    share = float(note.rsplit("ask for p <= ", 1)[1])
+    files = [p.name for p in tmp_path.iterdir()]
+    assert len(files) == 1 and files[0].endswith("-set-cover-highs-infeasible.json")
+    # the share it names is feasible
+    rc = main(["solve", "car-S", "--model", "set-cover", "-p", f"p={share}", "--out", str(tmp_path), "--quiet"])
+    assert rc == 0 and "status=optimal" in capsys.readouterr().out
+
+
+def test_a_mistyped_name_gets_the_close_ones(capsys):
+    assert main(["solve", "carS"]) == 2
+    assert "did you mean car-S," in capsys.readouterr().err
+
+
+def test_show_keeps_the_solve_picture(tmp_path, capsys):
+    assert main(["solve", "car-S", "--profile", "thesis", "--json", str(tmp_path / "r.json"), "--no-scene"]) == 0
+    first = (tmp_path / "r.png").read_bytes()
+    assert main(["show", str(tmp_path / "r.json")]) == 0
+    assert "r-shown.png" in capsys.readouterr().out and (tmp_path / "r.png").read_bytes() == first
+    assert (tmp_path / "r-shown.png").stat().st_size > 0
+    assert main(["show", str(tmp_path / "r.json"), "--overwrite"]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["r-shown.png", "r.png"]

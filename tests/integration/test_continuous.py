@@ -85,7 +85,8 @@ def test_minlp_export_and_size_guard(car_s_physical, tmp_path):
 
     toy = car_s_physical.cut(range(6), range(40))
     m = minlp.build(continuous_model(toy), 2)
-    out, sidecar = cpo.export(toy, tmp_path / "toy.nl", model=cpo.MaxCoverage(n=2, continuous=True))
+    done = cpo.export(toy, tmp_path / "toy.nl", model=cpo.MaxCoverage(n=2, continuous=True))
+    out, sidecar = done.model_file, done.names_file
     s = pyscipopt.Model()
     s.hideOutput()
     s.readProblem(str(out))

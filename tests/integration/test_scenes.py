@@ -4,6 +4,7 @@ swap search, the MIP for concave and non-concave f), and the scene profile."""
 import dataclasses
 import itertools
 import json
+import re
 
 import numpy as np
 import pytest
@@ -382,6 +383,17 @@ def test_a_pass_above_max_pairs_says_how_to_raise_it_and_what_it_costs():
         scene_instance(spec)
     msg = str(e.value)
     assert "max_pairs = " in msg and " s on this machine" in msg and "of memory" in msg
+
+
+def test_max_pairs_is_raised_as_the_message_says(scene_file, capsys):
+    from cpo.cli import main
+
+    scene_file.write_text(SCENE_TOML.replace("seed = 4", "seed = 4\nmax_pairs = 1000"))
+    with pytest.raises(InputError, match=r"-s max_pairs=(\d+)") as e:
+        cpo.instance(scene=scene_file)
+    needed = re.search(r"-s max_pairs=(\d+)", str(e.value)).group(1)
+    assert main(["instance", "--scene", str(scene_file), "-s", f"max_pairs={needed}"]) == 0
+    assert "n_poses=124" in capsys.readouterr().out
 
 
 def test_the_estimate_of_the_visibility_pass_is_close():

@@ -140,7 +140,8 @@ def test_export_round_trip(car_m, tmp_path, modelling, fmt):
     import pyscipopt
 
     inproc = cpo.solve(car_m, n=5)
-    path, sidecar = cpo.export(car_m, tmp_path / f"car.{fmt}", cpo.MaxCoverage(n=5), modelling=modelling)
+    done = cpo.export(car_m, tmp_path / f"car.{fmt}", cpo.MaxCoverage(n=5), modelling=modelling)
+    path, sidecar = done.model_file, done.names_file
     side = json.loads(sidecar.read_text())
     assert side["sense"] == "maximize" and len(side["pose_variables"]) > 0 and side["path"] == modelling
     assert side["provenance"]["params_digest"] == car_m.meta["cache_key"]
@@ -151,6 +152,8 @@ def test_export_round_trip(car_m, tmp_path, modelling, fmt):
     m = pyscipopt.Model()
     m.hideOutput()
     m.readProblem(str(path))
+    assert m.getNVars() == done.columns and done.rows > 0 and done.nonzeros >= done.columns  # SCIP reads the same
+    assert done.size_bytes == path.stat().st_size and side["rows"] == done.rows
     m.optimize()
     assert abs(h.getInfo().objective_function_value - inproc.objective) < 1e-6
     assert abs(m.getObjVal() - inproc.objective) < 1e-6
