@@ -106,7 +106,7 @@ def result_summary(inst, r) -> str:
     elif r.cameras:
         units = inst.meta.get("frame", {}).get("units", "")
         lines.append(f"  cameras ({len(r.cameras)}; position and view in {units or 'instance units'}):")
-        lines.append("      pose  position orient        x        y        z   view dx     dy     dz  source")
+        lines.append("      pose     mount orient        x        y        z   view dx     dy     dz  source")
         names = [p["name"] for p in (inst.meta.get("mount_parts") or {}).get("parts", [])]
         part_of = inst.positions.column("part").to_pylist() if "part" in inst.positions.column_names else None
         for c in r.cameras:
@@ -126,24 +126,27 @@ def result_summary(inst, r) -> str:
             )
     red = r.extra.get("reductions", {})
     if red:
-        fix = red.get("lp_fixing")
-        how = (
-            f"; LP fixing kept {fix['kept_poses']} of {fix['of']} by reduced cost against {fix['against']:.6g} "
-            f"(LP bound {fix['lp_bound']:.6g})"
-            if fix
-            else ""
-        )
-        after = red.get("after_fixing") or {}
-        if after.get("dominated_across_positions"):
-            how += f", {after['dominated_across_positions']} of them dominated by a pose alone at its position"
-        points_out = after.get("n_points_out", red.get("n_points_out"))
-        lines.append(
-            f"  reductions: poses {red.get('n_poses_in')} -> {red.get('n_poses_out')}, points "
-            f"{red.get('n_points_in')} -> {points_out} ({red.get('uncoverable_points', 0)} "
-            f"uncoverable){how}"
-        )
+        lines.append("  reductions: " + reductions_chain(red))
     lines.append("  time (s): " + ", ".join(f"{k}={v:.3f}" for k, v in r.timings_s.items()) + f", total={r.time_s:.3f}")
     return "\n".join(lines)
+
+
+def reductions_chain(red: dict) -> str:
+    """The poses and points as each reduction leaves them, at a glance: ``poses 75,683 ->
+    67,000 exact -> 2,080 LP fixing -> 969 dominated; points ...``."""
+    steps = [f"poses {red.get('n_poses_in', 0):,}", f"{red.get('n_poses_out', 0):,} exact"]
+    fix = red.get("lp_fixing")
+    after = red.get("after_fixing") or {}
+    if fix:
+        steps.append(f"{fix['kept_poses']:,} LP fixing")
+        if after.get("dominated_across_positions"):
+            steps.append(f"{fix['kept_poses'] - after['dominated_across_positions']:,} dominated")
+    points_out = after.get("n_points_out", red.get("n_points_out", 0))
+    text = " -> ".join(steps) + f"; points {red.get('n_points_in', 0):,} -> {points_out:,}"
+    text += f" ({red.get('uncoverable_points', 0):,} uncoverable)"
+    if fix:
+        text += f"; LP fixing by reduced cost against {fix['against']:.6g} (LP bound {fix['lp_bound']:.6g})"
+    return text
 
 
 def front_table(front) -> str:

@@ -167,3 +167,16 @@ def test_show_keeps_the_solve_picture(tmp_path, capsys):
     assert (tmp_path / "r-shown.png").stat().st_size > 0
     assert main(["show", str(tmp_path / "r.json"), "--overwrite"]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.png")) == ["r-shown.png", "r.png"]
+
+
+def test_the_reductions_read_as_a_chain(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    args = ["solve", "car-M", "--method", "highs@fixing=on", "--json", str(out), "--no-scene", "--no-picture"]
+    assert main([*args, "--quiet"]) == 0
+    text = capsys.readouterr().out
+    red = json.loads(out.read_text())["extra"]["reductions"]
+    fix = red["lp_fixing"]
+    chain = (
+        f"reductions: poses {red['n_poses_in']:,} -> {red['n_poses_out']:,} exact -> {fix['kept_poses']:,} LP fixing"
+    )
+    assert chain in text and "      pose     mount orient" in text
