@@ -134,9 +134,10 @@ def result_summary(inst, r) -> str:
 def reductions_chain(red: dict) -> str:
     """The poses and points as each reduction leaves them, at a glance: ``poses 75,683 ->
     67,000 exact -> 2,080 LP fixing -> 969 dominated; points ...``."""
-    steps = [f"poses {red.get('n_poses_in', 0):,}", f"{red.get('n_poses_out', 0):,} exact"]
     fix = red.get("lp_fixing")
     after = red.get("after_fixing") or {}
+    exact = fix["of"] if fix else red.get("n_poses_out", 0)  # n_poses_out: after every step
+    steps = [f"poses {red.get('n_poses_in', 0):,}", f"{exact:,} exact"]
     if fix:
         steps.append(f"{fix['kept_poses']:,} LP fixing")
         if after.get("dominated_across_positions"):

@@ -176,7 +176,6 @@ def test_the_reductions_read_as_a_chain(tmp_path, capsys):
     text = capsys.readouterr().out
     red = json.loads(out.read_text())["extra"]["reductions"]
     fix = red["lp_fixing"]
-    chain = (
-        f"reductions: poses {red['n_poses_in']:,} -> {red['n_poses_out']:,} exact -> {fix['kept_poses']:,} LP fixing"
-    )
+    chain = f"reductions: poses {red['n_poses_in']:,} -> {fix['of']:,} exact -> {fix['kept_poses']:,} LP fixing"
     assert chain in text and "      pose     mount orient" in text
+    assert fix["of"] > fix["kept_poses"] >= red["n_poses_out"]
