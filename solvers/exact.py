@@ -12,6 +12,7 @@ import dataclasses
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from cpo.errors import InputError
 from cpo.models import pyomo_model
@@ -47,6 +48,13 @@ def _feasible(red: Reduced, spec: Model, cols) -> bool:
     return Objective(spec).feasible(red.A, red.weights, cols, red.total_weight)
 
 
+def _trivial(red: Reduced, spec: Model) -> float | None:
+    """The reduced problem's trivial bound (every point seen by as many of the n cameras as
+    poses see it), which equals the instance's: the reductions are exact."""
+    seen_by = np.diff(sp.csr_matrix(red.A).indptr)
+    return Objective(spec).trivial_bound(red.weights, seen_by)
+
+
 def warm_start(
     red: Reduced,
     spec: Model,
@@ -55,14 +63,22 @@ def warm_start(
     fixed=(),
     deadline=None,
     seed: int = 0,
+    progress=None,
 ) -> tuple[list[int] | None, dict]:
     """A feasible heuristic solution of the reduced problem (reduced column indices), or
     None, and what the search did: greedy, then (max coverage without a budget) iterated
     swap search with a budget of ``restarts`` restarts (work, not seconds: the same start
     on any machine); ``given`` (reduced columns) is completed greedily, improved and used
     when better; ``fixed`` columns are in every candidate. ``deadline``: the whole call's
-    cap only (stats["time_limit_hit"] says whether it cut the search)."""
+    cap only (stats["time_limit_hit"] says whether it cut the search). progress: the solve's
+    progress line (each better value is shown); the swap searches stop at the trivial bound."""
     pos = red.positions if spec.one_per_position else None
+    ceiling = _trivial(red, spec) if spec.maximize else None
+
+    def shown(value: float) -> None:
+        if progress is not None:
+            progress.update(incumbent=value, note="warm start: swap search")
+
     swap = (
         spec.kind in (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.K_COVERAGE)
         and spec.budget is None
@@ -77,6 +93,8 @@ def warm_start(
         else:
             marg = greedy_marginals(spec)
             cols = greedy_max_coverage(red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, near=red.near)
+            if cols and _feasible(red, spec, cols):
+                shown(_value(red, spec, cols))
             if swap and cols:
                 cols, st = iterated_swap_search(
                     red.A,
@@ -88,6 +106,8 @@ def warm_start(
                     marginals=true,
                     deadline=deadline,
                     near=red.near,
+                    ceiling=ceiling,
+                    on_best=shown,
                 )
                 stats = {"restarts": st["restarts"], "stopped": st["stopped"], "time_limit_hit": st["time_limit_hit"]}
         best = cols if _feasible(red, spec, cols) else None
@@ -100,7 +120,16 @@ def warm_start(
             )
         if swap and g:
             g, st = swap_local_search(
-                red.A, red.weights, g, pos, deadline=deadline, fixed=fixed, marginals=true, near=red.near
+                red.A,
+                red.weights,
+                g,
+                pos,
+                deadline=deadline,
+                fixed=fixed,
+                marginals=true,
+                near=red.near,
+                ceiling=ceiling,
+                on_best=shown,
             )
             stats["time_limit_hit"] = stats["time_limit_hit"] or st["time_limit_hit"]
         if (
@@ -136,7 +165,9 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
     # the LP-guided search after the LP improves the start more cheaply: fewer restarts first
     restarts = opts.warm_restarts_fixing if fixing else opts.warm_restarts
     given = red.from_original(list(fixed) + list(opts.start or ())) if (opts.start or fixed) else None
-    start_cols, ws = warm_start(red, spec, restarts, given, fixed_cols, ctx.deadline, ctx.seed)
+    if spec.maximize:  # the bound shown while the warm start searches
+        ctx.progress.update(bound=_trivial(red, spec), note="warm start")
+    start_cols, ws = warm_start(red, spec, restarts, given, fixed_cols, ctx.deadline, ctx.seed, ctx.progress)
     work = {"warm_start": ws}
     timings["warm_start"] = round(time.perf_counter() - t, 4)
     if start_cols is not None:

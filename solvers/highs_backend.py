@@ -77,7 +77,9 @@ def run_watched(h, ctx: Context) -> None:
             last[0] = now
             out = e.data_out
             if e.callback_type == mip:
-                progress.update(incumbent=out.mip_primal_bound, bound=out.mip_dual_bound)
+                progress.update(incumbent=out.mip_primal_bound, bound=out.mip_dual_bound, note="HiGHS MIP")
+            else:  # an LP (the root, or the model itself): the line keeps moving
+                progress.update(note="HiGHS LP")
             if deadline.limit is not None and deadline.remaining() <= keep:
                 e.interrupt()
 

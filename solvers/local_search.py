@@ -62,6 +62,7 @@ def swap_local_search(
     marginals=None,
     near=None,
     ceiling: float | None = None,
+    on_best=None,
 ) -> tuple[list[int], dict]:
     """Best-improvement 1-swap local search. Returns (selection, stats).
 
@@ -70,7 +71,8 @@ def swap_local_search(
     marginals: k-coverage m(0), m(1), ... = f(1) - f(0), f(2) - f(1), ... (None: max
     coverage); near: positions too close to both hold a camera (with ``positions``);
     ceiling: a value no selection exceeds (a valid upper bound): the search stops when it
-    reaches it (stats["stopped"] "reached the bound"). The search is bounded by work: at
+    reaches it (stats["stopped"] "reached the bound"); on_best: called with each better
+    value (progress lines). The search is bounded by work: at
     most ``max_rounds`` exchanges (it usually ends at a local optimum long before).
     ``deadline`` is the caller's outer cap only: when it stops the search,
     stats["time_limit_hit"] is True (and only then may the result depend on the machine's
@@ -128,6 +130,8 @@ def swap_local_search(
         sel[k] = q
         value = objective(A, w, sel, marginals)
         improvements += 1
+        if on_best is not None:
+            on_best(value)
     return sorted(sel), {
         "rounds": rounds,
         "improvements": improvements,
@@ -152,6 +156,7 @@ def iterated_swap_search(
     deadline: Deadline | None = None,
     near=None,
     ceiling: float | None = None,
+    on_best=None,
 ) -> tuple[list[int], dict]:
     """Iterated local search: swap search, then repeatedly replace ``kick`` random selected
     poses by random poses among the best single additions and search again; keep the best.
@@ -159,7 +164,8 @@ def iterated_swap_search(
     without improvement, so the result is the same for a given seed on any machine.
     ``deadline`` is only the caller's outer cap (stats["time_limit_hit"] says whether it
     stopped the search). fixed: columns that stay; marginals: k-coverage; ceiling: stop on
-    reaching this upper bound (see :func:`swap_local_search`)."""
+    reaching this upper bound; on_best: called with the best value after each restart (see
+    :func:`swap_local_search`)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A = sp.csc_matrix(A, dtype=np.float64)
@@ -170,6 +176,7 @@ def iterated_swap_search(
 
     keep = {int(f) for f in fixed}
     kw = {"fixed": keep, "marginals": marginals, "deadline": deadline, "near": near, "ceiling": ceiling}
+    kw["on_best"] = on_best
     best, st = swap_local_search(A, w, start, positions, **kw)
     hit = st["time_limit_hit"]
     best_v = value(best)
@@ -214,6 +221,8 @@ def iterated_swap_search(
         if v > best_v + 1e-9:
             best, best_v = cur, v
             stale = 0
+        if on_best is not None:
+            on_best(best_v)  # after each restart, better or not: the progress line moves
     return sorted(best), {
         "value": best_v,
         "restarts": done,
