@@ -23,7 +23,7 @@ from cpo.models.quality import quality_label
 
 from .scene import camera_frame
 
-GREY, GREEN, BLUE = "#c8c8c8", "#1a9e3a", "#1f5fd1"
+GREY, GREEN, BLUE = "#a8a8a8", "#1a9e3a", "#1f5fd1"
 CAMERA = "#d62728"
 MAX_FACES = 20_000
 
@@ -120,6 +120,27 @@ def _plan_columns(xy: np.ndarray, views: np.ndarray) -> tuple[np.ndarray, np.nda
     return cols, 2 - np.argmax(tally[:, ::-1], axis=1)
 
 
+def _label_groups(cameras, ia: int, ib: int, near: float) -> list[tuple[tuple[float, float], list[int]]]:
+    """Cameras closer than ``near`` in the top view share one label ("2,5"), so that
+    co-located cameras' numbers do not overlap: (label position, camera indices)."""
+    groups: list[tuple[tuple[float, float], list[int]]] = []
+    for k, cam in enumerate(cameras):
+        p = (float(cam.position[ia]), float(cam.position[ib]))
+        for at, members in groups:
+            if math.hypot(p[0] - at[0], p[1] - at[1]) < near:
+                members.append(k)
+                break
+        else:
+            groups.append((p, [k]))
+    return groups
+
+
+def _unit(instance) -> str:
+    """The frame's length unit for axis labels ("m"; "voxels" on thesis grids)."""
+    units = (instance.meta.get("frame") or {}).get("units") or "units"
+    return "voxels" if units.startswith("voxel") else units
+
+
 def draw_top(ax, instance, cameras, views, title: str = "") -> None:
     from matplotlib.collections import PolyCollection
     from matplotlib.patches import Polygon
@@ -147,10 +168,10 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
         side = 0.8 * cell / plan * ax.get_window_extent().width * 72.0 / ax.figure.dpi  # a cell, in points
         ax.scatter(cols[:, 0], cols[:, 1], c=_point_colours(col_views), s=side**2, marker="s", linewidths=0, zorder=1)
     else:
-        size = 60.0 / math.sqrt(max(len(pts), 1)) + 2.0
+        size = 250.0 / math.sqrt(max(len(pts), 1)) + 4.0
         ax.scatter(pts[:, ia], pts[:, ib], c=_point_colours(views), s=size, linewidths=0)
     span = float(np.ptp(pts[:, [ia, ib]], axis=0).max()) if len(pts) else 1.0
-    for k, cam in enumerate(cameras):
+    for cam in cameras:
         if scene:  # its heading (a range-long footprint would cross the walls it cannot see through)
             d = np.array(cam.view, float)[[ia, ib]]
             ax.arrow(cam.position[ia], cam.position[ib], *(0.05 * span * d), color=CAMERA, width=0.004 * span, zorder=3)
@@ -158,24 +179,33 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
             poly = ground_footprint(instance, cam)
             ax.add_patch(Polygon(poly, closed=True, facecolor=CAMERA, edgecolor=CAMERA, alpha=0.12, lw=0.8))
         ax.plot(cam.position[ia], cam.position[ib], marker="^", color=CAMERA, ms=7, mec="black", mew=0.5, zorder=4)
+    for at, numbers in _label_groups(cameras, ia, ib, 0.04 * span):
         ax.annotate(
-            str(k + 1),
-            (cam.position[ia], cam.position[ib]),
+            ",".join(str(k + 1) for k in sorted(numbers)),
+            at,
             xytext=(4, 4),
             textcoords="offset points",
             fontsize=8,
             color="black",
+            zorder=5,
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7},
         )
     ax.set_aspect("equal")
     ax.autoscale_view()
-    if instance.meta.get("profile") == "scene" and instance.vehicle is not None:
+    if not scene and len(pts):  # the points' extent (footprints reaching further are cropped)
+        xy = np.concatenate([pts[:, [ia, ib]], [[c.position[ia], c.position[ib]] for c in cameras] or np.zeros((0, 2))])
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        pad = 0.06 * float((hi - lo).max())
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    if scene and instance.vehicle is not None:
         # a floor plan ends at the environment's walls: a footprint past them is not seen
         env = np.asarray(instance.vehicle[0])
         ax.set_xlim(env[:, ia].min(), env[:, ia].max())
         ax.set_ylim(env[:, ib].min(), env[:, ib].max())
-    names = "xyz"
-    ax.set_xlabel(names[ia])
-    ax.set_ylabel(names[ib])
+    names, unit = "xyz", _unit(instance)
+    ax.set_xlabel(f"{names[ia]} ({unit})")
+    ax.set_ylabel(f"{names[ib]} ({unit})")
     ax.set_title(title, fontsize=9)
     from matplotlib.lines import Line2D
 
@@ -213,13 +243,19 @@ def draw_3d(ax, instance, cameras, views) -> None:
     h = (hi - lo).max() / 2
     ax.set_xlim(c[0] - h, c[0] + h)
     ax.set_ylim(c[1] - h, c[1] + h)
-    top = c[2] + h
-    if instance.meta.get("profile") == "scene" and cameras:
-        # a room is flat: up to the highest camera, not a cube around the area of interest
-        top = max(hi[2], max(float(np.array(cam.position)[iu]) for cam in cameras)) + 0.05 * span
-    ax.set_zlim(max(lo[2], c[2] - h), top)
+    # up to the highest camera or point, not a cube around everything: a 2 m car stays flat
+    z_hi = max([hi[2], *(float(np.array(cam.position)[iu]) for cam in cameras)]) + 0.05 * span
+    ax.set_zlim(lo[2], z_hi)
     ax.view_init(elev=28, azim=-60)
-    ax.set_box_aspect((1, 1, 0.5))
+    ax.set_box_aspect((1, 1, max(0.15, min(1.0, (z_hi - lo[2]) / (2 * h)))))
+    unit = _unit(instance)
+    ax.set_xlabel(f"x ({unit})", fontsize=8)
+    ax.set_ylabel(f"{'xyz'[ib]} ({unit})", fontsize=8)
+    ax.set_zlabel(f"{'xyz'[iu]} ({unit}, up)", fontsize=8)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.zaxis.set_major_locator(MaxNLocator(3))
+    ax.set_title("3-D view: points by cameras seeing them, cameras and their view directions", fontsize=9)
 
 
 def _title(instance, result) -> str:
