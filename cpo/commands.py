@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
+import tempfile
 import time
 from datetime import datetime
 from pathlib import Path
@@ -23,7 +24,14 @@ from cpo.generators.mesh_parts import MESH_SUFFIXES
 from cpo.generators.rules import rule_of
 from cpo.generators.scene import dense_seconds, evaluate_dense, evaluation_points, spec_of
 from cpo.guards import memory_limit
-from cpo.instances.build import build_instance, instance_of_result, model_parts, open_instance, parameter_table
+from cpo.instances.build import (
+    build_instance,
+    instance_of_result,
+    model_parts,
+    open_instance,
+    parameter_table,
+    sanitize,
+)
 from cpo.instances.catalog import CATALOG
 from cpo.instances.data import FILES, DataStore
 from cpo.instances.orlib import read_set_cover
@@ -201,10 +209,50 @@ def _with_dense(args, inst, results, deadline: Deadline) -> list:
     return out
 
 
+def _out_dir(args, inst) -> Path:
+    """Where a command's result files go: --out, else the results folder's subfolder named
+    after the instance as a safe name (a name read from a file never climbs out of it)."""
+    if args.out:
+        return Path(args.out)
+    try:
+        name = sanitize(inst.name or "instance")
+    except InputError:
+        name = "instance"
+    return results_dir() / name
+
+
+def _check_outputs(args, inst) -> None:
+    """Refuse, before any work, outputs that could not be written: --json naming a folder or
+    a file in a folder that is missing or read-only, a results folder that cannot be made
+    or written."""
+    targets = []
+    if args.json:
+        j = Path(args.json)
+        if j.is_dir():
+            raise InputError(f"--json {j}: a folder; give the Result file's path (or --out FOLDER)")
+        targets.append((j.parent if str(j.parent) else Path("."), "--json"))
+    if not args.json or not (args.no_picture and args.no_scene) or args.model == "pareto":
+        targets.append((_out_dir(args, inst), "--out" if args.out else "the results folder"))
+    for folder, what in targets:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise InputError(
+                f"{what} {folder}: cannot be made a folder ({e.strerror or e}); give a writable one"
+            ) from None
+        try:  # a real write: permissions, a read-only mount and a full disk all show here
+            with tempfile.TemporaryFile(dir=folder, prefix=".cpo-probe-"):
+                pass
+        except OSError as e:
+            raise InputError(
+                f"{what} {folder}: not a writable folder ({e.strerror or e}); nothing was solved (give another --out)"
+            ) from None
+
+
 def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline=None) -> None:
 
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    out_dir = Path(args.out) if args.out else results_dir() / (inst.name or "instance")
+    out_dir = _out_dir(args, inst)
     for r in results:
         if summaries:
             print(result_summary(inst, r))
@@ -257,6 +305,7 @@ def cmd_solve(args) -> int:
             "instance is -s seed=N (0.2's --seed)",
             file=sys.stderr,
         )
+    _check_outputs(args, inst)
     if not hit:
         print(instance_summary(inst, folder, False))
     if args.model is None and inst.meta.get("profile") == "scene":
@@ -312,7 +361,7 @@ def cmd_solve(args) -> int:
         elif deadline.limit is not None and deadline.remaining() < PICTURE_S:
             print("  no front picture: the time limit is spent")
         else:
-            out_dir = Path(args.out) if args.out else results_dir() / (inst.name or "instance")
+            out_dir = _out_dir(args, inst)
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
             print(f"  front: {front_picture(front, out_dir / f'{stamp}-pareto-n1-{args.n_max}.png')}")
     bad = [r for r in results if r.status == "error" or (r.has_solution and not r.verified)]

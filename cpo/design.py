@@ -347,6 +347,10 @@ def start_poses(instance, result) -> tuple[int, ...]:
         p = None
         if c.pose_id is not None:
             p = int(c.pose_id)
+            if p >= instance.n_poses:
+                raise InputError(
+                    f"camera {k} of the start is pose {p}, but {instance.name!r} has poses 0..{instance.n_poses - 1}"
+                )
         elif c.position_id is not None:
             p = nearest_pose(instance, c.position_id, c.yaw_offset_deg, c.pitch_deg, c.orientation)
         if p is None:

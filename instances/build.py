@@ -444,11 +444,16 @@ def instance_of_result(provenance: dict) -> Instance:
     """The instance a Result was computed on, from its provenance: its folder when it is
     still there, else rebuilt from the catalog entry with the same parameters (the
     parameter digest must match)."""
+    if not isinstance(provenance, dict) or not isinstance(provenance.get("params_digest"), str):
+        raise InputError(
+            "this result names no parameter digest (provenance.params_digest), so no instance can be matched to it; "
+            "a Result written by cpo always has one"
+        )
     folder = provenance.get("folder")
-    digest = provenance.get("params_digest")
-    if folder and (Path(folder) / "meta.json").is_file():
+    digest = provenance["params_digest"]
+    if isinstance(folder, str) and folder and (Path(folder) / "meta.json").is_file():
         inst = load_instance_folder(folder)
-        if digest is None or inst.meta.get("cache_key") == digest:
+        if inst.meta.get("cache_key") == digest:  # a folder is followed only when its instance matches
             return inst
     entry_name = provenance.get("catalog_entry")
     if entry_name:
@@ -458,7 +463,7 @@ def instance_of_result(provenance: dict) -> Instance:
             overrides=provenance.get("overrides") or None,
             preset=provenance.get("preset"),
         ).instance
-        if digest is None or inst.meta.get("cache_key") == digest:
+        if inst.meta.get("cache_key") == digest:
             return inst
     raise InputError(
         f"the instance of this result ({provenance.get('instance')!r}, parameters {str(digest)[:10]}) is neither in "

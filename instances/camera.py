@@ -20,10 +20,31 @@ Vec = tuple[float, float, float]
 
 
 def _vec(v, name: str) -> Vec:
-    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    try:
+        if isinstance(v, (str, bytes)) or any(isinstance(x, (bool, str, bytes)) for x in v):
+            raise TypeError
+        a = np.asarray(v, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError, OverflowError):
+        a = np.zeros(0)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise InputError(f"camera {name}: expected three finite numbers, got {v!r}")
+        raise InputError(f"camera {name}: expected three finite numbers, got {_short(v)}")
     return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def _index(v, name: str) -> int:
+    """A non-negative integer index (an integral float such as 3.0 is accepted; 2.5, "abc",
+    True and -1 are not)."""
+    ok = isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+    if not ok and isinstance(v, (float, np.floating)) and math.isfinite(v) and float(v).is_integer():
+        v, ok = int(v), True
+    if not ok or int(v) < 0:
+        raise InputError(f"camera {name}: expected a non-negative integer, got {_short(v)}")
+    return int(v)
+
+
+def _short(v, most: int = 80) -> str:
+    text = repr(v)
+    return text if len(text) <= most else text[: most - 3] + "..."
 
 
 @dataclass(frozen=True)
@@ -68,7 +89,15 @@ class Camera:
         for name in ("pose_id", "position_id", "orientation"):
             v = getattr(self, name)
             if v is not None:
-                object.__setattr__(self, name, int(v))
+                object.__setattr__(self, name, _index(v, name))
+        if not isinstance(self.source, str):
+            raise InputError(f"camera source: expected text, got {_short(self.source)}")
+        for name in ("yaw_deg", "pitch_deg", "yaw_offset_deg"):
+            v = getattr(self, name)
+            if v is not None:
+                if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not math.isfinite(v):
+                    raise InputError(f"camera {name}: expected a finite number of degrees, got {_short(v)}")
+                object.__setattr__(self, name, float(v))
 
     @property
     def fov_scale(self) -> float | None:
@@ -97,6 +126,8 @@ class Camera:
 
     @classmethod
     def from_dict(cls, d: dict) -> Camera:
+        if not isinstance(d, dict):
+            raise InputError(f"camera record: expected a table with position and view, got {_short(d)}")
         try:
             return cls(
                 position=d.get("position"),
@@ -111,8 +142,8 @@ class Camera:
                 pitch_deg=d.get("pitch_deg"),
                 yaw_offset_deg=d.get("yaw_offset_deg"),
             )
-        except (KeyError, TypeError, AttributeError) as e:
-            raise InputError(f"camera record: expected position and view, got {d!r} ({e})") from None
+        except (KeyError, TypeError, AttributeError, ValueError) as e:
+            raise InputError(f"camera record: expected position and view, got {_short(d)} ({e})") from None
 
 
 def camera_arrays(cameras) -> dict[str, np.ndarray]:

@@ -211,23 +211,47 @@ class Result:
 
     @classmethod
     def from_dict(cls, d: dict) -> Result:
+        if not isinstance(d, dict):
+            raise InputError(f"not a cpo Result: expected a JSON object, got {type(d).__name__}")
+        cams = d.get("cameras", [])
+        if not isinstance(cams, list):
+            raise InputError(f"not a cpo Result: cameras must be a list, got {type(cams).__name__}")
+        for key, kind in (("params", dict), ("extra", dict), ("provenance", dict), ("timings_s", dict)):
+            if d.get(key) is not None and not isinstance(d[key], kind):
+                raise InputError(f"not a cpo Result: {key} must be a JSON object, got {type(d[key]).__name__}")
         try:
             kw = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
-            kw["cameras"] = tuple(Camera.from_dict(c) for c in d.get("cameras", []))
+            kw["cameras"] = tuple(Camera.from_dict(c) for c in cams)
             return cls(**kw)
-        except (KeyError, TypeError) as e:
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
             raise InputError(f"not a cpo Result ({e})") from None
+
+
+MAX_RESULT_BYTES = 256 * 2**20  # a Result of 100,000 cameras is about 40 MB
 
 
 def load_result(path: str | os.PathLike) -> Result:
     """Read a Result written by :meth:`Result.to_json`."""
     path = Path(path)
     try:
-        return Result.from_dict(json.loads(path.read_text()))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such result file") from None
+        if not path.is_file():
+            what = "a folder" if path.is_dir() else "not a regular file" if path.exists() else "no such result file"
+            raise InputError(f"{path}: {what}; expected a Result JSON file")
+        if path.stat().st_size > MAX_RESULT_BYTES:
+            raise InputError(f"{path}: {path.stat().st_size:,} bytes, more than a Result JSON ({MAX_RESULT_BYTES:,})")
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the result file ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a JSON result file (not UTF-8 text)") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a cpo Result (nested too deeply)") from None
     except json.JSONDecodeError as e:
         raise InputError(f"{path}: not a JSON result file ({e})") from None
+    try:
+        return Result.from_dict(data)
+    except InputError as e:
+        raise InputError(f"{path}: {e}") from None
 
 
 def _json_default(o):

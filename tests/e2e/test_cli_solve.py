@@ -179,3 +179,37 @@ def test_the_reductions_read_as_a_chain(tmp_path, capsys):
     chain = f"reductions: poses {red['n_poses_in']:,} -> {fix['of']:,} exact -> {fix['kept_poses']:,} LP fixing"
     assert chain in text and "      pose     mount orient" in text
     assert fix["of"] > fix["kept_poses"] >= red["n_poses_out"]
+
+
+def test_bad_outputs_and_starts_are_refused_before_the_work(tmp_path, capsys):
+    good = tmp_path / "r.json"
+    assert main(["solve", "car-S", "--method", "greedy", "--json", str(good), "--no-scene", "--no-picture"]) == 0
+    capsys.readouterr()
+    assert main(["solve", "car-S", "--json", str(tmp_path)]) == 2
+    assert "a folder; give the Result file's path" in capsys.readouterr().err
+    (tmp_path / "file").write_text("")
+    assert main(["solve", "car-S", "--out", str(tmp_path / "file")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be made a folder" in err
+    d = json.loads(good.read_text())
+    d["cameras"][0]["pose_id"] = 999_999
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(d))
+    assert main(["solve", "car-S", "--method", "local-search", "--start", str(bad), "--out", str(tmp_path)]) == 2
+    assert "is pose 999999, but 'car-S' has poses 0..1186" in capsys.readouterr().err
+    del d["provenance"]["params_digest"]
+    bad.write_text(json.dumps(d))
+    assert main(["show", str(bad)]) == 2
+    assert "names no parameter digest" in capsys.readouterr().err
+
+
+def test_an_instance_name_from_a_file_never_leaves_the_results_folder(tmp_path, monkeypatch):
+    import types
+
+    from cpo.commands import _out_dir
+
+    monkeypatch.setenv("CPO_RESULTS_DIR", str(tmp_path))
+    args = types.SimpleNamespace(out=None)
+    for name in ("../escaped", "/etc/cpo", "a/../../b", "..", ""):
+        folder = _out_dir(args, types.SimpleNamespace(name=name)).resolve()
+        assert folder.parent == tmp_path.resolve(), name
