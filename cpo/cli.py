@@ -316,7 +316,7 @@ def _add_other_commands(sub) -> None:
     p = sub.add_parser("design", help="the camera designer in the browser (served on 127.0.0.1)")
     _add_source(p, orlib=False)
     p.add_argument("--result", help="open a Result JSON (a saved design, or any cpo solve result)")
-    p.add_argument("--port", type=int, default=8080, help="port on 127.0.0.1 (default 8080)")
+    p.add_argument("--port", type=int, default=8080, help="port on 127.0.0.1 (default 8080; 0: any free port)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.set_defaults(func="cmd_design", force=False, out=None)
 

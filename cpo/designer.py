@@ -31,6 +31,7 @@ import numpy as np
 from cpo.analysis.pictures import result_picture
 from cpo.analysis.scene import camera_frame
 from cpo.design import Design
+from cpo.errors import InputError
 from cpo.generators.raycast import RayCaster
 from cpo.generators.rules import rule_of
 from cpo.progress import SolveProgress
@@ -86,8 +87,13 @@ class Designer:
 
         self.design = design
         self.inst = design.instance
-        self.out_dir = Path(out_dir) if out_dir else Path.cwd() / "results" / (self.inst.name or "design")
+        self.out_dir = Path(out_dir) if out_dir else Path.cwd() / "results" / _safe_name(self.inst.name)
+        port = _free_port(port)
         self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+        if self.server.get_port() != port:  # viser moves on to the next port when one is taken
+            got = self.server.get_port()
+            self.server.stop()
+            raise InputError(f"port {port} on 127.0.0.1 was taken as the designer started (viser took {got})")
         self.selected: int | None = None
         self._busy = False
         self._stop = threading.Event()
@@ -425,6 +431,33 @@ class Designer:
 
     def serve_forever(self) -> None:
         self.server.sleep_forever()
+
+
+def _safe_name(name: str | None) -> str:
+    from cpo.instances.build import sanitize
+
+    try:
+        return sanitize(name or "design")
+    except InputError:
+        return "design"
+
+
+def _free_port(port: int) -> int:
+    """The port to serve on: ``port`` when it is free on 127.0.0.1 (a taken one is an
+    error, not silently the next), any free one for 0."""
+    import socket
+
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise InputError(f"--port: expected a port number 0..65535 (0: any free port), got {port!r}")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError as e:
+            raise InputError(
+                f"--port {port}: 127.0.0.1:{port} is in use ({e.strerror or e}); give another port, or --port 0 for "
+                "any free one"
+            ) from None
+        return int(sock.getsockname()[1])
 
 
 def run(instance, result=None, port: int = 8080, open_browser: bool = True, out_dir=None) -> Designer:

@@ -196,3 +196,24 @@ def test_the_designer_in_a_real_browser(tmp_path):
     solved = cpo.load_result(tmp_path / "from-design.json")
     assert solved.verified and len(solved.cameras) == 3 and solved.coverage_pct >= design.coverage_pct
     assert Path(shot).is_file() and np.isfinite(page)
+
+
+def test_a_bad_or_taken_port_is_an_error_not_a_hang(capsys):
+    import re
+
+    from cpo import designer
+    from cpo.cli import main
+    from cpo.errors import InputError
+
+    inst = cpo.instance("car-S")
+    for port in (-1, 70_000):
+        with pytest.raises(InputError, match=re.escape("expected a port number 0..65535")):
+            designer.run(inst, port=port, open_browser=False)
+    assert main(["design", "car-S", "--port", "70000", "--no-browser"]) == 2
+    assert "expected a port number" in capsys.readouterr().err
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(InputError, match=re.escape(f"--port {port}: 127.0.0.1:{port} is in use")):
+            designer.run(inst, port=port, open_browser=False)
