@@ -5,9 +5,12 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from cpo.errors import InputError
 
 
 def _read_umask() -> int:
@@ -26,8 +29,20 @@ def publish_mode(path: str | os.PathLike, directory: bool = False) -> None:
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one. A
+    symbolic link is written through (its target is replaced, the link stays); an existing
+    file keeps its mode; a path that is not a regular file (a folder, a device, a pipe) is
+    refused rather than replaced."""
     path = Path(path)
+    if path.is_symlink():
+        path = path.resolve()
+    mode = None
+    if path.exists():
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            what = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a device, a pipe or a socket)"
+            raise InputError(f"{path}: {what}; cpo writes its files only as regular files")
+        mode = stat.S_IMODE(st.st_mode)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -35,7 +50,10 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        publish_mode(tmp)
+        if mode is None:
+            publish_mode(tmp)
+        else:
+            os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

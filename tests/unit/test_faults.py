@@ -144,3 +144,24 @@ def test_two_solves_in_one_second_keep_both_results(tmp_path, monkeypatch):
         "20261218-093358-max-coverage-rwls-n5.json",
     ]
     assert {json.loads(f.read_text())["seed"] for f in files} == {1, 2}
+
+
+def test_atomic_writes_keep_links_modes_and_refuse_what_is_not_a_file(tmp_path):
+    from cpo.atomic import atomic_write_text
+    from cpo.errors import InputError
+
+    target = tmp_path / "target.json"
+    target.write_text("old")
+    os.chmod(target, 0o600)
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    atomic_write_text(link, "new")
+    assert link.is_symlink() and target.read_text() == "new"  # written through the link
+    assert (os.stat(target).st_mode & 0o777) == 0o600  # the file's mode kept
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="not a regular file"):
+        atomic_write_text(fifo, "x")
+    with pytest.raises(InputError, match="a folder"):
+        atomic_write_text(tmp_path, "x")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "pipe", "target.json"]  # no leftovers
