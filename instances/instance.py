@@ -14,6 +14,7 @@ renamed into place).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -141,6 +142,9 @@ class Instance:
             if occ.ndim != 2 or occ.shape[1] != 3:
                 raise InputError(f"instance occluders: expected (V, 3) points, got shape {occ.shape}")
             object.__setattr__(self, "occluders", _readonly(occ))
+        w = self.points.column("weight").to_numpy() if "weight" in self.points.column_names else None
+        if w is not None and len(w) and not (np.all(np.isfinite(w)) and w.min() >= 0):
+            raise InputError("instance points table: every weight must be a finite number >= 0")
         for tab, key in ((self.poses, "pose_id"), (self.points, "point_id")):
             ids = tab.column(key).to_numpy()
             if len(ids) and not np.array_equal(ids, np.arange(len(ids))):
@@ -405,8 +409,39 @@ def save_instance(instance: Instance, folder: str | os.PathLike) -> Path:
                 tmp / "occluders.parquet",
                 compression="zstd",
             )
+        meta["files"] = {f.name: _file_digest(f) for f in sorted(tmp.iterdir()) if f.name != "meta.json"}
         (tmp / "meta.json").write_text(json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
     return folder
+
+
+def _file_digest(path: Path) -> dict:
+    """{"bytes": size, "blake2b": hex digest} of a file (a streaming read)."""
+    h = hashlib.blake2b(digest_size=16)
+    with open(path, "rb") as fh:
+        while chunk := fh.read(1 << 20):
+            h.update(chunk)
+    return {"bytes": path.stat().st_size, "blake2b": h.hexdigest()}
+
+
+def _check_files(folder: Path, meta: dict) -> None:
+    """Refuse an instance folder whose data files are not the ones its meta.json records
+    (their size and checksum; folders written before the checksums are read as they are)."""
+    files = meta.get("files")
+    if files is None:
+        return
+    if not isinstance(files, dict):
+        raise InputError(f"{folder}/meta.json: 'files' must be a table of the data files' checksums")
+    for name, want in files.items():
+        path = folder / str(name)
+        if not isinstance(want, dict) or Path(str(name)).name != name or not path.is_file():
+            raise InputError(f"{folder}: {name} is missing or not a recorded data file")
+        got = _file_digest(path)
+        if got != want:
+            what = "its size" if got["bytes"] != want.get("bytes") else "its checksum"
+            raise InputError(
+                f"{path}: {what} differs from what meta.json records: the file changed or is damaged "
+                "(rebuild the instance: cpo instance NAME --force)"
+            )
 
 
 def _write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
@@ -447,11 +482,21 @@ def _json_default(o):
 def read_meta(folder: str | os.PathLike) -> dict:
     path = Path(folder) / "meta.json"
     try:
-        return json.loads(path.read_text())
+        meta = json.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise InputError(f"{folder}: not an instance folder (no meta.json)") from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"{path}: corrupt metadata ({e})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as e:
+        raise InputError(f"{path}: corrupt metadata ({type(e).__name__}: {e})") from None
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the metadata ({e.strerror or e})") from None
+    if not isinstance(meta, dict):
+        raise InputError(f"{path}: corrupt metadata (expected a JSON object, got {type(meta).__name__})")
+    for key in ("counts", "params", "frame", "rule", "source"):
+        if key in meta and meta[key] is not None and not isinstance(meta[key], dict):
+            raise InputError(
+                f"{path}: corrupt metadata ({key!r} must be a JSON object, got {type(meta[key]).__name__})"
+            )
+    return meta
 
 
 def _read_visibility(vt: pa.Table, n_pts: int, n_poses: int, folder: Path) -> sp.csc_matrix:
@@ -486,6 +531,7 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
     missing = [f for f in FILES if not (folder / f).is_file()]
     if missing:
         raise InputError(f"{folder}: incomplete instance, missing {', '.join(missing)}")
+    _check_files(folder, meta)
     try:
         poses = pq.read_table(folder / "poses.parquet")
         points = pq.read_table(folder / "points.parquet")

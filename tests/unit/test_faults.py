@@ -31,7 +31,7 @@ def test_corrupt_and_truncated_parquet_files(built, name):
     f = built.folder / name
     data = f.read_bytes()
     f.write_bytes(data[: len(data) // 2])  # truncated
-    with pytest.raises(cpo.InputError, match=r"unreadable|corrupt"):
+    with pytest.raises(cpo.InputError, match=r"unreadable|corrupt|damaged"):
         load_instance_folder(built.folder)
     f.write_bytes(b"PAR1" + os.urandom(200) + b"PAR1")  # garbage with the right magic
     with pytest.raises(cpo.InputError):
@@ -165,3 +165,52 @@ def test_atomic_writes_keep_links_modes_and_refuse_what_is_not_a_file(tmp_path):
     with pytest.raises(InputError, match="a folder"):
         atomic_write_text(tmp_path, "x")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "pipe", "target.json"]  # no leftovers
+
+
+def test_every_bit_flip_of_a_cached_instance_is_found_and_rebuilt(tmp_path):
+    import random
+    import shutil
+
+    built = build_instance("car-S", out_dir=tmp_path / "cache")  # physical: vehicle.ply too
+    files = sorted(p.name for p in built.folder.iterdir() if p.name != "meta.json")
+    assert "vehicle.ply" in files and set(json.loads((built.folder / "meta.json").read_text())["files"]) == set(files)
+    rng = random.Random(7)
+    for k in range(60):
+        copy = tmp_path / f"flip{k}"
+        shutil.copytree(built.folder, copy)
+        f = copy / files[k % len(files)]
+        data = bytearray(f.read_bytes())
+        i = rng.randrange(len(data))
+        data[i] ^= 1 << rng.randrange(8)
+        f.write_bytes(bytes(data))
+        with pytest.raises(cpo.InputError, match=r"differs from what meta\.json records"):
+            load_instance_folder(copy)
+        shutil.rmtree(copy)
+    # in the cache, a damaged instance is rebuilt, not loaded
+    vis = built.folder / "visibility.parquet"
+    data = bytearray(vis.read_bytes())
+    data[len(data) // 2] ^= 4
+    vis.write_bytes(bytes(data))
+    again = build_instance("car-S", out_dir=tmp_path / "cache")
+    assert not again.cache_hit and (again.instance.visibility != built.instance.visibility).nnz == 0
+
+
+def test_weights_must_be_finite_and_not_negative(built):
+    import numpy as np
+    import pyarrow as pa
+
+    inst = built.instance
+    i = inst.points.column_names.index("weight")
+    for bad in (np.nan, -1.0, np.inf):
+        w = inst.weights.copy()
+        w[3] = bad
+        points = inst.points.set_column(i, "weight", pa.array(w))
+        with pytest.raises(cpo.InputError, match="every weight must be a finite number >= 0"):
+            cpo.Instance(inst.poses, points, inst.visibility, inst.positions, dict(inst.meta))
+
+
+@pytest.mark.parametrize("text", ["[1, 2]", '{"counts": "x", "format_version": 2}', "\u00ff\u00fe", "[" * 50_000])
+def test_metadata_that_is_not_a_table(built, text):
+    (built.folder / "meta.json").write_text(text)
+    with pytest.raises(cpo.InputError, match="corrupt metadata"):
+        load_instance_folder(built.folder)
