@@ -88,8 +88,10 @@ def threads_per_cell(client) -> dict[str, int]:
 
 
 def local_cluster(n_workers: int | None = None):
-    """A LocalCluster of single-threaded worker processes (default: one per core), quiet and
-    without a dashboard."""
+    """A LocalCluster of single-threaded worker processes (default: one per core), quiet,
+    reachable only by this process: TLS with temporary credentials (``security=True``: a
+    client without them, from another process, is refused), every listener on 127.0.0.1,
+    and the scheduler's HTTP routes (Dask always serves them) on a random loopback port."""
     from distributed import LocalCluster
 
     n = n_workers or os.cpu_count() or 1
@@ -97,7 +99,9 @@ def local_cluster(n_workers: int | None = None):
         n_workers=n,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=":0",
+        security=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
         silence_logs=40,
     )
 

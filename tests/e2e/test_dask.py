@@ -145,3 +145,20 @@ def test_pose_blocks_round_trip_through_parquet(tmp_path):
     merged = merge_blocks([r, b], n_mounts=5, n_points=3)
     assert merged.ks.tolist() == [0, 0, 1, 1, 1, 1] and merged.pos_ids.tolist() == [2, 2, 3, 3, 4, 4]
     assert merged.counts == {"rejected_self": 4}
+
+
+def test_a_foreign_client_is_refused_and_nothing_listens_beyond_loopback(client):
+    from distributed import Client
+
+    address = client.scheduler.address
+    assert address.startswith("tls://127.0.0.1:")
+    for other in (address.replace("tls://", "tcp://"), address):  # plain TCP, and TLS without the credentials
+        with pytest.raises(Exception) as e:
+            Client(other, timeout=3)
+        assert "refused" in str(e.value).lower() or "tls" in str(e.value).lower() or "closed" in str(e.value).lower()
+    info = client.scheduler_info()
+    assert all(w.startswith("tls://127.0.0.1:") for w in info["workers"])
+    http = client.run_on_scheduler(
+        lambda dask_scheduler: [s.getsockname()[0] for s in dask_scheduler.http_server._sockets.values()]
+    )
+    assert set(http) == {"127.0.0.1"}
