@@ -34,6 +34,7 @@ from cpo.design import Design
 from cpo.errors import InputError
 from cpo.generators.raycast import RayCaster
 from cpo.generators.rules import rule_of
+from cpo.instances.build import sanitize
 from cpo.progress import SolveProgress
 from cpo.solvers.result import load_result
 from cpo.timing import Deadline
@@ -434,8 +435,6 @@ class Designer:
 
 
 def _safe_name(name: str | None) -> str:
-    from cpo.instances.build import sanitize
-
     try:
         return sanitize(name or "design")
     except InputError:

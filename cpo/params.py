@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import types
 import typing
 from typing import Any
@@ -68,14 +69,25 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
                 raise ValueError(value)
             return bool(value)
         if hint is int:
-            if isinstance(value, float) and not value.is_integer():
+            if isinstance(value, bool):
+                raise ValueError(value)  # true is not 1
+            if isinstance(value, str):
+                value = float(value) if any(c in value for c in ".eE") else int(value)
+            if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
                 raise ValueError(value)
-            return int(float(value)) if isinstance(value, str) else int(value)
+            return int(value)
         if hint is float:
-            return float(value)
+            if isinstance(value, bool):
+                raise ValueError(value)
+            out = float(value)
+            if not math.isfinite(out):
+                raise InputError(f"{key}: expected a finite number, got {value!r}")
+            return out
         if hint is str:
             return str(value)
-    except (TypeError, ValueError):
+    except InputError:
+        raise
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{key}: expected {getattr(hint, '__name__', hint)}, got {value!r}") from None
     return value
 

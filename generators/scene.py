@@ -36,7 +36,7 @@ import scipy.sparse as sp
 
 from cpo.errors import InputError
 from cpo.generators.rules import rule_of
-from cpo.guards import check_memory, memory_budget
+from cpo.guards import check_memory, human, memory_budget
 from cpo.instances.data import sha256_of
 from cpo.instances.instance import Instance, _thaw
 from cpo.models.quality import parse
@@ -467,8 +467,6 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
 
 
 def _max_pairs_message(spec: SceneSpec, P: int, J: int, estimate: dict) -> str:
-    from cpo.guards import human
-
     return (
         f"scene {spec.name!r}: {P:,} poses x {J:,} points = {P * J:,} pairs to test, more than max_pairs = "
         f"{spec.max_pairs:,}; use fewer mounts or a coarser area-of-interest sampling, or raise the limit "

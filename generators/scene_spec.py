@@ -133,7 +133,7 @@ class AoiBox:
             raise InputError(f"aoi {self.name!r}: lo must be below hi on every axis, got {self.lo} .. {self.hi}")
         if (self.spacing_m is None) == (self.count is None):
             raise InputError(f"aoi {self.name!r}: give exactly one of spacing_m and count")
-        if self.spacing_m is not None and self.spacing_m <= 0:
+        if self.spacing_m is not None and not (self.spacing_m > 0 and math.isfinite(self.spacing_m)):
             raise InputError(f"aoi {self.name!r}: spacing_m must be > 0, got {self.spacing_m}")
         if self.count is not None and self.count < 1:
             raise InputError(f"aoi {self.name!r}: count must be >= 1, got {self.count}")
@@ -179,10 +179,20 @@ class SceneSpec:
             raise InputError(f"scene {self.name!r}: give at least one mount region")
         if not self.aoi:
             raise InputError(f"scene {self.name!r}: give at least one area-of-interest box")
-        if self.evaluation_spacing_m is not None and self.evaluation_spacing_m <= 0:
+        if self.evaluation_spacing_m is not None and not (
+            self.evaluation_spacing_m > 0 and math.isfinite(self.evaluation_spacing_m)
+        ):
             raise InputError(f"evaluation_spacing_m must be > 0, got {self.evaluation_spacing_m}")
-        if self.n_cameras < 1:
-            raise InputError(f"n_cameras must be >= 1, got {self.n_cameras}")
+        for key in ("n_cameras", "max_pairs"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InputError(f"{key} must be a whole number >= 1, got {v!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"seed must be a whole number >= 0, got {self.seed!r}")
+        for key in ("mesh", "builtin"):
+            v = getattr(self, key)
+            if v is not None and not isinstance(v, str):
+                raise InputError(f"{key} must be text (a file name or a built-in scene's name), got {v!r}")
 
         parse(self.quality)
 
@@ -196,6 +206,8 @@ def scene_from_dict(data: dict, base: Path | None = None) -> SceneSpec:
     if not isinstance(data, dict):
         raise InputError(f"a scene description must be a table of keys, got {type(data).__name__}")
     d = dict(data)
+    if d.get("mesh") is not None and not isinstance(d["mesh"], str):
+        raise InputError(f'mesh must be a file name (mesh = "room.ply"), got {d["mesh"]!r}')
     if d.get("mesh") is not None and base is not None and not os.path.isabs(d["mesh"]):
         d["mesh"] = str((base / d["mesh"]).resolve())
     return from_dict(SceneSpec, d)
@@ -214,8 +226,8 @@ def load_scene(path: str | os.PathLike) -> SceneSpec:
             data = json.loads(text)
         else:
             raise InputError(f"{p}: a scene file must be .toml or .json, got {p.suffix or 'no suffix'}")
-    except (ValueError, UnicodeDecodeError) as e:
-        raise InputError(f"{p}: cannot parse the scene description ({e})") from None
+    except (ValueError, UnicodeDecodeError, RecursionError) as e:
+        raise InputError(f"{p}: cannot parse the scene description ({type(e).__name__}: {e})") from None
     spec = scene_from_dict(data, p.parent)
     if spec.mesh is None:
         raise InputError(f'{p}: a scene file needs mesh = "FILE" (the environment mesh)')

@@ -82,25 +82,32 @@ class Quality:
         return Quality(tuple(float(x) for x in np.diff(g)), f"concave majorant of {self.name}")
 
 
+MAX_VIEWS = 10_000  # a quality's K: more views than any design has cameras
+
+
+def _check_k(name: str, k: int) -> None:
+    if not 1 <= k <= MAX_VIEWS:
+        raise InputError(f"{name} needs 1 <= k <= {MAX_VIEWS:,} (the views a point can count), got {k}")
+
+
 def at_least(k: int) -> Quality:
     """A point counts (value 1) when at least k cameras see it."""
-    if k < 1:
-        raise InputError(f"at_least needs k >= 1, got {k}")
+    _check_k("at_least", k)
     return Quality(tuple([0.0] * (k - 1) + [1.0]), f"seen by >= {k}")
 
 
 def clipped(k: int) -> Quality:
     """Views counted up to k, each worth 1 / k (f(k) = 1)."""
-    if k < 1:
-        raise InputError(f"clipped needs k >= 1, got {k}")
+    _check_k("clipped", k)
     return Quality(tuple([1.0 / k] * k), f"views clipped at {k}")
 
 
 def random_decreasing(seed: int, k: int = 6) -> Quality:
     """The paper's family: s_1 > s_2 > ... > s_k > 0 with sum 1, drawn from ``seed``
     (k uniform draws sorted in decreasing order and normalized; redrawn on ties)."""
-    if k < 1:
-        raise InputError(f"random_decreasing needs k >= 1, got {k}")
+    _check_k("random_decreasing", k)
+    if seed < 0:
+        raise InputError(f"random_decreasing needs a seed >= 0, got {seed}")
     rng = np.random.default_rng(seed)
     while True:
         s = np.sort(rng.uniform(0.0, 1.0, k))[::-1]
@@ -121,8 +128,12 @@ def parse(text: str) -> Quality:
         if t.startswith("random:"):
             parts = t.split(":")
             return random_decreasing(int(parts[1]), int(parts[2]) if len(parts) > 2 else 6)
+        if t.count(",") >= MAX_VIEWS:
+            raise InputError(f"quality {text[:40]!r}...: more than {MAX_VIEWS:,} marginal values")
         return Quality(tuple(float(v) for v in t.split(",")), "marginals " + t)
-    except ValueError:
+    except InputError:
+        raise
+    except (ValueError, OverflowError):
         raise InputError(
             f"quality {text!r}: expected at-least:K, clipped:K, random:SEED[:K] or marginal values like 0.5,0.3,0.2"
         ) from None

@@ -156,6 +156,11 @@ def test_the_visibility_loads_the_same_in_any_row_order(tmp_path):
     fast = load_instance_folder(tmp_path / "m").visibility  # pose-major, as written
     t = pq.read_table(tmp_path / "m" / "visibility.parquet")
     pq.write_table(t.take(rng.permutation(t.num_rows)), tmp_path / "m" / "visibility.parquet")
+    with pytest.raises(InputError, match="differs from what meta"):  # not the file save_instance wrote
+        load_instance_folder(tmp_path / "m")
+    meta = json.loads((tmp_path / "m" / "meta.json").read_text())
+    del meta["files"]  # a folder written by other means, without checksums
+    (tmp_path / "m" / "meta.json").write_text(json.dumps(meta))
     shuffled = load_instance_folder(tmp_path / "m").visibility  # through COO
     for v in (fast, shuffled):
         assert v.shape == A.shape and (v != A).nnz == 0 and v.has_canonical_format
