@@ -256,6 +256,13 @@ def test_the_cli_builds_and_solves_a_scene(scene_file, tmp_path, capsys):
         (("spacing_m = 0.5", "spacing_m = -1.0"), "spacing_m must be > 0"),
         (('kind = "patch"', 'kind = "blob"'), "mount region kind"),
         (('quality = "at-least:2"', 'quality = "most"'), "quality"),
+        (('mesh = "room.ply"', "mesh = 123"), "mesh must be a file name"),
+        (("spacing_m = 0.5", "spacing_m = nan"), "spacing_m: expected a finite number"),
+        (("seed = 4", "seed = -4"), "seed must be a whole number >= 0"),
+        (("n_cameras = 3", "n_cameras = true"), "n_cameras: expected int, got True"),
+        (('quality = "at-least:2"', 'quality = "at-least:1000000000"'), "at_least needs 1 <= k <= 10,000"),
+        (("seed = 4", "seed = 4\nmax_pairs = -5"), "max_pairs must be a whole number >= 1"),
+        (("evaluation_spacing_m = 0.25", "evaluation_spacing_m = inf"), "evaluation_spacing_m: expected a finite"),
     ],
 )
 def test_bad_scene_files_are_refused_clearly(scene_file, edit, message):
