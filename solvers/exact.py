@@ -85,6 +85,7 @@ def warm_start(
     )
     true = spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None  # what the swaps optimize
     fixed = [int(c) for c in fixed]
+    search = {"marginals": true, "deadline": deadline, "near": red.near, "ceiling": ceiling, "on_best": shown}
     best, stats = None, {"restarts": 0, "time_limit_hit": False}
     if not fixed:
         if spec.kind == ModelKind.SET_COVER:
@@ -96,19 +97,7 @@ def warm_start(
             if cols and _feasible(red, spec, cols):
                 shown(_value(red, spec, cols))
             if swap and cols:
-                cols, st = iterated_swap_search(
-                    red.A,
-                    red.weights,
-                    cols,
-                    pos,
-                    restarts=restarts,
-                    seed=seed,
-                    marginals=true,
-                    deadline=deadline,
-                    near=red.near,
-                    ceiling=ceiling,
-                    on_best=shown,
-                )
+                cols, st = iterated_swap_search(red.A, red.weights, cols, pos, restarts=restarts, seed=seed, **search)
                 stats = {"restarts": st["restarts"], "stopped": st["stopped"], "time_limit_hit": st["time_limit_hit"]}
         best = cols if _feasible(red, spec, cols) else None
     if given is not None and len(given):
@@ -119,18 +108,7 @@ def warm_start(
                 red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g, near=red.near
             )
         if swap and g:
-            g, st = swap_local_search(
-                red.A,
-                red.weights,
-                g,
-                pos,
-                deadline=deadline,
-                fixed=fixed,
-                marginals=true,
-                near=red.near,
-                ceiling=ceiling,
-                on_best=shown,
-            )
+            g, st = swap_local_search(red.A, red.weights, g, pos, fixed=fixed, **search)
             stats["time_limit_hit"] = stats["time_limit_hit"] or st["time_limit_hit"]
         if (
             set(fixed) <= set(g)
