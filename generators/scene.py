@@ -245,11 +245,12 @@ def evaluation_points(spec: SceneSpec, caster) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- visibility
 
 
-# Counted: a visible pair costs 4 B in the blocks' kept indices, 4 B in the joined array,
-# 1 B of matrix data and 5 B more in the row-wise copy the counts take; a pair of a block
-# being listed and cast about 120 B (indices, owners, both ends, the rays). Checked on the
-# 40,000-viewpoint office: 49.7 M visible pairs, 14 x 49.7 M + 120 x 4 M = 1.18 GB
-# estimated, a peak resident memory of 1.12 GB for the whole build.
+# Counted: a visible pair costs 4 B in the blocks' kept indices, 4 B in the joined array and
+# 1 B of matrix data, and the instance's checks and its parquet copy add about as much
+# again (14 B are counted); a pair of a block being listed and cast about 120 B (indices,
+# owners, both ends, the rays). Checked on the 40,000-viewpoint office: 49.7 M visible
+# pairs, 14 x 49.7 M + 120 x 4 M = 1.18 GB estimated, a peak resident memory of 1.12 GB
+# for the whole build.
 VISIBLE_PAIR_BYTES = 14
 BLOCK_PAIR_BYTES = 120
 ESTIMATE_ABOVE = 50_000_000  # pose x point pairs above which the pass is estimated first
@@ -451,7 +452,7 @@ def scene_instance(spec: SceneSpec, mesh=None, timer: StepTimer | None = None, p
         "n_poses": int(P),
         "n_points": len(points),
         "nnz": int(A.nnz),
-        "n_coverable_points": int((np.diff(A.tocsr().indptr) > 0).sum()),
+        "n_coverable_points": int((np.bincount(A.indices, minlength=len(points)) > 0).sum()),  # no row-wise copy
         "total_weight": float(weights.sum()),
         **pair_counts,
     }
