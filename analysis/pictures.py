@@ -251,7 +251,7 @@ def draw_3d(ax, instance, cameras, views) -> None:
     unit = _unit(instance)
     ax.set_xlabel(f"x ({unit})", fontsize=8)
     ax.set_ylabel(f"{'xyz'[ib]} ({unit})", fontsize=8)
-    ax.set_zlabel(f"{'xyz'[iu]} ({unit}, up)", fontsize=8)
+    ax.set_zlabel(f"{'xyz'[iu]} ({unit})", fontsize=8, labelpad=-1)
     from matplotlib.ticker import MaxNLocator
 
     ax.zaxis.set_major_locator(MaxNLocator(3))
