@@ -31,14 +31,15 @@ def _vec(v, name: str) -> Vec:
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
-def _index(v, name: str) -> int:
-    """A non-negative integer index (an integral float such as 3.0 is accepted; 2.5, "abc",
-    True and -1 are not)."""
+def _index(v, name: str, lowest: int = 0) -> int:
+    """An integer index >= ``lowest`` (an integral float such as 3.0 is accepted; 2.5, "abc"
+    and True are not)."""
     ok = isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
     if not ok and isinstance(v, (float, np.floating)) and math.isfinite(v) and float(v).is_integer():
         v, ok = int(v), True
-    if not ok or int(v) < 0:
-        raise InputError(f"camera {name}: expected a non-negative integer, got {_short(v)}")
+    if not ok or int(v) < lowest:
+        what = "a non-negative integer" if lowest == 0 else f"an integer >= {lowest}"
+        raise InputError(f"camera {name}: expected {what}, got {_short(v)}")
     return int(v)
 
 
@@ -88,8 +89,8 @@ class Camera:
                 object.__setattr__(self, name, _vec(v, name))
         for name in ("pose_id", "position_id", "orientation"):
             v = getattr(self, name)
-            if v is not None:
-                object.__setattr__(self, name, _index(v, name))
+            if v is not None:  # orientation -1: a pose that is no grid orientation (a refined one)
+                object.__setattr__(self, name, _index(v, name, -1 if name == "orientation" else 0))
         if not isinstance(self.source, str):
             raise InputError(f"camera source: expected text, got {_short(self.source)}")
         for name in ("yaw_deg", "pitch_deg", "yaw_offset_deg"):
