@@ -221,17 +221,18 @@ def _out_dir(args, inst) -> Path:
     return results_dir() / name
 
 
-def _check_outputs(args, inst) -> None:
+def _check_outputs(args, inst=None) -> None:
     """Refuse, before any work, outputs that could not be written: --json naming a folder or
-    a file in a folder that is missing or read-only, a results folder that cannot be made
-    or written."""
+    a file in a folder that cannot be written, an --out that cannot be made or written (no
+    instance needed: before it is built), the instance's results folder (with ``inst``)."""
     targets = []
-    if args.json:
+    if inst is None and args.json:
         j = Path(args.json)
         if j.is_dir():
             raise InputError(f"--json {j}: a folder; give the Result file's path (or --out FOLDER)")
         targets.append((j.parent if str(j.parent) else Path("."), "--json"))
-    if not args.json or not (args.no_picture and args.no_scene) or args.model == "pareto":
+    needs_folder = not args.json or not (args.no_picture and args.no_scene) or args.model == "pareto"
+    if needs_folder and (args.out if inst is None else not args.out):
         targets.append((_out_dir(args, inst), "--out" if args.out else "the results folder"))
     for folder, what in targets:
         try:
@@ -298,6 +299,7 @@ def cmd_solve(args) -> int:
     if args.model == "pareto" and method.family != "exact":
         raise InputError(f"--model pareto needs an exact method, got {method.name}")
     registry.for_model(args.method, model.kind)
+    _check_outputs(args)  # --json and --out, before the instance is built
     inst, folder, hit, t_inst = _open(args)
     if args.seed and inst.meta.get("variant") == "pub1" and "seed" not in args.instance_params:
         print(
@@ -305,7 +307,7 @@ def cmd_solve(args) -> int:
             "instance is -s seed=N (0.2's --seed)",
             file=sys.stderr,
         )
-    _check_outputs(args, inst)
+    _check_outputs(args, inst)  # the instance's results folder, before the solve
     if not hit:
         print(instance_summary(inst, folder, False))
     if args.model is None and inst.meta.get("profile") == "scene":
