@@ -354,7 +354,12 @@ def cmd_solve(args) -> int:
     results = [dataclasses.replace(r, timings_s={"instance": round(t_inst, 4), **r.timings_s}) for r in results]
     if args.model != "pareto":
         results = _with_dense(args, inst, results, deadline)
-    _write_outputs(args, inst, results, folder, summaries=args.model != "pareto", deadline=deadline)
+        written = results
+    else:  # the front's n the time limit left no time for get no file (the table lists them)
+        written = [r for r in results if r.has_solution]
+        if len(written) < len(results):
+            print(f"  n = {len(written) + 1}..{len(results)}: not started, the time limit was spent (no files)")
+    _write_outputs(args, inst, written, folder, summaries=args.model != "pareto", deadline=deadline)
     if args.model == "pareto":
         print(f"pareto front with {method.name} on {inst.name} (profile {inst.meta.get('profile')}):")
         print(front_table(front))

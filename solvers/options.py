@@ -3,6 +3,7 @@ the exact MIP methods, and what a MIP backend hands back before the result is se
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -12,6 +13,20 @@ from cpo.progress import SolveProgress
 from cpo.timing import Deadline
 
 PATHS = ("auto", "pyomo", "matrix")
+
+
+THREADS_PER_CORE = 4  # more solver threads than this per core only slow a run down
+
+
+def check_threads(n: int, what: str, lowest: int = 1) -> None:
+    """Refuse a thread count below ``lowest`` or above THREADS_PER_CORE x this machine's
+    cores (100,000 threads ran out of memory before the time limit could stop them)."""
+    most = THREADS_PER_CORE * (os.cpu_count() or 1)
+    if isinstance(n, bool) or not isinstance(n, int) or not lowest <= n <= most:
+        raise InputError(
+            f"{what}: expected a thread count {lowest}..{most} ({THREADS_PER_CORE} per core of this machine's "
+            f"{os.cpu_count() or 1}), got {n!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -30,8 +45,8 @@ class Context:
     def __post_init__(self):
         if not (0 <= self.gap < 1):
             raise InputError(f"relative gap must be in [0, 1), got {self.gap}")
-        if self.threads is not None and self.threads < 1:
-            raise InputError(f"threads must be >= 1, got {self.threads}")
+        if self.threads is not None:
+            check_threads(self.threads, "threads")
 
     def limited(self, limit: float | None) -> Context:
         """This context with a deadline that ends at ``limit`` seconds from now or earlier."""
@@ -76,6 +91,9 @@ class ExactOptions:
             raise InputError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
         if self.fixing not in ("auto", "on", "off"):
             raise InputError(f"fixing must be auto, on or off, got {self.fixing!r}")
+        for key, value in (self.params or {}).items():  # a raw thread count is capped like --threads
+            if "threads" in str(key).rsplit("/", 1)[-1] and isinstance(value, int) and not isinstance(value, bool):
+                check_threads(value, f"params.{key}", lowest=0)
 
 
 @dataclass

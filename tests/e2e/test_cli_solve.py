@@ -213,3 +213,13 @@ def test_an_instance_name_from_a_file_never_leaves_the_results_folder(tmp_path, 
     for name in ("../escaped", "/etc/cpo", "a/../../b", "..", ""):
         folder = _out_dir(args, types.SimpleNamespace(name=name)).resolve()
         assert folder.parent == tmp_path.resolve(), name
+
+
+def test_thread_counts_are_capped_before_the_work(capsys):
+    import os
+
+    most = 4 * (os.cpu_count() or 1)
+    assert main(["solve", "car-S", "--threads", "1000000"]) == 2
+    assert f"threads: expected a thread count 1..{most}" in capsys.readouterr().err
+    assert main(["solve", "car-S", "-o", "params.threads=100000"]) == 2
+    assert f"params.threads: expected a thread count 0..{most}" in capsys.readouterr().err

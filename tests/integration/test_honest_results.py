@@ -305,3 +305,24 @@ def test_fixed_cameras_stay_in_exact_solutions(car_m):
     r = cpo.solve(car_m, n=5, fixed=tuple(forced))
     assert r.verified and set(forced) <= set(r.selected) and r.objective <= free.objective
     assert np.isfinite(r.bound)
+
+
+@pytest.mark.timing
+def test_a_pareto_front_longer_than_its_time_limit_stops_at_the_limit(tmp_path):
+    """300 values of n in 10 s: each n used to start its warm start and MIP however little
+    time was left (over 200 s); now the n the limit leaves no time for are not started."""
+    t = time.time()
+    p = subprocess.run(
+        [*CPO, "solve", "car-S", "--model", "pareto", "-p", "n_max=300", "--time-limit", "10", "--quiet"]
+        + ["--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    wall = time.time() - t
+    assert p.returncode == 0, p.stderr
+    assert wall < 40  # 10 s, the instance's load and the outputs (margin for a machine at a quarter speed)
+    rows = [line for line in p.stdout.splitlines() if line.startswith("| ") and line[2:5].strip().isdigit()]
+    assert len(rows) == 300 and "| 300 | time-limit |" in p.stdout
+    assert "not started, the time limit was spent (no files)" in p.stdout
+    solved = [r for r in rows if r.split("|")[4].strip() != "-"]  # an objective: a design was found
+    assert len(list(tmp_path.glob("*.json"))) == len(solved) >= 1
