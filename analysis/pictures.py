@@ -120,6 +120,18 @@ def _plan_columns(xy: np.ndarray, views: np.ndarray) -> tuple[np.ndarray, np.nda
     return cols, 2 - np.argmax(tally[:, ::-1], axis=1)
 
 
+def _cell_sizes(cols: np.ndarray) -> np.ndarray:
+    """(C,) the side of each column's square in a floor plan: its distance to the nearest
+    other column (a grid's spacing; dense random samples get small squares), at most 5 % of
+    the plan."""
+    from scipy.spatial import cKDTree
+
+    if len(cols) < 2:
+        return np.ones(len(cols))
+    d = cKDTree(cols).query(cols, k=2)[0][:, 1]
+    return np.clip(d, 1e-9, 0.05 * float(np.ptp(cols, axis=0).max()) or 1.0)
+
+
 def _label_groups(cameras, ia: int, ib: int, near: float) -> list[tuple[tuple[float, float], list[int]]]:
     """Cameras closer than ``near`` in the top view share one label ("2,5"), so that
     co-located cameras' numbers do not overlap: (label position, camera indices)."""
@@ -145,10 +157,14 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
     from matplotlib.collections import PolyCollection
     from matplotlib.patches import Polygon
 
-    ia, ib, _ = _axes_of(instance)
+    ia, ib, iu = _axes_of(instance)
     v, f = _faces(instance)
+    pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)
+    scene = instance.meta.get("profile") == "scene"
+    if v is not None and scene and len(pts):  # over the cells: walls and furniture, not the floor under them
+        f = f[v[f][:, :, iu].max(axis=1) > pts[:, iu].min()]
     if v is not None:
-        on_top = instance.meta.get("profile") == "scene"  # walls and furniture over the floor plan's cells
+        on_top = scene  # walls and furniture over the floor plan's cells
         ax.add_collection(
             PolyCollection(
                 v[f][:, :, [ia, ib]],
@@ -158,14 +174,11 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
                 zorder=2 if on_top else 1,
             )
         )
-    pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)
-    scene = instance.meta.get("profile") == "scene"
     if scene:  # a floor plan: each column of samples by what most of it is (not seen, once, 2+)
         cols, col_views = _plan_columns(pts[:, [ia, ib]], views)
-        steps = [np.diff(np.unique(cols[:, i])) for i in (0, 1)]
-        cell = min((float(st.min()) for st in steps if len(st)), default=1.0)
-        plan = float(np.ptp(cols, axis=0).max()) + cell
-        side = 0.8 * cell / plan * ax.get_window_extent().width * 72.0 / ax.figure.dpi  # a cell, in points
+        cell = _cell_sizes(cols)
+        plan = float(np.ptp(cols, axis=0).max()) + float(cell.max())
+        side = 0.8 * cell / plan * ax.get_window_extent().width * 72.0 / ax.figure.dpi  # each cell, in points
         ax.scatter(cols[:, 0], cols[:, 1], c=_point_colours(col_views), s=side**2, marker="s", linewidths=0, zorder=1)
     else:
         size = 250.0 / math.sqrt(max(len(pts), 1)) + 4.0

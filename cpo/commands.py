@@ -30,7 +30,7 @@ from cpo.instances.build import (
     model_parts,
     open_instance,
     parameter_table,
-    sanitize,
+    safe_name,
 )
 from cpo.instances.catalog import CATALOG
 from cpo.instances.data import FILES, DataStore
@@ -177,16 +177,19 @@ def _dense_seconds(args, inst, model) -> float:
     """What a scene's dense evaluation of the design will take (0 when none is wanted)."""
     if inst.meta.get("profile") != "scene" or args.no_dense or args.model == "pareto":
         return 0.0
-    return dense_seconds(spec_of(inst), int(getattr(model, "n", None) or spec_of(inst).n_cameras))
+    spec = spec_of(inst)
+    return dense_seconds(spec, int(getattr(model, "n", None) or spec.n_cameras))
 
 
 def _with_dense(args, inst, results, deadline: Deadline) -> list:
     """Each scene Result with its score on the scene's dense evaluation sampling
     (``extra["dense_evaluation"]``, :func:`cpo.generators.scene.evaluate_dense`), or the
     reason it has none (``extra["dense_note"]``: the time limit is spent)."""
-    if inst.meta.get("profile") != "scene" or args.no_dense or spec_of(inst).evaluation_spacing_m is None:
+    if inst.meta.get("profile") != "scene" or args.no_dense:
         return results
     spec, points, out = spec_of(inst), None, []
+    if spec.evaluation_spacing_m is None:
+        return results
     for r in results:
         if not r.cameras:
             out.append(r)
@@ -214,11 +217,7 @@ def _out_dir(args, inst) -> Path:
     after the instance as a safe name (a name read from a file never climbs out of it)."""
     if args.out:
         return Path(args.out)
-    try:
-        name = sanitize(inst.name or "instance")
-    except InputError:
-        name = "instance"
-    return results_dir() / name
+    return results_dir() / safe_name(inst.name, "instance")
 
 
 def _check_outputs(args, inst=None) -> None:

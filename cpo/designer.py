@@ -34,7 +34,7 @@ from cpo.design import Design
 from cpo.errors import InputError
 from cpo.generators.raycast import RayCaster
 from cpo.generators.rules import rule_of
-from cpo.instances.build import sanitize
+from cpo.instances.build import safe_name
 from cpo.progress import SolveProgress
 from cpo.solvers.result import load_result
 from cpo.timing import Deadline
@@ -88,7 +88,7 @@ class Designer:
 
         self.design = design
         self.inst = design.instance
-        self.out_dir = Path(out_dir) if out_dir else Path.cwd() / "results" / _safe_name(self.inst.name)
+        self.out_dir = Path(out_dir) if out_dir else Path.cwd() / "results" / safe_name(self.inst.name, "design")
         port = _free_port(port)
         self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
         if self.server.get_port() != port:  # viser moves on to the next port when one is taken
@@ -432,13 +432,6 @@ class Designer:
 
     def serve_forever(self) -> None:
         self.server.sleep_forever()
-
-
-def _safe_name(name: str | None) -> str:
-    try:
-        return sanitize(name or "design")
-    except InputError:
-        return "design"
 
 
 def _free_port(port: int) -> int:

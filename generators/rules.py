@@ -153,48 +153,46 @@ class PhysicalRule:
             return np.ones(len(origins), bool)
         return ~self.caster.segment_blocked(origins, targets)
 
+    def _visible(self, arr: dict, points: np.ndarray, pairs_per_block: int | None):
+        """The visible (camera, point) pairs of cameras ``arr`` (:func:`camera_arrays`) and
+        points (Q, 3), in blocks of points of about ``pairs_per_block`` pairs (None: one
+        block): yields (the block's points a:b, camera indices, point indices in the block).
+        A camera without a frame (a vertical view and no up vector) sees nothing."""
+        view, right, up = self.frames(arr)
+        ok = np.linalg.norm(right, axis=1) > 0
+        pos, view, right, up = (np.ascontiguousarray(x) for x in (arr["position"], view, right, up))
+        cam = self.camera.as_array()
+        step = len(points) if pairs_per_block is None else pairs_per_block // len(pos)
+        step = max(1, step)
+        for a in range(0, len(points), step):
+            q = points[a : a + step]
+            cc, jj = np.nonzero(cameras_in_view(pos, view, right, up, q, cam) & ok[:, None])
+            free = self.line_of_sight(pos[cc], q[jj])
+            yield a, a + len(q), cc[free], jj[free]
+
     def evaluate(self, cameras) -> Evaluation:
 
         arr = camera_arrays(cameras)
         C, J = len(arr["position"]), len(self.points)
-        if C == 0:
-            return Evaluation(sp.csc_matrix((J, 0), dtype=bool), np.zeros(0, bool), ())
-        view, right, up = self.frames(arr)
-        degenerate = np.linalg.norm(right, axis=1) == 0
-        inside = cameras_in_view(arr["position"], view, right, up, self.points, self.camera.as_array())
-        cc, jj = np.nonzero(inside)
-        free = self.line_of_sight(arr["position"][cc], self.points[jj])
-        cc, jj = cc[free], jj[free]
+        blocks = list(self._visible(arr, self.points, None)) if C else []  # one block: every pair
+        cc = np.concatenate([c for _, _, c, _ in blocks]) if blocks else np.zeros(0, np.int64)
+        jj = np.concatenate([a + j for a, _, _, j in blocks]) if blocks else np.zeros(0, np.int64)
         seen = sp.csc_matrix((np.ones(len(cc), bool), (jj, cc)), shape=(J, C))
-        valid = ~degenerate
-        problems = tuple(
-            f"camera {c}: its view is vertical and it has no up vector" for c in np.flatnonzero(degenerate)
-        )
-        return Evaluation(_void(seen, valid), valid, problems)
+        valid = np.linalg.norm(self.frames(arr)[1], axis=1) > 0 if C else np.zeros(0, bool)
+        problems = tuple(f"camera {c}: its view is vertical and it has no up vector" for c in np.flatnonzero(~valid))
+        return Evaluation(seen, valid, problems)
 
     def view_counts(self, cameras, points: np.ndarray, pairs_per_block: int = 1_000_000) -> np.ndarray:
         """(Q,) int32: how many of the cameras see each of ``points`` (Q, 3), by this rule
-        (field of view and range, line of sight; a camera without a frame sees nothing).
-        The points are taken in blocks of about ``pairs_per_block`` (camera, point) pairs,
-        so the memory is bounded by the block, not by Q (:func:`evaluate` lists every pair)."""
+        (the pairs of :meth:`evaluate`), taken in blocks of about ``pairs_per_block``
+        (camera, point) pairs, so the memory is bounded by the block, not by Q."""
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
         out = np.zeros(len(pts), np.int32)
         arr = camera_arrays(cameras)
-        C = len(arr["position"])
-        if C == 0 or len(pts) == 0:
+        if len(arr["position"]) == 0:
             return out
-        view, right, up = self.frames(arr)
-        ok = np.linalg.norm(right, axis=1) > 0
-        pos, view, right, up = (np.ascontiguousarray(x[ok]) for x in (arr["position"], view, right, up))
-        if len(pos) == 0:
-            return out
-        step = max(1, pairs_per_block // len(pos))
-        cam = self.camera.as_array()
-        for a in range(0, len(pts), step):
-            q = pts[a : a + step]
-            cc, jj = np.nonzero(cameras_in_view(pos, view, right, up, q, cam))
-            free = self.line_of_sight(pos[cc], q[jj])
-            out[a : a + len(q)] = np.bincount(jj[free], minlength=len(q))
+        for a, b, _, jj in self._visible(arr, pts, pairs_per_block):
+            out[a:b] = np.bincount(jj, minlength=b - a)
         return out
 
 

@@ -129,6 +129,15 @@ def sanitize(name: str) -> str:
     return s
 
 
+def safe_name(name: str | None, default: str) -> str:
+    """``name`` as one safe path component (:func:`sanitize`), ``default`` when nothing of it
+    is left: a name read from a file never climbs out of the folder it is put in."""
+    try:
+        return sanitize(name or default)
+    except InputError:
+        return default
+
+
 def _split_overrides(overrides: dict[str, Any] | None) -> tuple[dict, dict]:
     src, prof = {}, {}
     for k, v in (overrides or {}).items():

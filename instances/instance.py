@@ -14,7 +14,6 @@ renamed into place).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -32,6 +31,7 @@ from cpo.atomic import atomic_directory
 from cpo.errors import InputError
 
 from .camera import Camera
+from .data import sha256_of
 
 FORMAT_VERSION = 2  # 2: meta["rule"] and occluders.parquet
 FILES = ("poses.parquet", "points.parquet", "visibility.parquet", "positions.parquet", "meta.json")
@@ -415,12 +415,8 @@ def save_instance(instance: Instance, folder: str | os.PathLike) -> Path:
 
 
 def _file_digest(path: Path) -> dict:
-    """{"bytes": size, "blake2b": hex digest} of a file (a streaming read)."""
-    h = hashlib.blake2b(digest_size=16)
-    with open(path, "rb") as fh:
-        while chunk := fh.read(1 << 20):
-            h.update(chunk)
-    return {"bytes": path.stat().st_size, "blake2b": h.hexdigest()}
+    """{"bytes": size, "sha256": hex digest} of a file (the data store's streaming hash)."""
+    return {"bytes": path.stat().st_size, "sha256": sha256_of(path)}
 
 
 def _check_files(folder: Path, meta: dict) -> None:

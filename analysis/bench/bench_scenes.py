@@ -93,11 +93,10 @@ def office(args, out: list[str], record: dict) -> None:
     )
     out.append(
         "| viewpoints | method | status | seen >= 2, opt. samples % | bound % | gap % | bound from "
-        "| seen >= 2, dense 0.1 m % | seen >= 1, dense % | the paper's greedy % | solve s | total s |"
+        "| seen >= 2, dense grid % | seen >= 1, dense % | the paper's greedy % | solve s | total s |"
     )
     out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    table_at = len(out)
-    notes = []
+    rows, notes = [], []
     for name in args.variants:
         fresh = _fresh_command(name)
         record.setdefault("office_fresh", {})[name] = fresh
@@ -109,7 +108,8 @@ def office(args, out: list[str], record: dict) -> None:
             f"sampled inside walls, lintels or pillars dropped) x {c['n_points']:,} optimization samples, "
             f"{c['nnz']:,} visible pairs ({c['n_pairs_occluded']:,} of {c['n_pairs_in_view']:,} pairs in view "
             f"occluded). The whole command `cpo solve {name} --method greedy` in a fresh process with an empty "
-            f"cache (build, greedy, the dense evaluation of {dense.get('n_points', 0):,} samples, the JSON and the "
+            f"cache (build, greedy, the dense evaluation of {dense.get('n_points', 0):,} samples at "
+            f"{dense.get('spacing_m')} m, the JSON and the "
             f"picture): **{fresh.get('wall_s')} s wall, peak {fresh.get('peak_mb')} MB** (target 4 GB)"
             + (f"; error: {fresh['error']}" if "error" in fresh else "")
             + "."
@@ -137,8 +137,8 @@ def office(args, out: list[str], record: dict) -> None:
                 f"{r.timings_s.get('solve', r.time_s):.1f}",
                 f"{r.time_s:.1f}",
             ]
-            out.insert(table_at + sum(1 for x in out[table_at:] if x.startswith("| ")), _row(row))
-            print(_row(row), flush=True)
+            rows.append(_row(row))
+            print(rows[-1], flush=True)
             if method in ("local-search", "highs"):
                 result_picture(inst, r, Path(args.out) / f"{name}-{method}.png")
             record.setdefault("office", []).append(
@@ -149,8 +149,7 @@ def office(args, out: list[str], record: dict) -> None:
                     "dense": d,
                 }
             )
-    out.append("")
-    out += notes
+    out += [*rows, "", *notes]
 
 
 def crane(args, out: list[str], record: dict) -> None:

@@ -53,3 +53,13 @@ def test_a_thesis_picture_is_in_voxels():
     draw_top(ax, inst, list(r.cameras), _views(inst, list(r.cameras)), "t")
     assert ax.get_xlabel().endswith("(voxels)")
     plt.close(fig)
+
+
+def test_floor_plan_cells_follow_the_sampling():
+    from cpo.analysis.pictures import _cell_sizes
+
+    g = np.stack(np.meshgrid(np.arange(10) * 0.5, np.arange(6) * 0.5, indexing="ij"), axis=-1).reshape(-1, 2)
+    rnd = np.random.default_rng(1).uniform([10.0, 0.0], [12.0, 2.5], size=(2000, 2))  # dense random samples
+    sizes = _cell_sizes(np.concatenate([g, rnd]))
+    assert np.allclose(sizes[: len(g) - 12], 0.5)  # the grid's spacing (away from the random block)
+    assert np.median(sizes[len(g) :]) < 0.1  # dense random samples get small squares, not the grid's
