@@ -15,7 +15,7 @@ GAP      ?=
 ARGS     ?=
 
 .PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-repro bench-cad bench-behaviour bench-budgets bench-scale bench-scenes bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
+	bench-rwls bench-mr bench-repro bench-cad bench-behaviour bench-budgets bench-scale bench-scenes bench-supervoxels bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -26,6 +26,7 @@ help:
 	@echo "make design [INSTANCE=NAME]      the camera designer in the browser (RESULT=R.json opens a result)"
 	@echo "make bench                       all benchmark scripts (long; not tests)"
 	@echo "make bench-instances             time the thesis-profile generator on the 12 thesis grids"
+	@echo "make bench-supervoxels           Pub3 supervoxels vs VCCS (PCL) vs SLIC-3D on 120 labelled RGB-D scans"
 
 setup: $(STAMP)
 
@@ -34,6 +35,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade "pip>=24"
 	$(BIN)/python -m pip install -q -c constraints.txt -e ".[dev]"
+	@sh .ci/build-vccs.sh $(BIN)
 	@touch $(STAMP)
 
 lint: $(STAMP)
@@ -59,7 +61,7 @@ OUT ?= model.mps
 export: $(STAMP)
 	$(CPO) export $(INSTANCE) $(if $(PROFILE),--profile $(PROFILE)) $(if $(MODEL),--model $(MODEL)) $(if $(N),-p n=$(N)) --out $(OUT) $(ARGS)
 
-bench: bench-repro bench-budgets bench-cad bench-instances bench-exact bench-scale bench-scenes bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
+bench: bench-repro bench-budgets bench-cad bench-instances bench-exact bench-scale bench-scenes bench-supervoxels bench-continuous bench-dask bench-orlib bench-models bench-rwls bench-tables
 
 tables: $(STAMP)
 	$(CPO) tables $(ARGS)
@@ -89,6 +91,10 @@ bench-scale: $(STAMP)
 
 bench-scenes: $(STAMP)
 	$(BIN)/python analysis/bench/bench_scenes.py $(ARGS)
+
+bench-supervoxels: $(STAMP)
+	@sh .ci/build-vccs.sh $(BIN)
+	$(BIN)/python analysis/bench/bench_supervoxels.py $(ARGS)
 
 bench-cad: $(STAMP)
 	$(BIN)/python analysis/bench/bench_cad.py $(ARGS)

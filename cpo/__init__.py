@@ -6,7 +6,8 @@
     print(res.status, res.coverage_pct, [c.position for c in res.cameras])
 
 The public names: :func:`instance`, :func:`solve`, :func:`pareto`, :func:`export`,
-:func:`bench`, :func:`methods`, :func:`catalog`, :func:`presets`, :func:`load_result`; the models
+:func:`bench`, :func:`methods`, :func:`catalog`, :func:`presets`, :func:`load_result`,
+:func:`supervoxels` (Pub3's supervoxels of any point cloud); the models
 :class:`MaxCoverage`, :class:`SetCover`, :class:`KCoverage`, :class:`Biobjective`; the types
 :class:`Instance`, :class:`Result`, :class:`Camera`, :class:`Status`; :class:`Design` (an
 editable design, the model behind ``cpo design``); the errors
@@ -31,6 +32,7 @@ _LAZY = {
     "catalog": "cpo.api",
     "presets": "cpo.api",
     "load_result": "cpo.api",
+    "supervoxels": "cpo.api",
     "MaxCoverage": "cpo.models.specs",
     "SetCover": "cpo.models.specs",
     "KCoverage": "cpo.models.specs",

@@ -20,6 +20,8 @@ from typing import Any
 from cpo.analysis.dask_grid import run_grid_dask
 from cpo.analysis.harness import Grid, load_grid, run_grid
 from cpo.errors import InputError
+from cpo.generators.point_clouds import read_cloud
+from cpo.generators.supervoxels import supervoxels as _supervoxels
 from cpo.guards import memory_limit
 from cpo.instances.build import build_instance, model_parts, open_instance
 from cpo.instances.catalog import CATALOG
@@ -43,6 +45,7 @@ __all__ = [
     "presets",
     "scene_model",
     "solve",
+    "supervoxels",
 ]
 
 
@@ -227,6 +230,25 @@ def presets() -> list[dict]:
         {"name": p.name, "profile": p.profile, "overrides": p.overrides, "description": p.description}
         for p in PRESETS.values()
     ]
+
+
+def supervoxels(points, colors=None, normals=None, k: int = 100, **options: Any):
+    """Supervoxels of a point cloud with the thesis's Pub3 method (position, colour and
+    normal; adaptive seeds from a Fibonacci histogram of the normals; dynamic re-seeding;
+    outliers left unassigned as label -1). ``points``: (N, 3) array, an open3d PointCloud,
+    or a point cloud file (PLY, PCD, XYZ...: its colours and normals are used); colors:
+    (N, 3) RGB 0..255; normals: (N, 3), estimated with open3d when None. options: variant
+    ("pub3", "slic3d", "thesis-cpo"), radius (the search radius S in the cloud's units),
+    seed, normalizers ("squared" or "as-written"), max_iter, m -- see
+    :func:`cpo.generators.supervoxels.supervoxels`. Returns a ``Supervoxels`` (labels (N,),
+    centres, normals, colors, sizes, radius, history)."""
+    if isinstance(points, (str, os.PathLike)):
+        with memory_limit(options.pop("max_memory", None)):
+            pts, col, nrm = read_cloud(points)
+        colors = col if colors is None else colors
+        normals = nrm if normals is None else normals
+        points = pts
+    return _supervoxels(points, colors, normals, k, **options)
 
 
 def load_result(path: str | os.PathLike):

@@ -112,3 +112,47 @@ def reserve(folder: str | os.PathLike, stem: str, suffix: str, limit: int = 10_0
         os.close(fd)
         return path
     raise FileExistsError(f"{folder}: {limit} files named {stem}*{suffix} exist already")
+
+
+def owned_prefix(stem: str) -> str:
+    """A temporary name's prefix that names its owner, ``<stem><host>-<pid>-``, so that a
+    later run can tell a leftover of a killed process (:func:`remove_orphans`)."""
+    host = "".join(c if c.isalnum() else "_" for c in os.uname().nodename)[:32]
+    return f"{stem}{host}-{os.getpid()}-"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_orphans(folder: str | os.PathLike, stem: str, suffix: str = "") -> list[Path]:
+    """Remove the files and folders ``folder/<stem><host>-<pid>-*<suffix>`` that this host's
+    processes left when they were killed (their pid no longer runs); returns what was
+    removed. Names of other hosts, of running processes and of other shapes stay."""
+    folder = Path(folder)
+    host = owned_prefix("")[: -len(f"{os.getpid()}-")]
+    removed = []
+    try:
+        candidates = list(folder.glob(f"{stem}*{suffix}"))
+    except OSError:
+        return removed
+    for p in candidates:
+        rest = p.name[len(stem) :]
+        if not rest.startswith(host):
+            continue
+        pid_text = rest[len(host) :].split("-", 1)[0]
+        if not pid_text.isdigit() or _alive(int(pid_text)):
+            continue
+        with contextlib.suppress(OSError):
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+            removed.append(p)
+    return removed

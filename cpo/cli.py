@@ -332,6 +332,21 @@ def _add_other_commands(sub) -> None:
     p.add_argument("--out", help="PNG file (default: beside B)")
     p.set_defaults(func="cmd_compare")
 
+    p = sub.add_parser(
+        "supervoxels",
+        help="supervoxels of a point cloud file with the thesis's Pub3 method (colour, normals, re-seeding)",
+    )
+    p.add_argument("cloud", help="a point cloud file: .ply, .pcd, .xyz, .xyzn, .xyzrgb or .pts")
+    p.add_argument("--k", type=int, default=None, help="supervoxels asked for (default: from --resolution, else 1000)")
+    p.add_argument("--resolution", type=float, help="the search radius S in the cloud's units (e.g. 0.2 for metres)")
+    p.add_argument("--variant", default="pub3", help="pub3 (default), slic3d (positions only) or thesis-cpo")
+    p.add_argument("--normalizers", default="squared", help="Pub3's distance: squared (default) or as-written")
+    p.add_argument("--seed", type=int, default=0, help="picks the seed voxel of each normal bin (default 0)")
+    p.add_argument("--no-color", action="store_true", help="ignore the file's colours")
+    p.add_argument("--out", help="labels as .npy or a labelled .ply (default: CLOUD-supervoxels.ply beside it)")
+    p.add_argument("--max-memory", help="refuse a cloud estimated above this (e.g. 8G)")
+    p.set_defaults(func="cmd_supervoxels")
+
     sub.add_parser("list", help="list the catalog of named instances").set_defaults(func="cmd_list")
     sub.add_parser("presets", help="list the named parameter presets").set_defaults(func="cmd_presets")
     p = sub.add_parser("params", help="the instance parameters of a profile (for -s KEY=VALUE)")

@@ -21,7 +21,9 @@ frustum (the selected one orange, locked ones dark); orbit and zoom with the mou
 
 from __future__ import annotations
 
+import contextlib
 import math
+import secrets
 import threading
 import time
 from pathlib import Path
@@ -80,6 +82,10 @@ def display_mesh(vertices: np.ndarray, faces: np.ndarray, max_faces: int = MAX_D
     return np.asarray(om.vertices), np.asarray(om.triangles)
 
 
+MAX_N = 50  # cameras the panel may ask an optimization for
+MAX_LIMIT_S = 3600.0
+
+
 class Designer:
     """The web app of one design (see the module docstring)."""
 
@@ -90,7 +96,9 @@ class Designer:
         self.inst = design.instance
         self.out_dir = Path(out_dir) if out_dir else Path.cwd() / "results" / safe_name(self.inst.name, "design")
         port = _free_port(port)
-        self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+        self.token = secrets.token_urlsafe(24)
+        with _guarded_serve(self.token):
+            self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
         if self.server.get_port() != port:  # viser moves on to the next port when one is taken
             got = self.server.get_port()
             self.server.stop()
@@ -107,7 +115,17 @@ class Designer:
 
     @property
     def url(self) -> str:
-        return f"http://127.0.0.1:{self.server.get_port()}"
+        """The page's address with this run's token (the page and its websocket are refused
+        without it)."""
+        return f"http://127.0.0.1:{self.server.get_port()}/?token={self.token}"
+
+    def file(self, suffix: str) -> Path:
+        """The file the panel's box names, inside the run's folder (``out_dir``): a plain
+        file name, never a path typed into the page; ``suffix`` replaces its own."""
+        name = str(self.path.value).strip()
+        if not name or len(name) > 200 or any(c in name for c in "/\\\0") or name in (".", ".."):
+            raise InputError(f"file: expected a plain file name (no folders) in {self.out_dir}, got {name[:60]!r}")
+        return self.out_dir / Path(name).with_suffix(suffix).name
 
     # -- the scene -----------------------------------------------------------------------
     def _build_scene(self) -> None:
@@ -247,8 +265,8 @@ class Designer:
         with g.add_folder("Optimize"):
             methods = ("local-search", "highs", "refine") if d.physical else ("local-search", "highs")
             self.method = g.add_dropdown("method", options=methods, initial_value="local-search")
-            self.n = g.add_number("cameras n", initial_value=5, min=1, max=50, step=1)
-            self.limit = g.add_number("time limit (s)", initial_value=60.0, min=1.0, max=3600.0, step=1.0)
+            self.n = g.add_number("cameras n", initial_value=5, min=1, max=MAX_N, step=1)
+            self.limit = g.add_number("time limit (s)", initial_value=60.0, min=1.0, max=MAX_LIMIT_S, step=1.0)
             self.opt_rest = g.add_button("Optimize the rest")
             self.opt_all = g.add_button("Optimize all")
             self.stop = g.add_button("Stop")
@@ -256,7 +274,8 @@ class Designer:
         with g.add_folder("Design"):
             self.undo = g.add_button("Undo")
             self.redo = g.add_button("Redo")
-            self.path = g.add_text("file", initial_value=str(self.out_dir / "design.json"))
+            g.add_markdown(f"files go to `{self.out_dir}`")
+            self.path = g.add_text("file", initial_value="design.json")
             self.save = g.add_button("Save design")
             self.load = g.add_button("Load design")
             self.png = g.add_button("Export picture")
@@ -278,10 +297,17 @@ class Designer:
             if self.selected is None or self._syncing:
                 return
             self.received = time.time()
-            if d.physical:
-                d.turn(self.selected, yaw=self.yaw.value, pitch=self.pitch.value)
-            else:
-                d.turn(self.selected, orientation=int(self.orient.value))
+            try:  # the page's numbers are checked here, not trusted
+                if d.physical:
+                    m = d.model
+                    yaw = _number(self.yaw.value, -m.yaw_range, m.yaw_range, "yaw")
+                    d.turn(self.selected, yaw=yaw, pitch=_number(self.pitch.value, m.pitch_min, m.pitch_max, "pitch"))
+                else:
+                    k = _number(self.orient.value, 0, d.orientations.count - 1, "orientation")
+                    d.turn(self.selected, orientation=int(k))
+            except InputError as e:
+                self.status.content = f"ignored: {e}"
+                return
             self.refresh(scene="move")
 
         for h in (self.yaw, self.pitch, self.orient):
@@ -315,14 +341,18 @@ class Designer:
 
         @self.save.on_click
         def _(_e):
-            self.save_to(Path(self.path.value))
+            try:
+                self.save_to(self.file(".json"))
+            except InputError as e:
+                self.status.content = f"not saved: {e}"
 
         @self.load.on_click
         def _(_e):
 
             try:
-                d.load(load_result(self.path.value))
-                self.status.content = f"loaded {self.path.value}"
+                path = self.file(".json")
+                d.load(load_result(path))
+                self.status.content = f"loaded {path}"
             except Exception as e:  # shown to the user, the app goes on
                 self.status.content = f"cannot load: {e}"
             self.selected = None
@@ -331,9 +361,13 @@ class Designer:
         @self.png.on_click
         def _(_e):
 
-            out = Path(self.path.value).with_suffix(".png")
-            result_picture(self.inst, d.to_result(), out)
-            self.status.content = f"picture written: {out}"
+            try:
+                out = self.file(".png")
+                out.parent.mkdir(parents=True, exist_ok=True)
+                result_picture(self.inst, d.to_result(), out)
+                self.status.content = f"picture written: {out}"
+            except InputError as e:
+                self.status.content = f"no picture: {e}"
 
         self.opt_rest.on_click(lambda _e: self.start_optimize(keep_locked=True))
         self.opt_all.on_click(lambda _e: self.start_optimize(keep_locked=False))
@@ -352,6 +386,14 @@ class Designer:
 
     def start_optimize(self, keep_locked: bool) -> None:
         if self._busy:
+            return
+        try:  # the page's numbers are checked here, not trusted
+            _number(self.n.value, 1, min(MAX_N, self.inst.n_poses), "cameras n")
+            _number(self.limit.value, 1.0, MAX_LIMIT_S, "time limit")
+            if self.method.value not in self.method.options:
+                raise InputError(f"method: expected one of {', '.join(self.method.options)}, got {self.method.value!r}")
+        except InputError as e:
+            self.progress_md.content = f"not started: {e}"
             return
         self._busy = True
         self._stop.clear()
@@ -432,6 +474,74 @@ class Designer:
 
     def serve_forever(self) -> None:
         self.server.sleep_forever()
+
+
+def _number(value, lo: float, hi: float, what: str) -> float:
+    """A number from the page, checked: finite and within [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{what}: expected a number, got {value!r}")
+    if not lo <= value <= hi:
+        raise InputError(f"{what}: expected {lo:g}..{hi:g}, got {value:g}")
+    return float(value)
+
+
+COOKIE = "cpo_designer"
+
+
+def _admitted(request, token: str, port: int) -> str | None:
+    """Why a request to the designer is refused (None: admitted). The page needs the run's
+    token in its URL (?token=) or in the cookie set with the page; the websocket needs the
+    cookie and an Origin of the designer's own address."""
+    from http.cookies import SimpleCookie
+    from urllib.parse import parse_qs, urlsplit
+
+    cookie = SimpleCookie()
+    with contextlib.suppress(Exception):
+        cookie.load(request.headers.get("Cookie", ""))
+    has_cookie = COOKIE in cookie and secrets.compare_digest(cookie[COOKIE].value, token)
+    if request.headers.get("Upgrade", "").lower() == "websocket":
+        origin = request.headers.get("Origin", "")
+        if origin not in (f"http://127.0.0.1:{port}", f"http://localhost:{port}"):
+            return f"websocket from origin {origin or '(none)'!r}"
+        return None if has_cookie else "websocket without the run's token"
+    given = parse_qs(urlsplit(request.path).query).get("token", [""])[0]
+    if has_cookie or (given and secrets.compare_digest(given, token)):
+        return None
+    return "page without the run's token"
+
+
+@contextlib.contextmanager
+def _guarded_serve(token: str):
+    """While viser starts its server, wrap its request hook with :func:`_admitted` (viser
+    1.1 has no hook of its own for this): refused requests get 403, admitted pages set the
+    token's cookie (HttpOnly, SameSite=Strict) for the websocket that follows."""
+    import http
+
+    import websockets.asyncio.server as wss
+    from websockets.datastructures import Headers
+    from websockets.http11 import Response
+
+    original = wss.serve
+
+    def serve(handler, host, port, *args, process_request=None, **kwargs):
+        def guard(connection, request):
+            why = _admitted(request, token, connection.local_address[1])
+            if why is not None:
+                body = f"cpo designer: refused ({why}); open the address cpo design printed\n".encode()
+                return Response(http.HTTPStatus.FORBIDDEN, "Forbidden", Headers({"Content-Type": "text/plain"}), body)
+            response = process_request(connection, request) if process_request is not None else None
+            if response is not None and request.headers.get("Upgrade", "").lower() != "websocket":
+                response.headers["Set-Cookie"] = f"{COOKIE}={token}; HttpOnly; SameSite=Strict; Path=/"
+                response.headers["Cache-Control"] = "no-store"
+            return response
+
+        return original(handler, host, port, *args, process_request=guard, **kwargs)
+
+    wss.serve = serve
+    try:
+        yield
+    finally:
+        wss.serve = original
 
 
 def _free_port(port: int) -> int:

@@ -152,7 +152,7 @@ def physical_estimate(extents, area: float, params) -> tuple[float, str]:
     far = params.camera.far_m
     near_share = min(1.0, math.pi * far**2 / max(ring_area, 1e-9))
     pairs = mounts * n_points * near_share
-    k = len(params.orientations.grid()[0])
+    k = params.orientations.count()
     fov = min(1.0, math.radians(params.camera.hfov_deg) * math.radians(params.camera.vfov_deg) / math.pi)
     nnz = pairs * k * fov * 0.5
     total = grid + 24.0 * pairs + 96.0 * mounts * k + 13.0 * nnz

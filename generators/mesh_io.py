@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.guards import check_memory, memory_budget
 
 from .mesh_parts import PartMesh, decimate, merge_parts, read_parts
 from .up_axis import choose_up, rotation
@@ -280,6 +281,24 @@ def voxelize_to_cube(mesh, size: int, fill: bool = True) -> np.ndarray:
     return np.ascontiguousarray(cube.transpose(2, 1, 0))
 
 
+# the surface mesh's working memory: two padded copies and a neighbour per voxel, and per
+# exposed face 4 vertices and 2 triangles, trimesh's merge and normals (about 4x)
+SURFACE_BYTES_PER_VOXEL = 4
+SURFACE_BYTES_PER_QUAD = 700
+
+
+def exposed_faces(occupancy: np.ndarray) -> int:
+    """How many voxel faces of a [z, y, x] occupancy grid touch empty space (the quads of
+    :func:`voxel_surface_mesh`), counted one axis at a time."""
+    occ = np.asarray(occupancy, dtype=bool)
+    n = 0
+    for a in range(3):
+        inner = np.count_nonzero(np.logical_and(np.take(occ, range(1, occ.shape[a]), axis=a),
+                                                np.take(occ, range(occ.shape[a] - 1), axis=a)))  # fmt: skip
+        n += 2 * (int(np.count_nonzero(occ)) - inner)
+    return n
+
+
 def voxel_surface_mesh(occupancy: np.ndarray, pitch: float = 1.0, origin=(0.0, 0.0, 0.0)):
     """The exposed faces of a [z, y, x] occupancy grid as a triangle mesh, voxel (i, j, k)
     being the cube of side ``pitch`` centred at origin + pitch * (x, y, z). Returns
@@ -327,14 +346,26 @@ def grid_to_vehicle_mesh(occupancy_yup: np.ndarray, length_m: float):
 
     t = np.asarray(occupancy_yup, dtype=bool)
     m = np.flip(t.transpose(1, 0, 2), axis=1)  # [z_up, y, x]: x = X, y = -Z, z = Y
-    zz, yy, xx = np.nonzero(m)
-    if len(xx) == 0:
-        raise InputError("the voxel grid is empty")
-    longest = max(xx.max() - xx.min() + 1, yy.max() - yy.min() + 1)
     if not length_m > 0:
         raise InputError(f"vehicle length must be positive, got {length_m}")
-    pitch = length_m / longest
-    origin = -pitch * np.array([(xx.min() + xx.max()) / 2, (yy.min() + yy.max()) / 2, zz.min() - 0.5])
+    # the occupied box from the grid's projections (never a list of every voxel)
+    spans = []
+    for axis in range(3):
+        on = np.flatnonzero(m.any(axis=tuple(a for a in range(3) if a != axis)))
+        if len(on) == 0:
+            raise InputError("the voxel grid is empty")
+        spans.append((int(on[0]), int(on[-1])))
+    (z0, _), (y0, y1), (x0, x1) = spans
+    quads = exposed_faces(m)
+    check_memory(
+        m.size * SURFACE_BYTES_PER_VOXEL + quads * SURFACE_BYTES_PER_QUAD,
+        "the voxel grid's surface mesh",
+        f"a {' x '.join(map(str, t.shape))} grid with {quads:,} exposed voxel faces",
+        memory_budget(),
+        "give a coarser voxel grid, or raise --max-memory",
+    )
+    pitch = length_m / max(x1 - x0 + 1, y1 - y0 + 1)
+    origin = -pitch * np.array([(x0 + x1) / 2, (y0 + y1) / 2, z0 - 0.5])
     v, f = voxel_surface_mesh(m, pitch, origin)
     mesh = trimesh.Trimesh(v, f, process=True)
     return mesh, pitch

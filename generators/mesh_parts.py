@@ -349,10 +349,24 @@ def model_files(path: str | os.PathLike) -> list[Path]:
             p for p in path.parent.rglob("*") if p.is_file() and p != path and p.suffix.lower() in MESH_SUFFIXES
         )[:10_000]
     elif suffix == ".obj":
-        with open(path, errors="replace") as fh:
-            libs = [ln.split(maxsplit=1)[1].strip() for ln in fh if ln.startswith("mtllib ") and len(ln.split()) > 1]
+        libs = _obj_material_libraries(path)
         files += [path.parent / lib for lib in libs if (path.parent / lib).is_file()]
     return files
+
+
+def _obj_material_libraries(path: Path) -> list[str]:
+    """The ``mtllib`` names of an OBJ, read line by line in pieces of at most 4 KB (a file
+    without line breaks is never held whole)."""
+    names: list[str] = []
+    at_start = True
+    with open(path, "rb") as fh:
+        while line := fh.readline(4096):
+            if at_start and line.startswith(b"mtllib "):
+                name = line[7:].decode("utf-8", "replace").strip()
+                if name and len(names) < 1000:
+                    names.append(name)
+            at_start = line.endswith(b"\n")
+    return list(dict.fromkeys(names))
 
 
 def model_digest(path: str | os.PathLike) -> str:
@@ -387,6 +401,8 @@ def _sha256(path: Path) -> str:
 # 470 per face (its face-line count is doubled for polygons, so 500 per counted triangle is
 # about twice the need of an all-triangle OBJ and right for quads)
 LOAD_BYTES_PER_FACE = {"stl": 800, "text": 500, "binary": 600}
+# at least this many bytes per byte of the file: text readers hold it whole and decoded
+LOAD_BYTES_PER_FILE_BYTE = {"stl": 2.0, "text": 3.0, "binary": 1.5}
 
 
 def face_estimate(path: str | os.PathLike) -> tuple[int, str]:
@@ -456,7 +472,23 @@ def load_bytes(path: str | os.PathLike) -> tuple[float, str]:
         if suffix in (".obj", ".dae", ".urdf")
         else "binary"
     )
-    return float(n) * LOAD_BYTES_PER_FACE[kind], f"about {n:,} triangles, from {how}"
+    size = model_size(path)
+    by_faces = float(n) * LOAD_BYTES_PER_FACE[kind]
+    by_size = float(size) * LOAD_BYTES_PER_FILE_BYTE[kind]  # the reader holds the file, decoded
+    if by_size > by_faces:
+        return by_size, f"a {size / 1e6:,.1f} MB file read whole ({LOAD_BYTES_PER_FILE_BYTE[kind]:g} x its size)"
+    return by_faces, f"about {n:,} triangles, from {how}"
+
+
+def model_size(path: str | os.PathLike) -> int:
+    """Bytes of a model file, or of all part files of a model folder."""
+    p = Path(path)
+    try:
+        if p.is_dir():
+            return sum(f.stat().st_size for f in model_files(p))
+        return p.stat().st_size
+    except OSError:
+        return 0
 
 
 def decimate(pm: PartMesh, max_faces: int) -> tuple[PartMesh, str]:

@@ -83,10 +83,24 @@ def thesis_pick(d0: np.ndarray, k: np.ndarray, step_deg: float = 5.0, steps: int
     return out
 
 
+MAX_ORIENTATIONS = 100_000  # per mount
+
+
+def check_thesis_steps(step_deg: float, steps: int) -> None:
+    """Refuse a rotation cross whose ``steps`` turn past a full circle (the thesis: 24 steps
+    of 5 deg, +-120 deg) or that makes more than MAX_ORIENTATIONS directions."""
+    if steps < 0 or steps * step_deg > 360.0 + 1e-9 or 1 + 4 * steps > MAX_ORIENTATIONS:
+        raise InputError(
+            f"rotation steps: expected 0..{min(int(360.0 / step_deg + 1e-9), (MAX_ORIENTATIONS - 1) // 4)} steps of "
+            f"{step_deg:g} deg (at most a full turn each way; the thesis: 24 of 5 deg), got {steps}"
+        )
+
+
 class ThesisCross:
     """The thesis's rotation cross as an orientation set (see :func:`thesis_directions`)."""
 
     def __init__(self, step_deg: float = 5.0, steps: int = 24):
+        check_thesis_steps(float(step_deg), int(steps))
         self.step_deg = float(step_deg)
         self.steps = int(steps)
         self.count = 1 + 4 * self.steps
@@ -221,6 +235,22 @@ class OrientationSpec:
             )
         if not (0 < self.max_view_to_normal_deg <= 180):
             raise InputError(f"max_view_to_normal_deg must be in (0, 180], got {self.max_view_to_normal_deg}")
+        if self.count() > MAX_ORIENTATIONS:
+            raise InputError(
+                f"yaw every {self.yaw_step_deg:g} deg over +-{self.yaw_range_deg:g} and pitch every "
+                f"{self.pitch_step_deg:g} deg over {self.pitch_min_deg:g}..{self.pitch_max_deg:g} make "
+                f"{self.count():,} orientations per mount; at most {MAX_ORIENTATIONS:,} (a 1 deg grid over the "
+                "whole sphere is 64,800): use larger steps"
+            )
+
+    def count(self) -> int:
+        """Orientations per mount of :meth:`grid`, counted without making it."""
+        if self.yaw_range_deg >= 180:
+            n_yaw = math.ceil((360.0 - 1e-9) / self.yaw_step_deg)
+        else:
+            n_yaw = 2 * math.floor(self.yaw_range_deg / self.yaw_step_deg + 1e-9) + 1
+        n_pitch = math.floor((self.pitch_max_deg - self.pitch_min_deg) / self.pitch_step_deg + 1e-9) + 1
+        return int(n_yaw) * int(n_pitch)
 
     def grid(self) -> tuple[np.ndarray, np.ndarray]:
         return yaw_pitch_grid(

@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from cpo.atomic import owned_prefix, remove_orphans
 from cpo.errors import InputError
 from cpo.instances.instance import Instance
 from cpo.paths import instance_dir
@@ -153,7 +154,8 @@ def _visible_poses(mounts, orient, points, params, caster, cov_min, verts, faces
         return pose_block(mounts, orient, points, params, caster, cov_min, 0, len(mounts.positions)), None
     root = instance_dir()
     root.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".visibility-parts-", dir=root) as parts:
+    remove_orphans(root, ".visibility-parts-")  # what a killed build on Dask left
+    with tempfile.TemporaryDirectory(prefix=owned_prefix(".visibility-parts-"), dir=root) as parts:
         return blocks_on_dask(client, verts, faces, mounts, orient, points, params, cov_min, parts)
 
 

@@ -19,6 +19,7 @@ from cpo.models.quality import parse
 from cpo.params import from_dict
 
 from .camera_model import CameraModel
+from .orientations import MAX_ORIENTATIONS
 
 __all__ = ["AoiBox", "MountRegion", "OrientationSampling", "SceneSpec", "load_scene", "scene_from_dict"]
 
@@ -34,6 +35,9 @@ def _vec(v, name: str, n: int = 3) -> tuple[float, ...]:
     if len(out) != n or not all(math.isfinite(x) for x in out):
         raise InputError(f"{name}: expected {n} finite numbers, got {v!r}")
     return out
+
+
+MAX_MOUNTS = 1_000_000  # per mount region
 
 
 @dataclass(frozen=True)
@@ -75,8 +79,22 @@ class MountRegion:
             raise InputError(f"mount region {self.name!r}: regular sampling needs spacing_m > 0")
         if not regular_grid and self.count < 1:
             raise InputError(f"mount region {self.name!r}: count must be >= 1, got {self.count}")
+        if self.planned() > MAX_MOUNTS:
+            raise InputError(
+                f"mount region {self.name!r}: {self.planned():,.0f} mounts; at most {MAX_MOUNTS:,} per region "
+                "(the paper's office has 40,000): a smaller count or a larger spacing_m"
+            )
         if np.linalg.norm(self.normal) == 0:
             raise InputError(f"mount region {self.name!r}: the normal must not be zero")
+
+    def planned(self) -> float:
+        """About how many mounts the region samples, counted before any is made."""
+        if self.sampling != "regular" or self.kind == "surface":
+            return float(self.count)
+        s = float(self.spacing_m)
+        if self.kind == "segment":
+            return np.linalg.norm(np.subtract(self.end, self.start)) / s + 1.0
+        return (np.linalg.norm(self.u) / s + 1.0) * (np.linalg.norm(self.v) / s + 1.0)
 
 
 @dataclass(frozen=True)
@@ -106,6 +124,8 @@ class OrientationSampling:
             raise InputError("a grid of orientations needs yaws and pitches (or nadir)")
         if self.kind == "random" and self.count < 1:
             raise InputError(f"random orientations need count >= 1, got {self.count}")
+        if self.per_mount > MAX_ORIENTATIONS:
+            raise InputError(f"{self.per_mount:,} orientations per mount; at most {MAX_ORIENTATIONS:,}")
 
     @property
     def per_mount(self) -> int:

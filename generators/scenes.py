@@ -92,6 +92,11 @@ def room_mesh():
     """The small office room (trimesh.Trimesh, metres, z up, interior [0, 16] x [0, 10] x [0, 3])."""
     import trimesh
 
+    return trimesh.util.concatenate(room_parts())
+
+
+def room_parts() -> list:
+    """The small office room's solids, one closed trimesh box each (:func:`room_mesh`)."""
     x, y, z = _ROOM
     parts = _room_shell(x, y, z)
     for cx in (3.0, 6.5, 10.0, 13.5):
@@ -103,13 +108,18 @@ def room_mesh():
         parts.append(_box((0.0, cy - 0.6, 0.0), (0.5, cy + 0.6, 2.0)))
     for cy in (3.75, 6.25):  # pillars, floor to ceiling
         parts.append(_box((8.0, cy - 0.25, 0.0), (8.5, cy + 0.25, z)))
-    return trimesh.util.concatenate(parts)
+    return parts
 
 
 def crane_mesh():
     """The container yard with its gantry crane (metres, z up, yard [0, 40] x [0, 24])."""
     import trimesh
 
+    return trimesh.util.concatenate(crane_parts())
+
+
+def crane_parts() -> list:
+    """The container yard's solids, one closed trimesh box each (:func:`crane_mesh`)."""
     X, Y = _YARD
     parts = [_box((-2.0, -2.0, -0.3), (X + 2.0, Y + 2.0, 0.0))]  # ground slab
     w, d, h = _CONTAINER
@@ -121,7 +131,7 @@ def crane_mesh():
         parts.append(_box((0.0, by - 0.3, _CRANE_BEAM_Z), (X, by + 0.3, _CRANE_BEAM_Z + 1.0)))  # beam
         for lx in (0.0, X - 0.6):  # legs under the beam ends
             parts.append(_box((lx, by - 0.3, 0.0), (lx + 0.6, by + 0.3, _CRANE_BEAM_Z)))
-    return trimesh.util.concatenate(parts)
+    return parts
 
 
 # ---------------------------------------------------------------- the paper-scale office
@@ -378,6 +388,18 @@ def builtin_spec(name: str) -> SceneSpec:
         return room_spec()
     if name == "crane":
         return crane_spec()
+    raise InputError(f"unknown built-in scene {name!r}; expected one of {', '.join(BUILTINS)}")
+
+
+def builtin_parts(name: str) -> list:
+    """A built-in scene's solids, one closed trimesh box each (the labelled RGB-D scans
+    label their pixels by solid)."""
+    if name in OFFICE_VIEWPOINTS:
+        return [_box(lo, hi) for lo, hi in office_boxes()]
+    if name == "room":
+        return room_parts()
+    if name == "crane":
+        return crane_parts()
     raise InputError(f"unknown built-in scene {name!r}; expected one of {', '.join(BUILTINS)}")
 
 

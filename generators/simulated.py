@@ -19,7 +19,7 @@ from cpo.timing import StepTimer
 
 from .filters import cov_min_rule
 from .frustum import plane_tolerance
-from .orientations import ThesisCross
+from .orientations import ThesisCross, check_thesis_steps
 from .thesis import PyramidModel, assemble_instance, build_pyramid_instance
 from .thesis_grid import bowl_points, occupancy_surface
 
@@ -227,6 +227,7 @@ class SimulatedParams:
             raise InputError("n_cameras and subsample must be >= 1, self_limit and steps >= 0")
         if not (0 < self.step_deg <= 180):
             raise InputError(f"rotation step must be in (0, 180] degrees, got {self.step_deg}")
+        check_thesis_steps(self.step_deg, self.steps)
         if self.cov_min is not None and self.cov_min < 0:
             raise InputError(f"cov_min must be >= 0, got {self.cov_min}")
         plane_tolerance(self.tol, self.on_plane)

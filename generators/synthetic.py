@@ -80,6 +80,16 @@ def vehicle_mesh(shape: str):
     """The trimesh mesh of a parametric vehicle (see the module docstring)."""
     import trimesh
 
+    mesh = trimesh.util.concatenate(vehicle_parts(shape))
+    mesh.metadata["source_path"] = f"synthetic:{shape}"
+    return mesh
+
+
+def vehicle_parts(shape: str) -> list:
+    """The parametric vehicle's parts, one closed trimesh each, centred on x and y with the
+    lowest point at z = 0 (:func:`vehicle_mesh` merges them)."""
+    import trimesh
+
     meshes = []
     for p in _parts(shape):
         if p.kind == "box":
@@ -92,8 +102,8 @@ def vehicle_mesh(shape: str):
                 m.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
         m.apply_translation(p.centre)
         meshes.append(m)
-    mesh = trimesh.util.concatenate(meshes)
-    lo, hi = mesh.bounds
-    mesh.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
-    mesh.metadata["source_path"] = f"synthetic:{shape}"
-    return mesh
+    lo = np.min([m.bounds[0] for m in meshes], axis=0)
+    hi = np.max([m.bounds[1] for m in meshes], axis=0)
+    for m in meshes:
+        m.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    return meshes

@@ -19,7 +19,7 @@ from cpo.timing import StepTimer
 
 from .filters import cov_min_rule
 from .frustum import DEFAULT_TOL, plane_tolerance, pyramid_planes
-from .orientations import Y_UP, ThesisCross, camera_frame
+from .orientations import Y_UP, ThesisCross, camera_frame, check_thesis_steps
 from .pyramid_visibility import PoseVisibility, pyramid_visibility
 from .tables import points_table, poses_table, positions_table
 from .thesis_grid import (
@@ -76,6 +76,7 @@ class ThesisParams:
             raise InputError(
                 f"rotation step must be in (0, 180] degrees and steps >= 0, got {self.step_deg}, {self.steps}"
             )
+        check_thesis_steps(self.step_deg, self.steps)
         if self.frustum is not None and (len(self.frustum) != 3 or min(self.frustum) <= 0):
             raise InputError(f"frustum must be three positive numbers (z_far, h_far, v_far), got {self.frustum}")
         if self.subsample is not None and self.subsample < 1:

@@ -156,19 +156,50 @@ def _digest(payload: dict) -> str:
 @contextlib.contextmanager
 def _lock(root: Path, folder: str):
     """An exclusive lock on building ``folder`` (an empty file in ``<root>/.locks``); a no-op
-    where the instance dir cannot be written (then only reading a finished instance works)."""
-    try:
-        (root / ".locks").mkdir(parents=True, exist_ok=True)
-        fh = open(root / ".locks" / f"{folder}.lock", "a")  # noqa: SIM115 - held for the block
-    except OSError:
-        yield False
-        return
-    try:
+    where the instance dir cannot be written (then only reading a finished instance works).
+    The lock is held on the file the name still refers to (a lock file that
+    :func:`_remove_stale_locks` unlinked meanwhile is opened again)."""
+    path = root / ".locks" / f"{folder}.lock"
+    while True:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fh = open(path, "a")  # noqa: SIM115 - held for the block
+        except OSError:
+            yield False
+            return
         fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            same = os.stat(path).st_ino == os.fstat(fh.fileno()).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+    try:
         yield True
     finally:
         fcntl.flock(fh, fcntl.LOCK_UN)
         fh.close()
+
+
+def _remove_stale_locks(root: Path) -> None:
+    """Unlink the lock files of instance folders that no longer exist and that nobody holds."""
+    locks = root / ".locks"
+    try:
+        files = list(locks.glob("*.lock"))
+    except OSError:
+        return
+    for p in files:
+        if (root / p.stem).exists():
+            continue
+        try:
+            with open(p, "a") as fh:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                if os.stat(p).st_ino == os.fstat(fh.fileno()).st_ino:
+                    p.unlink()
+        except OSError:  # held by a builder, or gone already
+            continue
 
 
 @dataclass(frozen=True)
@@ -346,6 +377,8 @@ def build_instance(
     root = Path(out_dir) if out_dir is not None else instance_dir()
     target = root / folder
     with _lock(root, folder) as locked:
+        if locked:  # what killed builders of this folder left, before it is read or rebuilt
+            _remove_stale(root, folder)
         hit = None if force else _cached(target, key, instance_name)
         if hit is not None:
             return hit
@@ -353,7 +386,6 @@ def build_instance(
             raise InputError(
                 f"{root}: cannot write instances here (read-only?); set CPO_INSTANCE_DIR to a writable folder"
             )
-        _remove_stale(root, folder)
         t1 = time.perf_counter()
         inst, load_s, report = _generate(r.entry, r.profile, r.variant, r.params, r.source_params, src_path, client)
         meta_extra = {
@@ -372,7 +404,9 @@ def build_instance(
         timings = {"locate_source": round(locate_s, 4), "load_source": round(load_s, 4)}
         timings |= dict(inst.meta.get("timings_s", {}))
         timings["generate_total"] = round(time.perf_counter() - t1, 4)
-        return _save(inst, target, meta_extra, r.params, timings)
+        done = _save(inst, target, meta_extra, r.params, timings)
+    _remove_stale_locks(root)
+    return done
 
 
 def _save(inst: Instance, target: Path, meta_extra: dict, params, timings: dict) -> BuildResult:

@@ -22,11 +22,12 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
-from cpo.atomic import publish_mode
+from cpo.atomic import owned_prefix, publish_mode, remove_orphans
 from cpo.errors import DataUnavailableError
 from cpo.paths import cache_dir, data_search_path
 from cpo.progress import progress
 
+MAX_DOWNLOAD = 4 * 2**30  # a file of unknown size is refused beyond this
 _MR = "AnirudhPuligandla/multi-resolution-optimal-camera-placement"
 _OCP = "AnirudhPuligandla/optimal-camera-placement"
 _USCP = "pinam45/USCP_instances"
@@ -386,19 +387,34 @@ class DataStore:
             f"and put it at one of\n  {where}\nor set CPO_DATA_DIR to a folder holding {name}."
         )
 
+    @staticmethod
+    def _too_big(name: str, url: str, got: int, cap: int) -> str:
+        return (
+            f"the download of {name} from {url} is larger than the published {cap:,} bytes "
+            f"(at least {got:,}); stopped, nothing was kept"
+        )
+
     def _download(self, name: str) -> Path:
         entry = self.entry(name)
         target = self.cache / name
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+        remove_orphans(target.parent, f".{target.name}.", ".part")  # a killed download's leftovers
+        fd, tmp = tempfile.mkstemp(prefix=owned_prefix(f".{target.name}."), suffix=".part", dir=target.parent)
         try:
             with os.fdopen(fd, "wb") as out:
                 try:
                     req = urllib.request.Request(entry.url, headers={"User-Agent": "cpo"})
                     with urllib.request.urlopen(req, timeout=self.timeout_s) as resp:
                         total = resp.length or entry.size
+                        cap = entry.size if entry.size is not None else MAX_DOWNLOAD
+                        if resp.length is not None and resp.length > cap:
+                            raise DataUnavailableError(self._too_big(name, entry.url, resp.length, cap))
+                        written = 0
                         with progress(f"download {name}", total) as bar:
                             for block in iter(lambda: resp.read(1 << 16), b""):
+                                written += len(block)
+                                if written > cap:
+                                    raise DataUnavailableError(self._too_big(name, entry.url, written, cap))
                                 out.write(block)
                                 bar.advance(len(block))
                 except (urllib.error.URLError, OSError, TimeoutError) as e:

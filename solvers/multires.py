@@ -2,7 +2,7 @@
 sets.
 
 While the working set of candidate positions has more than ``l`` members: cluster it into
-K clusters (orientation-aware SLIC, :mod:`cpo.generators.clustering`), optimize n cameras
+K clusters (the thesis-cpo variant of :mod:`cpo.generators.supervoxels`), optimize n cameras
 over one representative camera set per cluster, and keep the member positions of the
 clusters the solution uses as the next working set. Then optimize once over the raw
 positions left. The best level wins.
@@ -32,9 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.errors import InputError
-from cpo.generators.clustering import slic_clusters
 from cpo.generators.orientations import orientation_set
 from cpo.generators.rules import rule_of
+from cpo.generators.supervoxels import supervoxels
 from cpo.generators.thesis import PyramidModel, assemble_instance, build_pyramid_instance
 from cpo.instances.camera import Camera
 from cpo.instances.instance import Instance
@@ -260,7 +260,7 @@ class _Run:
                 break
             tag = f"level-{depth}"
             t = time.perf_counter()
-            clus = slic_clusters(self.xyz[working], self.nrm[working], self.k, self.m)
+            clus = supervoxels(self.xyz[working], normals=self.nrm[working], k=self.k, variant="thesis-cpo", m=self.m)
             t_clus = time.perf_counter() - t
             if thesis:
                 lvl, groups = self.level(tag, centres=clus)

@@ -119,6 +119,20 @@ def data_file():
 
 
 @pytest.fixture(scope="session")
+def vccs_program():
+    """The cpo-vccs program (VCCS from the Point Cloud Library, built by make setup when
+    Debian's libpcl-dev is installed), else the test is skipped saying so (a failure under
+    CPO_REQUIRE_DATA=1: CI installs it)."""
+    from cpo.analysis.supervoxel_baselines import vccs_program as find
+
+    prog = find()
+    if prog is None:
+        how = "install libpcl-dev (Debian) and run make setup (builds .venv/bin/cpo-vccs)"
+        missing_data("the cpo-vccs program", how)
+    return prog
+
+
+@pytest.fixture(scope="session")
 def shared_file():
     """A file that only ../shared has (no public origin cpo downloads from), e.g. the thesis
     data's MANIFEST.csv: its path, else the test is skipped naming it."""

@@ -36,9 +36,10 @@ def _run(name: str, n: int, limit: float, gap: float, fixing: str) -> dict:
         cmd = [
             sys.executable,
             "-c",
-            "import resource, runpy, sys; sys.argv = ['cpo'] + sys.argv[1:]\n"
+            "import runpy, sys; sys.argv = ['cpo'] + sys.argv[1:]\n"
             "try:\n    runpy.run_module('cpo.cli', run_name='__main__')\n"
-            "finally:\n    print('PEAK_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)",
+            "finally:\n    from cpo.generators.pose_blocks import peak_rss  # VmHWM: this process's own\n"
+            "    print('PEAK_KB', peak_rss() // 1024, file=sys.stderr)",
             "solve",
             name,
             "--n",

@@ -54,10 +54,11 @@ def _fresh_command(name: str) -> dict:
         out = Path(tmp) / "r.json"
         argv = ["cpo", "solve", name, "--method", "greedy", "--quiet", "--no-scene", "--out", tmp, "--json", str(out)]
         code = (  # the command itself, then its own peak resident memory on the last line
-            "import resource, runpy, sys\n"
+            "import runpy, sys\n"
             f"sys.argv = {argv!r}\n"
             "try:\n    runpy.run_module('cpo', run_name='__main__')\n"
-            "finally:\n    print('PEAK', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024, flush=True)\n"
+            "finally:\n    from cpo.generators.pose_blocks import peak_rss  # VmHWM: this process's own\n"
+            "    print('PEAK', peak_rss() // 2**20, flush=True)\n"
         )
         t = time.perf_counter()
         # run from the empty folder: a checkout's own cpo/ folder must not shadow the installed package

@@ -217,3 +217,62 @@ def test_a_bad_or_taken_port_is_an_error_not_a_hang(capsys):
         port = taken.getsockname()[1]
         with pytest.raises(InputError, match=re.escape(f"--port {port}: 127.0.0.1:{port} is in use")):
             designer.run(inst, port=port, open_browser=False)
+
+
+def test_the_designer_admits_only_its_own_page_with_the_token(tmp_path):
+    """The page needs the run's token; the websocket needs the token's cookie and the
+    designer's own origin: a local process or another origin's page is refused (403)."""
+    import urllib.error
+    import urllib.request
+
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    from cpo import designer
+
+    app = designer.run(cpo.instance("dozer"), port=0, open_browser=False, out_dir=tmp_path)
+    try:
+        port = app.server.get_port()
+        base = f"http://127.0.0.1:{port}/"
+        with pytest.raises(urllib.error.HTTPError) as no_token:
+            urllib.request.urlopen(base, timeout=20)
+        assert no_token.value.code == 403
+        with pytest.raises(urllib.error.HTTPError) as wrong:
+            urllib.request.urlopen(base + "?token=guess", timeout=20)
+        assert wrong.value.code == 403
+        with urllib.request.urlopen(app.url, timeout=20) as page:
+            assert page.status == 200 and b"<html" in page.read(2000).lower()
+            cookie = page.headers["Set-Cookie"].split(";")[0]
+        assert "HttpOnly" in page.headers["Set-Cookie"] and "SameSite=Strict" in page.headers["Set-Cookie"]
+        ws, own = f"ws://127.0.0.1:{port}", base.rstrip("/")
+        tries = [({}, own), ({"Cookie": cookie}, "http://evil.example"), ({"Cookie": cookie}, None)]
+        tries.append(({"Cookie": "cpo_designer=guess"}, own))
+        for headers, origin in tries:
+            with pytest.raises(InvalidStatus) as refused:
+                connect(ws, additional_headers=headers, origin=origin, open_timeout=20, subprotocols=["viser-v1"])
+            assert refused.value.response.status_code == 403
+        with connect(ws, additional_headers={"Cookie": cookie}, origin=own, open_timeout=20) as ok:
+            assert ok.protocol is not None  # the designer's own page gets its websocket
+    finally:
+        app.server.stop()
+
+
+def test_the_panels_files_stay_in_the_runs_folder_and_its_numbers_are_checked(tmp_path):
+    from cpo import designer
+
+    app = designer.run(cpo.instance("dozer"), port=0, open_browser=False, out_dir=tmp_path / "run")
+    try:
+        for bad in ("../escaped.json", "/etc/cpo.json", "sub/x.json", "..", ""):
+            app.path.value = bad
+            with pytest.raises(cpo.InputError, match="plain file name"):
+                app.file(".json")
+        app.path.value = "mine.txt"
+        assert app.file(".json") == tmp_path / "run" / "mine.json"
+        assert app.save_to(app.file(".json")).is_file()
+        assert not (tmp_path / "escaped.json").exists()
+        app.n.value = 100_000  # beyond the panel's limits, as a script could send it
+        app.start_optimize(keep_locked=False)
+        assert "not started" in app.progress_md.content and "cameras n" in app.progress_md.content
+        assert not app._busy
+    finally:
+        app.server.stop()

@@ -1,11 +1,11 @@
-"""The clustering and the multiresolution meta-solver under cpo's and the thesis's rules."""
+"""The thesis-cpo supervoxel clustering and the multiresolution meta-solver under cpo's and the thesis's rules."""
 
 import numpy as np
 import pytest
 
 import cpo
-from cpo.generators.clustering import fibonacci_sphere, slic_clusters
 from cpo.generators.rules import rule_of
+from cpo.generators.supervoxels import fibonacci_sphere, supervoxels
 
 
 @pytest.fixture(scope="module")
@@ -18,8 +18,8 @@ def shell(bulldozer_32):
 
 def test_clustering_invariants(shell):
     pts, nrm = shell
-    a = slic_clusters(pts, nrm, 95)
-    b = slic_clusters(pts, nrm, 95)
+    a = supervoxels(pts, normals=nrm, k=95, variant="thesis-cpo")
+    b = supervoxels(pts, normals=nrm, k=95, variant="thesis-cpo")
     assert np.array_equal(a.labels, b.labels)  # deterministic
     assert (a.labels >= 0).all() and len(a.labels) == len(pts)  # every point assigned
     assert np.array_equal(np.bincount(a.labels), a.sizes) and a.sizes.min() >= 1
@@ -35,8 +35,8 @@ def test_clustering_of_an_open3d_point_cloud(shell):
     pts, nrm = shell
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
     pcd.normals = o3d.utility.Vector3dVector(nrm)
-    c = slic_clusters(pcd, k=40)
-    assert np.array_equal(c.labels, slic_clusters(pts, nrm, 40).labels)
+    c = supervoxels(pcd, k=40, variant="thesis-cpo")
+    assert np.array_equal(c.labels, supervoxels(pts, normals=nrm, k=40, variant="thesis-cpo").labels)
 
 
 def test_fibonacci_lattice():

@@ -295,3 +295,32 @@ def test_cpo_info_lists_the_parts_of_a_file(glb, capsys):
     assert "8 parts" in out and "up axis y" in out
     line = next(ln for ln in out.splitlines() if ln.strip().startswith("boom "))
     assert line.split()[-2] == "no" and "wheel_0" in out
+
+
+def test_a_large_sparse_obj_is_refused_from_its_size_without_being_held(tmp_path):
+    """An OBJ of 400 MB with a single line (zeros after one triangle): its face lines say 2
+    triangles, but a text reader holds the whole file decoded -- refused from the size, in a
+    fresh process whose peak memory stays far below the file (the material-library scan
+    reads it in 4 KB pieces)."""
+    import os
+    import subprocess
+    import sys
+
+    big = tmp_path / "sparse.obj"
+    with open(big, "wb") as f:
+        f.write(b"mtllib parts.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+        f.truncate(400 * 2**20)  # a hole: no disk, no line breaks
+    code = (
+        "import sys, cpo\n"
+        "from cpo.generators.mesh_parts import _obj_material_libraries\n"
+        "assert _obj_material_libraries(sys.argv[1]) == ['parts.mtl']\n"
+        "try:\n    cpo.instance(mesh=sys.argv[1], max_memory='1G')\n"
+        "except cpo.ResourceError as e:\n    print('REFUSED', e)\n"
+        # VmHWM: this process's own peak (ru_maxrss would also count the parent's pages at fork)
+        "print('PEAK_KB', next(ln.split()[1] for ln in open('/proc/self/status') if ln.startswith('VmHWM')))\n"
+    )
+    env = dict(os.environ, CPO_INSTANCE_DIR=str(tmp_path / "inst"))
+    out = subprocess.run([sys.executable, "-c", code, str(big)], capture_output=True, text=True, env=env).stdout
+    assert "REFUSED reading sparse.obj would need about 1.2 GiB" in out and "file read whole" in out, out
+    peak_kb = int(out.split("PEAK_KB")[1])
+    assert peak_kb < 400 * 1024  # KB; measured 247 MB (the interpreter with open3d and trimesh)

@@ -145,3 +145,40 @@ def test_a_collection_name_fetches_every_file_in_it(served, tmp_path, monkeypatc
     assert main(["data", "where", "orlib-scp"]) == 0
     out = capsys.readouterr().out
     assert all(str(tmp_path / "cache" / "data" / n) in out for n in want)
+
+
+def test_a_download_larger_than_published_is_stopped(served, tmp_path, monkeypatch):
+    """A server sending more than the catalog's size: stopped at the size, nothing kept."""
+    root, url = served
+    name = "voxels/JCP_32.vtk"
+    (root / "voxels").mkdir()
+    (root / name).write_bytes(b"x" * (FILES[name].size + 100_000))
+    monkeypatch.setenv("CPO_DATA_URL", url)
+    cache = tmp_path / "cache"
+    with pytest.raises(DataUnavailableError, match="larger than the published"):
+        DataStore(search=[], cache=cache).path(name)
+    assert [p for p in cache.rglob("*") if p.is_file()] == []
+
+
+def test_a_killed_downloads_part_file_is_removed_by_the_next(served, tmp_path, monkeypatch, data_file):
+    import subprocess
+    import sys
+
+    from cpo.atomic import owned_prefix
+
+    root, url = served
+    name = "voxels/JCP_32.vtk"
+    (root / "voxels").mkdir()
+    shutil.copy(data_file(name), root / name)
+    monkeypatch.setenv("CPO_DATA_URL", url)
+    cache = tmp_path / "cache"
+    (cache / "voxels").mkdir(parents=True)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    pid = int(dead.stdout)  # a process that has ended
+    host = owned_prefix("").rsplit("-", 2)[0]
+    left = cache / "voxels" / f".JCP_32.vtk.{host}-{pid}-abc.part"
+    left.write_bytes(b"half a download")
+    other_host = cache / "voxels" / ".JCP_32.vtk.otherhost-1-abc.part"
+    other_host.write_bytes(b"not ours")
+    DataStore(search=[], cache=cache).path(name)
+    assert not left.exists() and other_host.exists()

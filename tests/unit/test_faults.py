@@ -214,3 +214,21 @@ def test_metadata_that_is_not_a_table(built, text):
     (built.folder / "meta.json").write_text(text)
     with pytest.raises(cpo.InputError, match="corrupt metadata"):
         load_instance_folder(built.folder)
+
+
+def test_eight_concurrent_solves_leave_eight_results(tmp_path):
+    """8 processes solving the same instance into one folder at once: 8 distinct Result
+    files, each its own run's (its seed), none overwritten."""
+    env = dict(os.environ, CPO_INSTANCE_DIR=str(tmp_path / "instances"), CPO_PROGRESS="0")
+    out = tmp_path / "results"
+    subprocess.run([sys.executable, "-m", "cpo", "instance", "dozer"], env=env, check=True, capture_output=True)
+    args = [sys.executable, "-m", "cpo", "solve", "dozer", "--method", "rwls", "--out", str(out), "--no-picture"]
+    args += ["--no-scene", "--quiet"]
+    pipes = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True}
+    procs = [subprocess.Popen([*args, "--seed", str(seed)], env=env, **pipes) for seed in range(8)]
+    for p in procs:
+        _, err = p.communicate(timeout=600)
+        assert p.returncode == 0, err
+    files = sorted(out.rglob("*.json"))
+    assert len(files) == 8
+    assert sorted(json.loads(f.read_text())["seed"] for f in files) == list(range(8))

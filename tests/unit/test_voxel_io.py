@@ -139,3 +139,27 @@ def test_grid_is_read_only(tmp_path):
     g = read_vtk(p)
     with pytest.raises(ValueError):
         g.occupancy[0, 0, 0] = False
+
+
+def test_the_voxel_surface_mesh_is_guarded_before_it_is_made(tmp_path, monkeypatch):
+    """A solid 200^3 binvox read in the physical profile: the surface's memory (8 M voxels,
+    240,000 exposed faces) is checked before the mesh is made."""
+    import cpo
+    import cpo.generators.mesh_io as mesh_io
+
+    n = 200**3
+    path = tmp_path / "solid.binvox"
+    full, rest = divmod(n, 255)
+    path.write_bytes(
+        b"#binvox 1\ndim 200 200 200\ntranslate 0 0 0\nscale 1\ndata\n" + bytes([1, 255]) * full + bytes([1, rest])
+    )
+    grid = np.ones((20, 30, 40), bool)
+    assert mesh_io.exposed_faces(grid) == 2 * (20 * 30 + 30 * 40 + 20 * 40)
+
+    def never(*_a, **_k):
+        raise AssertionError("the surface was made before the memory check")
+
+    monkeypatch.setattr(mesh_io, "voxel_surface_mesh", never)
+    monkeypatch.setenv("CPO_INSTANCE_DIR", str(tmp_path / "inst"))
+    with pytest.raises(cpo.ResourceError, match=r"surface mesh would need .* 240,000 exposed voxel faces"):
+        cpo.instance(voxels=path, profile="physical", length=6.0, max_memory="150M")
