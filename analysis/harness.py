@@ -31,6 +31,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import os
 import tomllib
 from dataclasses import dataclass, field
@@ -77,29 +78,71 @@ class Grid:
 
 
 def load_grid(path: str | os.PathLike) -> Grid:
+    """A benchmark grid file (TOML or JSON), every key checked: name, instances and methods
+    (non-empty lists of names), seeds (whole numbers >= 0), time_limits (seconds > 0, or
+    none/0 for no limit), n (>= 1), profile, params (a table per method)."""
     path = Path(path)
     try:
         raw = tomllib.loads(path.read_text()) if path.suffix == ".toml" else json.loads(path.read_text())
     except FileNotFoundError:
         raise InputError(f"{path}: no such grid file") from None
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: not a valid grid file ({e})") from None
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as e:
+        raise InputError(f"{path}: not a valid grid file ({str(e)[:200]})") from None
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the grid file ({e.strerror or e})") from None
+    if not isinstance(raw, dict):
+        raise InputError(f"{path}: a grid file holds a table of keys, got {type(raw).__name__}")
     unknown = set(raw) - {"name", "instances", "methods", "seeds", "time_limits", "n", "profile", "params"}
     if unknown:
         raise InputError(f"{path}: unknown grid keys {sorted(unknown)}")
-    for key in ("instances", "methods"):
-        if not raw.get(key):
-            raise InputError(f"{path}: the grid needs a non-empty list '{key}'")
-    tls = tuple(None if t in (None, 0, "none") else float(t) for t in raw.get("time_limits", [None]))
+
+    def bad(key, expected):
+        return InputError(f"{path}: {key}: expected {expected}, got {raw.get(key)!r:.80}")
+
+    def names(key):
+        v = raw.get(key)
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
+            raise bad(key, "a non-empty list of names")
+        return tuple(v)
+
+    def whole(x, lo):
+        return isinstance(x, int) and not isinstance(x, bool) and x >= lo
+
+    seeds = raw.get("seeds", [0])
+    if not isinstance(seeds, list) or not seeds or len(seeds) > 10_000 or not all(whole(x, 0) for x in seeds):
+        raise bad("seeds", "a list of whole numbers >= 0")
+    tls_raw = raw.get("time_limits", [None])
+    if not isinstance(tls_raw, list) or not tls_raw:
+        raise bad("time_limits", "a list of seconds")
+    tls = []
+    for t in tls_raw:
+        if t is None or t == "none" or (whole(t, 0) and t == 0):
+            tls.append(None)
+        elif isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t) and t > 0:
+            tls.append(float(t))
+        else:
+            raise bad("time_limits", "seconds > 0 (or none)")
+    n = raw.get("n", 5)
+    if not whole(n, 1):
+        raise bad("n", "a whole number >= 1")
+    name = raw.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        raise bad("name", "a name")
+    profile = raw.get("profile")
+    if profile is not None and not isinstance(profile, str):
+        raise bad("profile", "a profile name")
+    params = raw.get("params", {})
+    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
+        raise bad("params", "a table of option tables, one per method")
     return Grid(
-        name=raw.get("name", path.stem),
-        instances=tuple(raw["instances"]),
-        methods=tuple(raw["methods"]),
-        seeds=tuple(int(s) for s in raw.get("seeds", [0])),
-        time_limits=tls,
-        n=int(raw.get("n", 5)),
-        profile=raw.get("profile"),
-        params=dict(raw.get("params", {})),
+        name=name,
+        instances=names("instances"),
+        methods=names("methods"),
+        seeds=tuple(seeds),
+        time_limits=tuple(tls),
+        n=n,
+        profile=profile,
+        params=dict(params),
     )
 
 

@@ -31,9 +31,16 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
     if origin is tuple:
         if isinstance(value, str):
             text = value.strip()
-            items = json.loads(text) if text.startswith("[") else [v for v in text.split(",") if v.strip()]
-        else:
+            try:
+                items = json.loads(text) if text.startswith("[") else [v for v in text.split(",") if v.strip()]
+            except json.JSONDecodeError:
+                raise InputError(f"{key}: expected a list such as [1, 2, 3], got {value!r}") from None
+        elif isinstance(value, list | tuple):
             items = list(value)
+        else:
+            raise InputError(f"{key}: expected a list of values, got {value!r}")
+        if not isinstance(items, list):
+            raise InputError(f"{key}: expected a list of values, got {value!r}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(v, args[0], key) for v in items)
         if len(items) != len(args):
@@ -84,6 +91,8 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
                 raise InputError(f"{key}: expected a finite number, got {value!r}")
             return out
         if hint is str:
+            if value is None or isinstance(value, list | tuple | dict):
+                raise ValueError(value)
             return str(value)
     except InputError:
         raise

@@ -7,6 +7,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+import numpy as np
+
 from cpo.errors import InputError
 from cpo.models.specs import MaxCoverage, as_model, scene_model
 from cpo.progress import SolveProgress
@@ -39,6 +41,24 @@ def context(
     return ctx if deadline is None else dataclasses.replace(ctx, deadline=deadline)
 
 
+def _check_n(inst, spec, per_mount_rule: bool) -> None:
+    """Refuse exactly n cameras where the instance cannot hold n: more than its poses, or
+    (one camera per mount, when the method keeps that rule -- the thesis's heuristics do
+    not) more than its mounts with a pose."""
+    n = getattr(spec, "n", None)
+    if n is None or not getattr(spec, "exact_n", False):
+        return
+    if per_mount_rule and getattr(spec, "one_per_position", False):
+        room, what = len(np.unique(inst.position_of_pose)), "mounts with a candidate pose (one camera per mount)"
+    else:
+        room, what = inst.n_poses, "candidate poses"
+    if n > room:
+        raise InputError(
+            f"n = {n:,} cameras: {inst.name} has {room:,} {what}, so at most n = {room:,} "
+            "(or -p exact_n=false for at most n)"
+        )
+
+
 def run_method(
     inst,
     model=None,
@@ -62,6 +82,7 @@ def run_method(
         raise InputError("give the number of cameras either as n= or in the model, not both")
     spec = as_model(model)
     m, values = registry.for_model(method, spec.kind)
+    _check_n(inst, spec, getattr(m, "one_per_position", None) is not False)
     if spec.min_distance_m and not m.keeps_distance:
         keep = ", ".join(x.name for x in registry.methods() if x.keeps_distance and spec.kind in x.models)
         raise InputError(f"{m.name} does not keep a minimum distance between cameras (min_distance_m); use {keep}")

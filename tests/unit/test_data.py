@@ -21,6 +21,7 @@ def served(tmp_path):
     handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(root))
     handler.log_message = lambda *a, **k: None
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    server.handle_error = lambda *_a: None  # a client that stops reading (a capped download) is no error here
     t = threading.Thread(target=server.serve_forever, daemon=True)
     t.start()
     yield root, f"http://127.0.0.1:{server.server_address[1]}"

@@ -84,7 +84,9 @@ def _mutations():
     )
 
 
-@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=250, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(path=st.lists(st.integers(0, 30), min_size=1, max_size=4), value=_mutations())
 def test_any_mutation_loads_or_is_refused(saved, tmp_path, path, value):
     d = json.loads(json.dumps(saved))

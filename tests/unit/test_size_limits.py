@@ -58,3 +58,20 @@ def test_scene_orientations_per_mount_are_capped():
     with pytest.raises(cpo.InputError, match=r"1,000,000,000 orientations per mount; at most 100,000"):
         OrientationSampling(kind="random", count=10**9)
     assert OrientationSampling(kind="random", count=100_000).per_mount == 100_000
+
+
+def test_more_cameras_than_the_instance_holds_are_refused_before_solving():
+    import numpy as np
+    import scipy.sparse as sp
+
+    a = sp.random(20, 12, density=0.3, random_state=np.random.default_rng(0), format="csc") > 0
+    inst = cpo.Instance.from_matrix(a, positions=np.repeat(np.arange(6), 2), name="tiny")
+    with pytest.raises(cpo.InputError, match=r"n = 7 cameras: tiny has 6 mounts .* at most n = 6"):
+        cpo.solve(inst, n=7, method="greedy-lazy")  # one camera per mount
+    with pytest.raises(cpo.InputError, match=r"13 cameras: tiny has 12 candidate poses"):
+        cpo.solve(inst, n=13, method="greedy")  # the thesis's greedy: several per mount
+    relaxed = cpo.solve(inst, n=12, method="greedy")
+    assert len(relaxed.cameras) == 12 and relaxed.params["one_per_position"] is False
+    assert len(cpo.solve(inst, cpo.MaxCoverage(n=12, one_per_position=False), method="highs").cameras) == 12
+    at_most = cpo.solve(inst, cpo.MaxCoverage(n=50, exact_n=False), method="greedy-lazy")
+    assert at_most.verified and len(at_most.cameras) <= 6
