@@ -7,52 +7,15 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from fuzzing import PATHS, SETTINGS, mutate, values
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cpo
 from cpo.errors import InputError, ResourceError
 
 CLEAN = (InputError, ResourceError)
-SETTINGS = settings(  # derandomized: the same examples on every run and machine
-    max_examples=220, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
 
-
-def _values():
-    leaf = st.one_of(
-        st.none(),
-        st.booleans(),
-        st.integers(-(2**70), 2**70),
-        st.floats(allow_nan=True, allow_infinity=True),
-        st.text(max_size=8),
-    )
-    return st.recursive(
-        leaf,
-        lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=6), kids, max_size=4),
-        max_leaves=10,
-    )
-
-
-def _mutate(doc, path, value):
-    """A copy of the JSON-like ``doc`` with the node reached along ``path`` replaced."""
-    d = json.loads(json.dumps(doc))
-    node = d
-    for k in path[:-1]:
-        keys = list(node) if isinstance(node, dict) else list(range(len(node))) if isinstance(node, list) else []
-        if not keys:
-            break
-        nxt = node[keys[k % len(keys)]]
-        if not isinstance(nxt, dict | list) or not nxt:
-            break
-        node = nxt
-    keys = list(node) if isinstance(node, dict) else list(range(len(node)))
-    if keys:
-        node[keys[path[-1] % len(keys)]] = value
-    return d
-
-
-PATHS = st.lists(st.integers(0, 30), min_size=1, max_size=4)
 
 SCENE = {
     "name": "fuzz",
@@ -76,12 +39,12 @@ def test_the_scene_template_is_valid(tmp_path):
 
 
 @SETTINGS
-@given(path=PATHS, value=_values())
+@given(path=PATHS, value=values())
 def test_scene_descriptions(tmp_path, path, value):
     from cpo.generators.scene_spec import SceneSpec, scene_from_dict
 
     try:
-        spec = scene_from_dict(_mutate(SCENE, path, value), tmp_path)
+        spec = scene_from_dict(mutate(SCENE, path, value), tmp_path)
     except CLEAN:
         return
     assert isinstance(spec, SceneSpec)
@@ -100,12 +63,12 @@ GRID = {
 
 
 @SETTINGS
-@given(path=PATHS, value=_values())
+@given(path=PATHS, value=values())
 def test_benchmark_grids(tmp_path, path, value):
     from cpo.analysis.harness import Grid, load_grid
 
     f = tmp_path / "g.json"
-    f.write_text(json.dumps(_mutate(GRID, path, value), allow_nan=True))
+    f.write_text(json.dumps(mutate(GRID, path, value), allow_nan=True))
     try:
         grid = load_grid(f)
     except CLEAN:
@@ -121,7 +84,7 @@ def dozer_folder(tmp_path_factory):
 
 
 @SETTINGS
-@given(path=PATHS, value=_values())
+@given(path=PATHS, value=values())
 def test_instance_metadata(dozer_folder, tmp_path, path, value):
     import shutil
 
@@ -132,7 +95,7 @@ def test_instance_metadata(dozer_folder, tmp_path, path, value):
         shutil.rmtree(folder)
     shutil.copytree(dozer_folder, folder)
     meta = json.loads((folder / "meta.json").read_text())
-    (folder / "meta.json").write_text(json.dumps(_mutate(meta, path, value), allow_nan=True))
+    (folder / "meta.json").write_text(json.dumps(mutate(meta, path, value), allow_nan=True))
     try:
         inst = load_instance_folder(folder)
     except CLEAN:
@@ -243,9 +206,7 @@ NUMBER_TEXT = st.one_of(
 )
 
 
-@settings(
-    max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+@settings(SETTINGS, max_examples=200)
 @given(
     flag=st.sampled_from(["--time-limit", "--gap", "--seed", "--threads", "-p n=", "-o max_rounds=", "-s cov_min="]),
     text=NUMBER_TEXT,

@@ -5,8 +5,8 @@ import json
 
 import pytest
 import scipy.sparse as sp
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from fuzzing import PATHS, SETTINGS, mutate, values
+from hypothesis import given
 
 import cpo
 from cpo.errors import InputError
@@ -69,39 +69,10 @@ def test_files_that_are_not_results(tmp_path):
         load_result(tmp_path / "missing.json")
 
 
-def _mutations():
-    leaf = st.one_of(
-        st.none(),
-        st.booleans(),
-        st.integers(-(2**70), 2**70),
-        st.floats(allow_nan=True, allow_infinity=True),
-        st.text(max_size=8),
-    )
-    return st.recursive(
-        leaf,
-        lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=6), kids, max_size=4),
-        max_leaves=12,
-    )
-
-
-@settings(
-    max_examples=250, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
-@given(path=st.lists(st.integers(0, 30), min_size=1, max_size=4), value=_mutations())
+@SETTINGS
+@given(path=PATHS, value=values(max_leaves=12))
 def test_any_mutation_loads_or_is_refused(saved, tmp_path, path, value):
-    d = json.loads(json.dumps(saved))
-    node = d  # walk into the Result along the drawn path and replace what is there
-    for k in path[:-1]:
-        keys = list(node) if isinstance(node, dict) else list(range(len(node))) if isinstance(node, list) else []
-        if not keys:
-            break
-        nxt = node[keys[k % len(keys)]]
-        if not isinstance(nxt, dict | list) or not nxt:
-            break
-        node = nxt
-    keys = list(node) if isinstance(node, dict) else list(range(len(node)))
-    if keys:
-        node[keys[path[-1] % len(keys)]] = value
+    d = mutate(saved, path, value)
     f = tmp_path / "m.json"
     f.write_text(json.dumps(d, allow_nan=True))
     try:
