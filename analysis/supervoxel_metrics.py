@@ -81,16 +81,16 @@ def boundary_recall(gt: np.ndarray, sv: np.ndarray, valid: np.ndarray | None = N
     return float((g & near).sum() / g.sum())
 
 
-def _overlaps(gt: np.ndarray, sv: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For every (segment, supervoxel) pair that overlaps: the overlap count, and each
-    supervoxel's size (aligned with the pairs)."""
+def _overlaps(gt: np.ndarray, sv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For every (segment, supervoxel) pair that overlaps: the overlap count, and that
+    supervoxel's size."""
     _, g = np.unique(gt, return_inverse=True)
     _, s = np.unique(sv, return_inverse=True)
     g, s = g.ravel(), s.ravel()
     pair = g.astype(np.int64) * (s.max() + 1) + s
     keys, inter = np.unique(pair, return_counts=True)
     size = np.bincount(s)
-    return inter, size[keys % (s.max() + 1)], keys
+    return inter, size[keys % (s.max() + 1)]
 
 
 def undersegmentation_error(gt: np.ndarray, sv: np.ndarray, valid: np.ndarray | None = None) -> float:
@@ -100,7 +100,7 @@ def undersegmentation_error(gt: np.ndarray, sv: np.ndarray, valid: np.ndarray | 
 
 
 def _ue(gt: np.ndarray, sv: np.ndarray) -> float:
-    inter, size, _ = _overlaps(gt, sv)
+    inter, size = _overlaps(gt, sv)
     return float(np.minimum(inter, size - inter).sum() / len(gt))
 
 

@@ -274,7 +274,7 @@ class Designer:
         with g.add_folder("Design"):
             self.undo = g.add_button("Undo")
             self.redo = g.add_button("Redo")
-            g.add_markdown(f"files go to `{self.out_dir}`")
+            g.add_markdown(f"files go to `{_short(self.out_dir)}`")
             self.path = g.add_text("file", initial_value="design.json")
             self.save = g.add_button("Save design")
             self.load = g.add_button("Load design")
@@ -474,6 +474,15 @@ class Designer:
 
     def serve_forever(self) -> None:
         self.server.sleep_forever()
+
+
+def _short(folder: Path) -> str:
+    """A folder as the panel shows it: relative to the working folder when inside it, else
+    its last two parts."""
+    try:
+        return str(folder.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(Path("…", *folder.parts[-2:]))
 
 
 def _number(value, lo: float, hi: float, what: str) -> float:

@@ -291,11 +291,14 @@ def exposed_faces(occupancy: np.ndarray) -> int:
     """How many voxel faces of a [z, y, x] occupancy grid touch empty space (the quads of
     :func:`voxel_surface_mesh`), counted one axis at a time."""
     occ = np.asarray(occupancy, dtype=bool)
+    total = int(np.count_nonzero(occ))
     n = 0
     for a in range(3):
-        inner = np.count_nonzero(np.logical_and(np.take(occ, range(1, occ.shape[a]), axis=a),
-                                                np.take(occ, range(occ.shape[a] - 1), axis=a)))  # fmt: skip
-        n += 2 * (int(np.count_nonzero(occ)) - inner)
+        lo = [slice(None)] * 3
+        hi = [slice(None)] * 3
+        lo[a], hi[a] = slice(None, -1), slice(1, None)
+        inner = int(np.count_nonzero(occ[tuple(lo)] & occ[tuple(hi)]))  # faces between two full voxels
+        n += 2 * (total - inner)
     return n
 
 

@@ -190,17 +190,12 @@ def _palette(n: int, rng: np.random.Generator) -> np.ndarray:
 def _garage(shape: str) -> tuple[list, np.ndarray, np.ndarray]:
     """A parametric vehicle in a garage: the parts (vehicle parts first), and the box of free
     floor around the vehicle where the camera may stand (lo, hi in x, y)."""
-    import trimesh
-
+    box = scenes.box
     vehicle = synthetic.vehicle_parts(shape)
     lo = np.min([m.bounds[0] for m in vehicle], axis=0)
     hi = np.max([m.bounds[1] for m in vehicle], axis=0)
     X, Y, Z = hi[0] - lo[0] + 10.0, hi[1] - lo[1] + 9.0, max(hi[2] + 1.5, 4.0)
     x0, y0 = -X / 2, -Y / 2
-
-    def box(a, b):
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        return trimesh.creation.box(extents=b - a, transform=trimesh.transformations.translation_matrix((a + b) / 2))
 
     shell = [
         box((x0 - 0.2, y0 - 0.2, -0.2), (-x0 + 0.2, -y0 + 0.2, 0.0)),

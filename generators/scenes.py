@@ -56,7 +56,8 @@ _CONTAINER_ROWS_Y = (5.0, 12.0, 19.0)
 AISLE_SAMPLES = 16_000  # drawn uniformly between the container columns, as the paper
 
 
-def _box(lo, hi):
+def box(lo, hi):
+    """A closed trimesh box from its lower to its upper corner (metres)."""
     import trimesh
 
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
@@ -66,25 +67,25 @@ def _box(lo, hi):
 def _room_shell(x: float, y: float, z: float, t: float = 0.2) -> list:
     """Floor, ceiling and four walls as slabs around the interior [0, x] x [0, y] x [0, z]."""
     return [
-        _box((-t, -t, -t), (x + t, y + t, 0.0)),  # floor
-        _box((-t, -t, z), (x + t, y + t, z + t)),  # ceiling
-        _box((-t, -t, 0.0), (0.0, y + t, z)),  # walls at x = 0 and x = x (full depth)
-        _box((x, -t, 0.0), (x + t, y + t, z)),
-        _box((0.0, -t, 0.0), (x, 0.0, z)),  # walls at y = 0 and y = y (between the others)
-        _box((0.0, y, 0.0), (x, y + t, z)),
+        box((-t, -t, -t), (x + t, y + t, 0.0)),  # floor
+        box((-t, -t, z), (x + t, y + t, z + t)),  # ceiling
+        box((-t, -t, 0.0), (0.0, y + t, z)),  # walls at x = 0 and x = x (full depth)
+        box((x, -t, 0.0), (x + t, y + t, z)),
+        box((0.0, -t, 0.0), (x, 0.0, z)),  # walls at y = 0 and y = y (between the others)
+        box((0.0, y, 0.0), (x, y + t, z)),
     ]
 
 
 def _desk(cx: float, cy: float, w: float = 1.6, d: float = 0.8, h: float = 0.72, top: float = 0.04) -> list:
     """A desk: top, four legs, and a 0.5 m privacy screen standing on the back edge."""
-    parts = [_box((cx - w / 2, cy - d / 2, h), (cx + w / 2, cy + d / 2, h + top))]
-    parts.append(_box((cx - w / 2, cy + d / 2 - 0.04, h + top), (cx + w / 2, cy + d / 2, h + top + 0.5)))
+    parts = [box((cx - w / 2, cy - d / 2, h), (cx + w / 2, cy + d / 2, h + top))]
+    parts.append(box((cx - w / 2, cy + d / 2 - 0.04, h + top), (cx + w / 2, cy + d / 2, h + top + 0.5)))
     leg, inset = 0.05, 0.05
     for sx in (-1, 1):
         for sy in (-1, 1):
             x0 = cx + sx * (w / 2 - inset) - (leg if sx > 0 else 0.0)
             y0 = cy + sy * (d / 2 - inset) - (leg if sy > 0 else 0.0)
-            parts.append(_box((x0, y0, 0.0), (x0 + leg, y0 + leg, h)))
+            parts.append(box((x0, y0, 0.0), (x0 + leg, y0 + leg, h)))
     return parts
 
 
@@ -103,11 +104,11 @@ def room_parts() -> list:
         for cy in (2.5, 5.0, 7.5):
             parts += _desk(cx, cy)
     for cx in (2.0, 3.3, 11.5, 12.8):  # cabinets against the wall y = 10
-        parts.append(_box((cx - 0.6, y - 0.5, 0.0), (cx + 0.6, y, 2.0)))
+        parts.append(box((cx - 0.6, y - 0.5, 0.0), (cx + 0.6, y, 2.0)))
     for cy in (4.0, 5.3):  # against the wall x = 0
-        parts.append(_box((0.0, cy - 0.6, 0.0), (0.5, cy + 0.6, 2.0)))
+        parts.append(box((0.0, cy - 0.6, 0.0), (0.5, cy + 0.6, 2.0)))
     for cy in (3.75, 6.25):  # pillars, floor to ceiling
-        parts.append(_box((8.0, cy - 0.25, 0.0), (8.5, cy + 0.25, z)))
+        parts.append(box((8.0, cy - 0.25, 0.0), (8.5, cy + 0.25, z)))
     return parts
 
 
@@ -121,16 +122,16 @@ def crane_mesh():
 def crane_parts() -> list:
     """The container yard's solids, one closed trimesh box each (:func:`crane_mesh`)."""
     X, Y = _YARD
-    parts = [_box((-2.0, -2.0, -0.3), (X + 2.0, Y + 2.0, 0.0))]  # ground slab
+    parts = [box((-2.0, -2.0, -0.3), (X + 2.0, Y + 2.0, 0.0))]  # ground slab
     w, d, h = _CONTAINER
     for i, cx in enumerate(_CONTAINER_COLUMNS_X):
         for j, cy in enumerate(_CONTAINER_ROWS_Y):
             levels = 2 if (i + j) % 2 == 0 else 1
-            parts.append(_box((cx - w / 2, cy - d / 2, 0.0), (cx + w / 2, cy + d / 2, levels * h)))
+            parts.append(box((cx - w / 2, cy - d / 2, 0.0), (cx + w / 2, cy + d / 2, levels * h)))
     for by in _CRANE_BEAMS_Y:
-        parts.append(_box((0.0, by - 0.3, _CRANE_BEAM_Z), (X, by + 0.3, _CRANE_BEAM_Z + 1.0)))  # beam
+        parts.append(box((0.0, by - 0.3, _CRANE_BEAM_Z), (X, by + 0.3, _CRANE_BEAM_Z + 1.0)))  # beam
         for lx in (0.0, X - 0.6):  # legs under the beam ends
-            parts.append(_box((lx, by - 0.3, 0.0), (lx + 0.6, by + 0.3, _CRANE_BEAM_Z)))
+            parts.append(box((lx, by - 0.3, 0.0), (lx + 0.6, by + 0.3, _CRANE_BEAM_Z)))
     return parts
 
 
@@ -267,7 +268,7 @@ def office_mesh():
     """The paper-scale office (trimesh.Trimesh, metres, z up; :func:`office_boxes`)."""
     import trimesh
 
-    return trimesh.util.concatenate([_box(lo, hi) for lo, hi in office_boxes()])
+    return trimesh.util.concatenate([box(lo, hi) for lo, hi in office_boxes()])
 
 
 def office_spec(viewpoints: int = 10_000) -> SceneSpec:
@@ -395,7 +396,7 @@ def builtin_parts(name: str) -> list:
     """A built-in scene's solids, one closed trimesh box each (the labelled RGB-D scans
     label their pixels by solid)."""
     if name in OFFICE_VIEWPOINTS:
-        return [_box(lo, hi) for lo, hi in office_boxes()]
+        return [box(lo, hi) for lo, hi in office_boxes()]
     if name == "room":
         return room_parts()
     if name == "crane":

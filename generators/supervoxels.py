@@ -219,11 +219,9 @@ class _Grid:
 # seeds
 
 
-def _voxel_means(
-    points: np.ndarray, normals: np.ndarray, colors: np.ndarray, leaf: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean position (V, 3), normal (V, 3) and colour (V, c) per occupied cell of a grid with
-    the given leaf, cells in order of their first point (deterministic)."""
+def _voxel_means(points: np.ndarray, normals: np.ndarray, leaf: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean position (V, 3) and normal (V, 3) per occupied cell of a grid with the given
+    leaf, cells in order of their first point (deterministic)."""
     cell = np.floor((points - points.min(axis=0)) / leaf).astype(np.int64)
     _, first, inverse = np.unique(cell, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
@@ -232,19 +230,14 @@ def _voxel_means(
     rank[order] = np.arange(len(order))
     g = rank[inverse]
     cnt = np.bincount(g).astype(np.float64)
-
-    def mean(values):
-        if values.shape[1] == 0:
-            return np.zeros((len(cnt), 0))
-        return np.stack([np.bincount(g, weights=values[:, a]) for a in range(values.shape[1])], axis=1) / cnt[:, None]
-
-    return mean(points), mean(normals), mean(colors)
+    pos = np.stack([np.bincount(g, weights=points[:, a]) for a in range(3)], axis=1) / cnt[:, None]
+    nrm = np.stack([np.bincount(g, weights=normals[:, a]) for a in range(3)], axis=1) / cnt[:, None]
+    return pos, nrm
 
 
 def _seeds(
     points: np.ndarray,
     normals: np.ndarray,
-    colors: np.ndarray,
     candidates: np.ndarray,
     k: int,
     leaf: float,
@@ -255,7 +248,7 @@ def _seeds(
     if k <= 0 or len(candidates) == 0:
         return np.zeros(0, np.int64)
     cp = points[candidates]
-    dpos, dnrm, _ = _voxel_means(cp, normals[candidates], colors[candidates], leaf)
+    dpos, dnrm = _voxel_means(cp, normals[candidates], leaf)
     lengths = np.linalg.norm(dnrm, axis=1, keepdims=True)
     unit = np.divide(dnrm, lengths, out=np.zeros_like(dnrm), where=lengths > 0)
     if variant == "thesis-cpo":
@@ -385,7 +378,7 @@ def supervoxels(
     if variant == "slic3d":
         seeds = _grid_seeds(pts, S)
     else:
-        seeds = _seeds(pts, nrm, col, np.arange(n), k, S, variant, rng)
+        seeds = _seeds(pts, nrm, np.arange(n), k, S, variant, rng)
     centres, cnrm, ccol = pts[seeds].copy(), nrm[seeds].copy(), col[seeds].copy()
     labels = -np.ones(n, np.int64)
     best = np.empty(n)
@@ -417,7 +410,7 @@ def supervoxels(
         n_new = n_out // c_size
         if n_new == 0:
             break
-        new = _seeds(pts, nrm, col, outliers, n_new, S, variant, rng)
+        new = _seeds(pts, nrm, outliers, n_new, S, variant, rng)
         if len(new) == 0:
             break
         history[-1]["added"] = len(new)

@@ -121,9 +121,9 @@ def test_view_values_must_be_monotone():
 
 def _room(tmp_path):
     """A 6 x 4 x 3 m room as slabs, with one 1 x 1 x 3 m pillar in the middle."""
-    from cpo.generators.scenes import _box, _room_shell
+    from cpo.generators.scenes import _room_shell, box
 
-    parts = _room_shell(6.0, 4.0, 3.0) + [_box((2.5, 1.5, 0.0), (3.5, 2.5, 3.0))]
+    parts = _room_shell(6.0, 4.0, 3.0) + [box((2.5, 1.5, 0.0), (3.5, 2.5, 3.0))]
     mesh = trimesh.util.concatenate(parts)
     path = tmp_path / "room.ply"
     mesh.export(path)

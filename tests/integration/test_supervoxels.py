@@ -17,12 +17,7 @@ from cpo.generators.supervoxels import fibonacci_spiral, supervoxels
 
 def _boxes_scan(size=(200, 150)):
     """Three coloured boxes on a floor in front of a wall, seen from 3 m."""
-    import trimesh
-
-    def box(lo, hi):
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        centre = trimesh.transformations.translation_matrix((lo + hi) / 2)
-        return trimesh.creation.box(extents=hi - lo, transform=centre)
+    from cpo.generators.scenes import box
 
     parts = [
         box((-3, -1, -0.1), (3, 5, 0.0)),  # floor

@@ -17,6 +17,17 @@ from cpo.errors import InputError, ResourceError
 CLEAN = (InputError, ResourceError)
 
 
+def read_or_refused(read, *args, kind):
+    """What ``read(*args)`` returns, checked to be a ``kind``; None when it refused with one
+    of cpo's clean errors (any other exception fails the test)."""
+    try:
+        out = read(*args)
+    except CLEAN:
+        return None
+    assert isinstance(out, kind)
+    return out
+
+
 SCENE = {
     "name": "fuzz",
     "mesh": "room.ply",
@@ -43,11 +54,7 @@ def test_the_scene_template_is_valid(tmp_path):
 def test_scene_descriptions(tmp_path, path, value):
     from cpo.generators.scene_spec import SceneSpec, scene_from_dict
 
-    try:
-        spec = scene_from_dict(mutate(SCENE, path, value), tmp_path)
-    except CLEAN:
-        return
-    assert isinstance(spec, SceneSpec)
+    read_or_refused(scene_from_dict, mutate(SCENE, path, value), tmp_path, kind=SceneSpec)
 
 
 GRID = {
@@ -69,11 +76,7 @@ def test_benchmark_grids(tmp_path, path, value):
 
     f = tmp_path / "g.json"
     f.write_text(json.dumps(mutate(GRID, path, value), allow_nan=True))
-    try:
-        grid = load_grid(f)
-    except CLEAN:
-        return
-    assert isinstance(grid, Grid)
+    read_or_refused(load_grid, f, kind=Grid)
 
 
 @pytest.fixture(scope="module")
@@ -96,11 +99,7 @@ def test_instance_metadata(dozer_folder, tmp_path, path, value):
     shutil.copytree(dozer_folder, folder)
     meta = json.loads((folder / "meta.json").read_text())
     (folder / "meta.json").write_text(json.dumps(mutate(meta, path, value), allow_nan=True))
-    try:
-        inst = load_instance_folder(folder)
-    except CLEAN:
-        return
-    assert isinstance(inst, Instance)
+    read_or_refused(load_instance_folder, folder, kind=Instance)
 
 
 ORLIB = "3 4\n1 2 1 3\n2\n1 2\n2\n2 3\n1\n1\n"  # m = 3 rows, n = 4 columns: costs, then per row
@@ -144,11 +143,7 @@ def test_orlib_files(tmp_path, edits, digits):
     text = ORLIB.replace("3 4", f"3 4{digits}", 1) if digits else ORLIB
     f = tmp_path / "scp.txt"
     f.write_bytes(_edited(text.encode(), edits))
-    try:
-        inst = read_set_cover(f, fmt="orlib")
-    except CLEAN:
-        return
-    assert isinstance(inst, cpo.Instance)
+    read_or_refused(lambda f: read_set_cover(f, fmt="orlib"), f, kind=cpo.Instance)
 
 
 @pytest.fixture(scope="module")
@@ -181,11 +176,7 @@ def test_voxel_files(voxel_files, tmp_path, name, edits):
 
     f = tmp_path / name
     f.write_bytes(_edited(voxel_files[name], edits))
-    try:
-        grid = read_voxels(f)
-    except CLEAN:
-        return
-    assert isinstance(grid, VoxelGrid)
+    read_or_refused(read_voxels, f, kind=VoxelGrid)
 
 
 @pytest.fixture(scope="module")
