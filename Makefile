@@ -15,7 +15,7 @@ GAP      ?=
 ARGS     ?=
 
 .PHONY: setup test lint instance solve export readme-methods bench bench-instances bench-exact bench-orlib bench-models \
-	bench-rwls bench-mr bench-repro bench-cad bench-behaviour bench-budgets bench-scale bench-scenes bench-supervoxels bench-continuous bench-designer bench-dask bench-tables bench-smoke tables design help
+	bench-rwls bench-mr bench-repro bench-cad bench-behaviour bench-budgets bench-scale bench-scenes bench-supervoxels bench-continuous bench-designer bench-dask bench-tables bench-smoke bench-peers probe-inputs tables design help
 
 help:
 	@echo "make setup                       create .venv with the pinned packages"
@@ -27,6 +27,8 @@ help:
 	@echo "make bench                       all benchmark scripts (long; not tests)"
 	@echo "make bench-instances             time the thesis-profile generator on the 12 thesis grids"
 	@echo "make bench-supervoxels           Pub3 supervoxels vs VCCS (PCL) vs SLIC-3D on 120 labelled RGB-D scans"
+	@echo "make bench-peers                 cpo against plain HiGHS, SCIP, CBC and CP-SAT on cpo's exported models"
+	@echo "make probe-inputs                the hardening issue's 78 bad inputs, one cpo command each: what happens now"
 
 setup: $(STAMP)
 
@@ -91,6 +93,13 @@ bench-scale: $(STAMP)
 
 bench-scenes: $(STAMP)
 	$(BIN)/python analysis/bench/bench_scenes.py $(ARGS)
+
+bench-peers: $(STAMP)
+	$(BIN)/python -m pip install -q -c constraints.txt "ortools==9.15.6755"
+	$(BIN)/python analysis/bench/bench_peers.py $(ARGS)
+
+probe-inputs: $(STAMP)
+	$(BIN)/python analysis/bench/probe_inputs.py $(ARGS)
 
 bench-supervoxels: $(STAMP)
 	@sh .ci/build-vccs.sh $(BIN)

@@ -31,13 +31,12 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+from cpo import schema
 from cpo.errors import InputError
 from cpo.instances.build import build_instance
 from cpo.models.specs import Biobjective, MaxCoverage
@@ -77,72 +76,46 @@ class Grid:
                 yield inst, method, seed, tl
 
 
+def _time_limit(v):
+    """Seconds > 0, or none / 0 for no limit."""
+    if v is None or v == "none" or (isinstance(v, int) and not isinstance(v, bool) and v == 0):
+        return None
+    return schema.number(0.0, above=True)(v)
+
+
+GRID_FIELDS = {
+    "name": schema.text(max_len=200),
+    "instances": schema.names(),
+    "methods": schema.names(),
+    "seeds": schema.list_of(schema.whole(0), max_len=10_000),
+    "time_limits": schema.list_of(schema.any_of(_time_limit, schema.one_of("none")), max_len=1_000),
+    "n": schema.whole(1),
+    "profile": schema.optional(schema.text()),
+    "params": schema.table(schema.table()),
+}
+
+
 def load_grid(path: str | os.PathLike) -> Grid:
-    """A benchmark grid file (TOML or JSON), every key checked: name, instances and methods
-    (non-empty lists of names), seeds (whole numbers >= 0), time_limits (seconds > 0, or
-    none/0 for no limit), n (>= 1), profile, params (a table per method)."""
+    """A benchmark grid file (TOML or JSON; ``version = 1``), every key checked (``GRID_FIELDS``):
+    name, instances and methods (non-empty lists of names), seeds (whole numbers >= 0),
+    time_limits (seconds > 0, or none/0 for no limit), n (>= 1), profile, params (a table per
+    method)."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text()) if path.suffix == ".toml" else json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such grid file") from None
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as e:
-        raise InputError(f"{path}: not a valid grid file ({str(e)[:200]})") from None
-    except OSError as e:
-        raise InputError(f"{path}: cannot read the grid file ({e.strerror or e})") from None
-    if not isinstance(raw, dict):
-        raise InputError(f"{path}: a grid file holds a table of keys, got {type(raw).__name__}")
-    unknown = set(raw) - {"name", "instances", "methods", "seeds", "time_limits", "n", "profile", "params"}
-    if unknown:
-        raise InputError(f"{path}: unknown grid keys {sorted(unknown)}")
-
-    def bad(key, expected):
-        return InputError(f"{path}: {key}: expected {expected}, got {raw.get(key)!r:.80}")
-
-    def names(key):
-        v = raw.get(key)
-        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
-            raise bad(key, "a non-empty list of names")
-        return tuple(v)
-
-    def whole(x, lo):
-        return isinstance(x, int) and not isinstance(x, bool) and x >= lo
-
-    seeds = raw.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds or len(seeds) > 10_000 or not all(whole(x, 0) for x in seeds):
-        raise bad("seeds", "a list of whole numbers >= 0")
-    tls_raw = raw.get("time_limits", [None])
-    if not isinstance(tls_raw, list) or not tls_raw:
-        raise bad("time_limits", "a list of seconds")
-    tls = []
-    for t in tls_raw:
-        if t is None or t == "none" or (whole(t, 0) and t == 0):
-            tls.append(None)
-        elif isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t) and t > 0:
-            tls.append(float(t))
-        else:
-            raise bad("time_limits", "seconds > 0 (or none)")
-    n = raw.get("n", 5)
-    if not whole(n, 1):
-        raise bad("n", "a whole number >= 1")
-    name = raw.get("name", path.stem)
-    if not isinstance(name, str) or not name:
-        raise bad("name", "a name")
-    profile = raw.get("profile")
-    if profile is not None and not isinstance(profile, str):
-        raise bad("profile", "a profile name")
-    params = raw.get("params", {})
-    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
-        raise bad("params", "a table of option tables, one per method")
+    raw = schema.read_document(path, "grid file")
+    schema.check_version(raw, "grid file", str(path))
+    for key in ("instances", "methods"):
+        if key not in raw:
+            raise InputError(f"{path}: {key}: expected a non-empty list of names, got nothing")
+    g = schema.check(raw, GRID_FIELDS, str(path))
     return Grid(
-        name=name,
-        instances=names("instances"),
-        methods=names("methods"),
-        seeds=tuple(seeds),
-        time_limits=tuple(tls),
-        n=n,
-        profile=profile,
-        params=dict(params),
+        name=g.get("name", path.stem),
+        instances=g["instances"],
+        methods=g["methods"],
+        seeds=g.get("seeds", (0,)),
+        time_limits=tuple(None if t == "none" else t for t in g.get("time_limits", (None,))),
+        n=g.get("n", 5),
+        profile=g.get("profile"),
+        params=dict(g.get("params", {})),
     )
 
 
@@ -383,17 +356,31 @@ def run_grid(
 
 
 def read_results(*paths: str | os.PathLike) -> list[dict]:
-    """Every complete line of the given results files."""
+    """Every complete line of the given results files (JSON objects, one per line; a line cut
+    short by a killed run is skipped; a file not yet written reads as none). A file that is
+    not UTF-8 text, or that has lines but not one result line, is refused naming it."""
     rows = []
     for p in paths:
         p = Path(p)
         if not p.is_file():
             continue
-        for line in p.read_text().splitlines():
+        try:
+            lines = p.read_bytes().decode("utf-8").splitlines()
+        except UnicodeDecodeError:
+            raise InputError(f"{p}: not a benchmark results file (not UTF-8 text; one JSON line per run)") from None
+        except OSError as e:
+            raise InputError(f"{p}: cannot read the results file ({e.strerror or e})") from None
+        found = 0
+        for line in lines:
             try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
+                row = json.loads(line)
+            except (json.JSONDecodeError, RecursionError):
                 continue
+            if isinstance(row, dict):
+                rows.append(row)
+                found += 1
+        if not found and any(line.strip() for line in lines):
+            raise InputError(f"{p}: not a benchmark results file (no JSON result line among its {len(lines):,} lines)")
     return rows
 
 

@@ -1,5 +1,5 @@
 import sys
 
-from cpo.cli import main
+from cpo.cli import program
 
-sys.exit(main())
+sys.exit(program())

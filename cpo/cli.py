@@ -12,12 +12,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import time
 
 from cpo.errors import Error, InputError
 from cpo.guards import memory_limit
 from cpo.instances.catalog import DEFAULT_INSTANCE
 from cpo.params import parse_assignments
 from cpo.provenance import version
+from cpo.timing import process_start
 
 # the model kinds as the command line spells them (cpo.models.problem.ModelKind, and pareto);
 # written out so that parsing loads nothing of the models
@@ -394,9 +396,19 @@ def _kernel_threads(n: int | None) -> None:
         numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
 
 
-def main(argv: list[str] | None = None) -> int:
+def program() -> int:
+    """The ``cpo`` program (console script and ``python -m cpo``): :func:`main` with the
+    command's clock started at the process's start."""
+    return main(started=process_start())
+
+
+def main(argv: list[str] | None = None, started: float | None = None) -> int:
+    """Run the command line ``argv`` (sys.argv's); ``started``: the perf_counter reading
+    the command's time limit counts from (default: now)."""
+    started = time.perf_counter() if started is None else started
     ap = build_parser()
     args = ap.parse_args(argv)
+    args.started = started
     try:
         normalize(args)
     except Error as e:
@@ -417,6 +429,7 @@ def main(argv: list[str] | None = None) -> int:
         # the commands (and with them numpy, scipy, numba and every layer) load when one
         # runs, so that --help, --version and a mistyped flag answer at once
         run = getattr(importlib.import_module("cpo.commands"), args.func)
+        args.entered = time.perf_counter()  # the interpreter's start and the imports end here
         with memory_limit(getattr(args, "max_memory", None)):  # the whole command, builds and solves
             return int(run(args) or 0)
     except Error as e:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import sys
 import tempfile
 import time
@@ -20,7 +21,7 @@ from cpo.analysis.scene import write_scene
 from cpo.analysis.tables import build_tables
 from cpo.atomic import atomic_write_text, reserve
 from cpo.design import start_poses
-from cpo.errors import InputError
+from cpo.errors import InputError, OutputError
 from cpo.generators.mesh_parts import MESH_SUFFIXES
 from cpo.generators.point_clouds import OUT_SUFFIXES, read_cloud, write_labels
 from cpo.generators.rules import rule_of
@@ -43,7 +44,7 @@ from cpo.models.problem import ModelKind
 from cpo.models.quality import parse
 from cpo.models.specs import field_names, model_class, scene_model
 from cpo.params import apply_overrides, coerce
-from cpo.paths import results_dir
+from cpo.paths import cache_dir, results_dir
 from cpo.solvers import registry
 from cpo.solvers.registry import markdown_table
 from cpo.solvers.result import load_result
@@ -244,8 +245,10 @@ def _check_outputs(args, inst=None) -> None:
                 f"{what} {folder}: cannot be made a folder ({e.strerror or e}); give a writable one"
             ) from None
         try:  # a real write: permissions, a read-only mount and a full disk all show here
-            with tempfile.TemporaryFile(dir=folder, prefix=".cpo-probe-"):
-                pass
+            with tempfile.TemporaryFile(dir=folder, prefix=".cpo-probe-") as probe:
+                probe.write(b"\0" * PROBE_BYTES)
+                probe.flush()
+                os.fsync(probe.fileno())
         except OSError as e:
             raise InputError(
                 f"{what} {folder}: not a writable folder ({e.strerror or e}); nothing was solved (give another --out)"
@@ -261,38 +264,68 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
             print(result_summary(inst, r))
         what = f"n{len(r.cameras)}" if r.cameras else r.status.value  # "infeasible", not "n0"
         run = f"{stamp}-{r.model}-{r.method.replace(':', '-')}-{what}"
-        if args.json and len(results) == 1:
-            target = Path(args.json)
-            r.to_json(target)
-        else:  # a name of its own even when another run started in the same second
-            target = reserve(out_dir, run, ".json")
-            run = target.stem
-            try:
+        try:
+            if args.json and len(results) == 1:
+                target = Path(args.json)
                 r.to_json(target)
-            except BaseException:
-                target.unlink(missing_ok=True)  # no empty file left behind
-                raise
+            else:  # a name of its own even when another run started in the same second
+                target = reserve(out_dir, run, ".json")
+                run = target.stem
+                try:
+                    r.to_json(target)
+                except BaseException:
+                    target.unlink(missing_ok=True)  # no empty file left behind
+                    raise
+        except OSError as e:  # the folder filled up or went away during the solve: keep the Result
+            kept = _keep_elsewhere(r, run)
+            raise OutputError(
+                f"could not write the Result into {out_dir if not args.json else Path(args.json).parent} "
+                f"({e.strerror or e}); it is kept in {kept}"
+            ) from None
         print(f"  files: {target}" if summaries else f"  n = {len(r.cameras)}: {target}")
         if not summaries:
             continue
-        if not args.no_scene and r.cameras and inst.has_geometry:
-            scene = out_dir / f"{run}-scene.vtk"
-            write_scene(inst, r.cameras, scene)
-            print(f"         {scene}  (ParaView: colour by 'part')")
-        if not args.no_picture and r.cameras and inst.has_geometry:
-            if deadline is not None and deadline.limit is not None and deadline.remaining() < PICTURE_S:
-                print(f"         no picture: the time limit is spent (cpo show {target} draws it)")
-            else:
-                print(f"         {result_picture(inst, r, target.with_suffix('.png'))}")
+        try:
+            if not args.no_scene and r.cameras and inst.has_geometry:
+                scene = out_dir / f"{run}-scene.vtk"
+                write_scene(inst, r.cameras, scene)
+                print(f"         {scene}  (ParaView: colour by 'part')")
+            if not args.no_picture and r.cameras and inst.has_geometry:
+                if deadline is not None and deadline.limit is not None and deadline.remaining() < PICTURE_S:
+                    print(f"         no picture: the time limit is spent (cpo show {target} draws it)")
+                else:
+                    print(f"         {result_picture(inst, r, target.with_suffix('.png'))}")
+        except OSError as e:  # the Result is written; say what is missing
+            print(f"         no scene file or picture: {e.strerror or e} (cpo show {target} draws the picture)")
         if folder is not None:
             print(f"         instance: {folder}/")
 
 
+PROBE_BYTES = 64 * 1024  # written (and synced) into an output folder before the work: a full disk shows
+
+
+def _keep_elsewhere(r, run: str) -> Path:
+    """Write Result ``r`` where it can still go (the system's temporary folder, then the
+    cache) when its own folder refused it; the path written."""
+    for base in (Path(tempfile.gettempdir()) / "cpo-unsaved", cache_dir() / "unsaved"):
+        try:
+            base.mkdir(parents=True, exist_ok=True)
+            target = reserve(base, run, ".json")
+            r.to_json(target)
+            return target
+        except OSError:
+            continue
+    raise OutputError(f"the Result could not be written anywhere (its objective {r.objective}, cameras {r.selected})")
+
+
 def cmd_solve(args) -> int:
 
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InputError(f"--time-limit: the time limit must be positive (seconds), got {args.time_limit}")
-    deadline = Deadline.of(args.time_limit)  # the limit covers the whole command
+    if args.time_limit is not None and not (args.time_limit > 0 and math.isfinite(args.time_limit)):
+        raise InputError(f"--time-limit: the time limit must be a positive number of seconds, got {args.time_limit}")
+    if not 0 <= args.gap < 1:  # before the instance is built or loaded
+        raise InputError(f"--gap: the relative gap must be in [0, 1), got {args.gap}")
+    # the limit covers the whole command: from the process's start when run as a program
+    deadline = Deadline.of(args.time_limit, getattr(args, "started", None))
     orlib = bool(args.orlib)
     model = _model_from(args, orlib)
     method, spec_values = registry.parse(args.method)
@@ -353,7 +386,13 @@ def cmd_solve(args) -> int:
                 **extra,
             )
         ]
-    results = [dataclasses.replace(r, timings_s={"instance": round(t_inst, 4), **r.timings_s}) for r in results]
+    # start-up: the interpreter's start and cpo's imports before the command ran (they count
+    # towards --time-limit when run as a program; 0 when main() is called in a process)
+    first = {
+        "start-up": round(getattr(args, "entered", deadline.start) - deadline.start, 4),
+        "instance": round(t_inst, 4),
+    }
+    results = [dataclasses.replace(r, timings_s={**first, **r.timings_s}) for r in results]
     if args.model != "pareto":
         results = _with_dense(args, inst, results, deadline)
         written = results
@@ -379,12 +418,37 @@ def cmd_solve(args) -> int:
     return EXIT_INFEASIBLE if any(r.status == "infeasible" for r in results) else 0
 
 
+def _foreign_poses(inst, cameras) -> list[str]:
+    """What a Result's cameras claim that the instance does not bear out: a pose id it does
+    not have, or a pose id whose position is not the camera's (each camera is drawn and
+    evaluated from its own geometry either way)."""
+    out = []
+    for k, c in enumerate(cameras, 1):
+        if c.pose_id is None:
+            continue
+        if not 0 <= c.pose_id < inst.n_poses:
+            out.append(
+                f"camera {k} names pose {c.pose_id}, which {inst.name} does not have (0..{inst.n_poses - 1}); "
+                "drawn and evaluated from its own position and view"
+            )
+            continue
+        pose = inst.pose(c.pose_id)
+        if c.position is not None and max(abs(a - pose[b]) for a, b in zip(c.position, "xyz", strict=True)) > 1e-6:
+            out.append(
+                f"camera {k} names pose {c.pose_id}, but stands at {tuple(round(v, 3) for v in c.position)}, not at "
+                f"that pose's {tuple(round(pose[b], 3) for b in 'xyz')}; drawn and evaluated from its own geometry"
+            )
+    return out
+
+
 def cmd_show(args) -> int:
 
     r = load_result(args.result)
     inst = instance_of_result(r.provenance)
     again = rule_of(inst).evaluate(r.cameras).views if r.cameras else None
     print(result_summary(inst, r))
+    for line in _foreign_poses(inst, r.cameras):
+        print(f"  note: {line}")
     if again is not None:
         seen = float(inst.weights[again > 0].sum())
         same = "the same as saved" if seen == r.covered_weight else "DIFFERENT from the saved value"
@@ -508,7 +572,9 @@ def cmd_bench(args) -> int:
 
 
 def cmd_tables(args) -> int:
-
+    for f in args.results or []:
+        if not Path(f).is_file():
+            raise InputError(f"{f}: no such results file (a .jsonl file that cpo bench wrote)")
     for p in build_tables(args.results or None, args.out, plots=not args.no_plots):
         print(p)
     return 0

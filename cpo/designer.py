@@ -42,6 +42,7 @@ from cpo.solvers.result import load_result
 from cpo.timing import Deadline
 
 COLOURS = np.array([[190, 190, 190], [26, 158, 58], [31, 95, 209]], dtype=np.uint8)
+LEGEND = "grey: no view · green: 1 · blue: 2+ · orange: selected"
 
 
 def _wxyz(right: np.ndarray, up: np.ndarray, view: np.ndarray) -> tuple[float, float, float, float]:
@@ -106,7 +107,9 @@ class Designer:
         self.selected: int | None = None
         self._busy = False
         self._stop = threading.Event()
-        self._handles: list = []
+        self._handles: list = []  # per camera: its solid frustum, its view range, its number
+        self._ranges: list = []
+        self._labels: list = []
         self._lock = threading.RLock()
         self.timeline: dict[int, tuple[float, float]] = {}  # revision -> (turn received, refresh sent), epoch s
         self._build_scene()
@@ -172,21 +175,21 @@ class Designer:
             return
         t = self.caster.first_hit(origin[None], direction[None])[0]
         if not np.isfinite(t):
-            self.status.content = "click the vehicle to add a camera there"
+            self.note.content = "click the vehicle to add a camera there"
             return
         with self._lock:
             self.selected = self.design.add(origin + t * direction)
         self.refresh()
 
-    def _frustum_shape(self) -> tuple[float, float]:
-        """(vertical fov in radians, aspect) of the instance's camera."""
+    def _frustum_shape(self) -> tuple[float, float, float]:
+        """(vertical fov in radians, aspect, range in the instance's units) of its camera."""
         rule = rule_of(self.inst)
         if rule.kind == "physical-raycast":
             cm = rule.camera
             lft, rgt, dwn, upp = cm.tangent_bounds() if cm.model == "pinhole" else (1.0, 1.0, 1.0, 1.0)
-            return 2 * math.atan((dwn + upp) / 2), (lft + rgt) / (dwn + upp)
+            return 2 * math.atan((dwn + upp) / 2), (lft + rgt) / (dwn + upp), float(cm.far_m)
         z_f, h_far, v_far = rule.frustum
-        return 2 * math.atan(v_far / z_f), h_far / v_far
+        return 2 * math.atan(v_far / z_f), h_far / v_far, float(z_f)
 
     def _pose_of(self, k: int):
 
@@ -199,31 +202,54 @@ class Designer:
         return (60, 60, 60) if self.design.cameras[k].locked else (214, 39, 40)
 
     def _draw_cameras(self, full: bool = True) -> None:
-        """Redraw the frusta (``full``), or only move the ones that exist to their cameras."""
+        """Redraw the cameras (``full``), or only move the ones that exist to their poses: a
+        small solid frustum per camera (click it to select), its number as in the pictures,
+        and its field of view as a wireframe to the camera's real range (toggled by "view
+        ranges")."""
         s = self.server.scene
         cams = self.design.cameras
         if not full and len(self._handles) == len(cams):
             for k, h in enumerate(self._handles):
                 h.wxyz, h.position = self._pose_of(k)
+                self._ranges[k].wxyz, self._ranges[k].position = h.wxyz, h.position
+                self._labels[k].position = h.position
             return
-        for h in self._handles:
+        for h in (*self._handles, *self._ranges, *self._labels):
             h.remove()
-        self._handles = []
-        fov, aspect = self._frustum_shape()
+        self._handles, self._ranges, self._labels = [], [], []
+        fov, aspect, reach = self._frustum_shape()
+        # viser scales a frustum to unit volume: these scales make its depth the camera's range
+        unit = math.cbrt(math.tan(fov / 2) ** 2 * aspect / 3.0)
         for k in range(len(cams)):
             wxyz, pos = self._pose_of(k)
+            colour = self._colour(k)
             h = s.add_camera_frustum(
                 f"/cameras/{k}",
                 fov=fov,
                 aspect=aspect,
-                scale=self.span / 12,
-                color=self._colour(k),
+                scale=self.span / 30,
+                color=colour,
                 wxyz=wxyz,
                 position=pos,
                 variant="filled",
             )
             h.on_click(lambda _e, k=k: self.select(k))
             self._handles.append(h)
+            self._ranges.append(
+                s.add_camera_frustum(
+                    f"/ranges/{k}",
+                    fov=fov,
+                    aspect=aspect,
+                    scale=reach * unit,
+                    color=colour,
+                    wxyz=wxyz,
+                    position=pos,
+                    thickness=1.0,
+                    thickness_units="screen",
+                    visible=bool(self.ranges.value) or k == self.selected,
+                )
+            )
+            self._labels.append(s.add_label(f"/labels/{k}", str(k + 1), position=pos, anchor="bottom-center"))
         if self.gizmo is not None:
             self.gizmo.remove()
             self.gizmo = None
@@ -245,40 +271,46 @@ class Designer:
 
     # -- the panel -----------------------------------------------------------------------
     def _build_gui(self) -> None:
+        """The panel, laid out to fit a 1400 x 900 window: the summary pinned on top (coverage,
+        cameras, the last optimization's bound and gap, a colour legend), each action's
+        confirmation beside its buttons, the developer numbers in a closed Details folder."""
         g = self.server.gui
+        g.configure_theme(control_width="large", show_share_button=False)
         d = self.design
-        g.add_markdown(f"**{self.inst.name}** ({self.inst.meta.get('profile')}) — click the vehicle to add a camera")
+        g.add_markdown(f"**{self.inst.name}** ({self.inst.meta.get('profile')}): click the vehicle to add a camera")
         self.stats = g.add_markdown("")
-        self.status = g.add_markdown("")
+        g.add_markdown(LEGEND)
+        self.note = g.add_markdown("")
         with g.add_folder("Camera"):
             self.which = g.add_dropdown("selected", options=("none",), initial_value="none")
             if d.physical:
                 m = d.model
-                self.yaw = g.add_slider("yaw (deg)", -m.yaw_range, m.yaw_range, 0.5, 0.0)
-                self.pitch = g.add_slider("pitch (deg)", m.pitch_min, m.pitch_max, 0.5, m.pitch_min)
+                self.yaw = g.add_slider("yaw (deg)", -m.yaw_range, m.yaw_range, 0.5, 0.0, disabled=True)
+                self.pitch = g.add_slider("pitch (deg)", m.pitch_min, m.pitch_max, 0.5, m.pitch_min, disabled=True)
                 self.orient = None
             else:
-                self.orient = g.add_slider("orientation", 0, d.orientations.count - 1, 1, 0)
+                self.orient = g.add_slider("orientation", 0, d.orientations.count - 1, 1, 0, disabled=True)
                 self.yaw = self.pitch = None
-            self.locked = g.add_checkbox("locked", False)
-            self.delete = g.add_button("Delete camera")
+            self.angles = g.add_markdown("")
+            self.locked = g.add_checkbox("locked", False, disabled=True)
+            self.delete = g.add_button("Delete camera", disabled=True)
+            self.ranges = g.add_checkbox(
+                "all view ranges", False, hint="every camera's field of view to its real range"
+            )
         with g.add_folder("Optimize"):
             methods = ("local-search", "highs", "refine") if d.physical else ("local-search", "highs")
             self.method = g.add_dropdown("method", options=methods, initial_value="local-search")
             self.n = g.add_number("cameras n", initial_value=5, min=1, max=MAX_N, step=1)
             self.limit = g.add_number("time limit (s)", initial_value=60.0, min=1.0, max=MAX_LIMIT_S, step=1.0)
-            self.opt_rest = g.add_button("Optimize the rest")
-            self.opt_all = g.add_button("Optimize all")
-            self.stop = g.add_button("Stop")
+            self.optimize = g.add_button_group("optimize", ("the rest", "all", "stop"))
             self.progress_md = g.add_markdown("")
         with g.add_folder("Design"):
-            self.undo = g.add_button("Undo")
-            self.redo = g.add_button("Redo")
-            g.add_markdown(f"files go to `{_short(self.out_dir)}`")
-            self.path = g.add_text("file", initial_value="design.json")
-            self.save = g.add_button("Save design")
-            self.load = g.add_button("Load design")
-            self.png = g.add_button("Export picture")
+            self.history = g.add_button_group("edits", ("undo", "redo"))
+            self.path = g.add_text("file", initial_value="design.json", hint=f"a file name in {self.out_dir}")
+            self.files = g.add_button_group("design file", ("save", "load", "picture"))
+            self.status = g.add_markdown(f"files go to `{_short(self.out_dir)}`")
+        with g.add_folder("Details", expand_by_default=False):
+            self.details = g.add_markdown("")
 
         self._wire()
 
@@ -306,7 +338,7 @@ class Designer:
                     k = _number(self.orient.value, 0, d.orientations.count - 1, "orientation")
                     d.turn(self.selected, orientation=int(k))
             except InputError as e:
-                self.status.content = f"ignored: {e}"
+                self.note.content = f"ignored: {e}"
                 return
             self.refresh(scene="move")
 
@@ -327,51 +359,52 @@ class Designer:
                 self.selected = None
                 self.refresh()
 
-        @self.undo.on_click
+        @self.history.on_click
         def _(_e):
-            d.undo()
+            (d.undo if self.history.value == "undo" else d.redo)()
             self.selected = None
             self.refresh()
 
-        @self.redo.on_click
+        @self.files.on_click
         def _(_e):
-            d.redo()
-            self.selected = None
-            self.refresh()
+            {"save": self._save, "load": self._load, "picture": self._picture}[self.files.value]()
 
-        @self.save.on_click
+        @self.optimize.on_click
         def _(_e):
-            try:
-                self.save_to(self.file(".json"))
-            except InputError as e:
-                self.status.content = f"not saved: {e}"
+            if self.optimize.value == "stop":
+                self._stop.set()
+            else:
+                self.start_optimize(keep_locked=self.optimize.value == "the rest")
 
-        @self.load.on_click
+        @self.ranges.on_update
         def _(_e):
+            for k, h in enumerate(self._ranges):
+                h.visible = bool(self.ranges.value) or k == self.selected
 
-            try:
-                path = self.file(".json")
-                d.load(load_result(path))
-                self.status.content = f"loaded {path}"
-            except Exception as e:  # shown to the user, the app goes on
-                self.status.content = f"cannot load: {e}"
-            self.selected = None
-            self.refresh()
+    def _save(self) -> None:
+        try:
+            self.save_to(self.file(".json"))
+        except InputError as e:
+            self.status.content = f"not saved: {e}"
 
-        @self.png.on_click
-        def _(_e):
+    def _load(self) -> None:
+        try:
+            path = self.file(".json")
+            self.design.load(load_result(path))
+            self.status.content = f"loaded {path.name}"
+        except Exception as e:  # shown to the user, the app goes on
+            self.status.content = f"cannot load: {e}"
+        self.selected = None
+        self.refresh()
 
-            try:
-                out = self.file(".png")
-                out.parent.mkdir(parents=True, exist_ok=True)
-                result_picture(self.inst, d.to_result(), out)
-                self.status.content = f"picture written: {out}"
-            except InputError as e:
-                self.status.content = f"no picture: {e}"
-
-        self.opt_rest.on_click(lambda _e: self.start_optimize(keep_locked=True))
-        self.opt_all.on_click(lambda _e: self.start_optimize(keep_locked=False))
-        self.stop.on_click(lambda _e: self._stop.set())
+    def _picture(self) -> None:
+        try:
+            out = self.file(".png")
+            out.parent.mkdir(parents=True, exist_ok=True)
+            result_picture(self.inst, self.design.to_result(), out)
+            self.status.content = f"picture written: {out.name}"
+        except InputError as e:
+            self.status.content = f"no picture: {e}"
 
     _syncing = False
     revision = 0  # counts the refreshes; shown with the update time
@@ -381,7 +414,7 @@ class Designer:
         r = self.design.to_result()
         path.parent.mkdir(parents=True, exist_ok=True)
         r.to_json(path)
-        self.status.content = f"saved {path} ({r.coverage_pct:.2f} %, verified {r.verified})"
+        self.status.content = f"saved {path.name}: {r.coverage_pct:.2f} %, verified {r.verified}"
         return path
 
     def start_optimize(self, keep_locked: bool) -> None:
@@ -420,9 +453,13 @@ class Designer:
                 deadline=deadline,
                 progress=Panel("", show=True, every=0.5),
             )
+            total = float(self.inst.weights.sum())
+            self.bound = (
+                (len(r.cameras), r.bound) if r.bound is not None and total > 0 and r.model == "max-coverage" else None
+            )
+            proof = "" if r.gap is None else f", gap {100 * r.gap:.2f} %"
             self.progress_md.content = (
-                f"done: {r.method} {r.status.value}, {r.coverage_pct:.2f} %, bound "
-                f"{r.bound if r.bound is None else round(r.bound, 2)} in {r.time_s:.1f} s"
+                f"done in {r.time_s:.1f} s: {r.coverage_pct:.2f} % ({r.method}, {r.status.value}{proof})"
             )
         except Exception as e:  # shown to the user, the app goes on
             self.progress_md.content = f"optimization failed: {e}"
@@ -432,6 +469,30 @@ class Designer:
             self.refresh()
 
     # -- refresh -------------------------------------------------------------------------
+    bound: tuple[int, float] | None = None  # (cameras, bound on the covered weight) of the last optimization
+
+    def _summary(self, st: dict) -> str:
+        """The pinned lines: coverage and cameras, then the last optimization's bound and the
+        gap of the design now (while it has that many cameras)."""
+        line = f"**coverage {st['coverage_pct']:.2f} %** with {st['cameras']} cameras"
+        total = float(self.inst.weights.sum())
+        if self.bound is not None and self.bound[0] == st["cameras"] and total > 0:
+            b = 100.0 * self.bound[1] / total
+            gap = (b - st["coverage_pct"]) / st["coverage_pct"] * 100 if st["coverage_pct"] > 0 else float("inf")
+            line += f"  \nbound {b:.2f} % for {st['cameras']} cameras: gap {max(gap, 0.0):.2f} %"
+        return line
+
+    def _angles(self, k: int) -> str:
+        """Where camera ``k`` looks, in degrees (heading from +x about the up axis, and down
+        from the horizontal), with its mount."""
+        _, d, _, _ = camera_frame(self.inst, self.design.camera(self.design.cameras[k]))
+        d = np.asarray(d, np.float64) / np.linalg.norm(d)
+        up = (self.inst.meta.get("frame") or {}).get("up_axis", "z")
+        h, v = ((d[0], d[2]), d[1]) if up == "y" else ((d[0], d[1]), d[2])
+        heading = math.degrees(math.atan2(h[1], h[0]))
+        down = -math.degrees(math.asin(max(-1.0, min(1.0, v))))
+        return f"heading {heading:.0f}°, {down:.0f}° down (mount {self.design.cameras[k].mount})"
+
     def refresh(self, scene: bool | str = True) -> dict:
         """Update the numbers, the points' colours and the cameras (``scene``: True redraws
         the frusta, "move" only turns them, False leaves them)."""
@@ -440,10 +501,10 @@ class Designer:
             self.revision += 1
             st = self.design.stats()
             self.cloud.colors = COLOURS[np.minimum(st["views"], 2)]
-            self.stats.content = (
-                f"**coverage {st['coverage_pct']:.2f} %** with {st['cameras']} cameras  \n"
+            self.stats.content = self._summary(st)
+            self.details.content = (
                 f"points seen 0 / 1 / 2+ times: {st['seen_0']} / {st['seen_1']} / {st['seen_2plus']}  \n"
-                f"k-coverage value: {st['k_coverage']:.1f}  \n"
+                f"k-coverage value (f(1) = 1, f(2) = 1.5): {st['k_coverage']:.1f}  \n"
                 f"update {self.revision}: {st['eval_ms']:.1f} ms evaluation, "
                 f"{1000 * (time.perf_counter() - t):.1f} ms with colours"
             )
@@ -456,12 +517,20 @@ class Designer:
             try:
                 self.which.options = tuple(options)
                 self.which.value = options[0] if self.selected is None else options[self.selected + 1]
-                if self.selected is not None:
+                none = self.selected is None
+                for h in (self.yaw, self.pitch, self.orient, self.locked, self.delete):
+                    if h is not None:
+                        h.disabled = none
+                if none:  # nothing selected: the controls show nothing of the last camera
+                    self.angles.content = "select a camera (or click the vehicle) to turn it"
+                    self.locked.value = False
+                else:
                     c = self.design.cameras[self.selected]
                     if self.design.physical:
                         self.yaw.value, self.pitch.value = round(c.yaw, 3), round(c.pitch, 3)
                     else:
                         self.orient.value = c.orientation
+                    self.angles.content = self._angles(self.selected)
                     self.locked.value = c.locked
             finally:
                 self._syncing = False

@@ -26,3 +26,8 @@ class ResourceError(Error):
 
 class SolverError(Error):
     """A solver package is missing or failed in a way that yields no result."""
+
+
+class OutputError(Error):
+    """A result could not be written where it was asked to go (the folder filled up or went
+    away during the work); the message says where it was kept instead."""

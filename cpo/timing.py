@@ -2,9 +2,26 @@
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass, field
+
+PROCESS_AGE_CAP_S = 10.0  # more is not cpo's own start-up (a wrapper that exec'd it late)
+
+
+def process_start() -> float:
+    """The perf_counter reading at which this process started (Linux: /proc/self/stat's
+    start time), so that a command's time limit also covers the interpreter's start and
+    the imports; now where that is unknown, at most PROCESS_AGE_CAP_S back."""
+    now = time.perf_counter()
+    try:
+        with open("/proc/self/stat") as f:
+            after_name = f.read().rsplit(")", 1)[1].split()
+        age = time.clock_gettime(time.CLOCK_BOOTTIME) - int(after_name[19]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return now
+    return now - min(max(age, 0.0), PROCESS_AGE_CAP_S)
 
 
 @dataclass
@@ -45,8 +62,11 @@ class Deadline:
         return self.outer if self.outer is not None else self.limit
 
     @classmethod
-    def of(cls, limit: float | None) -> Deadline:
-        return cls(None if limit is None else float(limit))
+    def of(cls, limit: float | None, start: float | None = None) -> Deadline:
+        """A deadline of ``limit`` seconds from ``start`` (a perf_counter reading; now)."""
+        if start is None:
+            return cls(None if limit is None else float(limit))
+        return cls(None if limit is None else float(limit), start=float(start))
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.start

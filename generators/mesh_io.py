@@ -148,6 +148,9 @@ def resolve_up(mesh, up_axis: str) -> tuple[str, str]:
     )
 
 
+MAX_COORDINATE = 1e9  # units from the origin (a 6 m vehicle in micrometres is 6e6)
+
+
 def normalize_mesh(
     mesh,
     up_axis: str = "z",
@@ -179,6 +182,12 @@ def normalize_mesh(
     pm = part_mesh(mesh)
     axis, why = resolve_up(mesh, up_axis)
     v = (pm.vertices.astype(np.float64) @ rotation(axis).T) * float(scale)
+    reach = float(np.abs(v).max(initial=0.0))
+    if reach > MAX_COORDINATE:  # trimesh's vertex merge hashes coordinates as int64 (1e-8 steps)
+        raise InputError(
+            f"the mesh's coordinates reach {reach:.3g} units, beyond the {MAX_COORDINATE:.0e} cpo reads "
+            "(its vertex merge would overflow): rescale the model, e.g. export it in metres"
+        )
     m = trimesh.Trimesh(v, pm.faces, process=True, validate=False)  # merges vertices; the faces keep their order
     if len(m.faces) == 0:
         raise InputError("the mesh has no non-degenerate faces")

@@ -85,8 +85,10 @@ class Pub1Params:
             raise InputError(f"streams must be 'shared' or 'independent', got {self.streams!r}")
         if not (0 < self.fov_half_deg < 90) or self.z_far <= 0:
             raise InputError(f"fov_half_deg must be in (0, 90) and z_far > 0, got {self.fov_half_deg}, {self.z_far}")
-        if self.world_xz < 3 or self.world_y < 3:
-            raise InputError(f"the world must be at least 3 voxels each way, got {self.world_xz} x {self.world_y}")
+        if not (3 <= self.world_xz <= 1024 and 3 <= self.world_y <= 1024):
+            raise InputError(f"the world must be 3..1024 voxels each way, got {self.world_xz} x {self.world_y}")
+        if self.seed < 0:
+            raise InputError(f"seed must be a whole number >= 0, got {self.seed}")
         plane_tolerance(self.tol, self.on_plane)
 
 

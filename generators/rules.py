@@ -126,6 +126,12 @@ class PhysicalRule:
         if self.occlusion and vehicle is None:
             raise InputError("the physical rule needs the vehicle mesh (vehicle.ply) to test occlusion")
 
+    def prepare(self) -> None:
+        """Build the ray caster now (its import and acceleration structure: about 1.2 s in a
+        fresh process with open3d), so that verifying a result later costs only its rays."""
+        if self.occlusion:
+            _ = self.caster
+
     @functools.cached_property
     def caster(self):
 
@@ -229,13 +235,17 @@ def _void(seen: sp.csc_matrix, valid: np.ndarray) -> sp.csc_matrix:
     return out
 
 
-def rule_of(instance):
+def rule_of(instance, prepared: bool = False):
     """The coverage rule of an instance, from its metadata and stored geometry; made once
-    per instance (its acceleration structures are kept with the instance)."""
+    per instance (its acceleration structures are kept with the instance). ``prepared``:
+    with everything an evaluation needs built now (a method's run calls it before its time
+    budget is shared out, so the verification after it is quick)."""
     cached = instance.__dict__.get("_rule")
     if cached is None:
         cached = _make_rule(instance)
         instance.__dict__["_rule"] = cached
+    if prepared and hasattr(cached, "prepare"):
+        cached.prepare()
     return cached
 
 

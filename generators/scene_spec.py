@@ -5,15 +5,14 @@ and the scene builder both start from these types."""
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from cpo import schema
 from cpo.errors import InputError
 from cpo.models.quality import parse
 from cpo.params import from_dict
@@ -220,12 +219,13 @@ class SceneSpec:
 # ---------------------------------------------------------------- reading scene files
 
 
-def scene_from_dict(data: dict, base: Path | None = None) -> SceneSpec:
-    """A SceneSpec from a parsed scene description (every key checked; ``mesh`` relative to
-    ``base``)."""
+def scene_from_dict(data: dict, base: Path | None = None, where: str = "scene") -> SceneSpec:
+    """A SceneSpec from a parsed scene description (``version = 1``; every key checked;
+    ``mesh`` relative to ``base``)."""
     if not isinstance(data, dict):
         raise InputError(f"a scene description must be a table of keys, got {type(data).__name__}")
     d = dict(data)
+    schema.check_version(d, "scene file", where)
     if d.get("mesh") is not None and not isinstance(d["mesh"], str):
         raise InputError(f'mesh must be a file name (mesh = "room.ply"), got {d["mesh"]!r}')
     if d.get("mesh") is not None and base is not None and not os.path.isabs(d["mesh"]):
@@ -236,19 +236,9 @@ def scene_from_dict(data: dict, base: Path | None = None) -> SceneSpec:
 def load_scene(path: str | os.PathLike) -> SceneSpec:
     """A scene description file (.toml or .json); see the module docstring and README."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: no such scene file")
-    text = p.read_bytes()
-    try:
-        if p.suffix.lower() == ".toml":
-            data = tomllib.loads(text.decode())
-        elif p.suffix.lower() == ".json":
-            data = json.loads(text)
-        else:
-            raise InputError(f"{p}: a scene file must be .toml or .json, got {p.suffix or 'no suffix'}")
-    except (ValueError, UnicodeDecodeError, RecursionError) as e:
-        raise InputError(f"{p}: cannot parse the scene description ({type(e).__name__}: {e})") from None
-    spec = scene_from_dict(data, p.parent)
+    if p.suffix.lower() not in (".toml", ".json"):
+        raise InputError(f"{p}: a scene file must be .toml or .json, got {p.suffix or 'no suffix'}")
+    spec = scene_from_dict(schema.read_document(p, "scene file"), p.parent, str(p))
     if spec.mesh is None:
         raise InputError(f'{p}: a scene file needs mesh = "FILE" (the environment mesh)')
     if not Path(spec.mesh).is_file():

@@ -249,7 +249,9 @@ def resolve(
     else:
         path = Path(next(x for x in (voxels, mesh, scene) if x is not None))
         if not (path.is_file() or (mesh is not None and path.is_dir())):
-            raise InputError(f"{path}: no such file")
+            what = "no such file" if not path.exists() else "a folder" if path.is_dir() else "not a regular file"
+            kind_of = "voxel" if voxels is not None else "mesh" if mesh is not None else "scene"
+            raise InputError(f"{path}: {what}; expected a {kind_of} file")
         kind = "voxels" if voxels is not None else "mesh" if mesh is not None else "scene"
         profile = profile or ("scene" if kind == "scene" else "physical")
         e = CatalogEntry(

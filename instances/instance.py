@@ -14,8 +14,10 @@ renamed into place).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -27,13 +29,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import scipy.sparse as sp
 
-from cpo.atomic import atomic_directory
+from cpo import schema
+from cpo.atomic import atomic_directory, atomic_write_bytes
 from cpo.errors import InputError
 
 from .camera import Camera
 from .data import sha256_of
 
-FORMAT_VERSION = 2  # 2: meta["rule"] and occluders.parquet
+FORMAT_VERSION = schema.VERSIONS["instance metadata"][1]  # 2: meta["rule"] and occluders.parquet; 3: meta's sha256
 FILES = ("poses.parquet", "points.parquet", "visibility.parquet", "positions.parquet", "meta.json")
 REQUIRED_POSE_COLUMNS = ("pose_id", "position_id", "orientation", "x", "y", "z", "dx", "dy", "dz", "ux", "uy", "uz")
 REQUIRED_POINT_COLUMNS = ("point_id", "x", "y", "z", "weight")
@@ -410,8 +413,44 @@ def save_instance(instance: Instance, folder: str | os.PathLike) -> Path:
                 compression="zstd",
             )
         meta["files"] = {f.name: _file_digest(f) for f in sorted(tmp.iterdir()) if f.name != "meta.json"}
-        (tmp / "meta.json").write_text(json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
+        write_meta(tmp, meta)
     return folder
+
+
+def write_meta(folder: str | os.PathLike, meta: dict) -> Path:
+    """Write ``meta`` as ``folder``/meta.json (atomically) with its own sha256 as the last key
+    (taken over the file with that value zeroed; :func:`read_meta` checks it). A tool that
+    writes or edits an instance folder by other means signs its metadata with this."""
+    meta = {k: v for k, v in meta.items() if k != META_DIGEST}
+    meta["format_version"] = meta.get("format_version", FORMAT_VERSION)
+    meta[META_DIGEST] = _UNSIGNED
+    body = (json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n").encode()
+    digest = hashlib.sha256(body).hexdigest().encode()
+    path = Path(folder) / "meta.json"
+    head, _, tail = body.rpartition(b'"' + _UNSIGNED.encode() + b'"')  # the last key's value
+    atomic_write_bytes(path, head + b'"' + digest + b'"' + tail)
+    return path
+
+
+META_DIGEST = "meta_sha256"
+_UNSIGNED = "0" * 64
+_DIGEST_LINE = re.compile(rb'\n  "meta_sha256": "([0-9a-f]{64})"\n}\n$')
+
+
+def _check_meta_digest(path: Path, raw: bytes) -> None:
+    """Refuse a meta.json whose bytes are not the ones its own sha256 was taken of (any
+    changed byte, a changed digest or a digest line that is not where save_instance wrote it)."""
+    m = _DIGEST_LINE.search(raw)
+    if m is None:
+        raise InputError(
+            f"{path}: its checksum line is missing or damaged (rebuild the instance: cpo instance NAME --force)"
+        )
+    unsigned = raw[: m.start(1)] + _UNSIGNED.encode() + raw[m.end(1) :]
+    if hashlib.sha256(unsigned).hexdigest().encode() != m.group(1):
+        raise InputError(
+            f"{path}: its checksum differs from its content: the file changed or is damaged "
+            "(rebuild the instance: cpo instance NAME --force)"
+        )
 
 
 def _file_digest(path: Path) -> dict:
@@ -475,23 +514,39 @@ def _json_default(o):
     raise TypeError(f"not JSON serializable: {type(o).__name__}")
 
 
+_COUNT = schema.optional(schema.any_of(schema.whole(0), schema.number(0.0)))
+META_FIELDS = {
+    "name": schema.text(max_len=200),
+    "profile": schema.text(),
+    "variant": schema.optional(schema.text()),
+    "counts": schema.table(_COUNT),
+    "params": schema.table(),
+    "frame": schema.table(),
+    "rule": schema.table(),
+    "source": schema.table(),
+    "source_params": schema.table(),
+    "overrides": schema.table(),
+    "files": schema.table(schema.table()),
+    "cache_key": schema.text(),
+    META_DIGEST: schema.text(),
+}
+
+
 def read_meta(folder: str | os.PathLike) -> dict:
+    """The metadata of an instance folder (``meta.json``), its version, own checksum (format
+    3) and the types of its known keys checked (``META_FIELDS``)."""
     path = Path(folder) / "meta.json"
-    try:
-        meta = json.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{folder}: not an instance folder (no meta.json)") from None
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as e:
-        raise InputError(f"{path}: corrupt metadata ({type(e).__name__}: {e})") from None
-    except OSError as e:
-        raise InputError(f"{path}: cannot read the metadata ({e.strerror or e})") from None
-    if not isinstance(meta, dict):
-        raise InputError(f"{path}: corrupt metadata (expected a JSON object, got {type(meta).__name__})")
-    for key in ("counts", "params", "frame", "rule", "source"):
-        if key in meta and meta[key] is not None and not isinstance(meta[key], dict):
-            raise InputError(
-                f"{path}: corrupt metadata ({key!r} must be a JSON object, got {type(meta[key]).__name__})"
-            )
+    if not path.is_file() and not path.exists():
+        raise InputError(f"{folder}: not an instance folder (no meta.json)")
+    meta = schema.read_document(path, "instance metadata")
+    version = schema.check_version(meta, "instance metadata", str(path))
+    if version >= 3:
+        try:
+            _check_meta_digest(path, path.read_bytes())
+        except OSError as e:
+            raise InputError(f"{path}: cannot read the metadata ({e.strerror or e})") from None
+    meta = schema.check(meta, META_FIELDS, f"{path}: corrupt metadata", others=True)
+    meta["format_version"] = version
     return meta
 
 
@@ -521,8 +576,8 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
     meta = read_meta(folder)
     if meta.get("format_version", 1) != FORMAT_VERSION:
         raise InputError(
-            f"{folder}: instance format {meta.get('format_version', 1)}, this cpo reads format {FORMAT_VERSION} "
-            "(rebuild it: cpo instance NAME --force)"
+            f"{folder}/meta.json: instance format {meta.get('format_version', 1)}, this cpo reads format "
+            f"{FORMAT_VERSION} (rebuild it: cpo instance NAME --force)"
         )
     missing = [f for f in FILES if not (folder / f).is_file()]
     if missing:

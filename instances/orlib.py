@@ -18,6 +18,7 @@ import scipy.sparse as sp
 
 from cpo.atomic import atomic_write_text
 from cpo.errors import InputError
+from cpo.guards import check_memory, human, memory_budget
 
 from .data import sha256_of
 from .instance import Instance
@@ -25,19 +26,52 @@ from .instance import Instance
 FORMATS = ("orlib", "rail", "gecco")
 
 
+# memory per byte of (decompressed) text while it is split into int64 tokens: the text,
+# Python's list of byte strings (about 40 B per token of at least 2 bytes) and the array
+TOKEN_BYTES_PER_TEXT_BYTE = 25
+BYTES_PER_COLUMN = 200  # a pose's costs, table row and matrix column
+BYTES_PER_ROW = 100  # a point's table row and matrix row
+BYTES_PER_ENTRY = 24  # a matrix entry (row, column and the CSC copy)
+
+
 def _tokens(path: Path) -> np.ndarray:
+    """The file's whitespace-separated integers; its size (decompressed, read in pieces and
+    stopped at the memory budget: a gzip bomb is refused) checked before they are split."""
     if not path.is_file():
-        raise InputError(f"{path}: no such file")
-    raw = path.read_bytes()
-    if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError) as e:
-            raise InputError(f"{path}: corrupt gzip data ({e})") from None
+        raise InputError(f"{path}: {'a folder' if path.is_dir() else 'no such file'}; expected a set-cover file")
+    budget = memory_budget()
+    most = budget // TOKEN_BYTES_PER_TEXT_BYTE
+    with open(path, "rb") as f:
+        gz = f.read(2) == b"\x1f\x8b"
+    try:
+        with gzip.open(path, "rb") if gz else open(path, "rb") as f:
+            raw = f.read(most + 1)
+    except (OSError, EOFError) as e:
+        raise InputError(f"{path}: corrupt gzip data ({e})") from None
+    if len(raw) > most:
+        check_memory(
+            (len(raw) + 1) * TOKEN_BYTES_PER_TEXT_BYTE,
+            f"reading {path.name}",
+            f"more than {human(most)} of text{' decompressed' if gz else ''}, {TOKEN_BYTES_PER_TEXT_BYTE} B per byte",
+            budget,
+            "a set-cover file of that size is beyond this machine",
+        )
     try:
         return np.array(raw.split(), dtype=np.int64)
+    except OverflowError:
+        raise InputError(f"{path}: a number beyond 64-bit integers (expected counts and indices)") from None
     except ValueError:
         raise InputError(f"{path}: expected whitespace-separated integers") from None
+
+
+def _check_header(path: Path, m: int, n: int, t: np.ndarray, rows_per_line: bool) -> None:
+    """The counts of the header against the file's own length (each row, or each column,
+    needs at least one token) and the memory budget, before anything is allocated."""
+    _check(path, m > 0 and n > 0, f"expected positive row and column counts, got m={m:,}, n={n:,}")
+    lines, what = (m, "rows") if rows_per_line else (n, "columns")
+    _check(path, lines <= len(t), f"the header announces {lines:,} {what}, but the file holds only {len(t):,} numbers")
+    estimate = n * BYTES_PER_COLUMN + m * BYTES_PER_ROW + len(t) * BYTES_PER_ENTRY
+    check_memory(estimate, f"reading {path.name}", f"{m:,} rows x {n:,} columns", memory_budget(), "use a smaller file")
 
 
 def detect_format(path: str | os.PathLike) -> str:
@@ -55,7 +89,7 @@ def _check(path, cond: bool, what: str) -> None:
 def _parse_orlib(path: Path, t: np.ndarray):
     _check(path, len(t) >= 2, "expected 'm n' on the first line")
     m, n = int(t[0]), int(t[1])
-    _check(path, m > 0 and n > 0, f"expected positive row and column counts, got m={m}, n={n}")
+    _check_header(path, m, n, t, rows_per_line=True)
     _check(path, len(t) >= 2 + n, f"expected {n} column costs, the file ends early (truncated?)")
     costs = t[2 : 2 + n].astype(np.float64)
     pos = 2 + n
@@ -76,7 +110,7 @@ def _parse_orlib(path: Path, t: np.ndarray):
 def _parse_rail(path: Path, t: np.ndarray):
     _check(path, len(t) >= 2, "expected 'm n' on the first line")
     m, n = int(t[0]), int(t[1])
-    _check(path, m > 0 and n > 0, f"expected positive row and column counts, got m={m}, n={n}")
+    _check_header(path, m, n, t, rows_per_line=False)
     costs = np.empty(n)
     rows, cols = [], []
     pos = 2
@@ -100,7 +134,7 @@ def _parse_gecco(path: Path, t: np.ndarray):
     block after the header is accepted too (unicost files)."""
     _check(path, len(t) >= 2, "expected 'm n' on the first line")
     m, n = int(t[0]), int(t[1])
-    _check(path, m > 0 and n > 0, f"expected positive sample and candidate counts, got m={m}, n={n}")
+    _check_header(path, m, n, t, rows_per_line=True)
 
     def rows_from(pos: int):
         rows, cols = [], []

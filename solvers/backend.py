@@ -38,6 +38,12 @@ class Backend:
                 return f"the Python package {pkg!r}, which cannot be imported here ({e})"
         return None
 
+    @classmethod
+    def check_params(cls, params: dict) -> None:
+        """Refuse raw solver parameters (``params``) the solver would not take, before any
+        work (an unknown name, a value of the wrong type or out of its range, NaN); the
+        default takes them as they are."""
+
     def options(self, ctx: Context, opts: ExactOptions) -> dict:
         """The solver's native options for one run, from the context and the method options."""
         raise NotImplementedError

@@ -445,6 +445,11 @@ class ExactMethod(MethodBase):
     options = ExactOptions
     details = ExactDetails
 
+    def check_options(self, options: ExactOptions) -> None:
+        """Raw solver parameters checked by the solver itself (HiGHS, SCIP), before any work."""
+        if options.params and self.name in ("highs", "scip"):
+            get_backend(self.name, "matrix").check_params(options.params)
+
     def run(self, instance, spec, options: ExactOptions, ctx: Context) -> Result:
         return solve_exact(instance, spec, self.name, options, ctx)
 

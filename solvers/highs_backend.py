@@ -9,11 +9,13 @@ to a file or nowhere, never into a pipe that could fill up.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
-from cpo.models.highs_model import to_highs, use_threads
+from cpo.errors import InputError
+from cpo.models.highs_model import new_highs, to_highs, use_threads
 from cpo.models.matrix import MatrixModel
 
 from .backend import Backend, backend
@@ -153,6 +155,20 @@ class HighsBackend(Backend):
     """HiGHS on the sparse matrix model (highspy)."""
 
     solver, packages = "highs", ("highspy",)
+
+    @classmethod
+    def check_params(cls, params: dict) -> None:
+        import highspy
+
+        h = new_highs()
+        for key, value in params.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise InputError(f"params.{key}: HiGHS options take finite numbers, got {value}")
+            if h.setOptionValue(str(key), value) == highspy.HighsStatus.kError:
+                raise InputError(
+                    f"params.{key} = {value!r}: HiGHS has no such option or does not take that value "
+                    "(its options: https://ergo-code.github.io/HiGHS/stable/options/definitions/)"
+                )
 
     def options(self, ctx: Context, opts: ExactOptions) -> dict:
         return native_options(ctx, opts)

@@ -109,6 +109,9 @@ def swap_local_search(
         for k, p in enumerate(sel):
             if p in keep:
                 continue
+            if deadline is not None and deadline.expired():  # a round of a large instance takes seconds
+                stopped = "time limit"
+                break
             col = A.indices[A.indptr[p] : A.indptr[p + 1]]
             loss = float(before[col].sum())
             mask = np.zeros(A.shape[0])
@@ -121,7 +124,7 @@ def swap_local_search(
             q = int(np.argmax(delta))
             if delta[q] > best[0]:
                 best = (float(delta[q]), k, q)
-        if best[1] is None:
+        if best[1] is None or stopped == "time limit":  # none better, or the round was cut (nothing swapped)
             break
         _, k, q = best
         p = sel[k]

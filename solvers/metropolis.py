@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 from typing_extensions import override
 
+from cpo.errors import InputError
 from cpo.models.spacing import near_positions
 
 from .greedy import greedy_thesis
@@ -220,6 +221,9 @@ def simulated_annealing(
     return sorted(int(b) for b in best), {"value": float(f), "iterations": iterations}
 
 
+MAX_ANNEALING_ITERATIONS = 50_000_000  # 1.2 GB of pre-drawn proposals
+
+
 @dataclass(frozen=True)
 class AnnealingOptions:
     """iterations: swap proposals; t_start, t_end: temperatures (None: from the start's gains)."""
@@ -227,6 +231,17 @@ class AnnealingOptions:
     iterations: int = 200_000
     t_start: float | None = None
     t_end: float | None = None
+
+    def __post_init__(self):
+        if not 1 <= self.iterations <= MAX_ANNEALING_ITERATIONS:
+            raise InputError(
+                f"annealing: iterations must be 1..{MAX_ANNEALING_ITERATIONS:,} (its random draws take 24 bytes "
+                f"each, drawn before the run), got {self.iterations:,}"
+            )
+        for key in ("t_start", "t_end"):
+            v = getattr(self, key)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise InputError(f"annealing: {key} must be a temperature > 0, got {v}")
 
 
 @method

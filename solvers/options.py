@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -91,6 +92,10 @@ class ExactOptions:
             raise InputError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
         if self.fixing not in ("auto", "on", "off"):
             raise InputError(f"fixing must be auto, on or off, got {self.fixing!r}")
+        if self.log_file is not None:
+            folder = Path(self.log_file).expanduser().parent
+            if not folder.is_dir() or not os.access(folder, os.W_OK):
+                raise InputError(f"log_file {self.log_file}: its folder {folder} does not exist or is not writable")
         for key, value in (self.params or {}).items():  # a raw thread count is capped like --threads
             if "threads" in str(key).rsplit("/", 1)[-1] and isinstance(value, int) and not isinstance(value, bool):
                 check_threads(value, f"params.{key}", lowest=0)

@@ -57,6 +57,7 @@ class Method:
     origin: str = ""  # the module.class that registered it
     details: type = dict  # the TypedDict of what it writes in Result.extra
     keeps_distance: bool = False
+    check: Callable | None = None  # check(options): refuses options the method cannot run with
 
     def make_options(self, values: dict | None = None, base=None):
         """The method's options from ``values`` (strings are converted by the field types)."""
@@ -65,10 +66,16 @@ class Method:
         if not isinstance(base, self.options):
             raise InputError(f"{self.name}: options must be {self.options.__name__}, got {type(base).__name__}")
         try:
-            return apply_overrides(base, dict(values or {}))
+            opts = apply_overrides(base, dict(values or {}))
         except InputError as e:
             fields = ", ".join(f.name for f in dataclasses.fields(self.options)) or "none"
             raise InputError(f"method {self.name}: {e} (its options: {fields})") from None
+        if self.check is not None:
+            try:
+                self.check(opts)
+            except InputError as e:
+                raise InputError(f"method {self.name}: {e}") from None
+        return opts
 
     def describe(self) -> dict:
         return {
@@ -120,6 +127,11 @@ class MethodBase:
         threads, gap, progress); return the Result of :func:`cpo.solvers.settle.settle`."""
         raise NotImplementedError
 
+    def check_options(self, options) -> None:
+        """Refuse ``options`` this method cannot run with, before any work (InputError);
+        the options dataclass checks its own fields, this what needs the method (e.g. raw
+        parameters its solver would not take)."""
+
 
 _REGISTRY: dict[str, Method] = {}
 _ORDER: dict[str, int] = {}  # registration order, for a stable listing
@@ -152,18 +164,20 @@ def method(cls: type[MethodBase]) -> type[MethodBase]:
         raise InputError(f"method {cls.name}: options must be a dataclass, got {cls.options!r}")
     summary = cls.summary or (cls.__doc__ or cls.__name__).strip().splitlines()[0]
     origin = f"{cls.__module__}.{cls.__qualname__}"
+    made = cls()
     record = Method(
         cls.name,
         cls.family,
         tuple(cls.models),
         cls.options,
-        cls().run,
+        made.run,
         summary,
         cls.stochastic,
         cls.one_per_position,
         origin,
         cls.details,
         cls.keeps_distance,
+        made.check_options,
     )
     register(record)
     cls.record = record

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from cpo import schema
 from cpo.atomic import atomic_write_text
 from cpo.errors import InputError
 from cpo.instances.camera import Camera
@@ -97,7 +98,7 @@ _CONSISTENT = {  # the terminations a status admits (others give way to the stat
     Status.INFEASIBLE: {Termination.INFEASIBLE},
     Status.ERROR: {Termination.ERROR, *_LIMITS},
 }
-SCHEMA = 2  # the Result JSON's version: 2 adds termination and solution_status (1 had only status)
+SCHEMA = schema.VERSIONS["Result"][1]  # 2 adds termination and solution_status (1 had only status)
 
 
 def solution_status_of(status: Status, has_solution: bool, verified: bool) -> SolutionStatus:
@@ -213,6 +214,8 @@ class Result:
     def from_dict(cls, d: dict) -> Result:
         if not isinstance(d, dict):
             raise InputError(f"not a cpo Result: expected a JSON object, got {type(d).__name__}")
+        d = dict(d)
+        schema.check_version(d, "Result", "")
         cams = d.get("cameras", [])
         if not isinstance(cams, list):
             raise InputError(f"not a cpo Result: cameras must be a list, got {type(cams).__name__}")
@@ -231,23 +234,9 @@ MAX_RESULT_BYTES = 256 * 2**20  # a Result of 100,000 cameras is about 40 MB
 
 
 def load_result(path: str | os.PathLike) -> Result:
-    """Read a Result written by :meth:`Result.to_json`."""
+    """Read a Result written by :meth:`Result.to_json` (schema 1 or 2)."""
     path = Path(path)
-    try:
-        if not path.is_file():
-            what = "a folder" if path.is_dir() else "not a regular file" if path.exists() else "no such result file"
-            raise InputError(f"{path}: {what}; expected a Result JSON file")
-        if path.stat().st_size > MAX_RESULT_BYTES:
-            raise InputError(f"{path}: {path.stat().st_size:,} bytes, more than a Result JSON ({MAX_RESULT_BYTES:,})")
-        data = json.loads(path.read_bytes().decode("utf-8"))
-    except OSError as e:
-        raise InputError(f"{path}: cannot read the result file ({e.strerror or e})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a JSON result file (not UTF-8 text)") from None
-    except RecursionError:
-        raise InputError(f"{path}: not a cpo Result (nested too deeply)") from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"{path}: not a JSON result file ({e})") from None
+    data = schema.read_document(path, "result file", max_bytes=MAX_RESULT_BYTES)
     try:
         return Result.from_dict(data)
     except InputError as e:

@@ -7,12 +7,14 @@ printed to the terminal. Progress is reported from an event handler.
 
 from __future__ import annotations
 
+import math
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from cpo.errors import InputError
 from cpo.models.highs_model import write_model
 from cpo.models.matrix import MatrixModel
 
@@ -130,6 +132,20 @@ class ScipBackend(Backend):
     """SCIP on the sparse matrix model (pyscipopt, over an MPS file)."""
 
     solver, packages = "scip", ("pyscipopt",)
+
+    @classmethod
+    def check_params(cls, params: dict) -> None:
+        import pyscipopt
+
+        m = pyscipopt.Model()
+        m.hideOutput()
+        for key, value in params.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise InputError(f"params.{key}: SCIP parameters take finite numbers, got {value}")
+            try:
+                m.setParam(str(key), value)
+            except (KeyError, ValueError, TypeError, LookupError) as e:
+                raise InputError(f"params.{key} = {value!r}: SCIP refuses it ({e})") from None
 
     def options(self, ctx: Context, opts: ExactOptions) -> dict:
         return native_options(ctx, opts)

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from cpo.errors import InputError
+from cpo.generators.rules import rule_of
 from cpo.models.specs import MaxCoverage, as_model, scene_model
 from cpo.progress import SolveProgress
 from cpo.timing import Deadline
@@ -90,6 +91,7 @@ def run_method(
     if type(options) is ExactOptions and m.options is not ExactOptions and issubclass(m.options, ExactOptions):
         options = m.options(**vars(options))  # a meta method's inner exact options, given as ExactOptions
     opts = m.make_options(values, options)
+    rule_of(inst, prepared=True)  # paid before the method shares out its time, not after it
     try:
         return m.run(inst, spec, opts, ctx)
     finally:

@@ -74,6 +74,9 @@ def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path)
         wait.until(lambda d: "coverage" in d.find_element(By.TAG_NAME, "body").text)
         page_s = time.perf_counter() - t
         time.sleep(2.0)  # let the scene finish arriving
+        # the update times are in the closed Details folder: open it
+        drv.find_element(By.XPATH, "//*[text()='Details']").click()
+        wait.until(lambda d: "update " in d.find_element(By.TAG_NAME, "body").text)
         thumb = drv.find_element(
             By.XPATH, f"//*[text()='{label}']/ancestor::div[.//*[@role='slider']][1]//*[@role='slider']"
         )
@@ -103,6 +106,17 @@ def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path)
             shown = float(next(x for x in text.splitlines() if x.startswith("coverage ")).split()[1])
             assert abs(shown - round(app.design.stats()["coverage_pct"], 2)) < 1e-9, (shown, app.design.stats())
         if screenshot is not None:
+            # as a user sees it after an optimization: the bound and gap pinned, camera 1
+            # selected with its view range; the browser's software-WebGL notice closed (viser
+            # shows it on machines without a GPU and has no option to leave it out)
+            app.method.value, app.limit.value = "highs", 60.0
+            app.start_optimize(keep_locked=False)
+            while app._busy:
+                time.sleep(0.2)
+            app.select(0)
+            for b in drv.find_elements(By.CSS_SELECTOR, ".mantine-Notification-closeButton"):
+                b.click()
+            time.sleep(2.0)
             screenshot.parent.mkdir(parents=True, exist_ok=True)
             drv.save_screenshot(str(screenshot.with_name(f"{screenshot.stem}-{name}{screenshot.suffix}")))
     finally:

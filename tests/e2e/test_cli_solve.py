@@ -87,7 +87,7 @@ def test_solve_errors(tmp_path, capsys):
     )
     assert "product variables" in capsys.readouterr().err
     assert main(["solve", "car-S", "--profile", "thesis", "--time-limit", "-1", "--out", str(tmp_path)]) == 2
-    assert "time limit must be positive" in capsys.readouterr().err
+    assert "time limit must be a positive number of seconds" in capsys.readouterr().err
 
 
 def test_rwls_set_cover_from_the_command_line(orlib, tmp_path):
@@ -223,3 +223,43 @@ def test_thread_counts_are_capped_before_the_work(capsys):
     assert f"threads: expected a thread count 1..{most}" in capsys.readouterr().err
     assert main(["solve", "car-S", "-o", "params.threads=100000"]) == 2
     assert f"params.threads: expected a thread count 0..{most}" in capsys.readouterr().err
+
+
+def test_what_a_result_claims_that_the_instance_does_not_bear_out_is_said(tmp_path, capsys):
+    good = tmp_path / "r.json"
+    assert main(["solve", "car-S", "--method", "greedy", "--json", str(good), "--no-scene", "--no-picture"]) == 0
+    d = json.loads(good.read_text())
+    d["cameras"][0]["pose_id"] = 999_999
+    d["cameras"][1]["pose_id"] = d["cameras"][2]["pose_id"]
+    (tmp_path / "claims.json").write_text(json.dumps(d))
+    capsys.readouterr()
+    assert main(["show", str(tmp_path / "claims.json"), "--out", str(tmp_path / "p.png")]) == 0
+    out = capsys.readouterr().out
+    assert "note: camera 1 names pose 999999, which car-S does not have (0..1186)" in out
+    assert f"note: camera 2 names pose {d['cameras'][2]['pose_id']}, but stands at" in out
+
+
+def test_options_a_method_cannot_run_with_are_refused_before_the_work(tmp_path, capsys):
+    import os
+
+    out = ["--out", str(tmp_path), "--no-scene", "--no-picture"]
+    cases = {
+        ("-o", "params.no_such_option=1"): "params.no_such_option = 1: HiGHS has no such option",
+        ("-o", "params.mip_rel_gap=-1"): "params.mip_rel_gap = -1: HiGHS has no such option or does not take",
+        ("--method", "scip", "-o", "params.limits/gap=-1"): "params.limits/gap = -1: SCIP refuses it",
+        ("--log-file", "/nonexistent/dir/log"): "its folder /nonexistent/dir does not exist or is not writable",
+        ("--method", "annealing@iterations=1e18"): "annealing: iterations must be 1..50,000,000",
+    }
+    for args, said in cases.items():
+        assert main(["solve", "car-S", *args, *out]) == 2, args
+        assert said in capsys.readouterr().err, args
+    assert main(["instance", "pub1-bulldozer", "-s", "seed=-1"]) == 2
+    assert "seed must be a whole number >= 0, got -1" in capsys.readouterr().err
+    os.mkfifo(tmp_path / "pipe.obj")
+    assert main(["instance", "--mesh", str(tmp_path / "pipe.obj")]) == 2
+    assert "pipe.obj: not a regular file; expected a mesh file" in capsys.readouterr().err
+    (tmp_path / "garbage.jsonl").write_bytes(b"\xff\xfe\x00garbage")
+    assert main(["tables", str(tmp_path / "garbage.jsonl"), "--out", str(tmp_path / "t")]) == 2
+    assert "not a benchmark results file (not UTF-8 text" in capsys.readouterr().err
+    assert main(["tables", str(tmp_path / "missing.jsonl"), "--out", str(tmp_path / "t")]) == 2
+    assert "missing.jsonl: no such results file" in capsys.readouterr().err

@@ -127,6 +127,21 @@ def test_the_designer_in_a_real_browser(tmp_path):
             return float(line.split()[1])
 
         assert shown() > 0  # the first camera already sees part of the ground
+        # the panel fits a 1400 x 900 window: the summary and every button in view, unscrolled
+        boxes = drv.execute_script(
+            """const out = {};
+            for (const e of document.querySelectorAll('p, button')) {
+              const t = e.innerText.trim(), r = e.getBoundingClientRect();
+              if (t && r.height > 0) out[t.split('\\n')[0]] = [r.top, r.bottom, r.left, r.right];
+            }
+            return [out, window.innerHeight, window.innerWidth];"""
+        )
+        seen, height, width = boxes
+        for text in ("coverage", "Delete camera", "the rest", "stop", "undo", "save", "picture"):
+            key = next((k for k in seen if k.startswith(text)), None)
+            assert key is not None, (text, sorted(seen))
+            top, bottom, left, right = seen[key]
+            assert top >= 0 and bottom <= height and left >= 0 and right <= width, (text, seen[key], height)
         box = drv.find_element(
             By.XPATH, "//*[text()='yaw (deg)']/ancestor::div[.//input[@type='text']][1]//input[@type='text']"
         )
@@ -141,7 +156,7 @@ def test_the_designer_in_a_real_browser(tmp_path):
         assert page == pytest.approx(100 * float(inst.weights[again > 0].sum()) / float(inst.weights.sum()), abs=0.005)
         assert app.design.cameras[0].yaw == target
         assert page == pytest.approx(app.design.stats()["coverage_pct"], abs=0.005)
-        save = drv.find_element(By.XPATH, "//button[.//*[text()='Save design'] or text()='Save design']")
+        save = drv.find_element(By.XPATH, "//button[.//*[text()='save'] or text()='save']")
         drv.execute_script("arguments[0].scrollIntoView({block: 'center'});", save)
 
         def clicked(_d) -> bool:  # a panel animation may still cover the button for a moment

@@ -158,7 +158,9 @@ def test_the_time_limit_covers_the_whole_command(tmp_path, data_file):
     wall = time.perf_counter() - t
     assert p.returncode == 0, p.stderr
     r = json.loads((tmp_path / "r.json").read_text())
-    assert r["time_s"] <= 6 * 2, r["time_s"]  # inside the process (HiGHS phases that do not poll overrun)
+    # the Result's time counts from the process's start; past the interpreter's own start-up
+    # (seconds on a loaded machine) the command ends soon after its limit
+    assert r["time_s"] - r["timings_s"]["start-up"] <= 6 * 2, r["timings_s"]
     assert wall < 6 + 30, wall  # interpreter start and imports included
     assert r["status"] == "time-limit" and r["bound"] is not None and r["bound"] >= r["objective"] and r["bound_source"]
 

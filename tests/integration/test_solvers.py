@@ -273,8 +273,10 @@ def test_solver_params_from_text():
         "presolve": "off",
     }
     assert highs.make_options({"params": '{"mip_heuristic_run_rins": true}'}).params == {"mip_heuristic_run_rins": True}
-    base = highs.make_options({"params.a": "1"})
-    assert highs.make_options({"params.b": "x"}, base=base).params == {"a": 1, "b": "x"}
+    base = highs.make_options({"params.mip_max_nodes": "1"})
+    assert highs.make_options({"params.presolve": "on"}, base=base).params == {"mip_max_nodes": 1, "presolve": "on"}
+    with pytest.raises(cpo.InputError, match=r"params\.b = 'x': HiGHS has no such option"):
+        highs.make_options({"params.b": "x"}, base=base)  # checked by HiGHS itself, before any work
     with pytest.raises(cpo.InputError, match="params: expected a mapping"):
         highs.make_options({"params": "5"})
     with pytest.raises(cpo.InputError, match="expected a JSON object"):

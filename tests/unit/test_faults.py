@@ -2,12 +2,14 @@
 instance dir that cannot be written, a missing solver package. Each gets a clear error or a
 correct instance, never a wrong result."""
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -45,7 +47,7 @@ def test_corrupt_and_truncated_parquet_files(built, name):
 def test_corrupt_metadata(built):
     meta = built.folder / "meta.json"
     meta.write_text(meta.read_text()[:50])
-    with pytest.raises(cpo.InputError, match="corrupt metadata"):
+    with pytest.raises(cpo.InputError, match="not a valid instance metadata"):
         load_instance_folder(built.folder)
     meta.write_text(json.dumps({"name": "car-S-thesis", "format_version": 1}))
     with pytest.raises(cpo.InputError, match="instance format 1"):
@@ -168,23 +170,32 @@ def test_atomic_writes_keep_links_modes_and_refuse_what_is_not_a_file(tmp_path):
 
 
 def test_every_bit_flip_of_a_cached_instance_is_found_and_rebuilt(tmp_path):
+    """240 random single-bit flips, spread over every file of the folder (meta.json too):
+    each is refused on load, none loads silently."""
     import random
     import shutil
 
     built = build_instance("car-S", out_dir=tmp_path / "cache")  # physical: vehicle.ply too
-    files = sorted(p.name for p in built.folder.iterdir() if p.name != "meta.json")
-    assert "vehicle.ply" in files and set(json.loads((built.folder / "meta.json").read_text())["files"]) == set(files)
+    data_files = sorted(p.name for p in built.folder.iterdir() if p.name != "meta.json")
+    meta = json.loads((built.folder / "meta.json").read_text())
+    assert "vehicle.ply" in data_files and set(meta["files"]) == set(data_files)
+    assert meta["format_version"] == 3 and len(meta["meta_sha256"]) == 64
+    files = [*data_files, "meta.json"]
     rng = random.Random(7)
-    for k in range(60):
-        copy = tmp_path / f"flip{k}"
+    copy = tmp_path / "flip"
+    for k in range(240):
         shutil.copytree(built.folder, copy)
         f = copy / files[k % len(files)]
         data = bytearray(f.read_bytes())
         i = rng.randrange(len(data))
         data[i] ^= 1 << rng.randrange(8)
         f.write_bytes(bytes(data))
-        with pytest.raises(cpo.InputError, match=r"differs from what meta\.json records"):
+        with pytest.raises(cpo.InputError) as e:
             load_instance_folder(copy)
+        if f.name == "meta.json":  # its own checksum, its version or its syntax
+            assert "meta.json" in str(e.value), str(e.value)
+        else:
+            assert "differs from what meta.json records" in str(e.value), str(e.value)
         shutil.rmtree(copy)
     # in the cache, a damaged instance is rebuilt, not loaded
     vis = built.folder / "visibility.parquet"
@@ -212,7 +223,7 @@ def test_weights_must_be_finite_and_not_negative(built):
 @pytest.mark.parametrize("text", ["[1, 2]", '{"counts": "x", "format_version": 2}', "\u00ff\u00fe", "[" * 50_000])
 def test_metadata_that_is_not_a_table(built, text):
     (built.folder / "meta.json").write_text(text)
-    with pytest.raises(cpo.InputError, match="corrupt metadata"):
+    with pytest.raises(cpo.InputError, match=r"instance metadata|corrupt metadata"):
         load_instance_folder(built.folder)
 
 
@@ -232,3 +243,50 @@ def test_eight_concurrent_solves_leave_eight_results(tmp_path):
     files = sorted(out.rglob("*.json"))
     assert len(files) == 8
     assert sorted(json.loads(f.read_text())["seed"] for f in files) == list(range(8))
+
+
+@pytest.fixture
+def small_mount(tmp_path):
+    """A 256 kB tmpfs (root only; skipped where mounting is not allowed), unmounted after."""
+    import shutil
+
+    where = tmp_path / "mnt"
+    where.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("mounting a small tmpfs needs root")
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(where)], capture_output=True).returncode:
+        pytest.skip("this machine does not allow mounting a tmpfs")
+    yield where
+    subprocess.run(["umount", "-l", str(where)], check=False)
+
+
+def test_a_full_or_read_only_results_folder_is_refused_before_the_solve(small_mount, capsys):
+    from cpo.cli import main
+
+    args = ["solve", "car-S", "--method", "greedy", "--out", str(small_mount), "--no-picture"]
+    fd = os.open(small_mount / "filler", os.O_WRONLY | os.O_CREAT)  # the disk full to the last byte
+    with contextlib.suppress(OSError):
+        while True:
+            os.write(fd, b"\0" * 4096)
+    os.close(fd)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "not a writable folder (No space left on device); nothing was solved" in err, err
+    assert sorted(p.name for p in small_mount.iterdir()) == ["filler"]  # no empty or partial file left
+    # a folder that fills up while the solve runs (here: the check before it skipped): the
+    # Result is kept elsewhere, the message says where, nothing half-written is left
+    import cpo.commands
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(cpo.commands, "_check_outputs", lambda *_a, **_k: None)
+        assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "could not write the Result into" in err and "(No space left on device); it is kept in" in err, err
+    kept = Path(err.rsplit("it is kept in ", 1)[1].strip())
+    assert cpo.load_result(kept).verified and kept.parent.name == "cpo-unsaved"
+    kept.unlink()
+    assert sorted(p.name for p in small_mount.iterdir()) == ["filler"]
+    (small_mount / "filler").unlink()
+    subprocess.run(["mount", "-o", "remount,ro", str(small_mount)], check=True)
+    assert main(args) == 2
+    assert "not a writable folder (Read-only file system); nothing was solved" in capsys.readouterr().err

@@ -116,7 +116,7 @@ def test_incomplete_folder_is_refused(small, tmp_path):
     with pytest.raises(InputError, match=r"missing visibility\.parquet"):
         load_instance_folder(broken)
     (broken / "meta.json").write_text("{not json")
-    with pytest.raises(InputError, match="corrupt metadata"):
+    with pytest.raises(InputError, match="not a valid instance metadata"):
         load_instance_folder(broken)
 
 
@@ -148,7 +148,7 @@ def test_written_files_have_the_usual_modes(small, tmp_path):
 def test_the_visibility_loads_the_same_in_any_row_order(tmp_path):
     import scipy.sparse as sp
 
-    from cpo.instances.instance import Instance
+    from cpo.instances.instance import Instance, write_meta
 
     rng = np.random.default_rng(0)
     A = sp.csc_matrix(rng.random((50, 30)) < 0.2)
@@ -159,8 +159,8 @@ def test_the_visibility_loads_the_same_in_any_row_order(tmp_path):
     with pytest.raises(InputError, match="differs from what meta"):  # not the file save_instance wrote
         load_instance_folder(tmp_path / "m")
     meta = json.loads((tmp_path / "m" / "meta.json").read_text())
-    del meta["files"]  # a folder written by other means, without checksums
-    (tmp_path / "m" / "meta.json").write_text(json.dumps(meta))
+    del meta["files"]  # a folder written by other means, without the data files' checksums
+    write_meta(tmp_path / "m", meta)
     shuffled = load_instance_folder(tmp_path / "m").visibility  # through COO
     for v in (fast, shuffled):
         assert v.shape == A.shape and (v != A).nnz == 0 and v.has_canonical_format

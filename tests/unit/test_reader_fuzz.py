@@ -91,14 +91,18 @@ def dozer_folder(tmp_path_factory):
 def test_instance_metadata(dozer_folder, tmp_path, path, value):
     import shutil
 
-    from cpo.instances.instance import Instance, load_instance_folder
+    from cpo.instances.instance import Instance, load_instance_folder, write_meta
 
     folder = tmp_path / "dozer"
     if folder.exists():
         shutil.rmtree(folder)
     shutil.copytree(dozer_folder, folder)
     meta = json.loads((folder / "meta.json").read_text())
-    (folder / "meta.json").write_text(json.dumps(mutate(meta, path, value), allow_nan=True))
+    changed = mutate(meta, path, value)
+    if isinstance(changed, dict):
+        write_meta(folder, changed)  # signed: the mutation reaches the field checks
+    else:
+        (folder / "meta.json").write_text(json.dumps(changed, allow_nan=True))
     read_or_refused(load_instance_folder, folder, kind=Instance)
 
 

@@ -6,6 +6,7 @@ import itertools
 import pytest
 
 import cpo
+from cpo.errors import InputError
 from cpo.generators.orientations import MAX_ORIENTATIONS, OrientationSpec, ThesisCross
 
 
@@ -75,3 +76,34 @@ def test_more_cameras_than_the_instance_holds_are_refused_before_solving():
     assert len(cpo.solve(inst, cpo.MaxCoverage(n=12, one_per_position=False), method="highs").cameras) == 12
     at_most = cpo.solve(inst, cpo.MaxCoverage(n=50, exact_n=False), method="greedy-lazy")
     assert at_most.verified and len(at_most.cameras) <= 6
+
+
+@pytest.mark.parametrize(
+    ("fmt", "text", "said"),
+    [
+        ("rail", "1000 1000000000000\n1 1 1\n", "announces 1,000,000,000,000 columns, but the file holds only 5"),
+        ("gecco", "500000000 500000000\n1 2\n", "announces 500,000,000 rows, but the file holds only 4 numbers"),
+        ("orlib", "3 99999999999999999999999\n1 2 1\n", "a number beyond 64-bit integers"),
+    ],
+)
+def test_set_cover_headers_are_checked_against_the_file_before_allocating(tmp_path, fmt, text, said):
+    from cpo.instances.orlib import read_set_cover
+
+    (tmp_path / "f.txt").write_text(text)
+    with pytest.raises(InputError, match=said):
+        read_set_cover(tmp_path / "f.txt", fmt)
+
+
+def test_a_gzip_bomb_is_refused_while_it_is_read(tmp_path, monkeypatch):
+    import gzip
+
+    from cpo.errors import ResourceError
+    from cpo.instances.orlib import read_set_cover
+
+    monkeypatch.setenv("CPO_MAX_MEMORY", "100M")
+    with gzip.open(tmp_path / "bomb.txt.gz", "wb") as f:
+        for _ in range(40):
+            f.write(b"1 " * 500_000)  # 40 MB of text in a file of about 40 kB
+    assert (tmp_path / "bomb.txt.gz").stat().st_size < 200_000
+    with pytest.raises(ResourceError, match=r"more than 4\.0 MiB of text decompressed"):
+        read_set_cover(tmp_path / "bomb.txt.gz", "orlib")
