@@ -328,8 +328,9 @@ def compare_picture(instance, a, b, path: str | os.PathLike) -> Path:
     pts = np.stack([instance.column("points", c) for c in "xyz"], axis=1)
     for ax, r, mine, other, label in ((axes[0], a, va, vb, "A"), (axes[1], b, vb, va, "B")):
         draw_top(ax, instance, list(r.cameras), mine, f"{label}: " + _title(instance, r))
+        kept = list(ax.get_legend().legend_handles)  # the points' colours and the camera
         only = (mine > 0) & (other == 0)
-        ax.scatter(
+        mark = ax.scatter(
             pts[only, ia],
             pts[only, ib],
             facecolors="none",
@@ -338,7 +339,7 @@ def compare_picture(instance, a, b, path: str | os.PathLike) -> Path:
             linewidths=1.2,
             label=f"only {label} covers ({int(only.sum())})",
         )
-        ax.legend(fontsize=7, loc="lower right", framealpha=0.8)
+        ax.legend(handles=[*kept, mark], fontsize=7, loc="lower right", framealpha=0.8)
     fig.tight_layout()
     return _save(fig, path, atomic_write_bytes)
 
@@ -370,6 +371,7 @@ def front_picture(front, path: str | os.PathLike) -> Path:
     from matplotlib.ticker import MaxNLocator
 
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.margins(x=0.06, y=0.12)  # room for the labels under the lowest and the last points
     ax.set_xlabel("cameras n")
     ax.set_ylabel("coverage (% of the point weight)")
     ax.set_title(f"{front.results[0].instance}: coverage against the number of cameras", fontsize=9)

@@ -31,6 +31,7 @@ from cpo.models.export import export_model
 from cpo.models.specs import MaxCoverage, as_model, scene_model
 from cpo.solvers import registry
 from cpo.solvers.biobjective import pareto as _pareto
+from cpo.solvers.exact import fixed_problem
 from cpo.solvers.result import load_result as _load
 from cpo.solvers.solve import context, run_method
 
@@ -163,15 +164,28 @@ def pareto(
     return _pareto(inst, n_max, method, ctx, one_per_position)
 
 
-def export(inst, path: str | os.PathLike, model=None, format: str | None = None, modelling: str = "auto"):
+def export(
+    inst,
+    path: str | os.PathLike,
+    model=None,
+    format: str | None = None,
+    modelling: str = "auto",
+    *,
+    reduced: bool = False,
+    seed: int = 0,
+):
     """Write ``model`` (default cpo.MaxCoverage(n=5)) on ``inst`` as MPS or LP (format from
-    the suffix by default); modelling: "pyomo", "matrix" or "auto" as in solving. Returns
-    an :class:`cpo.models.export.Exported`: the model file, the names file (variable names
-    -> pose ids), the rows, columns and nonzeros read back from the file, and its size."""
+    the suffix by default); modelling: "pyomo", "matrix" or "auto" as in solving; reduced:
+    max coverage after cpo's LP reduced-cost fixing against its warm start (``seed``), the
+    model its MIP solves (the same optimum; the names file says what was fixed). Returns an
+    :class:`cpo.models.export.Exported`: the model file, the names file (variable names ->
+    pose ids), the rows, columns and nonzeros read back from the file, and its size."""
 
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
-    return export_model(inst, as_model(model or MaxCoverage()), Path(path), format, modelling)
+    spec = as_model(model or MaxCoverage())
+    fixed = fixed_problem(inst, spec, context(None, seed=seed)) if reduced else None
+    return export_model(inst, spec, Path(path), format, modelling, reduced=fixed)
 
 
 def bench(

@@ -285,6 +285,11 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="Pyomo's writer or HiGHS's from the sparse model (auto: as for solving)",
     )
+    p.add_argument(
+        "--reduced",
+        action="store_true",
+        help="max coverage after cpo's LP reduced-cost fixing too (the model cpo's MIP solves; same optimum)",
+    )
     p.set_defaults(func="cmd_export")
 
     _add_other_commands(sub)

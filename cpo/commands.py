@@ -542,7 +542,7 @@ def cmd_export(args) -> int:
 
     model = _model_from(args, bool(args.orlib))
     inst, _, _, _ = _open(args)
-    done = api.export(inst, args.out_file, model, args.fmt, args.path)
+    done = api.export(inst, args.out_file, model, args.fmt, args.path, reduced=args.reduced)
     print(f"wrote {done.summary()}; {model.kind}, {'maximize' if model.maximize else 'minimize'}")
     print(f"      {done.names_file} (variable names -> pose ids)")
     if done.note:

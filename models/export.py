@@ -64,14 +64,29 @@ def _read_back(path: Path) -> tuple[int, int, int]:
     return int(h.getNumRow()), int(h.getNumCol()), int(h.getNumNz())
 
 
+FIXED_NOTE = (
+    "the file holds the model after cpo's exact reductions and its LP reduced-cost fixing against "
+    "the incumbent {incumbent:g} (kept in the file): every solution better than the incumbent, and the "
+    "incumbent itself, is in it, so its optimum is the instance's; cpo's warm start and Lagrangian bound "
+    "are not in it"
+)
+
+
 def export_model(
-    instance, spec: Model, path: str | os.PathLike, fmt: str | None = None, modelling: str = "auto"
+    instance,
+    spec: Model,
+    path: str | os.PathLike,
+    fmt: str | None = None,
+    modelling: str = "auto",
+    reduced=None,
 ) -> Exported:
     """Write ``spec`` on ``instance`` to ``path``; returns what was written (:class:`Exported`).
 
     fmt: "mps" or "lp" (default: from the suffix); modelling: "pyomo" (Pyomo's writers,
     symbolic names), "matrix" (HiGHS's writer from the sparse model) or "auto", chosen as
-    for solving (:func:`cpo.models.paths.choose_path`)."""
+    for solving (:func:`cpo.models.paths.choose_path`); reduced: (the problem to write, a
+    Reduced over the instance's poses, and what made it: {"incumbent": ..., ...}) instead of
+    the exact reductions alone (``cpo export --reduced``: after LP fixing)."""
     path = Path(path)
     fmt = (fmt or path.suffix.lstrip(".")).lower()
     if spec.kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
@@ -82,7 +97,8 @@ def export_model(
         raise InputError(
             f"export format must be mps or lp (nl for the continuous model), got {fmt!r} (from {path.name})"
         )
-    red = reduce_problem(instance, spec)
+    red, made = (reduce_problem(instance, spec), None) if reduced is None else reduced
+    note = NOT_IN_THE_FILE if made is None else FIXED_NOTE.format(incumbent=made["incumbent"])
     layer = choose_path(modelling, red, spec)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".cpo-export-", suffix=f".{fmt}", dir=path.parent)
@@ -128,13 +144,14 @@ def export_model(
             "reductions": red.report,
             "note": "the objective of the file equals the model's objective on the instance: reductions are exact; "
             "merged points carry summed weights",
-            "not_in_the_file": NOT_IN_THE_FILE,
+            "not_in_the_file": note,
+            "fixing": made,
             "rows": rows,
             "columns": cols,
             "nonzeros": nnz,
         },
     )
-    return Exported(path, names, fmt, rows, cols, nnz, path.stat().st_size, NOT_IN_THE_FILE)
+    return Exported(path, names, fmt, rows, cols, nnz, path.stat().st_size, note)
 
 
 def _export_minlp(instance, spec: Model, path: Path) -> Exported:

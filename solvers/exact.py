@@ -194,6 +194,31 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
     )
 
 
+def fixed_problem(instance, spec: Model, ctx: Context, opts: ExactOptions | None = None):
+    """The problem ``solve_exact`` hands its MIP solver on compact max coverage: the exact
+    reductions, then LP reduced-cost fixing against the warm start (improved by the
+    LP-guided search), as (Reduced, {"incumbent", "incumbent_poses", "lp_bound", "kept_poses",
+    "of_poses", "proven"}); the incumbent's poses are kept, so the problem's optimum is the
+    instance's. For ``cpo export --reduced``."""
+    opts = opts or ExactOptions(fixing="on")
+    if spec.kind != ModelKind.MAX_COVERAGE or spec.budget is not None or spec.cost_column is not None:
+        raise InputError(f"--reduced exports max coverage with n cameras (LP fixing applies to it), not {spec.kind}")
+    red = reduce_problem(instance, spec)
+    start_cols, _ = warm_start(red, spec, opts.warm_restarts_fixing, None, (), ctx.deadline, ctx.seed, ctx.progress)
+    if start_cols is None:
+        raise InputError("no warm start: the instance has fewer usable mounts than n cameras")
+    of = red.n_poses
+    sub, cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, {}, opts, {})
+    return sub, {
+        "incumbent": _value(sub, spec, cols),
+        "incumbent_poses": sub.to_original(cols),
+        "lp_bound": lp_bound,
+        "kept_poses": sub.n_poses,
+        "of_poses": of,
+        "proven": bool(proven),
+    }
+
+
 def _lagrangian(instance, spec, red, start_cols, solver, opts, ctx, timings, work, extra_bounds):
     """k-coverage: the LP of a large model can outlast the limit, so a Lagrangian (LP dual)
     bound first, which may prove the warm start optimal without the MIP (its settled

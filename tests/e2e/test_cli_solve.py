@@ -2,6 +2,9 @@
 
 import json
 
+import numpy as np
+
+import cpo
 from cpo.cli import main
 
 
@@ -263,3 +266,32 @@ def test_options_a_method_cannot_run_with_are_refused_before_the_work(tmp_path, 
     assert "not a benchmark results file (not UTF-8 text" in capsys.readouterr().err
     assert main(["tables", str(tmp_path / "missing.jsonl"), "--out", str(tmp_path / "t")]) == 2
     assert "missing.jsonl: no such results file" in capsys.readouterr().err
+
+
+def test_the_reduced_export_is_the_model_cpo_solves_with_the_same_optimum(tmp_path, capsys):
+    """`cpo export --reduced`: after LP fixing, fewer columns than the exact reductions alone;
+    a plain HiGHS reading it reaches cpo's optimum, and its solution maps back, through the
+    names file, to poses that achieve it on the instance."""
+    import highspy
+
+    args = ["car-M", "-p", "n=5"]
+    assert main(["export", *args, "--out", str(tmp_path / "plain.mps")]) == 0
+    assert main(["export", *args, "--reduced", "--out", str(tmp_path / "fixed.mps")]) == 0
+    out = capsys.readouterr().out
+    assert "and its LP reduced-cost fixing against the incumbent" in out
+    plain, fixed = (json.loads((tmp_path / f"{k}.mps.json").read_text()) for k in ("plain", "fixed"))
+    assert fixed["columns"] < plain["columns"] and fixed["fixing"]["kept_poses"] < fixed["fixing"]["of_poses"]
+    assert main(["solve", *args, "--json", str(tmp_path / "r.json"), "--no-scene", "--no-picture"]) == 0
+    r = json.loads((tmp_path / "r.json").read_text())
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    assert h.readModel(str(tmp_path / "fixed.mps")) == highspy.HighsStatus.kOk
+    h.run()
+    assert h.modelStatusToString(h.getModelStatus()) == "Optimal"
+    assert abs(h.getInfo().objective_function_value - r["objective"]) < 1e-6 and r["status"] == "optimal"
+    lp, x = h.getLp(), h.getSolution().col_value
+    names = fixed["pose_variables"]
+    chosen = [names[lp.col_names_[i]] for i in range(lp.num_col_) if lp.col_names_[i] in names and x[i] > 0.5]
+    inst = cpo.instance("car-M")
+    seen = np.asarray(inst.visibility[:, chosen].sum(axis=1)).ravel() > 0
+    assert len(chosen) == 5 and abs(float(inst.weights[seen].sum()) - r["objective"]) < 1e-6

@@ -5,6 +5,7 @@ stop signal."""
 from __future__ import annotations
 
 import threading
+import time
 
 from toys import tiny
 
@@ -56,3 +57,17 @@ def test_a_deadline_stops_when_its_event_is_set_and_so_do_its_parts():
     stop.set()
     assert d.expired() and part.expired() and d.remaining(floor=0.5) == 0.5 and d.sub(5).expired()
     assert Deadline(None, stop=stop).expired() and not Deadline(None).expired()
+
+
+def test_a_commands_clock_starts_with_its_process():
+    """`cpo` run as a program counts its time limit from the process's start (interpreter
+    and imports included); read in a process that slept 1 s before asking."""
+    import subprocess
+    import sys
+
+    code = "import time; time.sleep(1.0); from cpo.timing import process_start as s; print(time.perf_counter() - s())"
+    age = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    assert 1.0 <= age <= 1.0 + 9.0  # at most PROCESS_AGE_CAP_S back
+    from cpo.timing import PROCESS_AGE_CAP_S, process_start
+
+    assert 0.0 <= time.perf_counter() - process_start() <= PROCESS_AGE_CAP_S + 1e-6  # this long-lived one: capped
