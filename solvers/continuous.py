@@ -458,30 +458,49 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
     ]
     cspec = dataclasses.replace(spec, continuous=True)
     note = _bound_note(lower, ub, history, opts, ctx.gap)
-    return settle(
-        instance,
-        cspec,
-        method="refine",
-        cameras=cams,
-        status=Status.FEASIBLE,
-        bounds={"inflated-FoV relaxation": ub if math.isfinite(ub) else None},
-        gap=ctx.gap,
-        started=ctx.deadline.start,
-        seed=ctx.seed,
-        params={"n": spec.n, **dataclasses.asdict(opts), "time_limit": ctx.deadline.user_limit},
-        extra={
-            "discrete_optimum": discrete.objective,
-            "discrete_status": discrete.status.value,
-            "discrete_bound": discrete.bound,
-            "model_coverage": lower,
-            "history": history,
-            "cells_left": cells_left,
-            **({"bound_note": note} if note else {}),
-            "time_model_s": round(t_model, 3),
-        },
-        problems=problems,
-        cut=cut,
-    )
+
+    def settled(cams, problems):
+        return settle(
+            instance,
+            cspec,
+            method="refine",
+            cameras=cams,
+            status=Status.FEASIBLE,
+            bounds={"inflated-FoV relaxation": ub if math.isfinite(ub) else None},
+            gap=ctx.gap,
+            started=ctx.deadline.start,
+            seed=ctx.seed,
+            params={"n": spec.n, **dataclasses.asdict(opts), "time_limit": ctx.deadline.user_limit},
+            extra={
+                "discrete_optimum": discrete.objective,
+                "discrete_status": discrete.status.value,
+                "discrete_bound": discrete.bound,
+                "model_coverage": lower,
+                "history": history,
+                "cells_left": cells_left,
+                **({"bound_note": note} if note else {}),
+                "time_model_s": round(t_model, 3),
+            },
+            problems=problems,
+            cut=cut,
+        )
+
+    result = settled(cams, problems)
+    if (
+        discrete.objective is not None
+        and discrete.cameras
+        and result.objective is not None
+        and result.objective < discrete.objective - 1e-9
+    ):  # a continuous result is never below the grid design it started from (a valid continuous design too)
+        grid = settled(list(discrete.cameras), [])
+        return grid.with_(
+            extra={
+                **grid.extra,
+                "continuous_design_objective": result.objective,
+                "reported": "the grid design: the continuous search ended below it under the instance's rule",
+            }
+        )
+    return result
 
 
 @method

@@ -78,6 +78,20 @@ def test_refine_certifies_the_continuous_optimum_of_car_s(car_s_physical):
     assert r.bound_source == "inflated-FoV relaxation"
 
 
+def test_a_continuous_result_is_never_below_the_grid_design_it_started_from(car_s_physical, monkeypatch):
+    """Should the continuous search end below the grid design under the instance's rule (a
+    time limit that cuts it, say), the grid design, a valid continuous design, is reported."""
+    import cpo.solvers.continuous as cont
+
+    def worse(instance, model, n, best, opts, ctx, history, integral, cut):
+        return [best[0]] * n, 0.0, float("inf"), 0  # every camera on the first one: far worse
+
+    monkeypatch.setattr(cont, "bracket", worse)
+    r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", gap=0.01)
+    assert r.verified and r.objective == r.extra["discrete_optimum"]
+    assert r.extra["continuous_design_objective"] < r.objective and r.extra["reported"].startswith("the grid design")
+
+
 def test_minlp_export_and_size_guard(car_s_physical, tmp_path):
     import pyscipopt
 
