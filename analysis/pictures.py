@@ -147,6 +147,17 @@ def _label_groups(cameras, ia: int, ib: int, near: float) -> list[tuple[tuple[fl
     return groups
 
 
+def _front(instance) -> str | None:
+    """The vehicle's forward direction in the instance frame ("+x"), where it is known: cpo's
+    parametric vehicles (the catalog's cars, vans, trucks, buses and the dozer) face +x
+    (:mod:`cpo.generators.synthetic`) and keep it in the physical profile; a thesis grid or a
+    user's mesh does not say."""
+    meta = instance.meta
+    if (meta.get("source") or {}).get("kind") in ("simulated", "synthetic") and meta.get("profile") == "physical":
+        return "+x"
+    return None
+
+
 def _unit(instance) -> str:
     """The frame's length unit for axis labels ("m"; "voxels" on thesis grids)."""
     units = (instance.meta.get("frame") or {}).get("units") or "units"
@@ -192,6 +203,19 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
             poly = ground_footprint(instance, cam)
             ax.add_patch(Polygon(poly, closed=True, facecolor=CAMERA, edgecolor=CAMERA, alpha=0.12, lw=0.8))
         ax.plot(cam.position[ia], cam.position[ib], marker="^", color=CAMERA, ms=7, mec="black", mew=0.5, zorder=4)
+    front = _front(instance)
+    if front is not None and v is not None and not scene and "xyz".index(front[1]) in (ia, ib):
+        # in a corner, clear of the data: an arrow along the axis the vehicle faces
+        d = np.zeros(2)
+        d[[ia, ib].index("xyz".index(front[1]))] = 1.0 if front[0] == "+" else -1.0
+        start = np.array([0.09, 0.93]) - 0.05 * d
+        ax.annotate(
+            "", xy=start + 0.1 * d, xytext=start, xycoords="axes fraction",
+            arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.4}, zorder=5,
+        )  # fmt: skip
+        ax.text(
+            *(start + 0.05 * d + [0, 0.035]), "vehicle front", transform=ax.transAxes, fontsize=8, ha="center", zorder=5
+        )
     for at, numbers in _label_groups(cameras, ia, ib, 0.04 * span):
         ax.annotate(
             ",".join(str(k + 1) for k in sorted(numbers)),

@@ -20,7 +20,8 @@ def test_a_floor_plan_colours_each_column_by_what_most_of_it_is():
 
 
 def _labels(ax):
-    return [t.get_text() for t in ax.texts]
+    """The camera numbers' labels ("1", "2,4"): the axes' texts made of digits and commas."""
+    return [t.get_text() for t in ax.texts if t.get_text().replace(",", "").isdigit()]
 
 
 def test_cameras_at_one_mount_share_a_label_and_axes_have_units():
@@ -35,6 +36,7 @@ def test_cameras_at_one_mount_share_a_label_and_axes_have_units():
     assert sorted(k for g in groups for k in g) == [1, 2, 3, 4]  # every camera numbered once
     assert any({1, 4} <= set(g) for g in groups)  # the two at one mount in one label
     assert ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)"
+    assert "vehicle front" in [t.get_text() for t in ax.texts]  # cpo's parametric car faces +x
     pts = np.stack([inst.column("points", c) for c in "xy"], axis=1)
     lo, hi = ax.get_xlim()
     assert lo <= pts[:, 0].min() and hi >= pts[:, 0].max() and hi - lo < 1.3 * np.ptp(pts[:, 0])  # cropped
@@ -52,6 +54,7 @@ def test_a_thesis_picture_is_in_voxels():
     fig, ax = plt.subplots()
     draw_top(ax, inst, list(r.cameras), _views(inst, list(r.cameras)), "t")
     assert ax.get_xlabel().endswith("(voxels)")
+    assert "vehicle front" not in [t.get_text() for t in ax.texts]  # a thesis grid does not say where it is
     plt.close(fig)
 
 
