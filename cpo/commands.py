@@ -259,7 +259,7 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
 
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out_dir = _out_dir(args, inst)
-    for r in results:
+    for i, r in enumerate(results):
         if summaries:
             print(result_summary(inst, r))
         what = f"n{len(r.cameras)}" if r.cameras else r.status.value  # "infeasible", not "n0"
@@ -276,11 +276,12 @@ def _write_outputs(args, inst, results, folder, summaries: bool = True, deadline
                 except BaseException:
                     target.unlink(missing_ok=True)  # no empty file left behind
                     raise
-        except OSError as e:  # the folder filled up or went away during the solve: keep the Result
-            kept = _keep_elsewhere(r, run)
+        except OSError as e:  # the folder filled up or went away during the solve: keep the Results
+            kept = [_keep_elsewhere(x, f"{stamp}-{x.model}-{x.method.replace(':', '-')}") for x in results[i:]]
             raise OutputError(
-                f"could not write the Result into {out_dir if not args.json else Path(args.json).parent} "
-                f"({e.strerror or e}); it is kept in {kept}"
+                f"could not write the Result{'s' if len(kept) > 1 else ''} into "
+                f"{out_dir if not args.json else Path(args.json).parent} ({e.strerror or e}); "
+                f"it is kept in {', '.join(map(str, kept))}"
             ) from None
         print(f"  files: {target}" if summaries else f"  n = {len(r.cameras)}: {target}")
         if not summaries:

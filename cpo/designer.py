@@ -2,21 +2,23 @@
 
 A local web app served on 127.0.0.1 by viser (its prebuilt three.js client is in the wheel:
 nothing is loaded from the internet). The vehicle in 3-D, the control points coloured by
-how many cameras see them (grey 0, green 1, blue 2+), every camera with its viewing
-frustum (the selected one orange, locked ones dark); orbit and zoom with the mouse.
+how many cameras see them (grey 0, green 1, blue 2+), every camera as a small numbered
+frustum (the selected one orange, locked ones dark) and the selected camera's field of view
+to its real range (every camera's with "all view ranges"); orbit and zoom with the mouse.
 
 * Click the vehicle to add a camera at the nearest candidate mount; drag the selected
   camera's gizmo to move it along the surface (it snaps to the nearest mount on release);
   turn it with the yaw and pitch sliders (physical instances: continuous angles in the
-  mount's range) or the orientation slider (thesis instances: the grid's orientations);
-  delete or lock it.
-* Coverage %, the points seen 0 / 1 / 2+ times, the k-coverage value (f(1) = 1, f(2) = 1.5)
-  and the time the update took are shown live.
-* "Optimize the rest" keeps the locked cameras and lets a method (swap local search, the
+  mount's range) or the orientation slider (thesis instances: the grid's orientations,
+  with the heading and angle down in degrees); delete or lock it.
+* The summary pinned on top: coverage % and cameras, and after an optimization its bound
+  and the design's gap to it; points seen 0 / 1 / 2+ times, the k-coverage value (f(1) = 1,
+  f(2) = 1.5) and the update's time in the closed Details folder.
+* "optimize: the rest" keeps the locked cameras and lets a method (swap local search, the
   exact MIP warm-started from the design, or the certified continuous refinement) fill or
-  improve the others, with progress and a stop button; "Optimize all" frees every camera.
+  improve the others, with progress and "stop"; "all" frees every camera.
 * Undo and redo; save the design as a verified Result JSON (``cpo solve --start`` and
-  ``cpo design --result`` open it), load one, export the picture of ``cpo show``.
+  ``cpo design --result`` open it), load one, write the picture of ``cpo show``.
 """
 
 from __future__ import annotations
@@ -179,6 +181,7 @@ class Designer:
             return
         with self._lock:
             self.selected = self.design.add(origin + t * direction)
+        self.note.content = ""
         self.refresh()
 
     def _frustum_shape(self) -> tuple[float, float, float]:
@@ -204,8 +207,8 @@ class Designer:
     def _draw_cameras(self, full: bool = True) -> None:
         """Redraw the cameras (``full``), or only move the ones that exist to their poses: a
         small solid frustum per camera (click it to select), its number as in the pictures,
-        and its field of view as a wireframe to the camera's real range (toggled by "view
-        ranges")."""
+        and its field of view as a wireframe to the camera's real range (the selected one's,
+        or every one's with "all view ranges")."""
         s = self.server.scene
         cams = self.design.cameras
         if not full and len(self._handles) == len(cams):
@@ -340,6 +343,7 @@ class Designer:
             except InputError as e:
                 self.note.content = f"ignored: {e}"
                 return
+            self.note.content = ""
             self.refresh(scene="move")
 
         for h in (self.yaw, self.pitch, self.orient):
@@ -453,10 +457,9 @@ class Designer:
                 deadline=deadline,
                 progress=Panel("", show=True, every=0.5),
             )
-            total = float(self.inst.weights.sum())
-            self.bound = (
-                (len(r.cameras), r.bound) if r.bound is not None and total > 0 and r.model == "max-coverage" else None
-            )
+            # the bound holds for this design (and, with locked cameras kept, for designs that keep
+            # them): shown while the design is the one the optimization returned
+            self.bound = (tuple(self.design.cameras), r.bound) if r.bound is not None else None
             proof = "" if r.gap is None else f", gap {100 * r.gap:.2f} %"
             self.progress_md.content = (
                 f"done in {r.time_s:.1f} s: {r.coverage_pct:.2f} % ({r.method}, {r.status.value}{proof})"
@@ -469,17 +472,17 @@ class Designer:
             self.refresh()
 
     # -- refresh -------------------------------------------------------------------------
-    bound: tuple[int, float] | None = None  # (cameras, bound on the covered weight) of the last optimization
+    bound: tuple[tuple, float] | None = None  # (the design, the bound on its covered weight) of the last optimization
 
     def _summary(self, st: dict) -> str:
         """The pinned lines: coverage and cameras, then the last optimization's bound and the
-        gap of the design now (while it has that many cameras)."""
+        design's gap to it, in % of the points' weight (while the design is the one it returned)."""
         line = f"**coverage {st['coverage_pct']:.2f} %** with {st['cameras']} cameras"
         total = float(self.inst.weights.sum())
-        if self.bound is not None and self.bound[0] == st["cameras"] and total > 0:
+        if self.bound is not None and self.bound[0] == tuple(self.design.cameras) and total > 0:
             b = 100.0 * self.bound[1] / total
             gap = (b - st["coverage_pct"]) / st["coverage_pct"] * 100 if st["coverage_pct"] > 0 else float("inf")
-            line += f"  \nbound {b:.2f} % for {st['cameras']} cameras: gap {max(gap, 0.0):.2f} %"
+            line += f"  \nbound {b:.2f} % (the optimization's): gap {max(gap, 0.0):.2f} %"
         return line
 
     def _angles(self, k: int) -> str:

@@ -536,7 +536,7 @@ def read_meta(folder: str | os.PathLike) -> dict:
     """The metadata of an instance folder (``meta.json``), its version, own checksum (format
     3) and the types of its known keys checked (``META_FIELDS``)."""
     path = Path(folder) / "meta.json"
-    if not path.is_file() and not path.exists():
+    if not path.exists():
         raise InputError(f"{folder}: not an instance folder (no meta.json)")
     meta = schema.read_document(path, "instance metadata")
     version = schema.check_version(meta, "instance metadata", str(path))

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import re
@@ -58,7 +59,12 @@ def run_peer(solver: str, mps: str, limit: float, threads: int) -> dict:
         h.run()
         info = h.getInfo()
         status = h.modelStatusToString(h.getModelStatus())
-        out = {"status": status, "objective": info.objective_function_value, "bound": info.mip_dual_bound}
+        has = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
+        out = {
+            "status": status if has else f"{status} (no solution)",
+            "objective": info.objective_function_value if has else None,
+            "bound": info.mip_dual_bound if has and math.isfinite(info.mip_dual_bound) else None,
+        }
     elif solver == "scip":
         import pyscipopt
 
@@ -84,8 +90,13 @@ def run_peer(solver: str, mps: str, limit: float, threads: int) -> dict:
         obj = re.search(r"Objective value:\s+(-?[\d.e+]+)", text)
         bound = re.search(r"(?:Lower|Upper) bound:\s+(-?[\d.e+]+)", text)
         status = re.search(r"Result - (.+)", text)
+        tail = " / ".join(x.strip() for x in text.strip().splitlines()[-3:])
         out = {
-            "status": status.group(1).strip() if status else "unknown",
+            "status": status.group(1).strip()
+            if status
+            else "stopped before a solution"
+            if "Problem is stopped" in text
+            else f"no result line: {tail[:150]}",
             "objective": abs(float(obj.group(1))) if obj else None,
             "bound": abs(float(bound.group(1))) if bound else None,
         }
