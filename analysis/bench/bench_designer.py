@@ -114,9 +114,12 @@ def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path)
             while app._busy:
                 time.sleep(0.2)
             app.select(0)
+            drv.get(app.url)  # a fresh page: no slider keeps the focus (and its tooltip) of the keystrokes
+            wait.until(lambda d: "bound " in d.find_element(By.TAG_NAME, "body").text)
+            time.sleep(3.0)
             for b in drv.find_elements(By.CSS_SELECTOR, ".mantine-Notification-closeButton"):
                 b.click()
-            time.sleep(2.0)
+            time.sleep(1.0)
             screenshot.parent.mkdir(parents=True, exist_ok=True)
             drv.save_screenshot(str(screenshot.with_name(f"{screenshot.stem}-{name}{screenshot.suffix}")))
     finally:
