@@ -164,6 +164,16 @@ def _unit(instance) -> str:
     return "voxels" if units.startswith("voxel") else units
 
 
+def _point_handles() -> list:
+    """Legend entries of the points' colours."""
+    from matplotlib.lines import Line2D
+
+    return [
+        Line2D([], [], ls="", marker="o", color=c, label=lab)
+        for c, lab in ((GREY, "not seen"), (GREEN, "seen once"), (BLUE, "seen 2+ times"))
+    ]
+
+
 def draw_top(ax, instance, cameras, views, title: str = "") -> None:
     from matplotlib.collections import PolyCollection
     from matplotlib.patches import Polygon
@@ -246,10 +256,7 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
     ax.set_title(title, fontsize=9)
     from matplotlib.lines import Line2D
 
-    handles = [
-        Line2D([], [], ls="", marker="o", color=c, label=lab)
-        for c, lab in ((GREY, "not seen"), (GREEN, "seen once"), (BLUE, "seen 2+ times"))
-    ]
+    handles = _point_handles()
     handles.append(Line2D([], [], ls="", marker="^", color=CAMERA, mec="black", label="camera"))
     if instance.meta.get("profile") == "scene":  # cameras reach the plan's corners: the legend goes below
         ax.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4)
@@ -293,6 +300,14 @@ def draw_3d(ax, instance, cameras, views) -> None:
 
     ax.zaxis.set_major_locator(MaxNLocator(3))
     ax.set_title("3-D view: points by cameras seeing them, cameras and their view directions", fontsize=9)
+    from matplotlib.lines import Line2D
+
+    ax.legend(
+        handles=[*_point_handles(), Line2D([], [], color=CAMERA, marker="o", lw=1.5, label="camera, view direction")],
+        fontsize=7,
+        loc="upper left",
+        framealpha=0.8,
+    )
 
 
 def _title(instance, result) -> str:
