@@ -1,10 +1,11 @@
 """One validation layer for the documents cpo reads from files: instance metadata
 (``meta.json``), scene files, benchmark grid files and Result JSON.
 
-:func:`read_document` reads a TOML or JSON file within a size limit (a folder, a FIFO, a
-device, an oversized, non-UTF-8, malformed or too deeply nested file, or one that is not a
-table of keys is refused); :func:`check_version` takes the document's version field (a
-newer version than this cpo reads is refused, naming both); :func:`check` checks the keys
+:func:`read_document` (:func:`read_bytes`, then :func:`parse_document`) reads a TOML or
+JSON file within a size limit (a folder, a FIFO, a device, an oversized, non-UTF-8,
+malformed or too deeply nested file, or one that is not a table of keys is refused);
+:func:`check_version` takes the document's version field (a newer version than this cpo
+reads is refused, naming both); :func:`check` checks the keys
 of a table against declared fields (:func:`whole`, :func:`number`, :func:`text`,
 :func:`names`, :func:`table`, :func:`list_of`, :func:`one_of`, :func:`optional`): types,
 finiteness, ranges and lengths before any value is used, unknown keys refused where the
@@ -38,6 +39,8 @@ __all__ = [
     "number",
     "one_of",
     "optional",
+    "parse_document",
+    "read_bytes",
     "read_document",
     "table",
     "text",
@@ -79,6 +82,11 @@ def read_document(path: str | os.PathLike, what: str, *, max_bytes: int = MAX_DO
     """The table of keys in TOML or JSON file ``path`` (by its suffix; anything else is read
     as JSON) -- or an InputError naming the file and saying what ``what`` (e.g. "scene
     file") was expected to be."""
+    return parse_document(read_bytes(path, what, max_bytes=max_bytes), path, what)
+
+
+def read_bytes(path: str | os.PathLike, what: str, *, max_bytes: int = MAX_DOCUMENT_BYTES) -> bytes:
+    """The bytes of ``path``, a regular file of at most ``max_bytes`` (else an InputError)."""
     p = Path(path)
     try:
         st = p.stat()
@@ -92,11 +100,17 @@ def read_document(path: str | os.PathLike, what: str, *, max_bytes: int = MAX_DO
     if st.st_size > max_bytes:
         raise InputError(f"{p}: {st.st_size:,} bytes, more than {_a(what)} can hold ({max_bytes:,})")
     try:
-        raw = p.read_bytes()[: max_bytes + 1]
-        body = raw.decode("utf-8")
-        doc = tomllib.loads(body) if p.suffix.lower() == ".toml" else json.loads(body)
+        return p.read_bytes()
     except OSError as e:
         raise InputError(f"{p}: cannot read the {what} ({e.strerror or e})") from None
+
+
+def parse_document(raw: bytes, path: str | os.PathLike, what: str) -> dict:
+    """The table of keys in ``raw``, the bytes of file ``path`` (TOML by its suffix, else JSON)."""
+    p = Path(path)
+    try:
+        body = raw.decode("utf-8")
+        doc = tomllib.loads(body) if p.suffix.lower() == ".toml" else json.loads(body)
     except UnicodeDecodeError:
         raise InputError(f"{p}: not {_a(what)} (not UTF-8 text)") from None
     except RecursionError:

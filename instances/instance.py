@@ -538,13 +538,11 @@ def read_meta(folder: str | os.PathLike) -> dict:
     path = Path(folder) / "meta.json"
     if not path.exists():
         raise InputError(f"{folder}: not an instance folder (no meta.json)")
-    meta = schema.read_document(path, "instance metadata")
+    raw = schema.read_bytes(path, "instance metadata")  # read once: parsed, and its checksum checked
+    meta = schema.parse_document(raw, path, "instance metadata")
     version = schema.check_version(meta, "instance metadata", str(path))
     if version >= 3:
-        try:
-            _check_meta_digest(path, path.read_bytes())
-        except OSError as e:
-            raise InputError(f"{path}: cannot read the metadata ({e.strerror or e})") from None
+        _check_meta_digest(path, raw)
     meta = schema.check(meta, META_FIELDS, f"{path}: corrupt metadata", others=True)
     meta["format_version"] = version
     return meta
