@@ -148,11 +148,14 @@ def _label_groups(cameras, ia: int, ib: int, near: float) -> list[tuple[tuple[fl
 
 
 def _front(instance) -> str | None:
-    """The vehicle's forward direction in the instance frame ("+x"), where it is known: cpo's
-    parametric vehicles (the catalog's cars, vans, trucks, buses and the dozer) face +x
-    (:mod:`cpo.generators.synthetic`) and keep it in the physical profile; a thesis grid or a
-    user's mesh does not say."""
+    """The vehicle's forward direction in the instance frame ("+x"), where it is known: the
+    one its source was given (``-s front=-y``), else cpo's parametric vehicles' (the catalog's
+    cars, vans, trucks, buses and the dozer face +x, :mod:`cpo.generators.synthetic`, and keep
+    it in the physical profile); a thesis grid or a user's mesh without it does not say."""
     meta = instance.meta
+    given = (meta.get("source_params") or {}).get("front")
+    if given:
+        return str(given)
     if (meta.get("source") or {}).get("kind") in ("simulated", "synthetic") and meta.get("profile") == "physical":
         return "+x"
     return None

@@ -9,8 +9,8 @@ to its real range (every camera's with "all view ranges"); orbit and zoom with t
 * Click the vehicle to add a camera at the nearest candidate mount; drag the selected
   camera's gizmo to move it along the surface (it snaps to the nearest mount on release);
   turn it with the yaw and pitch sliders (physical instances: continuous angles in the
-  mount's range) or the orientation slider (thesis instances: the grid's orientations,
-  with the heading and angle down in degrees); delete or lock it.
+  mount's range) or a turn in degrees about one of the grid's two axes (thesis instances:
+  the rotation cross's yaw or pitch, in its steps; the heading and angle down shown beside); delete or lock it.
 * The summary pinned on top: coverage % and cameras, and after an optimization its bound
   and the design's gap to it; points seen 0 / 1 / 2+ times, the k-coverage value (f(1) = 1,
   f(2) = 1.5) and the update's time in the closed Details folder.
@@ -290,9 +290,13 @@ class Designer:
                 m = d.model
                 self.yaw = g.add_slider("yaw (deg)", -m.yaw_range, m.yaw_range, 0.5, 0.0, disabled=True)
                 self.pitch = g.add_slider("pitch (deg)", m.pitch_min, m.pitch_max, 0.5, m.pitch_min, disabled=True)
-                self.orient = None
+                self.orient = self.axis = None
             else:
-                self.orient = g.add_slider("orientation", 0, d.orientations.count - 1, 1, 0, disabled=True)
+                o = d.orientations  # the grid's orientations as a turn in degrees about one of two axes
+                axes = o.turn_axes
+                self.axis = g.add_dropdown("turn about", options=axes, initial_value=axes[0], disabled=True)
+                reach = o.max_step * o.angle_step_deg
+                self.orient = g.add_slider("turn (deg)", -reach, reach, o.angle_step_deg, 0.0, disabled=True)
                 self.yaw = self.pitch = None
             self.angles = g.add_markdown("")
             self.locked = g.add_checkbox("locked", False, disabled=True)
@@ -338,15 +342,20 @@ class Designer:
                     yaw = _number(self.yaw.value, -m.yaw_range, m.yaw_range, "yaw")
                     d.turn(self.selected, yaw=yaw, pitch=_number(self.pitch.value, m.pitch_min, m.pitch_max, "pitch"))
                 else:
-                    k = _number(self.orient.value, 0, d.orientations.count - 1, "orientation")
-                    d.turn(self.selected, orientation=int(k))
+                    o = d.orientations
+                    reach = o.max_step * o.angle_step_deg
+                    angle = _number(self.orient.value, -reach, reach, "turn")
+                    if self.axis.value not in o.turn_axes:
+                        raise InputError(f"turn about: expected one of {o.turn_axes}, got {self.axis.value!r}")
+                    step = round(angle / o.angle_step_deg)
+                    d.turn(self.selected, orientation=o.index_of(o.turn_axes.index(self.axis.value), step))
             except InputError as e:
                 self.note.content = f"ignored: {e}"
                 return
             self.note.content = ""
             self.refresh(scene="move")
 
-        for h in (self.yaw, self.pitch, self.orient):
+        for h in (self.yaw, self.pitch, self.orient, self.axis):
             if h is not None:
                 h.on_update(turned)
 
@@ -521,7 +530,7 @@ class Designer:
                 self.which.options = tuple(options)
                 self.which.value = options[0] if self.selected is None else options[self.selected + 1]
                 none = self.selected is None
-                for h in (self.yaw, self.pitch, self.orient, self.locked, self.delete):
+                for h in (self.yaw, self.pitch, self.orient, self.axis, self.locked, self.delete):
                     if h is not None:
                         h.disabled = none
                 if none:  # nothing selected: the controls show nothing of the last camera
@@ -531,8 +540,12 @@ class Designer:
                     c = self.design.cameras[self.selected]
                     if self.design.physical:
                         self.yaw.value, self.pitch.value = round(c.yaw, 3), round(c.pitch, 3)
-                    else:
-                        self.orient.value = c.orientation
+                    else:  # the camera's grid orientation as the turn it is
+                        o = self.design.orientations
+                        axis, step = o.turn_of(c.orientation)
+                        if step:
+                            self.axis.value = o.turn_axes[axis]
+                        self.orient.value = step * o.angle_step_deg
                     self.angles.content = self._angles(self.selected)
                     self.locked.value = c.locked
             finally:

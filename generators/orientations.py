@@ -114,6 +114,38 @@ class ThesisCross:
     def describe(self) -> dict:
         return {"kind": "thesis-cross", "step_deg": self.step_deg, "steps": self.steps}
 
+    # the cross as two turns in degrees (what a person sets): axis 0 yaw, axis 1 pitch
+    turn_axes = ("yaw (about the camera's up axis)", "pitch (about its right axis)")
+
+    @property
+    def angle_step_deg(self) -> float:
+        return self.step_deg
+
+    @property
+    def max_step(self) -> int:
+        return self.steps
+
+    def turn_of(self, k: int) -> tuple[int, int]:
+        """Orientation ``k`` as (axis, signed number of steps); k = 0 is (0, 0)."""
+        k = int(k)
+        if not 0 <= k < self.count:
+            raise InputError(f"orientation: expected an index 0..{self.count - 1}, got {k}")
+        if k == 0:
+            return 0, 0
+        return (k - 1) % 2, int(thesis_step_values(self.steps)[(k - 1) // 2])
+
+    def index_of(self, axis: int, step: int) -> int:
+        """The orientation index of ``step`` signed steps about ``axis`` (0 yaw, 1 pitch)."""
+        step = int(step)
+        if axis not in (0, 1) or abs(step) > self.steps:
+            raise InputError(
+                f"orientation: expected axis 0 or 1 and -{self.steps}..{self.steps} steps, got {axis}, {step}"
+            )
+        if step == 0:
+            return 0
+        j = step + self.steps if step < 0 else step + self.steps - 1
+        return 2 * j + 1 + axis
+
 
 class Pub1CodeNine:
     """Pub1's nine orientations exactly as its code built them (spec section 13.3).
@@ -168,6 +200,28 @@ class Pub1CodeNine:
 
     def describe(self) -> dict:
         return {"kind": "pub1-code-nine", "fov_half_deg": self.fov_half_deg}
+
+    # the nine as two turns in degrees: multiples -2, -1, 1, 2 of beta about the code's axes
+    turn_axes = ("the code's first axis", "the code's second axis")
+    max_step = 2
+    _STEPS = (-2, -1, 1, 2)
+
+    @property
+    def angle_step_deg(self) -> float:
+        return (90.0 - self.fov_half_deg) / 2.0
+
+    def turn_of(self, k: int) -> tuple[int, int]:
+        """Orientation ``k`` as (axis, signed multiple of beta); k = 0 is (0, 0)."""
+        k = int(k)
+        if not 0 <= k < self.count:
+            raise InputError(f"orientation: expected an index 0..{self.count - 1}, got {k}")
+        return (0, 0) if k == 0 else ((k - 1) // 4, self._STEPS[(k - 1) % 4])
+
+    def index_of(self, axis: int, step: int) -> int:
+        step = int(step)
+        if axis not in (0, 1) or abs(step) > 2:
+            raise InputError(f"orientation: expected axis 0 or 1 and -2..2 steps, got {axis}, {step}")
+        return 0 if step == 0 else 1 + 4 * axis + self._STEPS.index(step)
 
 
 def orientation_set(description: dict):

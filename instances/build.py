@@ -218,6 +218,19 @@ class Resolved:
     from_catalog: bool
 
 
+def _check_front(front: str, profile: str) -> None:
+    """A vehicle's front is a horizontal axis of its instance's frame (z up; the thesis's
+    grids y up); a scene has none."""
+    if not front:
+        return
+    if profile == "scene":
+        raise InputError(f"front {front}: a scene has no vehicle front (it is for vehicle instances)")
+    up = "y" if profile == "thesis" else "z"
+    if front[1] == up:
+        across = " or ".join(f"{sign}{a}" for a in "xyz" if a != up for sign in "+-")
+        raise InputError(f"front {front}: that is the {profile} frame's up axis; expected a horizontal one ({across})")
+
+
 def resolve(
     name: str | None = None,
     *,
@@ -262,6 +275,7 @@ def resolve(
     if profile not in PROFILES:
         raise InputError(f"unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
     source_params = apply_overrides(apply_overrides(SourceParams(), src_defaults), src_over)
+    _check_front(source_params.front, profile)
     variant = e.variant if profile == "thesis" else profile
     params = _profile_params(profile, variant, e.kind, e.source)
     if profile == "physical":

@@ -16,6 +16,7 @@ SHORTCUTS = {
     "size": "source.cube_size",
     "remove_ground": "source.remove_ground",
     "centre": "source.centre",
+    "front": "source.front",
     # physical profile
     "spacing": "mounts.spacing_m",
     "min_height": "mounts.min_height_m",

@@ -37,6 +37,7 @@ from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physi
 
 from .instance import Instance
 
+FRONTS = ("", "+x", "-x", "+y", "-y", "+z", "-z")
 UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
@@ -50,7 +51,11 @@ class SourceParams:
     their own units, scaled by ``unit``); remove_ground: auto / yes / no; cube_size: voxel
     cube a mesh is voxelized into for the thesis profile; centre: centre a mesh's footprint
     on the origin (off: keep its x-y placement); max_faces: decimate a mesh with more
-    triangles to about this many (each part to its share) right after reading it."""
+    triangles to about this many (each part to its share) right after reading it; front:
+    which way the vehicle faces in the instance's frame, the axes of cpo's pictures ("+x",
+    "-y", ...; a horizontal axis: x or y with z up, x or z on the thesis's y-up grids; ""
+    where it is not known: cpo's parametric vehicles face +x), drawn as the pictures'
+    "vehicle front" arrow."""
 
     up_axis: str = "auto"
     unit: str = "m"
@@ -59,8 +64,12 @@ class SourceParams:
     cube_size: int = 64
     centre: bool = True
     max_faces: int | None = None
+    front: str = ""
 
     def __post_init__(self):
+        if self.front not in FRONTS:
+            known = ", ".join(FRONTS[1:])
+            raise InputError(f"front: expected one of {known} (or empty: not known), got {self.front!r}")
         if self.unit not in UNITS:
             raise InputError(f"unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
         if self.max_faces is not None and self.max_faces < 4:

@@ -2,7 +2,7 @@
 
 For each instance, the designer is started with n cameras from the greedy, one camera is
 selected, and its angle slider is moved one step with the arrow keys (yaw, 0.5 deg, for
-physical instances; the next grid orientation for thesis ones) ``--repeats`` times. In the
+physical instances; one 5 deg step of the turn for thesis ones) ``--repeats`` times. In the
 page, a capture listener stamps the key and a MutationObserver the moment the panel shows
 the next update number: their difference is what a user waits (the input to the server over
 the websocket, evaluation, colours and frusta sent back, React drawing the panel). The server-side part
@@ -64,7 +64,7 @@ def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path)
     app.select(0)
     up_s = time.perf_counter() - t
     physical = app.design.physical
-    label = "yaw (deg)" if physical else "orientation"
+    label = "yaw (deg)" if physical else "turn (deg)"
     drv = chromium(tmp / f"profile-{name}")
     lat, server, evals, to_server, to_page = [], [], [], [], []
     try:
@@ -82,7 +82,7 @@ def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path)
         )
         drv.set_script_timeout(30)
         for i in range(repeats):
-            # one arrow key on the slider: one step of the angle (0.5 deg, or the next grid orientation)
+            # one arrow key on the slider: one step of the angle (0.5 deg, or one 5 deg step of the grid's turn)
             now, lo, hi = (float(thumb.get_attribute(f"aria-value{k}")) for k in ("now", "min", "max"))
             right = (i // 3) % 2 == 0
             key = Keys.ARROW_RIGHT if (right and now < hi) or now <= lo else Keys.ARROW_LEFT

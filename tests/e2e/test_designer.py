@@ -88,6 +88,46 @@ def test_thesis_designs_use_grid_orientations():
     assert not bad.verified and "vehicle voxels" in bad.verification and not d.valid(d.cameras[0])
 
 
+def test_thesis_orientations_are_turned_in_degrees_in_the_panel():
+    """The panel sets a thesis camera by a turn in degrees about the cross's yaw or pitch axis:
+    each of the 97 grid orientations is one (axis, angle), and the angle is the rotation of
+    the primary direction that the grid's own generator makes."""
+    from cpo import designer
+    from cpo.generators.orientations import Pub1CodeNine, ThesisCross, camera_frame, rodrigues
+
+    for o in (ThesisCross(), ThesisCross(5.0, 3), Pub1CodeNine()):
+        assert [o.index_of(*o.turn_of(k)) for k in range(o.count)] == list(range(o.count))
+    o = ThesisCross()
+    d0 = np.array([[0.3, -0.5, 0.8]])
+    right, up = camera_frame(d0)
+    for axis, step in ((0, 7), (1, -24), (0, -1)):
+        turned = rodrigues(d0, (up, right)[axis], np.deg2rad(step * 5.0))
+        assert np.allclose(o.pick(d0, np.array([o.index_of(axis, step)])), turned)
+    with pytest.raises(cpo.InputError, match=r"-24\.\.24 steps"):
+        o.index_of(0, 25)
+
+    inst = cpo.instance("car-S", profile="thesis")
+    app = designer.run(inst, port=0, open_browser=False)
+    try:
+        d = app.design
+        app.select(d.add(d.mounts[int(d.usable[3])]))
+        assert app.axis.options == o.turn_axes and app.orient.min == -120 and app.orient.max == 120
+        axis, step = o.turn_of(d.cameras[0].orientation)
+        assert app.orient.value == 5.0 * step
+        app.axis.value = o.turn_axes[1]
+        app.orient.value = -15.0  # set as the page would
+        assert d.cameras[0].orientation == o.index_of(1, -3)
+        assert "heading" in app.angles.content and "down" in app.angles.content
+        app.orient.value = "nan"
+        assert "ignored" in app.note.content and d.cameras[0].orientation == o.index_of(1, -3)
+        app.select(None)
+        assert app.orient.disabled and app.axis.disabled
+        app.select(0)
+        assert (app.axis.value, app.orient.value) == (o.turn_axes[1], -15.0)
+    finally:
+        app.server.stop()
+
+
 def _free_port() -> int:
     s = socket.socket()
     s.bind(("127.0.0.1", 0))

@@ -6,6 +6,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pytest
 
 import cpo
 from cpo.analysis.pictures import _plan_columns, _views, draw_3d, draw_top
@@ -56,6 +57,23 @@ def test_a_thesis_picture_is_in_voxels():
     assert ax.get_xlabel().endswith("(voxels)")
     assert "vehicle front" not in [t.get_text() for t in ax.texts]  # a thesis grid does not say where it is
     plt.close(fig)
+
+
+def test_a_front_given_to_the_source_is_marked_and_must_be_horizontal():
+    inst = cpo.instance("car-S", profile="thesis", front="-z")  # thesis grids: y up, x and z across
+    assert inst.meta["source_params"]["front"] == "-z"
+    r = cpo.solve(inst, n=2, method="greedy")
+    fig, ax = plt.subplots()
+    draw_top(ax, inst, list(r.cameras), _views(inst, list(r.cameras)), "t")
+    assert "vehicle front" in [t.get_text() for t in ax.texts]
+    (arrow,) = [a for a in ax.texts if a.get_text() == "" and hasattr(a, "xyann")]
+    d = np.subtract(arrow.xy, arrow.xyann)  # in axes fractions: the plot's second axis is z here
+    assert ax.get_ylabel().startswith("z") and d[0] == 0 and d[1] < 0
+    plt.close(fig)
+    with pytest.raises(cpo.InputError, match="up axis; expected a horizontal one"):
+        cpo.instance("car-S", profile="thesis", front="+y")
+    with pytest.raises(cpo.InputError, match="front: expected one of"):
+        cpo.instance("car-S", front="ahead")
 
 
 def test_floor_plan_cells_follow_the_sampling():
