@@ -20,7 +20,7 @@ of the cell sees: the *inflated* cell, the relaxation behind the certified upper
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,7 +31,7 @@ from cpo.instances.camera import Camera
 
 from .camera_model import CameraModel
 from .mounts import mount_headings
-from .occlusion import mount_point_visibility
+from .occlusion import mount_point_visibility, self_occlusion_fraction
 from .orientations import view_from_yaw_pitch
 
 
@@ -53,10 +53,59 @@ class ContinuousModel:
     points: np.ndarray
     weights: np.ndarray
     los: sp.csr_matrix
+    cov_min: int = 0
+    self_max_fraction: float = 1.0
+    self_samples: tuple[int, int] = (8, 6)
+    caster: object = field(default=None, compare=False, repr=False)
+    _admitted: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __getstate__(self) -> dict:  # to a child process: without the ray caster (not picklable)
+        return self.__dict__ | {"caster": None, "_admitted": {}}
+
+    def __setstate__(self, state: dict) -> None:
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
 
     @property
     def n_mounts(self) -> int:
         return len(self.positions)
+
+    def filters(self) -> dict:
+        """The grid's pose filters that the continuous cameras obey too (the instance's
+        cov_min and self-occlusion limit, with the same image samples)."""
+        return {
+            "cov_min": self.cov_min,
+            "self_max_fraction": self.self_max_fraction,
+            "self_samples": list(self.self_samples),
+        }
+
+    def admissible(self, m, yaw_deg, pitch_deg) -> np.ndarray:
+        """(K,) bool: :meth:`valid`, and the camera passes the filters the instance's grid
+        poses passed: it sees at least ``cov_min`` points and the vehicle fills at most
+        ``self_max_fraction`` of its image (the same ray samples as the generator). Results
+        are cached per (mount, yaw, pitch)."""
+        m, y, p = (
+            np.atleast_1d(a).ravel()
+            for a in np.broadcast_arrays(np.asarray(m), np.asarray(yaw_deg, float), np.asarray(pitch_deg, float))
+        )
+        out = self.valid(m, y, p)
+        keys = list(zip(m.tolist(), y.tolist(), p.tolist(), strict=True))
+        todo = [k for k in np.flatnonzero(out) if keys[k] not in self._admitted]
+        if todo:
+            todo = np.asarray(todo)
+            ok = np.ones(len(todo), bool)
+            if self.cov_min > 0:
+                ok &= np.array([self.seen(int(m[k]), y[k], p[k])[0].sum() >= self.cov_min for k in todo], bool)
+            if self.self_max_fraction < 1.0 and self.caster is not None and ok.any():
+                at = todo[ok]
+                view, right, up = self.frames(m[at], y[at], p[at])
+                frac = self_occlusion_fraction(
+                    self.positions[m[at]], view, right, up, self.camera, tuple(self.self_samples), self.caster, False
+                )
+                ok[np.flatnonzero(ok)] = frac <= self.self_max_fraction + 1e-12
+            for k, good in zip(todo.tolist(), ok.tolist(), strict=True):
+                self._admitted[keys[k]] = good
+        return out & np.array([self._admitted.get(k, False) for k in keys], bool)
 
     def frames(self, m: np.ndarray, yaw_deg: np.ndarray, pitch_deg: np.ndarray):
         """Unit (view, right, up), each (K, 3), of orientations (yaw offset, pitch) at mounts m (K,)."""
@@ -181,6 +230,12 @@ def continuous_model(instance) -> ContinuousModel:
         rule.points,
         instance.weights,
         los,
+        # a cut of an instance keeps its grid poses, filtered by the whole instance's points: its
+        # cov_min counts points it no longer has, so only the self-occlusion filter applies there
+        cov_min=0 if meta.get("cut_from") else int(meta["params"].get("cov_min") or 0),
+        self_max_fraction=float(meta["params"].get("self_max_fraction", 1.0)),
+        self_samples=tuple(int(v) for v in meta["params"].get("self_samples", (8, 6))),
+        caster=rule.caster if rule.occlusion else None,
     )
 
 

@@ -68,14 +68,16 @@ def self_occlusion_fraction(
     camera: CameraModel,
     samples: tuple[int, int],
     caster: RayCaster,
+    show: bool | None = None,
 ) -> np.ndarray:
     """(P,) share of a grid of image rays (``samples`` = (nu, nv)) of each camera
-    (positions, views, rights, ups (P, 3)) that hit the vehicle within the camera's range."""
+    (positions, views, rights, ups (P, 3)) that hit the vehicle within the camera's range
+    (``show``: the progress bar; None: when progress is on)."""
     dirs_cam = camera.sample_directions(*samples)  # (S, 3) in (right, up, forward)
     frac = np.zeros(len(positions))
     if len(positions) == 0:
         return frac
-    with progress("self-occlusion", len(positions)) as bar:
+    with progress("self-occlusion", len(positions), show) as bar:
         step = max(1, 2_000_000 // len(dirs_cam))
         for a in range(0, len(positions), step):
             b = min(a + step, len(positions))

@@ -144,8 +144,23 @@ def _best_1d(model, m: int, yaw: float, pitch: float, need: np.ndarray, over: st
         return yaw, pitch, -1.0
     seen = model.seen(m, ys[ok], ps[ok])
     gains = seen.astype(np.float64) @ w
-    k = int(np.argmax(gains))
+    k = _first_admissible(model, m, ys[ok], ps[ok], gains)
+    if k is None:
+        return yaw, pitch, -1.0
     return float(ys[ok][k]), float(ps[ok][k]), float(gains[k])
+
+
+def _first_admissible(model, m: int, ys: np.ndarray, ps: np.ndarray, gains: np.ndarray, batch: int = 16):
+    """The index of the highest gain among orientations (ys, ps) at mount m that pass the
+    grid's filters (:meth:`ContinuousModel.admissible`), or None; checked best first, in
+    batches, so the ray-cast filter runs only on the few best."""
+    order = np.argsort(-gains, kind="stable")
+    for a in range(0, len(order), batch):
+        ids = order[a : a + batch]
+        ok = model.admissible(np.full(len(ids), m), ys[ids], ps[ids])
+        if ok.any():
+            return int(ids[int(np.argmax(ok))])
+    return None
 
 
 def ascend(model, cams: list[tuple[int, float, float]], rounds: int = 6) -> list[tuple[int, float, float]]:
@@ -225,6 +240,8 @@ def _pool_instance(instance, model, orients: list[tuple[int, float, float]]):
 def _solve_pool(instance, model, orients, n, start, inner: str, ctx) -> list[tuple[int, float, float]]:
 
     orients = list(dict.fromkeys(orients))
+    m_, y_, p_ = (np.array([o[i] for o in orients]) for i in range(3))
+    orients = [o for o, ok in zip(orients, model.admissible(m_, y_, p_), strict=True) if ok]  # the grid's filters
     pool = _pool_instance(instance, model, orients)
     start_ids = tuple(orients.index(s) for s in start if s in orients)
     m = get(inner)
@@ -256,8 +273,8 @@ def _mount_best(model, need: np.ndarray, step: float, mounts, deadline=None) -> 
         if not ok.any():
             continue
         g = model.seen(int(m), yc[ids][ok], pc[ids][ok]).astype(float) @ (model.weights[idx] * need[idx])
-        k = int(np.argmax(g))
-        if g[k] > 0:
+        k = _first_admissible(model, int(m), yc[ids][ok], pc[ids][ok], np.where(g > 0, g, -1.0))
+        if k is not None and g[k] > 0:
             out.append((int(m), float(yc[ids][ok][k]), float(pc[ids][ok][k])))
     return out
 
@@ -317,18 +334,40 @@ def cell_matrix_bytes(model, cells, nnz: float | None = None) -> float:
     return 40.0 * nnz
 
 
-def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: list, integral: bool, cut: list):
+def _mount_bounds(mounts: np.ndarray, potential: np.ndarray, lower: float, integral: bool) -> list:
+    """Where the uncertainty is: the mounts some cell of which may still beat ``lower``, each
+    with the most a design using it can reach (its cells' highest LP potential: the LP bound
+    with one of its cells forced in), highest first; every other mount is ruled out."""
+    order = np.argsort(-potential, kind="stable")
+    m_sorted = mounts[order]
+    _, first = np.unique(m_sorted, return_index=True)
+    best = order[np.sort(first)]  # each mount's best cell, highest potential first
+    beat = lower + 1 - 1e-6 if integral else lower + 1e-9
+    out = []
+    for c in best[potential[best] >= beat]:
+        b = math.floor(potential[c] + 1e-6) if integral else float(potential[c])
+        out.append({"mount": int(mounts[c]), "bound": b, "cells": int((mounts == mounts[c]).sum())})
+    return out
+
+
+def bracket(
+    instance, model, n: int, best, opts: RefineOptions, ctx, history: list, integral: bool, cut: list, mount_bounds=None
+):
     """The upper bound of the module docstring, improving the lower bound on the way:
     every round also solves the MIP over the centres of the most promising cells. Returns
     (best cameras, their weight, the bound, cells left). Rounds end when the gap closes or
-    the cells reach ``opts.min_cell`` (work); the deadline only caps them (``cut``)."""
+    the cells reach ``opts.min_cell`` (work); the deadline only caps them (``cut``).
+    ``mount_bounds`` (a list) receives the last round's :func:`_mount_bounds`."""
+    mount_bounds = [] if mount_bounds is None else mount_bounds
 
     lower = model.coverage(best)
     cells = Cells.grid(model, opts.cell, opts.cell)
     bound = math.inf
     spec = MaxCoverage(n=n)
     next_nnz = None
+    centre_s = 0.0  # how long the last round's search over the cells' centres took
     while True:
+        t_round = time.perf_counter()
         need = cell_matrix_bytes(model, cells, next_nnz)
         if need > memory_budget():  # stop refining, keep the bound proved so far
             history.append(
@@ -364,13 +403,21 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
             return best, lower, bound, len(cells)
         bound = min(bound, math.floor(prices.value + 1e-6) if integral else prices.value)
         ctx.progress.update(incumbent=lower, bound=bound, note=f"refine: {len(cells)} cells")
-        if bound - lower <= ctx.gap * max(lower, 1e-9) or ctx.deadline.expired():
+        t_bound = time.perf_counter() - t_round
+        # the centres' search (a pool MIP and an ascent that do not stop half-way) starts only
+        # when the time left holds what the last one took; the deadline is the user's cap
+        left = ctx.deadline.remaining()
+        late = ctx.deadline.expired() or (left is not None and left < 1.5 * centre_s)
+        if bound - lower <= ctx.gap * max(lower, 1e-9) or late:
             if bound - lower > ctx.gap * max(lower, 1e-9):
                 cut.append("cell refinement")
             history.append({"t_s": round(ctx.deadline.elapsed(), 2), "upper": bound, "cells": len(cells)})
             return best, lower, bound, len(cells)
+        mount_bounds[:] = _mount_bounds(cells.mount, prices.potential, lower, integral)
         order = np.argsort(-prices.potential, kind="stable")[: opts.centres]
+        t_c = time.perf_counter()
         cand = _centre_candidates(instance, model, cells.take(order), n, best, opts.inner, ctx)
+        centre_s = time.perf_counter() - t_c
         value = model.coverage(cand)
         if value > lower + 1e-9:
             best, lower = cand, value
@@ -384,6 +431,8 @@ def bracket(instance, model, n: int, best, opts: RefineOptions, ctx, history: li
                 "cells": len(cells),
                 "alive": int(alive.sum()),
                 "max_cell": float(max(cells.size[0].max(), cells.size[1].max())),
+                "bound_s": round(t_bound, 2),
+                "centres_s": round(centre_s, 2),
             }
         )
         if bound - lower <= ctx.gap * max(lower, 1e-9):
@@ -447,17 +496,31 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
     history: list = [{"t_s": round(ctx.deadline.elapsed(), 2), "lower": discrete.objective, "step": "discrete optimum"}]
     best = lower_bound(instance, model, spec.n, start, opts, ctx, history, cut)
     integral = bool(np.all(model.weights == np.round(model.weights)))
-    best, lower, ub, cells_left = bracket(instance, model, spec.n, best, opts, ctx, history, integral, cut)
+    mount_bounds: list = []
+    best, lower, ub, cells_left = bracket(
+        instance, model, spec.n, best, opts, ctx, history, integral, cut, mount_bounds
+    )
     if ctx.deadline.expired() and not cut:
         cut.append("refine (the deadline passed inside a MIP of the pool or the cell centres)")
     cams = [model.camera_of(m, y, p) for m, y, p in best]
     problems = [
         f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} outside its mount's box"
-        for m, y, p in best
         if not model.valid(np.array([m]), np.array([y]), np.array([p]))[0]
+        else f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} fails the grid's filters {model.filters()}"
+        for m, y, p in best
+        if not model.admissible(np.array([m]), np.array([y]), np.array([p]))[0]
     ]
     cspec = dataclasses.replace(spec, continuous=True)
     note = _bound_note(lower, ub, history, opts, ctx.gap)
+    beat = lower + 1 - 1e-6 if integral else lower + 1e-9
+    open_mounts = [b for b in mount_bounds if b["bound"] >= beat] if note else []
+    if open_mounts:  # where the uncertainty is, for the user
+        shown = ", ".join(f"mount {b['mount']} <= {b['bound']:g}" for b in open_mounts[:5])
+        more = f" and {len(open_mounts) - 5} more" if len(open_mounts) > 5 else ""
+        note += (
+            f"; a better design than {lower:g} needs a camera at one of {len(open_mounts)} of the {model.n_mounts} "
+            f"mounts (the others are ruled out): {shown}{more}"
+        )
 
     def settled(cams, problems):
         return settle(
@@ -476,6 +539,8 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
                 "discrete_status": discrete.status.value,
                 "discrete_bound": discrete.bound,
                 "model_coverage": lower,
+                "filters": model.filters(),  # the grid's pose filters, obeyed by every continuous camera
+                **({"mount_bounds": open_mounts} if open_mounts else {}),
                 "history": history,
                 "cells_left": cells_left,
                 **({"bound_note": note} if note else {}),

@@ -88,15 +88,21 @@ class BlackBoxDetails(SettleDetails, total=False):
 
 class RefineDetails(SettleDetails, total=False):
     """refine: the discrete pool's optimum, bound and status, the certified cells left, the
-    bracket's history and the model's coverage."""
+    bracket's history, the model's coverage, the grid's filters its cameras obey, and the
+    per-mount bounds (the mounts where a better design may still be: each with the most any
+    design using it can reach, from the last round's LP prices of its cells)."""
 
     bound_note: str
     cells_left: int
+    continuous_design_objective: float
     discrete_bound: float | None
     discrete_optimum: float | None
     discrete_status: str
+    filters: dict
     history: list[dict]
     model_coverage: float
+    mount_bounds: list[dict]
+    reported: str
     time_model_s: float
 
 

@@ -1,6 +1,6 @@
 """Benchmark (not a test): continuous camera orientation against a well-solved discrete model.
 
-    python analysis/bench/bench_continuous.py [--parts certified pub4] [--time-limit 600]
+    python analysis/bench/bench_continuous.py [--parts certified pub4] [--time-limit 600] [--gap 0.01]
 
 certified: on the physical profile (dozer, car-M, van-M, truck-M, bus-M, bulldozer-mesh;
            n = 5) the discrete optimum over the instance's default orientation grid (HiGHS,
@@ -38,22 +38,33 @@ def _write(out: Path, name: str, title: str, intro: str, header: list[str], rows
     return atomic_write_text(out / f"{name}.md", "\n".join(md) + "\n")
 
 
-def certified(out: Path, limit: float, names) -> Path:
+def certified(out: Path, limit: float, names, gap: float = 0.01) -> Path:
 
     rows = []
-    print("| instance | discrete optimum % (grid) | continuous % | upper bound % | gap % | gain points | time s |")
-    print("|---|---|---|---|---|---|---|")
+    header = [
+        "instance",
+        "grid optimum % (gap 1e-4)",
+        "continuous design %",
+        "upper bound %",
+        "gap %",
+        "gain points (design - grid optimum)",
+        "time s",
+    ]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
     for name in names:
         inst = cpo.instance(name)
         J = float(inst.weights.sum())
+        # the grid's optimum proven at cpo's default gap, not refine's inner solve at the run's own gap
+        grid = cpo.solve(inst, cpo.MaxCoverage(n=5), "highs", gap=1e-4)
         t = time.perf_counter()
-        r = cpo.solve(inst, cpo.MaxCoverage(n=5, continuous=True), "refine", time_limit=limit, gap=0.01)
+        r = cpo.solve(inst, cpo.MaxCoverage(n=5, continuous=True), "refine", time_limit=limit, gap=gap)
         wall = time.perf_counter() - t
-        d = r.extra["discrete_optimum"]
+        d = grid.objective
         row = [
             name,
-            f"{100 * d / J:.2f} ({d:.0f}, {r.extra['discrete_status']})",
-            f"{r.coverage_pct:.2f} ({r.objective:.0f})",
+            f"{100 * d / J:.2f} ({d:.0f}, {grid.status.value})",
+            f"{r.coverage_pct:.2f} ({r.objective:.0f}, {r.status.value})",
             f"{100 * r.bound / J:.2f} ({r.bound:.0f})",
             f"{100 * r.gap:.2f}",
             f"{r.objective - d:+.0f}",
@@ -65,12 +76,14 @@ def certified(out: Path, limit: float, names) -> Path:
         out,
         "continuous_vs_discrete",
         "Continuous orientation against the discrete optimum (physical profile)",
-        f"n = 5; discrete: the proven optimum over the instance's poses (yaw +-60 every 15, pitch 10-70 every "
-        f"15 degrees); continuous: `refine` (yaw and pitch free in the same box, same mounts, camera and lines "
-        f"of sight; no cov_min or self-occlusion filter), lower bound = the cameras found, upper bound = the "
-        f"inflated-FoV relaxation, both certified; limit {limit:g} s per instance; machine "
+        f"n = 5; grid: the optimum over the instance's poses (yaw +-60 every 15, pitch 10-70 every 15 degrees), "
+        f"HiGHS at relative gap 1e-4; continuous: `refine` (yaw and pitch free in the same box, same mounts, "
+        f"camera and lines of sight, and the grid's filters: every camera sees cov_min points and the vehicle "
+        f"fills at most self_max_fraction of its image), requested gap {gap:g}: the design column is the "
+        f"design found (a lower bound on the continuous optimum, which lies between it and the upper bound, "
+        f"the inflated-FoV relaxation); limit {limit:g} s per instance (whole solve); machine "
         f"{platform.machine()}, {os.cpu_count()} cores.",
-        ["instance", "discrete optimum %", "continuous %", "upper bound %", "gap %", "gain", "time s"],
+        header,
         rows,
     )
 
@@ -148,6 +161,7 @@ def main(argv=None) -> int:
     ap.add_argument("--parts", nargs="*", default=["certified", "pub4"])
     ap.add_argument("--time-limit", type=float, default=600.0)
     ap.add_argument("--instances", nargs="*")
+    ap.add_argument("--gap", type=float, default=0.01, help="refine's requested relative gap (certified part)")
     ap.add_argument("--runs", type=int, default=10, help="FST-PSO runs (best of)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
@@ -157,7 +171,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores")
     if "certified" in args.parts:
-        print(certified(out, args.time_limit, args.instances or CERTIFIED))
+        print(certified(out, args.time_limit, args.instances or CERTIFIED, args.gap))
     if "pub4" in args.parts:
         for p in pub4(out, args.time_limit, args.instances or PUB4, args.runs):
             print(p)

@@ -71,11 +71,47 @@ def test_minlp_and_refine_prove_the_same_continuous_optimum_on_toys(car_s_physic
     assert all(c.pose_id is None and c.yaw_deg is not None for c in refined.cameras)
 
 
-def test_refine_certifies_the_continuous_optimum_of_car_s(car_s_physical):
+def test_continuous_cameras_obey_the_grids_filters(car_s_physical, model):
+    """A continuous camera passes the filters the grid's poses passed (it sees cov_min points,
+    the vehicle fills at most 30 % of its image): on the grid's own orientations the
+    admissible ones are exactly the instance's poses, the rejected-for-self-occlusion ones
+    included."""
+    from cpo.generators.orientations import yaw_pitch_grid
+
+    o = car_s_physical.meta["params"]["orientations"]
+    ys, ps = yaw_pitch_grid(
+        o["yaw_range_deg"], o["yaw_step_deg"], o["pitch_min_deg"], o["pitch_max_deg"], o["pitch_step_deg"]
+    )
+    m = np.repeat(np.arange(model.n_mounts), len(ys))
+    y, p = np.tile(ys, model.n_mounts), np.tile(ps, model.n_mounts)
+    ok = model.admissible(m, y, p)
+    poses = car_s_physical.poses
+    have = {
+        (int(a), round(float(b), 6), round(float(c), 6))
+        for a, b, c in zip(
+            poses.column("position_id").to_numpy(),
+            poses.column("yaw_offset_deg").to_numpy(),
+            poses.column("pitch_deg").to_numpy(),
+            strict=True,
+        )
+    }
+    assert {
+        (int(a), round(float(b), 6), round(float(c), 6)) for a, b, c in zip(m[ok], y[ok], p[ok], strict=True)
+    } == have
+    counts = car_s_physical.meta["counts"]
+    assert model.valid(m, y, p).sum() - ok.sum() == counts["rejected_coverage"] + counts["rejected_self"] > 0
+    assert model.filters() == {"cov_min": 15, "self_max_fraction": 0.3, "self_samples": [8, 6]}
+
+
+def test_refine_certifies_the_continuous_optimum_of_car_s(car_s_physical, model):
     r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", gap=0.01)
     assert r.verified and r.status == Status.OPTIMAL and r.gap <= 0.01
     assert r.objective >= r.extra["discrete_optimum"]  # continuous is never below the default grid
     assert r.bound_source == "inflated-FoV relaxation"
+    assert r.extra["filters"] == model.filters()
+    assert model.admissible(
+        [c.position_id for c in r.cameras], [c.yaw_offset_deg for c in r.cameras], [c.pitch_deg for c in r.cameras]
+    ).all()
 
 
 def test_a_continuous_result_is_never_below_the_grid_design_it_started_from(car_s_physical, monkeypatch):
@@ -83,7 +119,7 @@ def test_a_continuous_result_is_never_below_the_grid_design_it_started_from(car_
     time limit that cuts it, say), the grid design, a valid continuous design, is reported."""
     import cpo.solvers.continuous as cont
 
-    def worse(instance, model, n, best, opts, ctx, history, integral, cut):
+    def worse(instance, model, n, best, opts, ctx, history, integral, cut, mount_bounds=None):
         return [best[0]] * n, 0.0, float("inf"), 0  # every camera on the first one: far worse
 
     monkeypatch.setattr(cont, "bracket", worse)
@@ -124,6 +160,21 @@ def test_refine_keeps_within_the_memory_budget_and_says_what_is_loose(car_s_phys
     assert note.startswith("cell refinement stopped: the next round's") and "--max-memory" in note
     assert "no round of the cells finished" in note
     assert r.bound == pytest.approx(float(car_s_physical.weights.sum()))  # only the trivial bound is proved
+
+
+def test_an_open_bracket_says_at_which_mounts_a_better_design_may_be(car_s_physical):
+    from cpo.solvers.continuous import _mount_bounds
+
+    pot = np.array([10.0, 12.0, 11.0, 9.0, 12.5])
+    got = _mount_bounds(np.array([3, 3, 5, 7, 8]), pot, lower=10.5, integral=True)
+    assert got == [{"mount": 8, "bound": 12, "cells": 1}, {"mount": 3, "bound": 12, "cells": 2}]  # 5: 11 < 11.5
+    # one round of 15-degree cells (a work limit: cells are not split below 15 degrees)
+    r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", gap=1e-9, min_cell=15.0)
+    assert r.status == Status.FEASIBLE and r.bound > r.objective
+    open_ = r.extra["mount_bounds"]
+    assert open_ and all(r.objective + 1 <= b["bound"] <= r.bound for b in open_)
+    assert len({b["mount"] for b in open_}) == len(open_) < car_s_physical.positions.num_rows
+    assert f"needs a camera at one of {len(open_)} of the" in r.extra["bound_note"]
 
 
 def test_a_timed_solve_leaves_its_outputs_time():
