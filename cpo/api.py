@@ -27,7 +27,7 @@ from cpo.instances.build import build_instance, model_parts, open_instance
 from cpo.instances.catalog import CATALOG
 from cpo.instances.parameters import overrides_from
 from cpo.instances.presets import PRESETS
-from cpo.models.export import export_model
+from cpo.models.export import check_target, export_model
 from cpo.models.specs import MaxCoverage, as_model, scene_model
 from cpo.solvers import registry
 from cpo.solvers.biobjective import pareto as _pareto
@@ -181,6 +181,7 @@ def export(
     :class:`cpo.models.export.Exported`: the model file, the names file (variable names ->
     pose ids), the rows, columns and nonzeros read back from the file, and its size."""
 
+    check_target(path)  # before the instance is built and the reductions run
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
     spec = as_model(model or MaxCoverage())

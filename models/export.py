@@ -72,6 +72,17 @@ FIXED_NOTE = (
 )
 
 
+def check_target(path: str | os.PathLike) -> Path:
+    """The model file to write, refused before any work when it is a folder or its folder
+    cannot be made (a clear error, not a traceback after the reductions)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: a folder; expected a model file to write (e.g. {path / 'model.mps'})")
+    if path.parent.exists() and not path.parent.is_dir():
+        raise InputError(f"{path}: {path.parent} is not a folder")
+    return path
+
+
 def export_model(
     instance,
     spec: Model,
@@ -87,7 +98,7 @@ def export_model(
     for solving (:func:`cpo.models.paths.choose_path`); reduced: (the problem to write, a
     Reduced over the instance's poses, and what made it: {"incumbent": ..., ...}) instead of
     the exact reductions alone (``cpo export --reduced``: after LP fixing)."""
-    path = Path(path)
+    path = check_target(path)
     fmt = (fmt or path.suffix.lstrip(".")).lower()
     if spec.kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
         if fmt != "nl":

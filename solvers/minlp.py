@@ -7,7 +7,10 @@ the whole process inside SCIP's NLP heuristics, which then becomes an ``error`` 
 Ipopt reads an options file with ``mumps_pivot_order 0``, the known workaround
 (scipopt/scip#211). SCIP's log goes to the log file or nowhere, never to a pipe. The
 solution is polished by exact coordinate ascent and re-evaluated with the instance's rule;
-with ``margin`` 0 SCIP's dual bound bounds the continuous optimum.
+with ``margin`` 0 SCIP's dual bound bounds the continuous optimum. The MINLP has the mounts'
+boxes and lines of sight but not the grid's pose filters (cov_min, the self-occlusion share
+of the image: not algebraic), which ``refine`` obeys: its optimum may use a camera the grid
+would have rejected.
 """
 
 from __future__ import annotations

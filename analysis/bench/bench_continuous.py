@@ -1,11 +1,13 @@
 """Benchmark (not a test): continuous camera orientation against a well-solved discrete model.
 
-    python analysis/bench/bench_continuous.py [--parts certified pub4] [--time-limit 600] [--gap 0.01]
+    python analysis/bench/bench_continuous.py [--parts certified users pub4] [--time-limit 600] [--gap 0.01]
 
 certified: on the physical profile (dozer, car-M, van-M, truck-M, bus-M, bulldozer-mesh;
            n = 5) the discrete optimum over the instance's default orientation grid (HiGHS,
            proven), the certified continuous optimum of ``refine`` (lower and upper bound,
            gap) and the times -> results/tables/continuous_vs_discrete.md;
+users:     refine on multi-part truck, fire-engine and bus meshes (8-12 m) made here and read
+           as a user's GLB files -> results/tables/continuous_users.md;
 pub4:      the thesis's continuous model (pub4 profile) on the bulldozer mesh and cpo's own
            vehicles: FST-PSO (the paper's settings), BO (the paper's steps within the time
            limit), CMA-ES and the discrete baseline (method B: the exact MIP over the model's
@@ -83,6 +85,106 @@ def certified(out: Path, limit: float, names, gap: float = 0.01) -> Path:
         f"design found (a lower bound on the continuous optimum, which lies between it and the upper bound, "
         f"the inflated-FoV relaxation); limit {limit:g} s per instance (whole solve); machine "
         f"{platform.machine()}, {os.cpu_count()} cores.",
+        header,
+        rows,
+    )
+
+
+def _box(size, at):
+    import trimesh
+
+    b = trimesh.creation.box(size)
+    b.apply_translation(at)
+    return b
+
+
+def _wheels(xs, half_track: float, r: float, width: float) -> dict:
+    import numpy as np
+    import trimesh
+
+    out = {}
+    for i, x in enumerate(xs):
+        for side, y in (("l", half_track), ("r", -half_track)):
+            w = trimesh.creation.cylinder(r, width, sections=24)
+            w.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, (1, 0, 0)))
+            w.apply_translation((x, y, r))
+            out[f"wheel_{i}{side}"] = w
+    return out
+
+
+def user_vehicles() -> dict[str, dict]:
+    """Multi-part vehicles as a user's CAD would bring them (z up, metres, +x forward): an
+    8 m box truck, a 10 m fire engine with its ladder, a 12 m city bus with mirrors."""
+    truck = {
+        "cab": _box((2.0, 2.45, 2.4), (3.0, 0, 1.95)),
+        "chassis": _box((7.6, 2.2, 0.4), (0.2, 0, 0.95)),
+        "cargo_box": _box((5.4, 2.5, 2.7), (-0.9, 0, 2.5)),
+        **_wheels((3.0, -1.8, -3.0), 1.05, 0.5, 0.4),
+    }
+    fire = {
+        "cab": _box((2.4, 2.5, 2.5), (3.7, 0, 2.0)),
+        "body": _box((7.2, 2.5, 2.2), (-1.1, 0, 2.1)),
+        "lockers": _box((6.0, 2.6, 1.2), (-1.3, 0, 1.4)),
+        "ladder": _box((9.0, 0.8, 0.3), (-0.5, 0, 3.6)),
+        "ladder_turntable": _box((1.2, 1.2, 0.4), (-4.0, 0, 3.3)),
+        **_wheels((3.7, -2.2, -3.6), 1.05, 0.55, 0.45),
+    }
+    bus = {
+        "body": _box((12.0, 2.55, 2.75), (0, 0, 1.725)),
+        "roof_unit": _box((3.0, 1.6, 0.3), (1.0, 0, 3.25)),
+        "mirror_l": _box((0.15, 0.35, 0.4), (5.9, 1.45, 2.4)),
+        "mirror_r": _box((0.15, 0.35, 0.4), (5.9, -1.45, 2.4)),
+        **_wheels((4.0, -3.0), 1.05, 0.5, 0.4),
+    }
+    return {"box-truck-8m": truck, "fire-engine-10m": fire, "city-bus-12m": bus}
+
+
+def users(out: Path, limit: float, gap: float) -> Path:
+    """refine on users' meshes: each generated vehicle written as a multi-part GLB and read
+    back as a user's file (``cpo.instance(mesh=...)``, the physical profile's defaults)."""
+    import tempfile
+
+    import trimesh
+
+    rows = []
+    header = ["vehicle", "extents m", "mounts", "grid optimum %", "continuous design %", "upper bound %", "gap %",
+              "status", "time s"]  # fmt: skip
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    with tempfile.TemporaryDirectory(prefix="cpo-users-") as tmp:
+        for name, parts in user_vehicles().items():
+            sc = trimesh.Scene()
+            for part, m in parts.items():
+                sc.add_geometry(m, node_name=part, geom_name=f"{part}_mesh")
+            path = Path(tmp) / f"{name}.glb"
+            sc.export(path)
+            inst = cpo.instance(mesh=path, up="z")
+            J = float(inst.weights.sum())
+            grid = cpo.solve(inst, cpo.MaxCoverage(n=5), "highs", gap=1e-4)
+            t = time.perf_counter()
+            r = cpo.solve(inst, cpo.MaxCoverage(n=5, continuous=True), "refine", time_limit=limit, gap=gap)
+            wall = time.perf_counter() - t
+            ext = " x ".join(f"{e:.2f}" for e in inst.meta["frame"]["vehicle_extents_m"])
+            row = [
+                name,
+                ext,
+                inst.positions.num_rows,
+                f"{100 * grid.objective / J:.2f} ({grid.status.value})",
+                f"{r.coverage_pct:.2f} ({r.objective:.0f})",
+                f"{100 * r.bound / J:.2f} ({r.bound:.0f})",
+                f"{100 * r.gap:.2f}",
+                r.status.value,
+                f"{wall:.0f}",
+            ]
+            rows.append(row)
+            print("| " + " | ".join(str(c) for c in row) + " |", flush=True)
+    return _write(
+        out,
+        "continuous_users",
+        "Continuous orientation on users' meshes (multi-part GLB files, physical profile defaults)",
+        f"n = 5; refine with requested gap {gap:g} and limit {limit:g} s (whole solve); the grid optimum by "
+        f"HiGHS at 1e-4; vehicles made here with trimesh (analysis/bench/bench_continuous.py: user_vehicles); "
+        f"machine {platform.machine()}, {os.cpu_count()} cores.",
         header,
         rows,
     )
@@ -172,6 +274,8 @@ def main(argv=None) -> int:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores")
     if "certified" in args.parts:
         print(certified(out, args.time_limit, args.instances or CERTIFIED, args.gap))
+    if "users" in args.parts:
+        print(users(out, args.time_limit, args.gap))
     if "pub4" in args.parts:
         for p in pub4(out, args.time_limit, args.instances or PUB4, args.runs):
             print(p)

@@ -68,6 +68,10 @@ def test_export_command(tmp_path, capsys):
     out = capsys.readouterr().out
     assert f"{side['rows']:,} rows x {side['columns']:,} columns, {side['nonzeros']:,} nonzeros" in out
     assert "note: the file holds the model after cpo's exact reductions only: not its LP-based fixing" in out
+    # a folder given as the model file: one line, before any work, nothing left in it
+    assert main(["export", "car-S", "--reduced", "--format", "mps", "--out", str(tmp_path)]) == 2
+    assert "a folder; expected a model file to write" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.lp", "m.lp.json"]
 
 
 def test_solve_errors(tmp_path, capsys):
