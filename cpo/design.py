@@ -81,6 +81,7 @@ class Design:
         self._seen: dict[DesignCamera, np.ndarray] = {}
         self.lock = threading.RLock()
         self.last_eval_ms = 0.0
+        self.last_bound: float | None = None  # the last optimization's bound on the design's covered weight
 
     # -- geometry ------------------------------------------------------------------------
     def snap(self, point) -> int:
@@ -293,28 +294,53 @@ class Design:
         if len(locked) > n:
             raise InputError(f"{len(locked)} cameras are locked, more than the n = {n} asked for")
         kw = {"time_limit": time_limit, "progress": progress or False, "deadline": deadline}
+        if method == "refine" and not self.physical:
+            raise InputError("refine turns cameras continuously: it needs a physical instance")
+        scene = self.instance.meta.get("profile") == "scene"
+        self.last_bound = None
+        if scene:  # k-coverage: a locked camera's views still count twice, so it is fixed as its nearest pose
+            return self._optimize_fixed(method, n, locked, kw)
+        # max coverage: the locked cameras, exactly as they are, see their points; the method
+        # places the other n - len(locked) cameras on the points they miss, at the other mounts
+        seen = np.zeros(self.instance.n_points, bool)
+        for c in locked:
+            seen[self.seen(c)] = True
+        taken = {c.mount for c in locked}
+        free = [m for m in range(self.instance.positions.num_rows) if m not in taken]
+        pose_ids = np.flatnonzero(np.isin(self.instance.position_of_pose, free))
+        sub = self.instance.cut(free, np.flatnonzero(~seen)) if locked else self.instance
+        to_sub = {int(p): i for i, p in enumerate(pose_ids)} if locked else None
+        k = n - len(locked)
+        if k == 0:
+            return self.to_result()
         if method == "refine":
-            if not self.physical:
-                raise InputError("refine turns cameras continuously: it needs a physical instance")
-            r = solve(self.instance, MaxCoverage(n=n, continuous=True), "refine", **kw)
-            new = [DesignCamera(c.position_id, c.yaw_offset_deg, c.pitch_deg) for c in r.cameras]
-            self._change(new)
-            return r
+            r = solve(sub, MaxCoverage(n=k, continuous=True), "refine", **kw)
+            placed = [DesignCamera(free[c.position_id] if locked else c.position_id, c.yaw_offset_deg, c.pitch_deg)
+                      for c in r.cameras]  # fmt: skip
+        else:
+            start = [self._nearest_pose(c) for c in self.cameras if c not in locked]
+            start = [p for p in start if p is not None and (to_sub is None or p in to_sub)]
+            start = [to_sub[p] for p in start] if to_sub is not None else start
+            r = solve(sub, MaxCoverage(n=k), method, **kw, start=tuple(dict.fromkeys(start))[:k])
+            placed = [self._camera_of_pose(int(pose_ids[c.pose_id]) if locked else int(c.pose_id)) for c in r.cameras]
+        self._change(list(locked) + placed)
+        if r.bound is not None:  # on the whole design: what the locked cameras see, plus the bound on the rest
+            self.last_bound = float(self.instance.weights[seen].sum()) + float(r.bound)
+        return r
+
+    def _camera_of_pose(self, pose: int) -> DesignCamera:
+        row = self.instance.pose(pose)
+        if self.physical:
+            return DesignCamera(int(row["position_id"]), float(row["yaw_offset_deg"]), float(row["pitch_deg"]))
+        return DesignCamera(int(row["position_id"]), orientation=int(row["orientation"]))
+
+    def _optimize_fixed(self, method: str, n: int, locked: list, kw: dict):
+        """A scene's k-coverage with the locked cameras fixed as their nearest poses."""
         start = [self._nearest_pose(c) for c in self.cameras]
         fixed = tuple(self._nearest_pose(c) for c in locked)
         opts = {"start": tuple(p for p in start if p is not None), "fixed": tuple(p for p in fixed if p is not None)}
-        scene = self.instance.meta.get("profile") == "scene"
-        model = scene_model(self.instance, n=n) if scene else MaxCoverage(n=n)
-        r = solve(self.instance, model, method, **kw, **opts)
-        new = list(locked)
-        for c in r.cameras:
-            if c.pose_id in opts["fixed"]:
-                continue
-            row = self.instance.pose(c.pose_id)
-            if self.physical:
-                new.append(DesignCamera(int(row["position_id"]), float(row["yaw_offset_deg"]), float(row["pitch_deg"])))
-            else:
-                new.append(DesignCamera(int(row["position_id"]), orientation=int(row["orientation"])))
+        r = solve(self.instance, scene_model(self.instance, n=n), method, **kw, **opts)
+        new = list(locked) + [self._camera_of_pose(c.pose_id) for c in r.cameras if c.pose_id not in opts["fixed"]]
         self._change(new)
         return r
 

@@ -468,11 +468,11 @@ class Designer:
             )
             # the bound holds for this design (and, with locked cameras kept, for designs that keep
             # them): shown while the design is the one the optimization returned
-            self.bound = (tuple(self.design.cameras), r.bound) if r.bound is not None else None
-            proof = "" if r.gap is None else f", gap {100 * r.gap:.2f} %"
-            self.progress_md.content = (
-                f"done in {r.time_s:.1f} s: {r.coverage_pct:.2f} % ({r.method}, {r.status.value}{proof})"
-            )
+            b = self.design.last_bound
+            self.bound = (tuple(self.design.cameras), b) if b is not None else None
+            # the design's own coverage (the locked cameras as they are), not the method's sub-problem's
+            pct = self.design.stats()["coverage_pct"]
+            self.progress_md.content = f"done in {r.time_s:.1f} s: {pct:.2f} % ({r.method}, {r.status.value})"
         except Exception as e:  # shown to the user, the app goes on
             self.progress_md.content = f"optimization failed: {e}"
         finally:
@@ -536,6 +536,10 @@ class Designer:
                 if none:  # nothing selected: the controls show nothing of the last camera
                     self.angles.content = "select a camera (or click the vehicle) to turn it"
                     self.locked.value = False
+                    if self.design.physical:  # the box's neutral corner, not the last camera's angles
+                        self.yaw.value, self.pitch.value = 0.0, float(self.design.model.pitch_min)
+                    else:
+                        self.axis.value, self.orient.value = self.design.orientations.turn_axes[0], 0.0
                 else:
                     c = self.design.cameras[self.selected]
                     if self.design.physical:

@@ -15,6 +15,7 @@ from browser import binaries, chromium
 import cpo
 from cpo.design import Design, DesignCamera, start_poses
 from cpo.generators.rules import rule_of
+from cpo.solvers.result import Status
 
 CHROMIUM, DRIVER = binaries()
 
@@ -40,6 +41,14 @@ def test_design_model_edits_evaluates_and_saves(tmp_path):
     assert (
         opt.verified and len(d.cameras) == 4 and d.cameras[0].locked and d.cameras[0].mount == r.cameras[0].position_id
     )
+    # the locked camera stays exactly as turned (yaw 20 is between the grid's 15-degree steps):
+    # the others are placed on what it misses, and the bound holds for the design as it is
+    assert (d.cameras[0].yaw, d.cameras[0].pitch) == (20.0, 30.0)
+    exact = d.optimize("highs", n=4, keep_locked=True)
+    assert exact.status == Status.OPTIMAL and (d.cameras[0].yaw, d.cameras[0].pitch) == (20.0, 30.0)
+    covered = d.stats()["coverage_pct"] * float(inst.weights.sum()) / 100
+    assert d.last_bound == pytest.approx(covered)  # proven: nothing better keeps that camera
+    assert len({c.mount for c in d.cameras}) == 4
     path = tmp_path / "d.json"
     d.to_result().to_json(path)
     e = Design(inst)
@@ -121,7 +130,7 @@ def test_thesis_orientations_are_turned_in_degrees_in_the_panel():
         app.orient.value = "nan"
         assert "ignored" in app.note.content and d.cameras[0].orientation == o.index_of(1, -3)
         app.select(None)
-        assert app.orient.disabled and app.axis.disabled
+        assert app.orient.disabled and app.axis.disabled and (app.axis.value, app.orient.value) == (o.turn_axes[0], 0)
         app.select(0)
         assert (app.axis.value, app.orient.value) == (o.turn_axes[1], -15.0)
     finally:
@@ -157,6 +166,31 @@ def test_the_designer_in_a_real_browser(tmp_path):
         wait.until(lambda d: "coverage" in d.find_element(By.TAG_NAME, "body").text)
         canvas = drv.find_element(By.TAG_NAME, "canvas")
         time.sleep(2)  # the scene arrives after the panel
+        keep = Path(__file__).resolve().parents[2] / "results"  # the issue asks for them under results/
+        keep.mkdir(exist_ok=True)
+        key_texts = ("coverage", "grey: no view", "Delete camera", "the rest", "stop", "undo", "save", "picture")
+
+        def in_view(stage: str, texts=key_texts) -> None:
+            """Screenshot the page at ``stage`` and assert the key elements are inside the 1400 x
+            900 viewport, unscrolled (bounding boxes from the DOM)."""
+            drv.save_screenshot(str(keep / f"designer-e2e-{stage}.png"))
+            seen, height, width = drv.execute_script(
+                """const out = {};
+                for (const e of document.querySelectorAll('p, button')) {
+                  const t = e.innerText.trim(), r = e.getBoundingClientRect();
+                  if (!t || r.height <= 0) continue;
+                  for (const line of t.split('\\n')) out[line] = [r.top, r.bottom, r.left, r.right];
+                }
+                return [out, window.innerHeight, window.innerWidth];"""
+            )
+            assert width == 1400 and height >= 700, (width, height)  # the viewport of a 1400 x 900 window
+            for text in texts:
+                key = next((k for k in seen if k.startswith(text)), None)
+                assert key is not None, (stage, text, sorted(seen))
+                top, bottom, left, right = seen[key]
+                assert top >= 0 and bottom <= height and left >= 0 and right <= width, (stage, text, seen[key])
+
+        in_view("initial")
         ActionChains(drv).move_to_element(canvas).click().perform()  # the vehicle is at the view's centre
         wait.until(lambda d: len(app.design.cameras) == 1)
         wait.until(lambda d: "with 1 cameras" in d.find_element(By.TAG_NAME, "body").text)
@@ -167,21 +201,7 @@ def test_the_designer_in_a_real_browser(tmp_path):
             return float(line.split()[1])
 
         assert shown() > 0  # the first camera already sees part of the ground
-        # the panel fits a 1400 x 900 window: the summary and every button in view, unscrolled
-        boxes = drv.execute_script(
-            """const out = {};
-            for (const e of document.querySelectorAll('p, button')) {
-              const t = e.innerText.trim(), r = e.getBoundingClientRect();
-              if (t && r.height > 0) out[t.split('\\n')[0]] = [r.top, r.bottom, r.left, r.right];
-            }
-            return [out, window.innerHeight, window.innerWidth];"""
-        )
-        seen, height, width = boxes
-        for text in ("coverage", "Delete camera", "the rest", "stop", "undo", "save", "picture"):
-            key = next((k for k in seen if k.startswith(text)), None)
-            assert key is not None, (text, sorted(seen))
-            top, bottom, left, right = seen[key]
-            assert top >= 0 and bottom <= height and left >= 0 and right <= width, (text, seen[key], height)
+        in_view("camera-added")
         box = drv.find_element(
             By.XPATH, "//*[text()='yaw (deg)']/ancestor::div[.//input[@type='text']][1]//input[@type='text']"
         )
@@ -196,17 +216,19 @@ def test_the_designer_in_a_real_browser(tmp_path):
         assert page == pytest.approx(100 * float(inst.weights[again > 0].sum()) / float(inst.weights.sum()), abs=0.005)
         assert app.design.cameras[0].yaw == target
         assert page == pytest.approx(app.design.stats()["coverage_pct"], abs=0.005)
-        save = drv.find_element(By.XPATH, "//button[.//*[text()='save'] or text()='save']")
-        drv.execute_script("arguments[0].scrollIntoView({block: 'center'});", save)
+        def press(label: str) -> None:
+            button = drv.find_element(By.XPATH, f"//button[.//*[text()='{label}'] or text()='{label}']")
 
-        def clicked(_d) -> bool:  # a panel animation may still cover the button for a moment
-            try:
-                save.click()
-                return True
-            except ElementClickInterceptedException:
-                return False
+            def clicked(_d) -> bool:  # a panel animation may still cover the button for a moment
+                try:
+                    button.click()
+                    return True
+                except ElementClickInterceptedException:
+                    return False
 
-        wait.until(clicked)
+            wait.until(clicked)
+
+        press("save")
         saved = tmp_path / "design.json"
         wait.until(lambda d: saved.is_file())
         shot = tmp_path / "designer.png"
@@ -217,15 +239,27 @@ def test_the_designer_in_a_real_browser(tmp_path):
         # the 3-D view was drawn: the vehicle's shading, the points' colours and the frustum
         assert len(np.unique(pixels, axis=0)) > 200
         assert (np.abs(pixels.astype(int) - [26, 158, 58]).sum(axis=1) < 60).sum() > 50  # green: seen once
-        keep = Path(__file__).resolve().parents[2] / "results"  # the issue asks for it under results/
-        keep.mkdir(exist_ok=True)
         shutil.copyfile(shot, keep / "designer-e2e.png")
+        # Optimize from the page ("the rest": local search places the other cameras): the outcome
+        # beside its buttons, the bound and gap pinned in the summary, everything still in view
+        app.locked.value = True  # the camera turned above stays; two more are placed
+        app.n.value, app.limit.value = 3, 30.0
+        press("the rest")
+        wait.until(lambda d: "done in" in d.find_element(By.TAG_NAME, "body").text)
+        wait.until(lambda d: "with 3 cameras" in d.find_element(By.TAG_NAME, "body").text)
+        wait.until(lambda d: "bound " in d.find_element(By.TAG_NAME, "body").text)
+        in_view("optimized", (*key_texts, "bound ", "done in", "saved design.json"))
+        assert (app.yaw.value, app.pitch.value) == (0.0, app.design.model.pitch_min)  # none selected: neutral
+        done = next(x for x in drv.find_element(By.TAG_NAME, "body").text.splitlines() if x.startswith("done in"))
+        assert f": {shown():.2f} %" in done  # the outcome is the design's own coverage
+        assert len(app.design.cameras) == 3 and app.design.cameras[0].yaw == target  # its first camera kept
+        page = shown()
     finally:
         drv.quit()
         app.server.stop()
     design = cpo.load_result(saved)
     assert design.verified and design.method == "design" and len(design.cameras) == 1
-    assert design.coverage_pct == pytest.approx(page, abs=0.005)
+    assert app.design.stats()["coverage_pct"] == pytest.approx(page, abs=0.005) and page > design.coverage_pct
     from cpo.cli import main
 
     assert (
