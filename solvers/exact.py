@@ -162,7 +162,7 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
             return proven
     if start_cols is not None and fixing:
         t = time.perf_counter()
-        red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, timings, opts, work)
+        red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, opts, work)
         timings["lp_fixing"] = round(time.perf_counter() - t, 4)
         path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
         if proven:
@@ -208,7 +208,7 @@ def fixed_problem(instance, spec: Model, ctx: Context, opts: ExactOptions | None
     if start_cols is None:
         raise InputError("no warm start: the instance has fewer usable mounts than n cameras")
     of = red.n_poses
-    sub, cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, {}, opts, {})
+    sub, cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, opts, {})
     return sub, {
         "incumbent": _value(sub, spec, cols),
         "incumbent_poses": sub.to_original(cols),
@@ -259,7 +259,7 @@ def _model(red: Reduced, spec: Model, path: str, fixed_cols, start_cols):
     return model, x0, {"n_vars": model.n_vars, "n_constraints": model.n_rows, "nnz": model.nnz}
 
 
-FIXING_MIN_NNZ = 1_000_000
+FIXING_MIN_NNZ = 100_000  # jcb-32 (426 k nonzeros): 18.7 s -> 7.8 s with fixing; car-M (58 k): the same
 WORK_BUDGETS = ("warm_restarts", "warm_restarts_fixing", "lp_search_restarts", "lagrangian_iterations")
 
 
@@ -295,14 +295,13 @@ def _x_of(red: Reduced, cols) -> np.ndarray:
     return x
 
 
-def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, timings: dict, opts: ExactOptions, work: dict):
+def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions, work: dict):
     """LP reduced-cost fixing (:mod:`cpo.solvers.lp_fixing`): returns (the reduced problem
     over the poses a better solution may use, the start in it, the LP bound, whether the
     start is proven optimal). A local search over the LP's most promising poses first tries
     to improve the start, which tightens the fixing."""
 
-    prices = lp_prices(red, spec, list(start_cols), ctx.deadline)
-    timings["lp_rounds"] = prices.rounds
+    prices = lp_prices(red, spec, list(start_cols), ctx.deadline)  # its rounds: the fixing record's "rounds"
     if prices.value is None:
         work["lp_fixing"] = {"rounds": prices.rounds, "time_limit_hit": ctx.deadline.expired()}
         return red, start_cols, None, False
