@@ -437,14 +437,38 @@ def bracket(
         )
         if bound - lower <= ctx.gap * max(lower, 1e-9):
             return best, lower, bound, int(alive.sum())
-        cells = cells.take(np.flatnonzero(alive))
-        seen = np.diff(A.indptr)[np.flatnonzero(alive)]
+        live = np.flatnonzero(alive)
+        cells, seen, potential = cells.take(live), np.diff(A.indptr)[live], prices.potential[live]
         small = np.maximum(*cells.size) <= opts.min_cell + 1e-9
         if small.all():
             return best, lower, bound, len(cells)
-        # a quarter of a cell sees at most what the cell sees: the next matrix's size is bounded
-        next_nnz = float(seen[small].sum()) + 4.0 * float(seen[~small].sum())
-        cells = Cells.concat([cells.take(np.flatnonzero(small)), cells.take(np.flatnonzero(~small)).split()])
+        split, next_nnz = _cells_to_split(seen, potential, small, memory_budget() / 40.0)
+        if not split.any():  # not even the most promising cell can be split within the memory budget
+            history.append(
+                {
+                    "t_s": round(ctx.deadline.elapsed(), 2),
+                    "stopped": f"splitting the {len(cells)} cells left would need more than the allowed "
+                    f"{human(memory_budget())} (--max-memory)",
+                }
+            )
+            return best, lower, bound, len(cells)
+        cells = Cells.concat([cells.take(np.flatnonzero(~split)), cells.take(np.flatnonzero(split)).split()])
+
+
+def _cells_to_split(seen: np.ndarray, potential: np.ndarray, small: np.ndarray, nnz_cap: float):
+    """Which cells to split in four next (the bound is loosest where a cell's LP potential is
+    highest: those first), so that the next cell matrix stays within ``nnz_cap`` nonzeros; a
+    quarter sees at most what its cell sees, so a split cell costs at most 4 x ``seen``. Cells
+    left whole keep their (valid, looser) relaxation. Returns (C,) bool and the next matrix's
+    bound on its nonzeros."""
+    order = np.argsort(-potential, kind="stable")
+    order = order[~small[order]]
+    base = float(seen.sum())  # every cell whole
+    extra = np.cumsum(3.0 * seen[order].astype(np.float64))
+    k = int(np.searchsorted(extra, nnz_cap - base, side="right"))
+    split = np.zeros(len(seen), bool)
+    split[order[:k]] = True
+    return split, base + (float(extra[k - 1]) if k else 0.0)
 
 
 def _bound_note(lower: float, ub: float, history: list, opts: RefineOptions, gap: float) -> str:

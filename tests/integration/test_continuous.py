@@ -177,6 +177,18 @@ def test_an_open_bracket_says_at_which_mounts_a_better_design_may_be(car_s_physi
     assert f"needs a camera at one of {len(open_)} of the" in r.extra["bound_note"]
 
 
+def test_cells_are_split_where_the_bound_is_loosest_within_the_memory_budget():
+    from cpo.solvers.continuous import _cells_to_split
+
+    seen, potential = np.array([10, 20, 30, 40]), np.array([5.0, 9.0, 7.0, 1.0])
+    small = np.array([False, False, True, False])  # cell 2 is at min_cell already
+    split, nnz = _cells_to_split(seen, potential, small, 1e9)
+    assert split.tolist() == [True, True, False, True] and nnz == 10 * 4 + 20 * 4 + 30 + 40 * 4
+    split, nnz = _cells_to_split(seen, potential, small, 165)  # room for the most promising one only
+    assert split.tolist() == [False, True, False, False] and nnz == 160
+    assert not _cells_to_split(seen, potential, small, 50)[0].any()  # not even the cells as they are
+
+
 def test_a_timed_solve_leaves_its_outputs_time():
     import argparse
 
