@@ -162,9 +162,14 @@ def _front(instance) -> str | None:
 
 
 def _unit(instance) -> str:
-    """The frame's length unit for axis labels ("m"; "voxels" on thesis grids)."""
-    units = (instance.meta.get("frame") or {}).get("units") or "units"
-    return "voxels" if units.startswith("voxel") else units
+    """The frame's length unit for axis labels ("m"; on thesis grids "voxels", with the
+    voxel's size where the instance records it: "voxels of 0.0625 m")."""
+    frame = instance.meta.get("frame") or {}
+    units = frame.get("units") or "units"
+    if not units.startswith("voxel"):
+        return units
+    size = frame.get("metres_per_unit")
+    return f"voxels of {float(size):.3g} m" if size else "voxels"
 
 
 def _point_handles() -> list:
@@ -295,7 +300,7 @@ def draw_3d(ax, instance, cameras, views) -> None:
     ax.set_zlim(lo[2], z_hi)
     ax.view_init(elev=28, azim=-60)
     ax.set_box_aspect((1, 1, max(0.15, min(1.0, (z_hi - lo[2]) / (2 * h)))))
-    unit = _unit(instance)
+    unit = _unit(instance).split(" of ")[0]  # the top view names the voxel's size
     ax.set_xlabel(f"x ({unit})", fontsize=8)
     ax.set_ylabel(f"{'xyz'[ib]} ({unit})", fontsize=8)
     ax.set_zlabel(f"{'xyz'[iu]} ({unit})", fontsize=8, labelpad=-1)

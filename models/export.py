@@ -26,7 +26,7 @@ FORMATS = ("mps", "lp")  # and "nl" for the continuous-orientation MINLP
 NOT_IN_THE_FILE = (
     "the file holds the model after cpo's exact reductions only: not its LP-based fixing, warm start or "
     "Lagrangian bound, so a MIP solver given the file may work much harder than `cpo solve --method highs`, "
-    "which uses them"
+    "which uses them; `cpo export --reduced` writes the model after LP fixing (max coverage)"
 )
 
 

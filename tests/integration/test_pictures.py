@@ -54,7 +54,7 @@ def test_a_thesis_picture_is_in_voxels():
     r = cpo.solve(inst, n=2, method="greedy")
     fig, ax = plt.subplots()
     draw_top(ax, inst, list(r.cameras), _views(inst, list(r.cameras)), "t")
-    assert ax.get_xlabel().endswith("(voxels)")
+    assert ax.get_xlabel() == f"x (voxels of {inst.meta['frame']['metres_per_unit']:.3g} m)"  # car-S: 0.522 m
     assert "vehicle front" not in [t.get_text() for t in ax.texts]  # a thesis grid does not say where it is
     plt.close(fig)
 
