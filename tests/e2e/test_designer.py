@@ -216,6 +216,7 @@ def test_the_designer_in_a_real_browser(tmp_path):
         assert page == pytest.approx(100 * float(inst.weights[again > 0].sum()) / float(inst.weights.sum()), abs=0.005)
         assert app.design.cameras[0].yaw == target
         assert page == pytest.approx(app.design.stats()["coverage_pct"], abs=0.005)
+
         def press(label: str) -> None:
             button = drv.find_element(By.XPATH, f"//button[.//*[text()='{label}'] or text()='{label}']")
 
