@@ -420,6 +420,7 @@ class Designer:
             self.status.content = f"no picture: {e}"
 
     _syncing = False
+    _saved = None  # (the save's confirmation, the cameras it saved, the file and its coverage)
     revision = 0  # counts the refreshes; shown with the update time
     received = 0.0  # epoch time the last turn arrived from the page
 
@@ -427,7 +428,9 @@ class Designer:
         r = self.design.to_result()
         path.parent.mkdir(parents=True, exist_ok=True)
         r.to_json(path)
-        self.status.content = f"saved {path.name}: {r.coverage_pct:.2f} %, verified {r.verified}"
+        checked = "verified" if r.verified else "NOT verified"
+        self.status.content = f"saved {path.name}: {r.coverage_pct:.2f} %, {checked}"
+        self._saved = (self.status.content, tuple(self.design.cameras), f"{path.name}: {r.coverage_pct:.2f} %")
         return path
 
     def start_optimize(self, keep_locked: bool) -> None:
@@ -514,6 +517,10 @@ class Designer:
             st = self.design.stats()
             self.cloud.colors = COLOURS[np.minimum(st["views"], 2)]
             self.stats.content = self._summary(st)
+            if self._saved is not None and self.status.content == self._saved[0]:
+                if tuple(self.design.cameras) != self._saved[1]:  # the confirmation is of an earlier design
+                    self.status.content = f"{self._saved[2]}, an earlier design"
+                    self._saved = None
             self.details.content = (
                 f"points seen 0 / 1 / 2+ times: {st['seen_0']} / {st['seen_1']} / {st['seen_2plus']}  \n"
                 f"k-coverage value (f(1) = 1, f(2) = 1.5): {st['k_coverage']:.1f}  \n"

@@ -44,3 +44,20 @@ def chromium(profile_dir: Path, size: tuple[int, int] = (1400, 900)):
         opts.add_argument(a)
     opts.binary_location = browser
     return webdriver.Chrome(options=opts, service=Service(driver))
+
+
+def close_notices(drv, settle_s: float = 0.5) -> int:
+    """Close the notifications viser's page shows (on a machine without a GPU, its
+    "Software WebGL rendering detected": the client raises it unconditionally and has no
+    option to leave it out), so a screenshot shows the page as a user with a GPU sees it.
+    Returns how many were closed."""
+    import time
+
+    from selenium.webdriver.common.by import By
+
+    buttons = drv.find_elements(By.CSS_SELECTOR, ".mantine-Notification-closeButton")
+    for b in buttons:
+        b.click()
+    if buttons:
+        time.sleep(settle_s)  # the notification's closing animation
+    return len(buttons)

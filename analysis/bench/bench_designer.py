@@ -28,7 +28,7 @@ import cpo
 from cpo import designer
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests"))  # the test suite's browser helper
-from browser import chromium
+from browser import chromium, close_notices
 
 # armed before the key is pressed: a capture listener stamps the key, an observer the panel
 ARM = """
@@ -117,9 +117,7 @@ def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path)
             drv.get(app.url)  # a fresh page: no slider keeps the focus (and its tooltip) of the keystrokes
             wait.until(lambda d: "bound " in d.find_element(By.TAG_NAME, "body").text)
             time.sleep(3.0)
-            for b in drv.find_elements(By.CSS_SELECTOR, ".mantine-Notification-closeButton"):
-                b.click()
-            time.sleep(1.0)
+            close_notices(drv, settle_s=1.0)
             screenshot.parent.mkdir(parents=True, exist_ok=True)
             drv.save_screenshot(str(screenshot.with_name(f"{screenshot.stem}-{name}{screenshot.suffix}")))
     finally:

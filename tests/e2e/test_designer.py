@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser import binaries, chromium
+from browser import binaries, chromium, close_notices
 
 import cpo
 from cpo.design import Design, DesignCamera, start_poses
@@ -166,6 +166,7 @@ def test_the_designer_in_a_real_browser(tmp_path):
         wait.until(lambda d: "coverage" in d.find_element(By.TAG_NAME, "body").text)
         canvas = drv.find_element(By.TAG_NAME, "canvas")
         time.sleep(2)  # the scene arrives after the panel
+        close_notices(drv)  # viser's software-WebGL notice (no GPU here) would cover the screenshots
         keep = Path(__file__).resolve().parents[2] / "results"  # the issue asks for them under results/
         keep.mkdir(exist_ok=True)
         key_texts = ("coverage", "grey: no view", "Delete camera", "the rest", "stop", "undo", "save", "picture")
@@ -173,6 +174,7 @@ def test_the_designer_in_a_real_browser(tmp_path):
         def in_view(stage: str, texts=key_texts) -> None:
             """Screenshot the page at ``stage`` and assert the key elements are inside the 1400 x
             900 viewport, unscrolled (bounding boxes from the DOM)."""
+            close_notices(drv)  # one raised since
             drv.save_screenshot(str(keep / f"designer-e2e-{stage}.png"))
             seen, height, width = drv.execute_script(
                 """const out = {};
@@ -249,10 +251,12 @@ def test_the_designer_in_a_real_browser(tmp_path):
         wait.until(lambda d: "done in" in d.find_element(By.TAG_NAME, "body").text)
         wait.until(lambda d: "with 3 cameras" in d.find_element(By.TAG_NAME, "body").text)
         wait.until(lambda d: "bound " in d.find_element(By.TAG_NAME, "body").text)
-        in_view("optimized", (*key_texts, "bound ", "done in", "saved design.json"))
+        in_view("optimized", (*key_texts, "bound ", "done in", "design.json: "))
         assert (app.yaw.value, app.pitch.value) == (0.0, app.design.model.pitch_min)  # none selected: neutral
         done = next(x for x in drv.find_element(By.TAG_NAME, "body").text.splitlines() if x.startswith("done in"))
         assert f": {shown():.2f} %" in done  # the outcome is the design's own coverage
+        lines = drv.find_element(By.TAG_NAME, "body").text.splitlines()
+        assert any(x.startswith("design.json: ") and x.endswith(" %, an earlier design") for x in lines), lines
         assert len(app.design.cameras) == 3 and app.design.cameras[0].yaw == target  # its first camera kept
         page = shown()
     finally:
