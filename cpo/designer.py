@@ -517,10 +517,10 @@ class Designer:
             st = self.design.stats()
             self.cloud.colors = COLOURS[np.minimum(st["views"], 2)]
             self.stats.content = self._summary(st)
-            if self._saved is not None and self.status.content == self._saved[0]:
-                if tuple(self.design.cameras) != self._saved[1]:  # the confirmation is of an earlier design
-                    self.status.content = f"{self._saved[2]}, an earlier design"
-                    self._saved = None
+            saved = self._saved
+            if saved is not None and self.status.content == saved[0] and tuple(self.design.cameras) != saved[1]:
+                self.status.content = f"{saved[2]}, an earlier design"  # the confirmation is of the design before
+                self._saved = None
             self.details.content = (
                 f"points seen 0 / 1 / 2+ times: {st['seen_0']} / {st['seen_1']} / {st['seen_2plus']}  \n"
                 f"k-coverage value (f(1) = 1, f(2) = 1.5): {st['k_coverage']:.1f}  \n"
