@@ -133,7 +133,8 @@ def result_summary(inst, r) -> str:
 
 def reductions_chain(red: dict) -> str:
     """The poses and points as each reduction leaves them, at a glance: ``poses 75,683 ->
-    67,000 exact -> 2,080 LP fixing -> 969 dominated; points ...``."""
+    67,000 exact -> 2,080 LP fixing -> 969 dominated; points ...`` (bulldozer-64: ``... -> 6,219
+    dominated -> 2,657 central duals -> ...``)."""
     fix = red.get("lp_fixing")
     after = red.get("after_fixing") or {}
     exact = fix["of"] if fix else red.get("n_poses_out", 0)  # n_poses_out: after every step
@@ -142,6 +143,11 @@ def reductions_chain(red: dict) -> str:
         steps.append(f"{fix['kept_poses']:,} LP fixing")
         if after.get("dominated_across_positions"):
             steps.append(f"{fix['kept_poses'] - after['dominated_across_positions']:,} dominated")
+        central = red.get("central_fixing")
+        if central:
+            steps.append(f"{central['kept_poses']:,} central duals")
+            if central["n_poses_out"] < central["kept_poses"]:
+                steps.append(f"{central['n_poses_out']:,} dominated")
     points_out = after.get("n_points_out", red.get("n_points_out", 0))
     text = " -> ".join(steps) + f"; points {red.get('n_points_in', 0):,} -> {points_out:,}"
     text += f" ({red.get('uncoverable_points', 0):,} uncoverable)"

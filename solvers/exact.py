@@ -29,7 +29,7 @@ from .bounds import lagrangian_bound
 from .details import ExactDetails
 from .greedy import greedy_max_coverage, greedy_set_cover
 from .local_search import iterated_swap_search, swap_local_search
-from .lp_fixing import applies, keep_columns, lp_prices
+from .lp_fixing import applies, central_prices, keep_columns, lp_prices
 from .options import Context, ExactOptions, RawSolution
 from .registry import MethodBase, method
 from .result import Result, Status
@@ -346,7 +346,46 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
         sub = sub.drop_dominated(spec, keep=sub.from_original(red.to_original(best)))
     if value >= lp_bound - 1e-9:
         return sub, list(sub.from_original(red.to_original(best))), lp_bound, True
+    if sub.A.nnz > CENTRAL_MIN_NNZ and not ctx.deadline.expired():
+        sub, proven = _central_fix(sub, spec, red.to_original(best), value, integral, ctx)
+        if proven:
+            return sub, list(sub.from_original(red.to_original(best))), value, True
     return sub, list(sub.from_original(red.to_original(best))), lp_bound, False
+
+
+CENTRAL_MIN_NNZ = 500_000  # bulldozer-64 (1.6 M after the first fixing): 6,219 poses -> 2,657
+
+
+def _central_fix(sub: Reduced, spec: Model, best_poses, value: float, integral: bool, ctx: Context):
+    """A second fixing with the LP's central duals (:func:`central_prices`), for a problem
+    the first fixing left large (``best_poses``: the original pose ids of the solution worth
+    ``value``): returns (the problem over the poses a solution better than ``value`` may
+    still use, and the best solution's, whether the Lagrangian bound proves ``value``
+    optimal)."""
+    ctx.progress.update(note="LP fixing, central duals")
+    prices = central_prices(sub, spec, ctx.deadline)
+    if prices.value is None:
+        return sub, False
+    keep = keep_columns(prices, value, integral, sub.from_original(best_poses))
+    kept = len(keep)
+    out = sub.subset(keep).merge_points() if kept < sub.n_poses else sub
+    out = out.drop_dominated(spec, keep=out.from_original(best_poses))
+    first = (sub.report.get("after_fixing") or {}).get("dominated_across_positions")
+    after = dict(out.report.get("after_fixing") or {})
+    if first is not None:
+        after["dominated_across_positions"] = first
+    else:
+        after.pop("dominated_across_positions", None)
+    note = {
+        "of": sub.n_poses,
+        "kept_poses": kept,
+        "n_poses_out": out.n_poses,
+        "bound": prices.value,
+        "seconds": prices.seconds,
+    }
+    out = dataclasses.replace(out, report=dict(out.report) | {"after_fixing": after, "central_fixing": note})
+    cut = value + 1.0 - 1e-6 if integral else value + 1e-9 * max(1.0, abs(value))
+    return out, bool(prices.value < cut)
 
 
 def _settle_exact(

@@ -177,6 +177,56 @@ def lp_prices(
     return LPPrices(None, None, rounds, int(core.sum()), round(time.perf_counter() - t0, 4))
 
 
+def central_prices(red: Reduced, spec: Model, deadline: Deadline | None = None) -> LPPrices:
+    """Every pose's potential from the *central* duals of the whole LP (all columns of
+    ``red``): HiGHS's interior point method without crossover ends inside the optimal face
+    of the dual, where as many reduced costs as possible are strictly negative, while the
+    simplex basis of :func:`lp_prices` is one vertex of it (the LP is highly degenerate) and
+    leaves most of them at zero. On bulldozer-64 (n = 5, 6,219 poses after the first
+    fixing against 1294, LP bound 1307.5) the simplex duals of the restricted LP fix 352
+    more poses, the central ones 3,562.
+
+    The potentials do not rest on the interior point's accuracy: for any multipliers
+    y, mu, pi >= 0 (clipped from the duals) the Lagrangian relaxation that keeps the boxes
+    0 <= c, x <= 1 bounds every solution,
+
+        B = sum_j max(w_j - y_j, 0) + sum_p max(d_p, 0) + mu n + sum_m pi_m,
+        d_p = sum_{j in p} y_j - mu - pi_mount(p),
+
+    and every solution that uses pose p by B - max(d_p, 0) + d_p = B + min(d_p, 0). ``value``
+    is B. None (value and potential) when the interior point does not finish."""
+    import highspy
+
+    t0 = time.perf_counter()
+    A = sp.csc_matrix(red.A, dtype=np.float64)
+    w = np.asarray(red.weights, dtype=np.float64)
+    master = _Master(A, w, red.positions, spec)
+    master.add(np.arange(red.n_poses))
+    h = master.h
+    h.setOptionValue("solver", "ipm")
+    h.setOptionValue("run_crossover", "off")
+    if deadline is not None and deadline.limit is not None:
+        h.setOptionValue("time_limit", max(float(deadline.remaining()), 1e-3))
+    h.run()
+    ok = h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+    if not ok:
+        return LPPrices(None, None, 1, red.n_poses, round(time.perf_counter() - t0, 4))
+    rd = np.maximum(np.asarray(h.getSolution().row_dual), 0.0)
+    y, mu = rd[: master.J], float(rd[master.card_row])
+    pis = np.zeros(red.n_poses)
+    pi_sum = 0.0
+    if master.mount_row:
+        mounts = np.fromiter(master.mount_row.keys(), dtype=np.int64)
+        pi = rd[np.fromiter(master.mount_row.values(), dtype=np.int64)]
+        lookup = np.zeros(int(mounts.max()) + 1)
+        lookup[mounts] = pi
+        pis = lookup[np.asarray(red.positions, dtype=np.int64)]
+        pi_sum = float(pi.sum())
+    d = A.T @ y - mu - pis
+    B = float(np.maximum(w - y, 0.0).sum() + np.maximum(d, 0.0).sum() + mu * float(spec.n) + pi_sum)
+    return LPPrices(B, B + np.minimum(d, 0.0), 1, red.n_poses, round(time.perf_counter() - t0, 4))
+
+
 def keep_columns(prices: LPPrices, lower: float, integral: bool, start=None) -> np.ndarray:
     """The reduced columns a solution better than ``lower`` may use (plus ``start``)."""
     cut = lower + 1.0 - 1e-6 if integral else lower + 1e-9 * max(1.0, abs(lower))

@@ -247,6 +247,41 @@ def test_lp_fixing_keeps_the_optimum_and_its_proof(seed):
     assert fixed is None or fixed["kept_poses"] < red.n_poses  # either the LP proved it, or poses were fixed
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_central_dual_potentials_bound_every_solution_that_uses_the_pose(seed, monkeypatch):
+    """The second fixing's potentials (interior-point duals, Lagrangian bound) are upper
+    bounds on every solution that uses the pose, whatever the duals' accuracy; the exact
+    pipeline with it (forced on at any size) proves the same optimum."""
+    from cpo.models.reductions import reduce_problem
+    from cpo.models.specs import MaxCoverage
+    from cpo.solvers import exact
+    from cpo.solvers.bounds import lp_relaxation
+    from cpo.solvers.lp_fixing import central_prices
+
+    rng = np.random.default_rng(seed)
+    inst = Instance.from_matrix(
+        rng.random((80, 240)) < 0.07, positions=np.arange(240) // 4, weights=rng.integers(1, 4, 80).astype(float)
+    )
+    spec = MaxCoverage(n=4)
+    red = reduce_problem(inst, spec)
+    prices = central_prices(red, spec)
+    lp = lp_relaxation(inst, spec)
+    assert prices.value >= lp - 1e-6 and prices.value == pytest.approx(lp, abs=1e-3)
+    for col in rng.choice(red.n_poses, 12, replace=False):
+        pose = red.to_original([int(col)])[0]
+        best = cpo.solve(inst, n=4, fixed=[pose], path="matrix", fixing="off")
+        assert best.status == Status.OPTIMAL and pose in best.selected
+        assert best.objective <= prices.potential[col] + 1e-6, (pose, best.objective, prices.potential[col])
+    off = cpo.solve(inst, n=4, fixing="off", path="matrix")
+    monkeypatch.setattr(exact, "CENTRAL_MIN_NNZ", 0)
+    on = cpo.solve(inst, n=4, fixing="on", path="matrix")
+    assert off.status == on.status == Status.OPTIMAL and on.verified and off.objective == on.objective
+    central = on.extra["reductions"]["central_fixing"]  # on these three the first LP leaves a gap
+    # the central duals fix poses the simplex duals left (32 -> 19, 25 -> 22, 28 -> 18)
+    assert central["kept_poses"] < central["of"] == on.extra["reductions"]["lp_fixing"]["kept_poses"]
+    assert central["bound"] >= on.objective - 1e-6
+
+
 def test_lp_fixing_on_a_physical_instance(dozer):
     from cpo.solvers.exact import AFTER_FIXING_HIGHS
 
