@@ -134,7 +134,7 @@ def result_summary(inst, r) -> str:
 def reductions_chain(red: dict) -> str:
     """The poses and points as each reduction leaves them, at a glance: ``poses 75,683 ->
     67,000 exact -> 2,080 LP fixing -> 969 dominated; points ...`` (bulldozer-64: ``... -> 6,219
-    dominated -> 2,657 central duals -> ...``)."""
+    dominated -> 2,560 central duals -> 2,031 dominated``)."""
     fix = red.get("lp_fixing")
     after = red.get("after_fixing") or {}
     exact = fix["of"] if fix else red.get("n_poses_out", 0)  # n_poses_out: after every step

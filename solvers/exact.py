@@ -353,15 +353,14 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
     return sub, list(sub.from_original(red.to_original(best))), lp_bound, False
 
 
-CENTRAL_MIN_NNZ = 500_000  # bulldozer-64 (1.6 M after the first fixing): 6,219 poses -> 2,657
+CENTRAL_MIN_NNZ = 500_000  # bulldozer-64 n = 5 (1.6 M after the first fixing): 6,219 poses -> 2,560
 
 
 def _central_fix(sub: Reduced, spec: Model, best_poses, value: float, integral: bool, ctx: Context):
     """A second fixing with the LP's central duals (:func:`central_prices`), for a problem
     the first fixing left large (``best_poses``: the original pose ids of the solution worth
-    ``value``): returns (the problem over the poses a solution better than ``value`` may
-    still use, and the best solution's, whether the Lagrangian bound proves ``value``
-    optimal)."""
+    ``value``, always kept): returns (the problem over the poses a solution better than
+    ``value`` may still use, whether the Lagrangian bound proves ``value`` optimal)."""
     ctx.progress.update(note="LP fixing, central duals")
     prices = central_prices(sub, spec, ctx.deadline)
     if prices.value is None:

@@ -183,8 +183,8 @@ def central_prices(red: Reduced, spec: Model, deadline: Deadline | None = None) 
     of the dual, where as many reduced costs as possible are strictly negative, while the
     simplex basis of :func:`lp_prices` is one vertex of it (the LP is highly degenerate) and
     leaves most of them at zero. On bulldozer-64 (n = 5, 6,219 poses after the first
-    fixing against 1294, LP bound 1307.5) the simplex duals of the restricted LP fix 352
-    more poses, the central ones 3,562.
+    fixing against 1294, LP bound 1307.5) the simplex duals of that LP, solved again, fix
+    352 more poses, the central ones 3,659 (2,560 left).
 
     The potentials do not rest on the interior point's accuracy: for any multipliers
     y, mu, pi >= 0 (clipped from the duals) the Lagrangian relaxation that keeps the boxes
