@@ -346,7 +346,7 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
         sub = sub.drop_dominated(spec, keep=sub.from_original(red.to_original(best)))
     if value >= lp_bound - 1e-9:
         return sub, list(sub.from_original(red.to_original(best))), lp_bound, True
-    if sub.A.nnz > CENTRAL_MIN_NNZ and not ctx.deadline.expired():
+    if CENTRAL_MIN_NNZ < sub.A.nnz <= CENTRAL_MAX_NNZ and not ctx.deadline.expired():
         sub, proven = _central_fix(sub, spec, red.to_original(best), value, integral, ctx)
         if proven:
             return sub, list(sub.from_original(red.to_original(best))), value, True
@@ -354,6 +354,11 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
 
 
 CENTRAL_MIN_NNZ = 500_000  # bulldozer-64 n = 5 (1.6 M after the first fixing): 6,219 poses -> 2,560
+# above this the interior point costs more than the MIP it spares: jcb-128 n = 10 (17,226
+# poses after the first fixing) ran 88 s without finishing and left the MIP no time
+CENTRAL_MAX_NNZ = 2_500_000
+CENTRAL_IPM_ITERATIONS = 100  # the work budget (bulldozer-64: 19 iterations)
+CENTRAL_TIME_SHARE = 0.25  # of the time left, under a time limit: the MIP keeps the rest
 
 
 def _central_fix(sub: Reduced, spec: Model, best_poses, value: float, integral: bool, ctx: Context):
@@ -362,7 +367,7 @@ def _central_fix(sub: Reduced, spec: Model, best_poses, value: float, integral: 
     ``value``, always kept): returns (the problem over the poses a solution better than
     ``value`` may still use, whether the Lagrangian bound proves ``value`` optimal)."""
     ctx.progress.update(note="LP fixing, central duals")
-    prices = central_prices(sub, spec, ctx.deadline)
+    prices = central_prices(sub, spec, ctx.deadline, CENTRAL_IPM_ITERATIONS, CENTRAL_TIME_SHARE)
     if prices.value is None:
         return sub, False
     keep = keep_columns(prices, value, integral, sub.from_original(best_poses))
