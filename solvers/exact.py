@@ -358,7 +358,8 @@ CENTRAL_MIN_NNZ = 500_000  # bulldozer-64 n = 5 (1.6 M after the first fixing): 
 # poses after the first fixing) ran 88 s without finishing and left the MIP no time
 CENTRAL_MAX_NNZ = 2_500_000
 CENTRAL_IPM_ITERATIONS = 100  # the work budget (bulldozer-64: 19 iterations)
-CENTRAL_TIME_SHARE = 0.25  # of the time left, under a time limit: the MIP keeps the rest
+# of the time left, under a time limit: the MIP keeps the rest (bulldozer-64 at 60 s: 18.7 of ~53 s)
+CENTRAL_TIME_SHARE = 0.5
 
 
 def _central_fix(sub: Reduced, spec: Model, best_poses, value: float, integral: bool, ctx: Context):
