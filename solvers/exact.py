@@ -430,6 +430,7 @@ def _settle_exact(
         extra |= quality_check(spec)
     if fallback:
         extra["fallback"] = "warm start"
+        extra["status_note"] = note
     params = _params(spec, ctx, solver, path, opts)
     return settle(
         instance,

@@ -3,7 +3,10 @@
 The solve reports progress and honours the deadline through HiGHS's interrupt callbacks
 (simplex, interior point and branch and bound all call them), so a long phase stops soon
 after the limit; a few percent of the limit are kept back for the phases that do not call
-them and for verifying the result (:func:`reserve`). Ctrl-C interrupts it too. The log goes
+them and for verifying the result (:func:`reserve`). A MIP whose time left is shorter than
+its presolve and setup, which do not call them (:func:`mip_setup`, from the model's
+nonzeros), is not started: it would find nothing and overrun (the caller reports its warm
+start). Ctrl-C interrupts it too. The log goes
 to a file or nowhere, never into a pipe that could fill up.
 """
 
@@ -40,6 +43,21 @@ def reserve(remaining: float) -> float:
     within the whole command's limit (5 % of the time left, at most 30 s: on a 600 s office
     MIP HiGHS overran by 28 s, on a 120 s one by 3 s, with no reserve)."""
     return min(0.05 * remaining, 30.0)
+
+
+# Seconds per nonzero that HiGHS's MIP spends in presolve and setup (clique table, domain
+# propagation) before it first calls the interrupt callback, on the 2-core machine (time to
+# the first MIP callback, cpo's fixed models, no limit): bulldozer-64 n = 5 550,335 nonzeros
+# 5.2 s, jcb-128 n = 10 3,191,620 22.1 s, bulldozer-64 n = 10 3,934,403 20.2 s,
+# tractor-scraper-128 n = 10 9,010,983 54.9 s. A limit that falls in this phase is checked
+# only now and then: HiGHS ran 19.7 s past a 14 s limit on the last.
+MIP_SETUP_S_PER_NNZ = 7e-6
+
+
+def mip_setup(model: MatrixModel) -> float:
+    """Seconds HiGHS's MIP is estimated to spend before it first looks at the clock or the
+    interrupt callback (MIP_SETUP_S_PER_NNZ per nonzero; 0 for an LP)."""
+    return MIP_SETUP_S_PER_NNZ * model.nnz if np.any(model.integer) else 0.0
 
 
 def native_options(ctx: Context, opts: ExactOptions) -> dict:
@@ -114,6 +132,20 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
 def _run(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import highspy
 
+    setup, left = mip_setup(model), ctx.deadline.remaining()
+    if left is not None and setup > 0.0 and left - reserve(left) < setup:
+        # stopped in its setup, HiGHS would find nothing and run past the limit
+        return RawSolution(
+            Status.TIME_LIMIT,
+            None,
+            None,
+            None,
+            f"HiGHS was not started: {left:.1f} s were left, and its MIP presolve and setup on "
+            f"{model.nnz:,} nonzeros take about {setup:.0f} s, in which it does not look at the clock "
+            f"(a time limit {math.ceil(setup - left + reserve(left)) + 1} s longer lets it start)",
+            {},
+            "time-limit",
+        )
     h = to_highs(model)
     configure(h, ctx, opts)
     if start is not None:

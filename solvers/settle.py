@@ -243,6 +243,7 @@ def settle(
     ext = dict(extra or {}) | ({"time_limit_cut": list(dict.fromkeys(cut))} if cut else {})
     if status == Status.INFEASIBLE and spec.kind == ModelKind.SET_COVER:
         notes = [*notes, _cover_infeasible(instance, spec, total)]
+    notes = [n for n in (ext.get("status_note"),) if n] + notes  # the method's own note first
     ext |= {"status_note": "; ".join(notes)} if notes else {}
     if cut and solved and status == Status.FEASIBLE:
         status = Status.TIME_LIMIT

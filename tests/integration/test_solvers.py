@@ -40,6 +40,25 @@ def test_time_limit_returns_the_incumbent_and_covers_the_whole_call():
         assert r.time_s <= 3 * 2.5, (method, r.time_s)  # CBC ran 5.2 s of a 3 s limit beside two CPU hogs
 
 
+def test_a_mip_with_no_time_for_its_setup_is_not_started(monkeypatch):
+    """HiGHS's MIP presolve and setup do not look at the clock: when the time left is
+    shorter than their estimate, HiGHS is not started (it would overrun and find nothing),
+    and the warm start is reported with the reason; with time for it, it runs."""
+    from cpo.solvers import highs_backend
+
+    rng = np.random.default_rng(7)
+    inst = Instance.from_matrix(rng.random((700, 900)) < 0.03)
+    monkeypatch.setattr(highs_backend, "MIP_SETUP_S_PER_NNZ", 1.0)  # hours for this model's nonzeros
+    r = cpo.solve(inst, n=12, method="highs", path="matrix", time_limit=30, gap=0.0)
+    assert r.status == Status.TIME_LIMIT and r.has_solution and r.verified and len(r.selected) == 12
+    assert r.extra["fallback"] == "warm start"
+    assert "HiGHS was not started" in r.extra["solver_message"], r.extra["solver_message"]
+    assert "nonzeros take about" in r.extra["solver_message"]
+    monkeypatch.setattr(highs_backend, "MIP_SETUP_S_PER_NNZ", 0.0)
+    ran = cpo.solve(inst, n=12, method="highs", path="matrix", time_limit=30, gap=0.5)
+    assert "not started" not in ran.extra["solver_message"] and "fallback" not in ran.extra
+
+
 def test_optimal_only_with_a_bound_within_the_gap(car_m):
     """Every backend's claim is settled in one place: without a bound within the requested
     gap there is no 'optimal'."""
