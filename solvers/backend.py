@@ -20,6 +20,16 @@ from cpo.errors import SolverError
 from .options import Context, ExactOptions, RawSolution
 
 
+def reserve(remaining: float) -> float:
+    """Seconds of the time left kept back from a MIP solver's own limit: its phases that do
+    not look at the clock (HiGHS's presolve and crossover; SCIP's cleanup, and freeing a
+    large model) can overrun, and the result must still be verified within the whole
+    command's limit (5 % of the time left, at most 30 s: on a 600 s office MIP HiGHS overran
+    by 28 s, on a 120 s one by 3 s, with no reserve; SCIP by 2.4 s at 60 s on
+    tractor-scraper-128 n = 10)."""
+    return min(0.05 * remaining, 30.0)
+
+
 class Backend:
     """solver: the method's name (highs, scip, cbc, cvxpy-highs, cvxpy-scip); path: "matrix"
     or "pyomo"; packages: the Python packages it imports."""

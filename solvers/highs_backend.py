@@ -21,7 +21,7 @@ from cpo.errors import InputError
 from cpo.models.highs_model import new_highs, to_highs, use_threads
 from cpo.models.matrix import MatrixModel
 
-from .backend import Backend, backend
+from .backend import Backend, backend, reserve
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -35,14 +35,6 @@ STATUS = {
     "kSolutionLimit": (Status.TIME_LIMIT, "work-limit"),
     "kInterrupt": (Status.TIME_LIMIT, "interrupted"),
 }
-
-
-def reserve(remaining: float) -> float:
-    """Seconds of a limit kept back from HiGHS: its phases that do not poll the interrupt
-    callback (presolve, crossover) can overrun, and the result must still be verified
-    within the whole command's limit (5 % of the time left, at most 30 s: on a 600 s office
-    MIP HiGHS overran by 28 s, on a 120 s one by 3 s, with no reserve)."""
-    return min(0.05 * remaining, 30.0)
 
 
 # Seconds per nonzero that HiGHS's MIP spends in presolve and setup (clique table, domain

@@ -18,7 +18,7 @@ from cpo.errors import InputError
 from cpo.models.highs_model import write_model
 from cpo.models.matrix import MatrixModel
 
-from .backend import Backend, backend
+from .backend import Backend, backend, reserve
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -67,24 +67,32 @@ def progress_handler(ctx: Context):
     return _Progress()
 
 
-def native_options(ctx: Context, opts: ExactOptions) -> dict:
-    """SCIP's parameters for one run: gap, seed, the time left, LP threads, then the user's
-    raw params (which win)."""
+# Seconds per nonzero kept back for freeing SCIP's model after the solve, which does not
+# count in SCIP's time: 4.2 s for tractor-scraper-128 n = 10 (9,010,983 nonzeros) on the
+# 2-core machine, twice that here
+FREE_S_PER_NNZ = 1e-6
+
+
+def native_options(ctx: Context, opts: ExactOptions, nnz: int = 0) -> dict:
+    """SCIP's parameters for one run: gap, seed, the time left (less the reserve and the
+    time to free a model of ``nnz`` nonzeros), LP threads, then the user's raw params
+    (which win)."""
     out: dict = {"limits/gap": float(ctx.gap), "randomization/randomseedshift": int(ctx.seed) % 2**31}
     remaining = ctx.deadline.remaining(floor=0.01)
     if remaining is not None:
-        out["limits/time"] = float(remaining)
+        out["limits/time"] = float(max(remaining - reserve(remaining) - FREE_S_PER_NNZ * nnz, 0.01))
     if ctx.threads and ctx.threads > 1:
         out["lp/threads"] = int(ctx.threads)
     return out | {str(k): v for k, v in (opts.params or {}).items()}
 
 
-def configure(m, ctx: Context, opts: ExactOptions) -> None:
-    """Quiet or file logging, gap, seed, time limit and threads of a pyscipopt Model."""
+def configure(m, ctx: Context, opts: ExactOptions, nnz: int = 0) -> None:
+    """Quiet or file logging, gap, seed, time limit and threads of a pyscipopt Model
+    (of ``nnz`` nonzeros)."""
     m.hideOutput(not opts.verbose)
     if opts.log_file:
         m.setLogfile(str(opts.log_file))
-    for k, v in native_options(ctx, opts).items():
+    for k, v in native_options(ctx, opts, nnz).items():
         m.setParam(k, v)
 
 
@@ -98,7 +106,7 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
         m = pyscipopt.Model()
         m.hideOutput(True)
         m.readProblem(str(path))
-    configure(m, ctx, opts)
+    configure(m, ctx, opts, model.nnz)
     by_name = {v.name: v for v in m.getVars()}
     xs = [by_name[n] for n in names[: model.n_x]]
     if model.sense == "max" and m.getObjectiveSense() != "maximize":
