@@ -260,7 +260,13 @@ def _model(red: Reduced, spec: Model, path: str, fixed_cols, start_cols):
 
 
 FIXING_MIN_NNZ = 100_000  # jcb-32 (426 k nonzeros): 18.7 s -> 7.8 s with fixing; car-M (58 k): the same
-WORK_BUDGETS = ("warm_restarts", "warm_restarts_fixing", "lp_search_restarts", "lagrangian_iterations")
+WORK_BUDGETS = (
+    "warm_restarts",
+    "warm_restarts_fixing",
+    "lp_search_restarts",
+    "lp_search_seeds",
+    "lagrangian_iterations",
+)
 
 
 def _fixing_applies(red: Reduced, spec: Model, opts: ExactOptions, fixed) -> bool:
@@ -314,18 +320,8 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
         promising = np.flatnonzero(prices.potential >= np.sort(prices.potential)[-min(2000, red.n_poses)])
         sub = red.subset(np.union1d(promising, best))
         local = list(sub.from_original(red.to_original(best)))
-        pos = sub.positions if spec.one_per_position else None
-        cand, st = iterated_swap_search(
-            sub.A,
-            sub.weights,
-            local,
-            pos,
-            restarts=opts.lp_search_restarts,
-            seed=ctx.seed,
-            deadline=ctx.deadline,
-            near=sub.near,
-        )
-        work["lp_guided_search"] = {k: st[k] for k in ("restarts", "stopped", "time_limit_hit")}
+        cand, st = _lp_guided_search(sub, spec, local, lp_bound, opts, ctx)
+        work["lp_guided_search"] = st
         cand = list(red.from_original(sub.to_original(cand)))
         if _value(red, spec, cand) > value:
             best, value = cand, _value(red, spec, cand)
@@ -351,6 +347,40 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
         if proven:
             return sub, list(sub.from_original(red.to_original(best))), value, True
     return sub, list(sub.from_original(red.to_original(best))), lp_bound, False
+
+
+def _lp_guided_search(sub: Reduced, spec: Model, local: list, lp_bound: float, opts: ExactOptions, ctx: Context):
+    """Iterated swap searches over the LP's most promising poses ``sub`` from the start
+    ``local``: ``opts.lp_search_seeds`` independent ones (seeds ctx.seed, ctx.seed + 1, …;
+    ``opts.lp_search_restarts`` restarts each), stopping at the LP bound; returns the best
+    selection (columns of ``sub``) and the work record. On jcb-128 n = 10 (LP bound 1052.8,
+    start 1051) seed 0 stays at 1051 and seeds 1 and 2 reach 1052, which the bound proves."""
+    pos = sub.positions if spec.one_per_position else None
+    best, best_v = list(local), _value(sub, spec, local)
+    rec = {"seeds": 0, "restarts": 0, "stopped": "no seed", "time_limit_hit": False}
+    for k in range(opts.lp_search_seeds):
+        if best_v >= lp_bound - 1e-9 or ctx.deadline.expired():
+            break
+        cand, st = iterated_swap_search(
+            sub.A,
+            sub.weights,
+            local,
+            pos,
+            restarts=opts.lp_search_restarts,
+            seed=ctx.seed + k,
+            deadline=ctx.deadline,
+            near=sub.near,
+            ceiling=lp_bound,
+        )
+        rec = {
+            "seeds": k + 1,
+            "restarts": rec["restarts"] + st["restarts"],
+            "stopped": st["stopped"],
+            "time_limit_hit": rec["time_limit_hit"] or st["time_limit_hit"],
+        }
+        if _value(sub, spec, cand) > best_v:
+            best, best_v = list(cand), _value(sub, spec, cand)
+    return best, rec
 
 
 CENTRAL_MIN_NNZ = 500_000  # bulldozer-64 n = 5 (1.6 M after the first fixing): 6,219 poses -> 2,560

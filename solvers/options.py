@@ -81,10 +81,17 @@ class ExactOptions:
     warm_restarts: int = 100
     warm_restarts_fixing: int = 8
     lp_search_restarts: int = 50
+    lp_search_seeds: int = 4
     lagrangian_iterations: int = 400
 
     def __post_init__(self):
-        for k in ("warm_restarts", "warm_restarts_fixing", "lp_search_restarts", "lagrangian_iterations"):
+        for k in (
+            "warm_restarts",
+            "warm_restarts_fixing",
+            "lp_search_restarts",
+            "lp_search_seeds",
+            "lagrangian_iterations",
+        ):
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InputError(f"{k} must be a whole number >= 0 (a work budget), got {v!r}")

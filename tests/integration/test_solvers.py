@@ -301,6 +301,38 @@ def test_central_dual_potentials_bound_every_solution_that_uses_the_pose(seed, m
     assert central["bound"] >= on.objective - 1e-6
 
 
+@pytest.mark.parametrize("seed", [14, 20, 30])
+def test_lp_guided_search_runs_several_seeds_up_to_the_lp_bound(seed):
+    """The LP-guided search runs lp_search_seeds independent searches (a work budget, the
+    same on any machine) and stops at the LP bound: on these instances the first seed alone
+    stays below what the four reach (jcb-128 n = 10: 1051 -> 1052, which the LP bound proves)."""
+    from cpo.models.reductions import reduce_problem
+    from cpo.models.specs import MaxCoverage
+    from cpo.solvers import exact
+    from cpo.solvers.lp_fixing import lp_prices
+    from cpo.solvers.options import Context, ExactOptions
+
+    rng = np.random.default_rng(seed)
+    inst = Instance.from_matrix(rng.random((300, 600)) < 0.03, positions=np.arange(600) // 3)
+    spec = MaxCoverage(n=6)
+    red = reduce_problem(inst, spec)
+    start, _ = exact.warm_start(red, spec, 1, None, (), Context().deadline, 0, Context().progress)
+    lp = float(np.floor(lp_prices(red, spec, list(start), None).value + 1e-6))
+    found = {}
+    for k in (1, 4):
+        opts = ExactOptions(lp_search_seeds=k, lp_search_restarts=5)
+        best, rec = exact._lp_guided_search(red, spec, list(start), lp, opts, Context())
+        again, _ = exact._lp_guided_search(red, spec, list(start), lp, opts, Context())
+        assert sorted(best) == sorted(again) and rec["seeds"] == k and not rec["time_limit_hit"]
+        found[k] = exact._value(red, spec, best)
+    assert found[1] < found[4] <= lp
+    r = cpo.solve(inst, n=6, fixing="on", path="matrix", lp_search_restarts=5)
+    assert r.status == Status.OPTIMAL and r.verified and r.objective >= found[4]
+    assert r.params["budgets"]["lp_search_seeds"] == 4
+    searched = r.extra["work"].get("lp_guided_search")  # none when the warm start meets the LP bound
+    assert searched is None or 1 <= searched["seeds"] <= 4
+
+
 def test_lp_fixing_on_a_physical_instance(dozer):
     from cpo.solvers.exact import AFTER_FIXING_HIGHS
 
