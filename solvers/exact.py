@@ -387,9 +387,7 @@ CENTRAL_MIN_NNZ = 500_000  # bulldozer-64 n = 5 (1.6 M after the first fixing): 
 # above this the interior point costs more than the MIP it spares: jcb-128 n = 10 (17,226
 # poses after the first fixing) ran 88 s without finishing and left the MIP no time
 CENTRAL_MAX_NNZ = 2_500_000
-CENTRAL_IPM_ITERATIONS = 100  # the work budget (bulldozer-64: 19 iterations)
-# of the time left, under a time limit: the MIP keeps the rest (bulldozer-64 at 60 s: 18.7 of ~53 s)
-CENTRAL_TIME_SHARE = 0.5
+CENTRAL_IPM_ITERATIONS = 100  # the work budget (bulldozer-64: 19 iterations, 18.7 s here)
 
 
 def _central_fix(sub: Reduced, spec: Model, best_poses, value: float, integral: bool, ctx: Context):
@@ -398,7 +396,7 @@ def _central_fix(sub: Reduced, spec: Model, best_poses, value: float, integral: 
     ``value``, always kept): returns (the problem over the poses a solution better than
     ``value`` may still use, whether the Lagrangian bound proves ``value`` optimal)."""
     ctx.progress.update(note="LP fixing, central duals")
-    prices = central_prices(sub, spec, ctx.deadline, CENTRAL_IPM_ITERATIONS, CENTRAL_TIME_SHARE)
+    prices = central_prices(sub, spec, ctx.deadline, CENTRAL_IPM_ITERATIONS)
     if prices.value is None:
         return sub, False
     keep = keep_columns(prices, value, integral, sub.from_original(best_poses))

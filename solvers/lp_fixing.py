@@ -177,9 +177,7 @@ def lp_prices(
     return LPPrices(None, None, rounds, int(core.sum()), round(time.perf_counter() - t0, 4))
 
 
-def central_prices(
-    red: Reduced, spec: Model, deadline: Deadline | None = None, iterations: int = 100, share: float = 1.0
-) -> LPPrices:
+def central_prices(red: Reduced, spec: Model, deadline: Deadline | None = None, iterations: int = 100) -> LPPrices:
     """Every pose's potential from the *central* duals of the whole LP (all columns of
     ``red``): HiGHS's interior point method without crossover ends inside the optimal face
     of the dual, where as many reduced costs as possible are strictly negative, while the
@@ -197,7 +195,8 @@ def central_prices(
 
     and every solution that uses pose p by B - max(d_p, 0) + d_p = B + min(d_p, 0). ``value``
     is B. None (value and potential) when the interior point does not finish within its
-    work budget (``iterations``; bulldozer-64 takes 19) or ``share`` of the time left."""
+    work budget (``iterations``; bulldozer-64 takes 19); ``deadline`` is only the caller's
+    outer cap."""
     import highspy
 
     t0 = time.perf_counter()
@@ -210,7 +209,7 @@ def central_prices(
     h.setOptionValue("run_crossover", "off")
     h.setOptionValue("ipm_iteration_limit", int(iterations))
     if deadline is not None and deadline.limit is not None:
-        h.setOptionValue("time_limit", max(share * float(deadline.remaining()), 1e-3))
+        h.setOptionValue("time_limit", max(float(deadline.remaining()), 1e-3))
     h.run()
     ok = h.getModelStatus() == highspy.HighsModelStatus.kOptimal
     if not ok:

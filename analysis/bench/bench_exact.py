@@ -36,6 +36,12 @@ def main(argv=None) -> int:
     os.environ.setdefault("CPO_PROGRESS", "0")
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores; solver {args.solver}, limit {args.time_limit:g} s")
+    print(
+        "coverage: re-evaluated by cpo from the selected poses' geometry with each instance's rule "
+        "(thesis profile: its pyramid frustum and voxel occlusion, provenance.rule of the Result); "
+        "thesis best %: Pub2 Table 3, the best of its methods (the column named) at n = 5 on the same grid, "
+        "as the thesis's own code evaluated it"
+    )
     print("| instance | n | P | J | optimum (points) | coverage % | bound | gap % | status | time s | thesis best % |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
