@@ -1,5 +1,6 @@
 """Cheap upper bounds for heuristic results: the LP relaxation of the compact model when it
-is small enough, else a Lagrangian (LP dual) bound by subgradient steps, and the greedy
+is small enough, else a Lagrangian (LP dual) bound by subgradient steps and, for k-coverage
+with a concave f, the LP by cutting planes (:mod:`cpo.solvers.concave_lp`), and the greedy
 certificate.
 
 Greedy is within 1 - (1 - 1/n)^n of the optimum of any n poses (Nemhauser, Wolsey and
@@ -20,6 +21,8 @@ from cpo.models.quality import Quality, greedy_marginals
 from cpo.models.reductions import reduce_problem
 from cpo.timing import Deadline
 
+from .concave_lp import applies as concave_applies
+from .concave_lp import concave_prices
 from .greedy import greedy_thesis
 
 LP_BOUND_MAX_NNZ = 1_500_000
@@ -146,9 +149,10 @@ def _key(instance, spec: Model):
 
 def heuristic_bounds(instance, spec: Model, deadline: Deadline | None = None) -> dict[str, float | None]:
     """{"LP relaxation": ..., "greedy certificate": ...} (and, where the LP is too large,
-    "Lagrangian (LP dual)" after LAGRANGIAN_ITERATIONS subgradient steps) for a max-coverage or
-    k-coverage ``spec``. The key "time_limit_cut" is present (True) when the whole call's
-    deadline stopped a bound's computation (such a bound is valid but not cached)."""
+    "Lagrangian (LP dual)" after LAGRANGIAN_ITERATIONS subgradient steps, and for a concave f
+    "LP (cutting planes)") for a max-coverage or k-coverage ``spec``. The key "time_limit_cut"
+    is present (True) when the whole call's deadline stopped a bound's computation (such a
+    bound is valid but not cached)."""
     key = _key(instance, spec)
     if key in _cache:
         return dict(_cache[key])
@@ -164,9 +168,17 @@ def heuristic_bounds(instance, spec: Model, deadline: Deadline | None = None) ->
         marg = spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None
         out["Lagrangian (LP dual)"], st = lagrangian_bound(A, w, marg, spec.n, start, deadline=deadline)
         cut = cut or st["time_limit_hit"]
+    if out["LP relaxation"] is None and concave_applies(spec) and not cut:
+        # the crane (600 poses, 4.7 M nonzeros): 44,795.6 in 212 rounds against the
+        # subgradient steps' 44,845 (the swap search's design: 44,748)
+        red = reduce_problem(instance, spec)
+        prices = concave_prices(red, spec, list(red.from_original(start)), deadline=deadline)
+        if prices.value is not None:
+            out["LP (cutting planes)"] = prices.value
+        cut = prices.stopped == "time limit"
     if cut:
         return out | {"time_limit_cut": True}
-    if key is not None and (out["LP relaxation"] is not None or "Lagrangian (LP dual)" in out):
+    if key is not None and any(out.get(k) is not None for k in ("LP relaxation", "Lagrangian (LP dual)")):
         _cache[key] = out
     return dict(out)
 

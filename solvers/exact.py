@@ -26,6 +26,8 @@ from cpo.models.reductions import Reduced, reduce_problem
 from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend  # noqa: F401 (they register)
 from .backend import get_backend
 from .bounds import lagrangian_bound
+from .concave_lp import applies as concave_applies
+from .concave_lp import concave_prices
 from .details import ExactDetails
 from .greedy import greedy_max_coverage, greedy_set_cover
 from .local_search import iterated_swap_search, swap_local_search
@@ -156,6 +158,7 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
         and spec.kind == ModelKind.K_COVERAGE
         and spec.budget is None
         and spec.cost_column is None
+        and not fixing  # the fixing's cutting-plane LP bounds it more tightly
     ):
         proven = _lagrangian(instance, spec, red, start_cols, solver, opts, ctx, timings, work, extra_bounds)
         if proven is not None:
@@ -266,12 +269,13 @@ WORK_BUDGETS = (
     "lp_search_restarts",
     "lp_search_seeds",
     "lagrangian_iterations",
+    "lp_cut_rounds",
 )
 
 
 def _fixing_applies(red: Reduced, spec: Model, opts: ExactOptions, fixed) -> bool:
 
-    if opts.fixing == "off" or fixed or not applies(spec):
+    if opts.fixing == "off" or fixed or not (applies(spec) or concave_applies(spec)):
         return False
     return opts.fixing == "on" or red.A.nnz > FIXING_MIN_NNZ
 
@@ -301,23 +305,44 @@ def _x_of(red: Reduced, cols) -> np.ndarray:
     return x
 
 
-def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions, work: dict):
-    """LP reduced-cost fixing (:mod:`cpo.solvers.lp_fixing`): returns (the reduced problem
-    over the poses a better solution may use, the start in it, the LP bound, whether the
-    start is proven optimal). A local search over the LP's most promising poses first tries
-    to improve the start, which tightens the fixing."""
+def _integral(red: Reduced, spec: Model) -> bool:
+    """Whether every objective value is a whole number (a better solution gains at least 1)."""
+    values = red.weights
+    if spec.kind == ModelKind.K_COVERAGE:
+        values = np.outer(red.weights, spec.marginal_values)
+    return bool(np.all(values == np.round(values)))
 
-    prices = lp_prices(red, spec, list(start_cols), ctx.deadline)  # its rounds: the fixing record's "rounds"
+
+def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions, work: dict):
+    """LP reduced-cost fixing: returns (the reduced problem over the poses a better solution
+    may use, the start in it, the LP bound, whether the start is proven optimal). Max
+    coverage prices the poses by column generation (:mod:`cpo.solvers.lp_fixing`), concave
+    k-coverage by cutting planes (:mod:`cpo.solvers.concave_lp`; the start is proven when
+    the bound is within the requested gap). A local search over the LP's most promising
+    poses first tries to improve the start, which tightens the fixing."""
+
+    integral = _integral(red, spec)
+    kcov = spec.kind == ModelKind.K_COVERAGE
+    value = _value(red, spec, list(start_cols))
+    proof_tol = max(ctx.gap * abs(value), 1e-9) if kcov else 1e-9
+    if kcov:
+        ctx.progress.update(note="LP by cutting planes")
+        prices = concave_prices(red, spec, list(start_cols), opts.lp_cut_rounds, ctx.deadline, value + proof_tol)
+        record = {"rounds": prices.rounds, "stopped": prices.stopped, "lp_value": prices.lp_value}
+    else:
+        prices = lp_prices(red, spec, list(start_cols), ctx.deadline)  # its rounds: the fixing record's "rounds"
+        record = {"rounds": prices.rounds, "core": prices.core}
     if prices.value is None:
         work["lp_fixing"] = {"rounds": prices.rounds, "time_limit_hit": ctx.deadline.expired()}
         return red, start_cols, None, False
-    integral = bool(np.all(red.weights == np.round(red.weights)))
     lp_bound = float(np.floor(prices.value + 1e-6)) if integral else prices.value
     best = list(start_cols)
-    value = _value(red, spec, best)
     ctx.progress.update(incumbent=value, bound=lp_bound, note="LP relaxation")
-    if value < lp_bound - 1e-9:
-        promising = np.flatnonzero(prices.potential >= np.sort(prices.potential)[-min(2000, red.n_poses)])
+    if value < lp_bound - proof_tol:
+        if kcov:  # the poses a better solution may use: few, and each swap costs more than in max coverage
+            promising = keep_columns(prices, value, integral, best)
+        else:
+            promising = np.flatnonzero(prices.potential >= np.sort(prices.potential)[-min(2000, red.n_poses)])
         sub = red.subset(np.union1d(promising, best))
         local = list(sub.from_original(red.to_original(best)))
         cand, st = _lp_guided_search(sub, spec, local, lp_bound, opts, ctx)
@@ -326,23 +351,16 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
         if _value(red, spec, cand) > value:
             best, value = cand, _value(red, spec, cand)
             ctx.progress.update(incumbent=value, note="LP-guided local search")
-    keep = keep_columns(prices, value, integral, best) if value < lp_bound - 1e-9 else np.asarray(best)
-    note = {
-        "lp_fixing": {
-            "lp_bound": prices.value,
-            "kept_poses": len(keep),
-            "of": red.n_poses,
-            "against": value,
-            "rounds": prices.rounds,
-            "core": prices.core,
-        }
-    }
+            proof_tol = max(ctx.gap * abs(value), 1e-9) if kcov else 1e-9
+    proven = value >= lp_bound - proof_tol
+    keep = keep_columns(prices, value, integral, best) if not proven else np.asarray(best)
+    note = {"lp_fixing": {"lp_bound": prices.value, "kept_poses": len(keep), "of": red.n_poses, "against": value}}
+    note["lp_fixing"] |= record
     sub = red.subset(keep, note).merge_points()
-    if value < lp_bound - 1e-9:
-        sub = sub.drop_dominated(spec, keep=sub.from_original(red.to_original(best)))
-    if value >= lp_bound - 1e-9:
+    if proven:
         return sub, list(sub.from_original(red.to_original(best))), lp_bound, True
-    if CENTRAL_MIN_NNZ < sub.A.nnz <= CENTRAL_MAX_NNZ and not ctx.deadline.expired():
+    sub = sub.drop_dominated(spec, keep=sub.from_original(red.to_original(best)))
+    if not kcov and CENTRAL_MIN_NNZ < sub.A.nnz <= CENTRAL_MAX_NNZ and not ctx.deadline.expired():
         sub, proven = _central_fix(sub, spec, red.to_original(best), value, integral, ctx)
         if proven:
             return sub, list(sub.from_original(red.to_original(best))), value, True
@@ -371,6 +389,7 @@ def _lp_guided_search(sub: Reduced, spec: Model, local: list, lp_bound: float, o
             deadline=ctx.deadline,
             near=sub.near,
             ceiling=lp_bound,
+            marginals=spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None,
         )
         rec = {
             "seeds": k + 1,

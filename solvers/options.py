@@ -68,7 +68,11 @@ class ExactOptions:
     solver writes its log; verbose: the solver's log on the terminal; params: raw solver
     parameters passed through (HiGHS options, SCIP parameters), e.g. {"display/freq": 1};
     fixing: LP reduced-cost fixing before the MIP (:mod:`cpo.solvers.lp_fixing`; exact):
-    "auto" (compact max coverage with more than a million nonzeros), "on" or "off"."""
+    "auto" (compact max coverage, and k-coverage with a concave f, with more than
+    100,000 nonzeros), "on" or "off"; the work budgets: warm_restarts (the swap search's
+    restarts), warm_restarts_fixing (the same before the fixing), lp_search_restarts and
+    lp_search_seeds (the LP-guided search), lagrangian_iterations (the k-coverage bound's
+    subgradient steps), lp_cut_rounds (the concave k-coverage LP's cutting-plane rounds)."""
 
     path: str = "auto"
     warm_start: bool = True
@@ -83,6 +87,7 @@ class ExactOptions:
     lp_search_restarts: int = 50
     lp_search_seeds: int = 4
     lagrangian_iterations: int = 400
+    lp_cut_rounds: int = 400
 
     def __post_init__(self):
         for k in (
@@ -91,6 +96,7 @@ class ExactOptions:
             "lp_search_restarts",
             "lp_search_seeds",
             "lagrangian_iterations",
+            "lp_cut_rounds",
         ):
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:

@@ -191,7 +191,7 @@ def crane(args, out: list[str], record: dict) -> None:
     g, lz, ls = (np.asarray(vals[k]) for k in ("greedy", "greedy-lazy", "local-search"))
     out.append(
         "\n| method | mean solve s | max solve s | value vs local search: mean % | min % "
-        "| gap to the bound (Lagrangian) %: mean | max |"
+        "| gap to the tightest bound (LP by cutting planes, Lagrangian) %: mean | max |"
     )
     out.append("|---|---|---|---|---|---|---|")
     for k, v in (("greedy", g), ("greedy-lazy", lz), ("local-search", ls)):
@@ -209,28 +209,31 @@ def crane(args, out: list[str], record: dict) -> None:
         f"mean {off.mean():.3f} %, min {off.min():.3f} %. Coverage (seen by >= 1) of the {Q} designs: "
         f"{min(cover):.2f} .. {max(cover):.2f} %; designs that differ: {len({tuple(sorted(d)) for d in designs})}."
     )
-    out.append("\nExact MIP (HiGHS, IPM for the LPs) on the first qualities:\n")
-    out.append("| quality | local search | MIP found | MIP bound | gap of local search % | status | time s |")
-    out.append("|---|---|---|---|---|---|---|")
+    out.append(
+        f"\nExact (HiGHS, IPM for the MIP's LPs; gap 1e-4, {args.mip_time:.0f} s each) on the first "
+        f"{min(args.mip_qualities, Q)} qualities; 'proof': the LP bound by cutting planes alone, or the MIP over "
+        "the poses the LP fixing kept:\n"
+    )
+    out.append("| quality | local search | exact | bound | gap % | status | time s | proof | poses kept |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    exact_t, proven = [], 0
     for i in range(min(args.mip_qualities, Q)):
         model = cpo.KCoverage(n=10, view_values=qs[i].values)
         r = cpo.solve(inst, model, "highs", time_limit=args.mip_time, params={"mip_lp_solver": "ipm"})
-        gap_ls = "-" if r.bound is None else f"{100 * (r.bound - ls[i]) / ls[i]:.3f}"
-        out.append(
-            _row(
-                [
-                    qs[i].name,
-                    f"{ls[i]:.1f}",
-                    f"{r.objective:.1f}",
-                    f"{r.bound:.1f}",
-                    gap_ls,
-                    r.status,
-                    f"{r.time_s:.0f}",
-                ]
-            )
-        )
+        fixing = r.extra.get("reductions", {}).get("lp_fixing") or {}
+        proof = "MIP" if "solve" in r.timings_s else "LP bound"
+        exact_t.append(r.time_s)
+        proven += r.status == "optimal"
+        cells = [qs[i].name, f"{ls[i]:.1f}", f"{r.objective:.1f}", f"{r.bound:.1f}", f"{100 * (r.gap or 0):.4f}"]
+        cells += [r.status, f"{r.time_s:.1f}", proof, f"{fixing.get('kept_poses', '-')} / {fixing.get('of', '-')}"]
+        out.append(_row(cells))
         print(out[-1], flush=True)
         record.setdefault("crane_mip", []).append({k: v for k, v in r.to_dict().items() if k != "cameras"})
+    if exact_t:
+        out.append(
+            f"\nProven optimal: {proven} of {len(exact_t)}; time per quality: mean {np.mean(exact_t):.1f} s, "
+            f"median {np.median(exact_t):.1f} s, max {max(exact_t):.1f} s."
+        )
     record["crane"] = {"values": {k: list(map(float, v)) for k, v in vals.items()}, "times": times, "coverage": cover}
 
 

@@ -376,3 +376,40 @@ def test_highs_runs_with_any_thread_count_after_another_run(car_s):
     for threads in (1, None, 2, 1):
         r = cpo.solve(car_s, n=5, method="highs", threads=threads, progress=False)
         assert r.status == cpo.Status.OPTIMAL and r.extra.get("fallback") is None
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_concave_cutting_plane_lp_bounds_every_selection_that_uses_the_pose(seed):
+    """Concave k-coverage: the cutting-plane LP reaches the LP relaxation's value (HiGHS on
+    the whole model), and each pose's potential bounds every selection that uses it (checked
+    against the MIP with the pose fixed); the exact pipeline with the fixing (forced on at any
+    size) proves the same optimum as without it."""
+    from cpo.models.quality import random_decreasing
+    from cpo.models.reductions import reduce_problem
+    from cpo.models.specs import KCoverage
+    from cpo.solvers.bounds import lp_relaxation
+    from cpo.solvers.concave_lp import concave_prices
+
+    rng = np.random.default_rng(seed)
+    inst = Instance.from_matrix(
+        rng.random((90, 160)) < 0.12, positions=np.arange(160) // 4, weights=rng.integers(1, 4, 90).astype(float)
+    )
+    spec = KCoverage(n=5, view_values=random_decreasing(seed).values)
+    red = reduce_problem(inst, spec)
+    start = list(red.from_original(cpo.solve(inst, spec, "greedy").selected))
+    prices = concave_prices(red, spec, start)
+    lp = lp_relaxation(inst, spec)
+    assert prices.stopped == "lp solved" and prices.rounds > 1
+    assert prices.value >= lp - 1e-6 and prices.value == pytest.approx(lp, rel=1e-5)
+    assert prices.lp_value <= lp + 1e-6
+    for col in rng.choice(red.n_poses, 10, replace=False):
+        pose = red.to_original([int(col)])[0]
+        best = cpo.solve(inst, spec, "highs", fixed=[pose], path="matrix", fixing="off", gap=0.0)
+        assert best.status == Status.OPTIMAL and pose in best.selected
+        assert best.objective <= prices.potential[col] + 1e-6, (pose, best.objective, prices.potential[col])
+    off = cpo.solve(inst, spec, "highs", fixing="off", path="matrix", gap=0.0)
+    on = cpo.solve(inst, spec, "highs", fixing="on", path="matrix", gap=0.0)
+    assert off.status == on.status == Status.OPTIMAL and on.verified
+    assert on.objective == pytest.approx(off.objective, abs=1e-9)
+    fixing = on.extra["reductions"]["lp_fixing"]
+    assert fixing["kept_poses"] < fixing["of"] and fixing["stopped"] in ("lp solved", "bound reached")
