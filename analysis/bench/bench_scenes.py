@@ -3,7 +3,8 @@ scenes (:mod:`cpo.generators.scenes`) at the paper's scale, with greedy (the pap
 lazy greedy, swap local search and the exact MIP with its proven bound.
 
     python analysis/bench/bench_scenes.py [--parts office crane] [--variants bogaerts-office
-        bogaerts-office-40k] [--mip-time 600] [--out DIR]
+        bogaerts-office-40k] [--mip-time 600] [--mip-qualities 60] [--crane-mip-time 120]
+        [--out DIR]
 
 office: for the 10,000- and the 40,000-viewpoint office, the whole command `cpo solve NAME
         --method greedy` in a fresh process with an empty instance cache (build from nothing,
@@ -14,7 +15,9 @@ office: for the 10,000- and the 40,000-viewpoint office, the whole command `cpo 
 crane:  60 random s_1 > ... > s_6 qualities; for each, greedy, lazy greedy and local search
         (value, time); the cross-evaluation table of the paper's Fig. 6 (the design found
         for quality i, scored under quality j, in % of the best design for j) and each
-        design's coverage; HiGHS on the first --mip-qualities qualities for their bounds.
+        design's coverage; the exact method (HiGHS) on the first --mip-qualities qualities
+        (60), --crane-mip-time seconds each (120): status, bound, time and whether the LP
+        bound alone or the MIP over the poses the LP fixing kept proved it.
 
 Writes DIR/scenes.md (the tables), DIR/crane_cross.csv, DIR/scenes.json and pictures of the
 office designs (swap search, HiGHS) and of the crane's first local-search design. The
@@ -210,7 +213,7 @@ def crane(args, out: list[str], record: dict) -> None:
         f"{min(cover):.2f} .. {max(cover):.2f} %; designs that differ: {len({tuple(sorted(d)) for d in designs})}."
     )
     out.append(
-        f"\nExact (HiGHS, IPM for the MIP's LPs; gap 1e-4, {args.mip_time:.0f} s each) on the first "
+        f"\nExact (HiGHS, IPM for the MIP's LPs; gap 1e-4, {args.crane_mip_time:.0f} s each) on the first "
         f"{min(args.mip_qualities, Q)} qualities; 'proof': the LP bound by cutting planes alone, or the MIP over "
         "the poses the LP fixing kept:\n"
     )
@@ -219,7 +222,7 @@ def crane(args, out: list[str], record: dict) -> None:
     exact_t, proven = [], 0
     for i in range(min(args.mip_qualities, Q)):
         model = cpo.KCoverage(n=10, view_values=qs[i].values)
-        r = cpo.solve(inst, model, "highs", time_limit=args.mip_time, params={"mip_lp_solver": "ipm"})
+        r = cpo.solve(inst, model, "highs", time_limit=args.crane_mip_time, params={"mip_lp_solver": "ipm"})
         fixing = r.extra.get("reductions", {}).get("lp_fixing") or {}
         proof = "MIP" if "solve" in r.timings_s else "LP bound"
         exact_t.append(r.time_s)
@@ -242,9 +245,10 @@ def main(argv=None) -> int:
     ap.add_argument("--parts", nargs="*", default=["office", "crane"], choices=["office", "crane"])
     ap.add_argument("--variants", nargs="*", default=list(PAPER_GREEDY), help="office: the catalog's office entries")
     ap.add_argument("--methods", nargs="*", default=["greedy", "greedy-lazy", "local-search", "highs"])
-    ap.add_argument("--mip-time", type=float, default=600.0, help="seconds for each exact MIP")
+    ap.add_argument("--mip-time", type=float, default=600.0, help="office: seconds for each exact MIP")
     ap.add_argument("--qualities", type=int, default=60, help="crane: number of random qualities")
-    ap.add_argument("--mip-qualities", type=int, default=2, help="crane: qualities also solved by the MIP")
+    ap.add_argument("--mip-qualities", type=int, default=60, help="crane: qualities also solved exactly")
+    ap.add_argument("--crane-mip-time", type=float, default=120.0, help="crane: seconds for each exact solve")
     ap.add_argument("--out", default="results/bench-scenes")
     args = ap.parse_args(argv)
     os.environ.setdefault("CPO_PROGRESS", "0")
