@@ -152,7 +152,8 @@ def reductions_chain(red: dict) -> str:
     text = " -> ".join(steps) + f"; points {red.get('n_points_in', 0):,} -> {points_out:,}"
     text += f" ({red.get('uncoverable_points', 0):,} uncoverable)"
     if fix:
-        text += f"; LP fixing by reduced cost against {fix['against']:.6g} (LP bound {fix['lp_bound']:.6g})"
+        how = "the cutting-plane LP's potentials" if "stopped" in fix else "reduced cost"
+        text += f"; LP fixing by {how} against {fix['against']:.6g} (LP bound {fix['lp_bound']:.6g})"
     return text
 
 

@@ -486,7 +486,9 @@ def _settle_exact(
         cameras=instance.cameras(selected),
         status=status,
         solved=solved,
-        bounds={"solver": raw.bound, "LP relaxation": lp_bound, **(extra_bounds or {})},
+        # proven before any MIP ran: the bound is the LP's or the Lagrangian's, not a solver's
+        bounds={"solver": None if path in ("lp", "lagrangian") else raw.bound, "LP relaxation": lp_bound}
+        | (extra_bounds or {}),
         claimed_objective=None if fallback else raw.objective,
         gap=ctx.gap,
         started=t0,
