@@ -31,14 +31,13 @@ multipliers u = sum_i lambda_i u_i, whose L(u) is evaluated exactly. The bound n
 the master's convergence: it is L at the best multipliers found, valid for any u >= 0.
 
 The model is small where the MIP is large: the crane (600 poses, 43,838 points x 6 views,
-4.7 M nonzeros) reaches the LP's value 44,795.64 in about 150 rounds (7 s on the 2-core
-machine) and keeps 79 of the 600 poses against the swap search's 44,747.97; HiGHS's
+4.7 M nonzeros, quality 0) reaches the LP's value 44,795.64 in 212 rounds (5.5 s on the
+2-core machine) and keeps 79 of the 600 poses against the swap search's 44,747.97; HiGHS's
 interior point on the whole LP took 137 s and its dual simplex 631 s.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,7 +49,7 @@ from cpo.models.quality import Quality
 from cpo.models.reductions import Reduced
 from cpo.timing import Deadline
 
-CUT_ROUNDS = 400  # the work budget: master LPs solved (the crane: about 150 to the LP's value)
+CUT_ROUNDS = 400  # the work budget: master LPs solved (the crane's quality 0: 212 to the LP's value)
 LP_TOLERANCE = 1e-6  # stop when the bound is within this fraction of the best LP point's value
 # memory: each round adds a dense cut of P + 1 nonzeros to the master and keeps J levels;
 # the rounds are capped so that the cuts hold at most 20 M nonzeros and the levels 400 MB
@@ -65,14 +64,13 @@ class ConcavePrices:
     lp_value: the best value of the LP found at a (fractional) point (so the LP's optimum
     lies in [lp_value, value]); rounds: master LPs solved; stopped: "lp solved",
     "bound reached" (the bound fell to ``stop_at``), "rounds" (the work budget), "time
-    limit" or "master failed"; seconds."""
+    limit" or "master failed"."""
 
     value: float | None
     potential: np.ndarray | None
     lp_value: float
     rounds: int
     stopped: str
-    seconds: float
 
 
 def applies(spec: Model) -> bool:
@@ -110,8 +108,8 @@ class _Views:
     def u_of(self, k: np.ndarray) -> np.ndarray:
         return self.w * self.m_ext[k]
 
-    def dual(self, u: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """(L(u), every pose's potential (P,), g = A^T u (P,)) for multipliers u >= 0 (J,)."""
+    def dual(self, u: np.ndarray) -> tuple[float, np.ndarray]:
+        """(L(u), every pose's potential (P,)) for multipliers u >= 0 (J,)."""
         h = float(np.maximum(self.C - u[:, None], 0.0).sum())
         g = self.AT @ u
         best = np.full(self.n_groups, -np.inf)
@@ -124,7 +122,7 @@ class _Views:
         rank[order] = np.arange(self.n_groups)
         own = b[self.group]
         rest = np.where(rank[self.group] < self.n, s_n - own, s_n1)
-        return h + s_n, h + g + rest, g
+        return h + s_n, h + g + rest
 
 
 def concave_prices(
@@ -143,7 +141,6 @@ def concave_prices(
     LEVEL_BYTES_BUDGET: the crane's 43,838 points allow 4,562 rounds, 20,000 poses 999)."""
     import highspy
 
-    t0 = time.perf_counter()
     v = _Views(red, spec)
     P = red.n_poses
     rounds = min(int(rounds), CUT_NNZ_BUDGET // (P + 1), LEVEL_BYTES_BUDGET // (2 * max(red.n_points, 1)))
@@ -180,7 +177,7 @@ def concave_prices(
     centre[np.asarray(list(start), dtype=np.int64)] = 1.0
     f_centre, k = v.value(centre)
     add_cut(centre, f_centre, k)
-    best, potential, _ = v.dual(v.u_of(k))
+    best, potential = v.dual(v.u_of(k))
     lp_value, delta, done, stopped = f_centre, 0.5, 0, "rounds"
     while done < rounds:
         if best - lp_value <= LP_TOLERANCE * max(1.0, abs(best)):
@@ -211,11 +208,11 @@ def concave_prices(
             u = np.zeros(red.n_points)
             for i in np.flatnonzero(lam > 1e-12):
                 u += lam[i] * v.u_of(levels[i])
-            value, pot, _ = v.dual(u)
+            value, pot = v.dual(u)
             if value < best:
                 best, potential = value, pot
         fx, k = v.value(x)
-        value, pot, _ = v.dual(v.u_of(k))
+        value, pot = v.dual(v.u_of(k))
         if value < best:
             best, potential = value, pot
         add_cut(x, fx, k)
@@ -227,4 +224,4 @@ def concave_prices(
     else:
         if best - lp_value <= LP_TOLERANCE * max(1.0, abs(best)):
             stopped = "lp solved"
-    return ConcavePrices(best, potential, lp_value, done, stopped, round(time.perf_counter() - t0, 4))
+    return ConcavePrices(best, potential, lp_value, done, stopped)

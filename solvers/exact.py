@@ -32,7 +32,7 @@ from .details import ExactDetails
 from .greedy import greedy_max_coverage, greedy_set_cover
 from .local_search import iterated_swap_search, swap_local_search
 from .lp_fixing import applies, central_prices, keep_columns, lp_prices
-from .options import Context, ExactOptions, RawSolution
+from .options import WORK_BUDGETS, Context, ExactOptions, RawSolution
 from .registry import MethodBase, method
 from .result import Result, Status
 from .settle import settle
@@ -263,14 +263,6 @@ def _model(red: Reduced, spec: Model, path: str, fixed_cols, start_cols):
 
 
 FIXING_MIN_NNZ = 100_000  # jcb-32 (426 k nonzeros): 18.7 s -> 7.8 s with fixing; car-M (58 k): the same
-WORK_BUDGETS = (
-    "warm_restarts",
-    "warm_restarts_fixing",
-    "lp_search_restarts",
-    "lp_search_seeds",
-    "lagrangian_iterations",
-    "lp_cut_rounds",
-)
 
 
 def _fixing_applies(red: Reduced, spec: Model, opts: ExactOptions, fixed) -> bool:
@@ -323,11 +315,14 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
 
     integral = _integral(red, spec)
     kcov = spec.kind == ModelKind.K_COVERAGE
+
+    def proof_tol(value: float) -> float:  # k-coverage's values are not whole numbers: the requested gap
+        return max(ctx.gap * abs(value), 1e-9) if kcov else 1e-9
+
     value = _value(red, spec, list(start_cols))
-    proof_tol = max(ctx.gap * abs(value), 1e-9) if kcov else 1e-9
     if kcov:
         ctx.progress.update(note="LP by cutting planes")
-        prices = concave_prices(red, spec, list(start_cols), opts.lp_cut_rounds, ctx.deadline, value + proof_tol)
+        prices = concave_prices(red, spec, list(start_cols), opts.lp_cut_rounds, ctx.deadline, value + proof_tol(value))
         record = {"rounds": prices.rounds, "stopped": prices.stopped, "lp_value": prices.lp_value}
     else:
         prices = lp_prices(red, spec, list(start_cols), ctx.deadline)  # its rounds: the fixing record's "rounds"
@@ -338,7 +333,7 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
     lp_bound = float(np.floor(prices.value + 1e-6)) if integral else prices.value
     best = list(start_cols)
     ctx.progress.update(incumbent=value, bound=lp_bound, note="LP relaxation")
-    if value < lp_bound - proof_tol:
+    if value < lp_bound - proof_tol(value):
         if kcov:  # the poses a better solution may use: few, and each swap costs more than in max coverage
             promising = keep_columns(prices, value, integral, best)
         else:
@@ -351,8 +346,7 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
         if _value(red, spec, cand) > value:
             best, value = cand, _value(red, spec, cand)
             ctx.progress.update(incumbent=value, note="LP-guided local search")
-            proof_tol = max(ctx.gap * abs(value), 1e-9) if kcov else 1e-9
-    proven = value >= lp_bound - proof_tol
+    proven = value >= lp_bound - proof_tol(value)
     keep = keep_columns(prices, value, integral, best) if not proven else np.asarray(best)
     note = {"lp_fixing": {"lp_bound": prices.value, "kept_poses": len(keep), "of": red.n_poses, "against": value}}
     note["lp_fixing"] |= record

@@ -56,6 +56,17 @@ class Context:
         return replace(self, deadline=self.deadline.sub(limit))
 
 
+# the exact methods' work budgets (recorded in a Result's params.budgets)
+WORK_BUDGETS = (
+    "warm_restarts",
+    "warm_restarts_fixing",
+    "lp_search_restarts",
+    "lp_search_seeds",
+    "lagrangian_iterations",
+    "lp_cut_rounds",
+)
+
+
 @dataclass(frozen=True)
 class ExactOptions:
     """Options of the exact MIP methods (highs, scip, cbc, cvxpy-highs, cvxpy-scip).
@@ -90,14 +101,7 @@ class ExactOptions:
     lp_cut_rounds: int = 400
 
     def __post_init__(self):
-        for k in (
-            "warm_restarts",
-            "warm_restarts_fixing",
-            "lp_search_restarts",
-            "lp_search_seeds",
-            "lagrangian_iterations",
-            "lp_cut_rounds",
-        ):
+        for k in WORK_BUDGETS:
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InputError(f"{k} must be a whole number >= 0 (a work budget), got {v!r}")
