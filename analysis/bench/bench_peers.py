@@ -1,12 +1,15 @@
 """cpo against the solvers a user would pick instead, on the same model of the same instance.
 
 For every instance and number of cameras n, cpo's model is exported once (``cpo.export``:
-max coverage, compact form, after cpo's exact reductions; the same file for every peer),
-then each contender runs in a fresh process of its own, with the same time limit and
-thread count, on this machine, one after the other:
+max coverage on a vehicle, the scene's own k-coverage model on a scene, compact form, after
+cpo's exact reductions; the same file for every peer), then each contender runs in a fresh
+process of its own, with the same time limit and thread count, on this machine, one after
+the other:
 
 * ``cpo``: ``cpo solve NAME -p n=N --method highs`` (the whole command: loading the cached
-  instance, reductions, warm start, LP fixing, the MIP, verification);
+  instance, reductions, warm start, LP fixing, the MIP, verification). On a scene (the
+  office, the crane) the model has the scene's own number of cameras (``--n`` does not
+  apply) and one row per ``--qualities`` entry (``-p quality=...`` for cpo);
 * ``highs``, ``scip``, ``cbc``, ``cp-sat``: the plain solver reading the exported MPS file
   (HiGHS through highspy, SCIP through pyscipopt, PuLP's bundled CBC binary, OR-Tools CP-SAT
   through its model builder), relative gap 1e-4 as cpo's default.
@@ -17,7 +20,7 @@ peer did not prove optimality within the limit the ratio is at least limit / cpo
 written ``>x``). Exporting is not counted for anyone.
 
     python analysis/bench/bench_peers.py [--instances dozer bulldozer-32 ...] [--n 5 10]
-        [--time-limit 120] [--threads 1 2] [--solvers highs scip cbc cp-sat]
+        [--time-limit 120] [--threads 1 2] [--solvers highs scip cbc cp-sat] [--qualities random:0 ...]
         [--out results/bench-peers]
 
 Writes ``runs.jsonl`` (one line per run) and ``table.md`` under --out.
@@ -149,9 +152,10 @@ def _fresh(argv: list[str], limit: float) -> tuple[dict, float]:
     return json.loads(lines[-1]), wall
 
 
-def run_cpo(name: str, n: int, limit: float, threads: int, tmp: Path) -> dict:
+def run_cpo(name: str, n: int, limit: float, threads: int, tmp: Path, quality: str | None = None) -> dict:
     out = tmp / f"cpo-{name}-{n}-{threads}.json"
     argv = [sys.executable, "-m", "cpo", "solve", name, "-p", f"n={n}", "--method", "highs"]
+    argv += ["-p", f"quality={quality}"] if quality else []
     argv += ["--time-limit", str(limit), "--threads", str(threads), "--json", str(out)]
     argv += ["--no-picture", "--no-scene", "--quiet", "--out", str(tmp)]
     t = time.perf_counter()
@@ -186,6 +190,20 @@ def _ratio(cpo: dict, peer: dict, limit: float) -> str:
     return f">x{max(limit, peer.get('wall_s', limit)) / cpo['wall_s']:.1f}"
 
 
+def _models(inst, ns: list[int], qualities: list[str] | None):
+    """(n, quality, model) per row: max coverage with each n on a vehicle; on a scene its own
+    k-coverage model (the one ``cpo solve`` solves there) with its own number of cameras, once
+    per quality given (default: the scene's own)."""
+    import cpo
+    from cpo.models.specs import scene_model
+
+    scene = inst.meta.get("scene")
+    if not scene:
+        return [(n, None, cpo.MaxCoverage(n=n)) for n in ns]
+    n = int(scene["n_cameras"])
+    return [(n, q, scene_model(inst, quality=q)) for q in (qualities or [scene["quality"]])]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--instances", nargs="+", default=list(DEFAULT_INSTANCES))
@@ -193,6 +211,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=120.0)
     ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     ap.add_argument("--solvers", nargs="+", default=list(PEERS), choices=PEERS)
+    ap.add_argument(
+        "--qualities",
+        nargs="+",
+        help="on scene instances: their k-coverage quality per row, e.g. random:0 random:1 (default: the scene's own)",
+    )
     ap.add_argument("--out", default="results/bench-peers")
     ap.add_argument("--peer", nargs=4, metavar=("SOLVER", "MPS", "LIMIT", "THREADS"), help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -217,13 +240,14 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tmp)
         for name in a.instances:
             inst = cpo.instance(name)  # built (and cached) before any clock starts
-            for n in a.n:
+            for n, quality, spec in _models(inst, a.n, a.qualities):
+                label = f"{name} ({quality})" if quality else name
                 mps = tmp / f"{name}-n{n}.mps"
-                e = cpo.export(inst, mps, cpo.MaxCoverage(n=n))
-                size = f"{e.rows:,} x {e.columns:,}, {e.nonzeros:,} nonzeros"
+                e = cpo.export(inst, mps, spec)
+                size = f"{spec.kind.value}: {e.rows:,} x {e.columns:,}, {e.nonzeros:,} nonzeros"
                 for threads in a.threads:
-                    row = {"instance": name, "n": n, "threads": threads, "model": size, "limit_s": a.time_limit}
-                    row["cpo"] = run_cpo(name, n, a.time_limit, threads, tmp)
+                    row = {"instance": label, "n": n, "threads": threads, "model": size, "limit_s": a.time_limit}
+                    row["cpo"] = run_cpo(name, n, a.time_limit, threads, tmp, quality)
                     for s in a.solvers:
                         got, wall = _fresh(
                             [sys.executable, __file__, "--peer", s, str(mps), str(a.time_limit), str(threads)],
