@@ -20,6 +20,7 @@ peer did not prove optimality within the limit the ratio is at least limit / cpo
 written ``>x``). Exporting is not counted for anyone.
 
     python analysis/bench/bench_peers.py [--instances dozer bulldozer-32 ...] [--n 5 10]
+        (default: the twelve thesis grids, dozer, car-M, bulldozer-mesh, the office, the crane)
         [--time-limit 120] [--threads 1 2] [--solvers highs scip cbc cp-sat] [--qualities random:0 ...]
         [--out results/bench-peers]
 
@@ -42,7 +43,10 @@ from pathlib import Path
 
 GAP = 1e-4
 PEERS = ("highs", "scip", "cbc", "cp-sat")
-DEFAULT_INSTANCES = ("dozer", "car-M", "bulldozer-32", "bulldozer-64", "mobile_crane-64", "bogaerts-crane")
+GRIDS = tuple(f"{v}-{r}" for r in (32, 64, 128) for v in ("bulldozer", "jcb", "mining-truck", "tractor-scraper"))
+# the twelve thesis grids, three physical instances, the office and the crane (a few qualities)
+DEFAULT_INSTANCES = GRIDS + ("dozer", "car-M", "bulldozer-mesh", "bogaerts-office", "bogaerts-crane")
+SCENE_QUALITIES = {"bogaerts-crane": ("random:0", "random:1", "random:53")}  # without --qualities
 
 
 # ---------------------------------------------------------------- one peer, in its own process
@@ -201,7 +205,8 @@ def _models(inst, ns: list[int], qualities: list[str] | None):
     if not scene:
         return [(n, None, cpo.MaxCoverage(n=n)) for n in ns]
     n = int(scene["n_cameras"])
-    return [(n, q, scene_model(inst, quality=q)) for q in (qualities or [scene["quality"]])]
+    qualities = qualities or SCENE_QUALITIES.get(inst.name, (scene["quality"],))
+    return [(n, q, scene_model(inst, quality=q)) for q in qualities]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -214,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--qualities",
         nargs="+",
-        help="on scene instances: their k-coverage quality per row, e.g. random:0 random:1 (default: the scene's own)",
+        help="on scene instances: their k-coverage quality per row, e.g. random:0 random:1 (default: the crane's "
+        "random:0 random:1 random:53, the other scenes' own)",
     )
     ap.add_argument("--out", default="results/bench-peers")
     ap.add_argument("--peer", nargs=4, metavar=("SOLVER", "MPS", "LIMIT", "THREADS"), help=argparse.SUPPRESS)
