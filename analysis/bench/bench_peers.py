@@ -194,6 +194,13 @@ def _ratio(cpo: dict, peer: dict, limit: float) -> str:
     return f">x{max(limit, peer.get('wall_s', limit)) / cpo['wall_s']:.1f}"
 
 
+def _cells(row: dict, solvers: list[str]) -> str:
+    """One row's cells: cpo's, then each peer's with its ratio to cpo's time."""
+    cells = [_cell(row["cpo"])]
+    cells += [f"{_cell(row[s])} ({_ratio(row['cpo'], row[s], row['limit_s'])})" for s in solvers]
+    return " | ".join(cells)
+
+
 def _models(inst, ns: list[int], qualities: list[str] | None):
     """(n, quality, model) per row: max coverage with each n on a vehicle; on a scene its own
     k-coverage model (the one ``cpo solve`` solves there) with its own number of cameras, once
@@ -264,18 +271,14 @@ def main(argv: list[str] | None = None) -> int:
                     rows.append(row)
                     log.write(json.dumps(row) + "\n")
                     log.flush()
-                    cells = [_cell(row["cpo"])] + [
-                        f"{_cell(row[s])} ({_ratio(row['cpo'], row[s], a.time_limit)})" for s in a.solvers
-                    ]
-                    print(f"| {name} | {n} | {threads} | " + " | ".join(cells) + " |", flush=True)
+                    print(f"| {label} | {n} | {threads} | " + _cells(row, a.solvers) + " |", flush=True)
                 mps.unlink()
     with open(out / "table.md", "w") as f:
         f.write(f"Limit {a.time_limit:g} s, gap {GAP:g}; ratio: the peer's wall time over cpo's (whole commands)\n\n")
         f.write("| instance | n | threads | model | cpo | " + " | ".join(a.solvers) + " |\n")
         f.write("|---|---|---|---|---|" + "---|" * len(a.solvers) + "\n")
         for r in rows:
-            cells = [_cell(r["cpo"])] + [f"{_cell(r[s])} ({_ratio(r['cpo'], r[s], a.time_limit)})" for s in a.solvers]
-            f.write(f"| {r['instance']} | {r['n']} | {r['threads']} | {r['model']} | " + " | ".join(cells) + " |\n")
+            f.write(f"| {r['instance']} | {r['n']} | {r['threads']} | {r['model']} | " + _cells(r, a.solvers) + " |\n")
     print(f"table: {out / 'table.md'}")
     return 0
 
