@@ -30,10 +30,10 @@ import uuid
 from collections import defaultdict
 from pathlib import Path
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.instance import load_instance_folder
+from cpo.core.progress import progress
 from cpo.instances.build import build_instance
-from cpo.instances.instance import load_instance_folder
-from cpo.progress import progress
 
 from .harness import Grid, append_line, failed_line, parse_instance_spec, pending_runs, prepare_output, run_cell
 

@@ -36,13 +36,13 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-from cpo import schema
-from cpo.errors import InputError
+from cpo.core import schema
+from cpo.core.errors import InputError
+from cpo.core.paths import results_dir
+from cpo.core.progress import progress
+from cpo.core.provenance import git_revision, package_versions
 from cpo.instances.build import build_instance
 from cpo.models.specs import Biobjective, MaxCoverage
-from cpo.paths import results_dir
-from cpo.progress import progress
-from cpo.provenance import git_revision, package_versions
 from cpo.solvers import registry
 from cpo.solvers.result import untimed
 from cpo.solvers.solve import run_method as solve_on

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.atomic import atomic_write_bytes
+from cpo.core.atomic import atomic_write_bytes
+from cpo.core.quality import quality_label
 from cpo.generators.rules import rule_of
-from cpo.models.quality import quality_label
 
 from .scene import camera_frame
 

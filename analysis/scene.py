@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.atomic import atomic_write_bytes
+from cpo.core.atomic import atomic_write_bytes
+from cpo.core.camera import camera_arrays
 from cpo.generators.orientations import Y_UP
 from cpo.generators.orientations import camera_frame as frame
 from cpo.generators.rules import rule_of
-from cpo.instances.camera import camera_arrays
 
 
 def camera_frame(inst, cam) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -71,7 +71,7 @@ def frustum_mesh(inst, cam, far: float | None = None) -> tuple[np.ndarray, np.nd
 
 
 def write_scene(instance, cameras, path: str | os.PathLike) -> Path:
-    """Write the scene of some cameras (:class:`cpo.instances.camera.Camera`, or pose ids)
+    """Write the scene of some cameras (:class:`cpo.core.camera.Camera`, or pose ids)
     to ``path`` (legacy VTK, binary); points are coloured by the instance's rule applied to
     the cameras' own geometry."""
     cams = [instance.cameras([c])[0] if isinstance(c, int | np.integer) else c for c in cameras]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.errors import InputError, SolverError
+from cpo.core.errors import InputError, SolverError
 
 VCCS_ENV = "CPO_VCCS"
 VCCS_PROGRAM = "cpo-vccs"

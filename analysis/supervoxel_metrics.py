@@ -38,7 +38,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 EPS_PX = 2
 NEIGHBOURS_3D = 8

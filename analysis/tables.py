@@ -24,8 +24,8 @@ import math
 import os
 from pathlib import Path
 
-from cpo.atomic import atomic_write_text
-from cpo.paths import results_dir
+from cpo.core.atomic import atomic_write_text
+from cpo.core.paths import results_dir
 
 from .harness import read_results
 from .thesis_results import read_table

@@ -9,8 +9,8 @@ import csv
 import os
 from pathlib import Path
 
-from cpo.errors import DataUnavailableError
-from cpo.paths import checkout_root
+from cpo.core.errors import DataUnavailableError
+from cpo.core.paths import checkout_root
 
 VEHICLES = {
     "bulldozer": "bulldozer",

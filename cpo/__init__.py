@@ -21,7 +21,7 @@ import os as _os
 _os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp workqueue tbb")
 
 _LAZY = {
-    "RELEASE": "cpo.provenance",
+    "RELEASE": "cpo.core.provenance",
     "instance": "cpo.api",
     "parts": "cpo.api",
     "solve": "cpo.api",
@@ -37,16 +37,16 @@ _LAZY = {
     "SetCover": "cpo.models.specs",
     "KCoverage": "cpo.models.specs",
     "Biobjective": "cpo.models.specs",
-    "Instance": "cpo.instances.instance",
-    "Camera": "cpo.instances.camera",
+    "Instance": "cpo.core.instance",
+    "Camera": "cpo.core.camera",
     "Result": "cpo.solvers.result",
     "Status": "cpo.solvers.result",
     "Design": "cpo.design",
-    "Error": "cpo.errors",
-    "InputError": "cpo.errors",
-    "ResourceError": "cpo.errors",
-    "SolverError": "cpo.errors",
-    "DataUnavailableError": "cpo.errors",
+    "Error": "cpo.core.errors",
+    "InputError": "cpo.core.errors",
+    "ResourceError": "cpo.core.errors",
+    "SolverError": "cpo.core.errors",
+    "DataUnavailableError": "cpo.core.errors",
 }
 __all__ = sorted(_LAZY)
 
@@ -55,7 +55,7 @@ def __getattr__(name):
     import importlib
 
     if name == "__version__":  # "0.3.0", or "0.3.0+g1a2b3c4" ("+g1a2b3c4.dirty") run from a checkout
-        globals()["__version__"] = value = importlib.import_module("cpo.provenance").version()
+        globals()["__version__"] = value = importlib.import_module("cpo.core.provenance").version()
         return value
     if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), name)

@@ -19,10 +19,10 @@ from typing import Any
 
 from cpo.analysis.dask_grid import run_grid_dask
 from cpo.analysis.harness import Grid, load_grid, run_grid
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.memory import memory_limit
 from cpo.generators.point_clouds import read_cloud
 from cpo.generators.supervoxels import supervoxels as _supervoxels
-from cpo.guards import memory_limit
 from cpo.instances.build import build_instance, model_parts, open_instance
 from cpo.instances.catalog import CATALOG
 from cpo.instances.parameters import overrides_from

@@ -14,12 +14,12 @@ import importlib
 import sys
 import time
 
-from cpo.errors import Error, InputError
-from cpo.guards import memory_limit
+from cpo.core.errors import Error, InputError
+from cpo.core.memory import memory_limit
+from cpo.core.params import parse_assignments
+from cpo.core.provenance import version
+from cpo.core.timing import process_start
 from cpo.instances.catalog import DEFAULT_INSTANCE
-from cpo.params import parse_assignments
-from cpo.provenance import version
-from cpo.timing import process_start
 
 # the model kinds as the command line spells them (cpo.models.problem.ModelKind, and pareto);
 # written out so that parsing loads nothing of the models

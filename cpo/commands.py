@@ -19,15 +19,19 @@ from cpo.analysis.harness import load_grid, read_results
 from cpo.analysis.pictures import compare_picture, front_picture, result_picture
 from cpo.analysis.scene import write_scene
 from cpo.analysis.tables import build_tables
-from cpo.atomic import atomic_write_text, reserve
+from cpo.core.atomic import atomic_write_text, reserve
+from cpo.core.errors import InputError, OutputError
+from cpo.core.memory import memory_limit
+from cpo.core.params import apply_overrides, coerce
+from cpo.core.paths import cache_dir, results_dir
+from cpo.core.quality import parse
+from cpo.core.timing import Deadline
 from cpo.design import start_poses
-from cpo.errors import InputError, OutputError
 from cpo.generators.mesh_parts import MESH_SUFFIXES
 from cpo.generators.point_clouds import OUT_SUFFIXES, read_cloud, write_labels
 from cpo.generators.rules import rule_of
 from cpo.generators.scene import dense_seconds, evaluate_dense, evaluation_points, spec_of
 from cpo.generators.supervoxels import surface_area
-from cpo.guards import memory_limit
 from cpo.instances.build import (
     build_instance,
     instance_of_result,
@@ -41,14 +45,10 @@ from cpo.instances.data import FILES, DataStore
 from cpo.instances.orlib import read_set_cover
 from cpo.instances.parameters import overrides_from
 from cpo.models.problem import ModelKind
-from cpo.models.quality import parse
 from cpo.models.specs import field_names, model_class, scene_model
-from cpo.params import apply_overrides, coerce
-from cpo.paths import cache_dir, results_dir
 from cpo.solvers import registry
 from cpo.solvers.registry import markdown_table
 from cpo.solvers.result import load_result
-from cpo.timing import Deadline
 
 from .report import front_table, instance_summary, parts_table, result_summary
 

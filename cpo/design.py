@@ -19,12 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpo.api import solve
-from cpo.errors import InputError
+from cpo.core.camera import Camera
+from cpo.core.errors import InputError
+from cpo.core.quality import parse
 from cpo.generators.continuous import continuous_model
 from cpo.generators.orientations import orientation_set
 from cpo.generators.rules import rule_of
-from cpo.instances.camera import Camera
-from cpo.models.quality import parse
 from cpo.models.specs import MaxCoverage, scene_model
 from cpo.solvers.result import Status
 from cpo.solvers.settle import settle
@@ -100,7 +100,7 @@ class Design:
         return DesignCamera(mount, orientation=int(r["orientation"]))
 
     def camera(self, c: DesignCamera):
-        """The :class:`cpo.instances.camera.Camera` of a design camera."""
+        """The :class:`cpo.core.camera.Camera` of a design camera."""
 
         if self.physical:
             return self.model.camera_of(c.mount, c.yaw, c.pitch, source="design")

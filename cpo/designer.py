@@ -34,14 +34,14 @@ import numpy as np
 
 from cpo.analysis.pictures import result_picture
 from cpo.analysis.scene import camera_frame
+from cpo.core.errors import InputError
+from cpo.core.progress import SolveProgress
+from cpo.core.timing import Deadline
 from cpo.design import Design
-from cpo.errors import InputError
 from cpo.generators.raycast import RayCaster
 from cpo.generators.rules import rule_of
 from cpo.instances.build import safe_name
-from cpo.progress import SolveProgress
 from cpo.solvers.result import load_result
-from cpo.timing import Deadline
 
 COLOURS = np.array([[190, 190, 190], [26, 158, 58], [31, 95, 209]], dtype=np.uint8)
 LEGEND = "grey: no view · green: 1 · blue: 2+ · orange: selected"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cpo.core.quality import quality_label
 from cpo.generators.scene import scene_lines, spec_of
-from cpo.models.quality import quality_label
 
 
 def instance_summary(inst, folder: Path | None, cache_hit: bool) -> str:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 MODELS = ("pinhole", "fisheye")
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.errors import InputError
+from cpo.core.camera import Camera
+from cpo.core.errors import InputError
 from cpo.generators.rules import rule_of
-from cpo.instances.camera import Camera
 
 from .camera_model import CameraModel
 from .mounts import mount_headings
@@ -316,7 +316,7 @@ def cell_matrix(model: ContinuousModel, cells: Cells, inflated: bool, deadline=N
     """(J, C) CSC bool: the points each cell's centre orientation sees (exact), or that any
     orientation of the cell can see (inflated); and (C,) whether the cell can hold a valid
     orientation (its centre is valid; inflated: the view-to-normal limit grown by delta).
-    (None, None) when ``deadline`` (a cpo.timing.Deadline) passes on the way."""
+    (None, None) when ``deadline`` (a cpo.core.timing.Deadline) passes on the way."""
     yc, pc = cells.centre
     rows, cols = [], []
     slack = model.cell_slack(*cells.size) if inflated else np.zeros(len(cells))

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 LAYOUTS = ("ring", "bowl")
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .orientations import Y_UP, camera_frame, normalize
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.errors import InputError
-from cpo.guards import check_memory, memory_budget
+from cpo.core.errors import InputError
+from cpo.core.memory import check_memory, memory_budget
 
 from .mesh_parts import PartMesh, decimate, merge_parts, read_parts
 from .up_axis import choose_up, rotation

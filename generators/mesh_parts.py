@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".off", ".dae", ".urdf")
 WHEEL_PATTERNS = ("*wheel*", "*tyre*", "*tire*", "*track*")

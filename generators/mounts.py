@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .mesh_parts import WHEEL_PATTERNS
 from .orientations import OrientationSpec, normalize, view_from_yaw_pitch

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.progress import progress
+from cpo.core.progress import progress
 
 from .camera_model import CameraModel
 from .raycast import RayCaster

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 Y_UP = np.array([0.0, 1.0, 0.0])
 Z_UP = np.array([0.0, 0.0, 1.0])

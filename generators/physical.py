@@ -20,11 +20,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from cpo.atomic import owned_prefix, remove_orphans
-from cpo.errors import InputError
-from cpo.instances.instance import Instance
-from cpo.paths import instance_dir
-from cpo.timing import StepTimer
+from cpo.core.atomic import owned_prefix, remove_orphans
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
+from cpo.core.paths import instance_dir
+from cpo.core.timing import StepTimer
 
 from .camera_model import CameraModel
 from .control_points import PointsSpec, control_points

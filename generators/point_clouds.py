@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.atomic import atomic_write_bytes
-from cpo.errors import InputError
-from cpo.guards import check_memory, memory_budget
+from cpo.core.atomic import atomic_write_bytes
+from cpo.core.errors import InputError
+from cpo.core.memory import check_memory, memory_budget
 
 CLOUD_SUFFIXES = (".ply", ".pcd", ".xyz", ".xyzn", ".xyzrgb", ".pts")
 BYTES_PER_POINT = 200  # open3d's cloud and cpo's arrays while reading, measured about 150
@@ -21,7 +21,7 @@ OUT_SUFFIXES = (".ply", ".npy")
 def read_cloud(path: str | os.PathLike):
     """(points (N, 3), colors (N, 3) 0..255 or None, normals (N, 3) or None) of a point
     cloud file (open3d: PLY, PCD, XYZ, XYZN, XYZRGB, PTS). The memory budget
-    (:func:`cpo.guards.memory_budget`) is checked against the most points the file's size
+    (:func:`cpo.core.memory.memory_budget`) is checked against the most points the file's size
     allows before it is read."""
     p = Path(path)
     if p.suffix.lower() not in CLOUD_SUFFIXES:

@@ -40,8 +40,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
-from cpo.timing import StepTimer
+from cpo.core.errors import InputError
+from cpo.core.timing import StepTimer
 
 from .frustum import DEFAULT_TOL, plane_tolerance
 from .orientations import Pub1CodeNine

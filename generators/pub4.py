@@ -37,12 +37,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.camera import Camera
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
+from cpo.core.params import from_dict
+from cpo.core.timing import StepTimer
 from cpo.generators.rules import rule_of
-from cpo.instances.camera import Camera
-from cpo.instances.instance import Instance
-from cpo.params import from_dict
-from cpo.timing import StepTimer
 
 from .orientations import Z_UP, normalize
 from .raycast import RayCaster

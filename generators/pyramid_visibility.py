@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.progress import progress
+from cpo.core.progress import progress
 
 from .bvh import PointTree, build_tree, count_inside, list_inside
 from .frustum import DEFAULT_TOL

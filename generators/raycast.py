@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-from cpo.errors import Error, InputError
+from cpo.core.errors import Error, InputError
 
 
 @functools.cache

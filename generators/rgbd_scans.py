@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from . import scenes, synthetic
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.errors import InputError
-from cpo.instances.camera import camera_arrays
+from cpo.core.camera import camera_arrays
+from cpo.core.errors import InputError
 
 from .bvh import build_tree
 from .camera_model import CameraModel

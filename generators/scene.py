@@ -34,13 +34,13 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.errors import InputError
+from cpo.core.checksum import sha256_of
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance, _thaw
+from cpo.core.memory import check_memory, human, memory_budget
+from cpo.core.quality import parse
+from cpo.core.timing import StepTimer
 from cpo.generators.rules import rule_of
-from cpo.guards import check_memory, human, memory_budget
-from cpo.instances.data import sha256_of
-from cpo.instances.instance import Instance, _thaw
-from cpo.models.quality import parse
-from cpo.timing import StepTimer
 
 from .camera_model import CameraModel
 from .field_of_view import count_all_in_view, list_all_in_view
@@ -321,7 +321,7 @@ def visibility(
     """(J, P) CSC bool: pose p sees point j (in view and range, free line of sight).
 
     positions, views, rights, ups: (P, 3); points: (J, 3). The memory is checked against
-    ``budget`` (bytes; default :func:`cpo.guards.memory_budget`) before any full pass, from
+    ``budget`` (bytes; default :func:`cpo.core.memory.memory_budget`) before any full pass, from
     ``estimate`` (:func:`estimate_visibility`, computed here when the pass is large), again
     after the field-of-view test has counted the pairs in view, and while the blocks are
     cast. The field-of-view test runs over all pairs (compiled, counting first); rays are
@@ -558,7 +558,7 @@ def evaluate_dense(instance, cameras, quality=None, points=None) -> dict:
     (same camera model, same ray casts): the quality's value as a share of its maximum
     (every sample at f(K)), and the shares seen by >= 1 and >= 2 cameras.
 
-    quality: a :class:`cpo.models.quality.Quality` (default: the scene's); points: a
+    quality: a :class:`cpo.core.quality.Quality` (default: the scene's); points: a
     precomputed (points, weights) pair from :func:`evaluation_points` (reused across designs).
     The samples are scored in blocks (:meth:`PhysicalRule.view_counts`), so the memory is
     the samples' own (checked before they are drawn) plus one block."""

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo import schema
-from cpo.errors import InputError
-from cpo.models.quality import parse
-from cpo.params import from_dict
+from cpo.core import schema
+from cpo.core.errors import InputError
+from cpo.core.params import from_dict
+from cpo.core.quality import parse
 
 from .camera_model import CameraModel
 from .orientations import MAX_ORIENTATIONS
@@ -172,7 +172,7 @@ class SceneSpec:
     """A scene (see the module docstring). builtin: the name of a scene cpo builds from
     primitives (``office``, ``crane``; :mod:`cpo.generators.scenes`), else ``mesh`` names
     the environment mesh file. quality: the scene's default quality (see
-    :func:`cpo.models.quality.parse`); n_cameras: the default number of cameras; seed:
+    :func:`cpo.core.quality.parse`); n_cameras: the default number of cameras; seed:
     every random draw (mounts, orientations, samples)."""
 
     name: str = "scene"

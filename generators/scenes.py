@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .camera_model import CameraModel
 from .scene_spec import PAPER_VFOV_DEG, AoiBox, MountRegion, OrientationSampling, SceneSpec

@@ -14,8 +14,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
-from cpo.timing import StepTimer
+from cpo.core.errors import InputError
+from cpo.core.timing import StepTimer
 
 from .filters import cov_min_rule
 from .frustum import plane_tolerance

@@ -55,8 +55,8 @@ import numba as nb
 import numpy as np
 from scipy.spatial import cKDTree
 
-from cpo.errors import InputError
-from cpo.guards import check_memory, memory_budget
+from cpo.core.errors import InputError
+from cpo.core.memory import check_memory, memory_budget
 
 VARIANTS = ("pub3", "thesis-cpo", "slic3d")
 NORMALIZERS = ("squared", "as-written")

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 SHAPES = ("car", "van", "truck", "bus", "dozer")
 

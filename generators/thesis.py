@@ -13,9 +13,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
-from cpo.instances.instance import Instance
-from cpo.timing import StepTimer
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
+from cpo.core.timing import StepTimer
 
 from .filters import cov_min_rule
 from .frustum import DEFAULT_TOL, plane_tolerance, pyramid_planes
@@ -232,7 +232,7 @@ def thesis_model(occupancy: np.ndarray, params: ThesisParams = ThesisParams()) -
 def thesis_from_grid(occupancy: np.ndarray, params: ThesisParams = ThesisParams()):
     """Build a thesis-profile (Pub2) instance from a cubic [z, y, x] occupancy grid.
 
-    Returns an :class:`cpo.instances.instance.Instance` whose meta holds the parameters
+    Returns an :class:`cpo.core.instance.Instance` whose meta holds the parameters
     as used (per-size values filled in), counts and step timings; the caller adds the
     name and the source.
     """

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .mesh_io import voxel_surface_mesh
 

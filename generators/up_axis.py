@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 AXES = ("z", "y", "x", "-z", "-y", "-x")
 SLAB = 0.03  # the lowest 3 % of the height

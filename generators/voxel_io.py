@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.atomic import atomic_write_bytes
-from cpo.errors import InputError
-from cpo.guards import check_memory, memory_budget
+from cpo.core.atomic import atomic_write_bytes
+from cpo.core.errors import InputError
+from cpo.core.memory import check_memory, memory_budget
 
 _VTK_TYPES = {
     "bit": None,

@@ -3,7 +3,7 @@ cached folder when nothing changed, otherwise check the resources, generate, and
 atomically.
 
 Where an instance lives: ``<instance dir>/<folder>`` with the instance dir from
-:func:`cpo.paths.instance_dir`. The folder of a catalog entry built with its defaults is its
+:func:`cpo.core.paths.instance_dir`. The folder of a catalog entry built with its defaults is its
 name (``bulldozer-32``; ``bulldozer-32-physical`` with the other profile); built with a
 preset or any parameter override it is ``<name>-<digest>``, the digest being the first 10
 hex digits of the build's parameter digest, so that non-default builds never overwrite the
@@ -28,7 +28,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from cpo.errors import InputError
+from cpo.core.checksum import sha256_of
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
+from cpo.core.params import apply_overrides, to_dict
+from cpo.core.paths import instance_dir
+from cpo.core.provenance import package_versions
 from cpo.generators.mesh_io import part_mesh
 from cpo.generators.mesh_parts import model_digest, mountable_parts
 from cpo.generators.physical import PhysicalParams
@@ -39,13 +44,9 @@ from cpo.generators.scene_spec import SceneSpec
 from cpo.generators.scenes import BUILTINS, builtin_spec
 from cpo.generators.simulated import SimulatedParams
 from cpo.generators.thesis import ThesisParams
-from cpo.params import apply_overrides, to_dict
-from cpo.paths import instance_dir
-from cpo.provenance import package_versions
 
 from .catalog import CATALOG, PROFILES, CatalogEntry, entry, folder_name, suggestions
-from .data import DataStore, sha256_of
-from .instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
+from .data import DataStore
 from .parameters import SHORTCUTS
 from .presets import PRESETS, preset_overrides
 from .profiles import PROFILE_BUILDERS, UNITS, Source, SourceParams, read_vehicle
@@ -371,7 +372,7 @@ def build_instance(
     "pub4" or "scene" (default: the entry's or the preset's, physical for user files). overrides:
     dotted parameter keys ({"camera.far_m": 15, "source.length_m": 7.5}); preset: a named
     set of overrides (:mod:`cpo.instances.presets`). out_dir: where the instance folder
-    goes (default :func:`cpo.paths.instance_dir`). force: regenerate. client: a
+    goes (default :func:`cpo.core.paths.instance_dir`). force: regenerate. client: a
     distributed.Client on which the physical profile builds its poses in blocks of mounts
     (:mod:`cpo.generators.pose_blocks`; the same instance, so the same cache entry).
     """

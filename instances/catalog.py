@@ -22,7 +22,7 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass, field
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 PROFILES = ("thesis", "physical", "pub4", "scene")
 DEFAULT_INSTANCE = "dozer"

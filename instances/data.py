@@ -4,7 +4,7 @@ Two collections: the thesis's voxel grids and meshes, named by their path in the
 thesis-data layout (``voxels/JCP_32.vtk``, ``meshes/bulldoser.obj``), and J. E. Beasley's
 OR-Library set-cover files (``orlib-scp/scp41.txt``; the public copy in
 pinam45/USCP_instances, pinned to one commit). A file is looked up in each folder of
-:func:`cpo.paths.data_search_path` (``CPO_DATA_DIR``, the cache, ``../shared/thesis-data``
+:func:`cpo.core.paths.data_search_path` (``CPO_DATA_DIR``, the cache, ``../shared/thesis-data``
 and ``../shared/benchmarks`` beside a checkout); otherwise it is downloaded from its public
 origin into the cache, with a progress bar, and verified against the checksum of the
 published file (sha256, or the git blob id for the files too large for the shared copy).
@@ -14,7 +14,6 @@ Nothing here is data: only names, sizes and checksums.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
 import tempfile
 import urllib.error
@@ -22,10 +21,11 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
-from cpo.atomic import owned_prefix, publish_mode, remove_orphans
-from cpo.errors import DataUnavailableError
-from cpo.paths import cache_dir, data_search_path
-from cpo.progress import progress
+from cpo.core.atomic import owned_prefix, publish_mode, remove_orphans
+from cpo.core.checksum import checksum_of
+from cpo.core.errors import DataUnavailableError
+from cpo.core.paths import cache_dir, data_search_path
+from cpo.core.progress import progress
 
 MAX_DOWNLOAD = 4 * 2**30  # a file of unknown size is refused beyond this
 _MR = "AnirudhPuligandla/multi-resolution-optimal-camera-placement"
@@ -294,25 +294,6 @@ _FILES += [(f"orlib-scp/{f}", b, f"sha256:{h}", _USCP, f"OR-Library/{f}", _USCP_
 FILES: dict[str, DataFile] = {f[0]: DataFile(*f) for f in _FILES}
 
 
-def checksum_of(path: Path, kind: str) -> str:
-    """The checksum of a file in the given kind ("sha256" or "gitblob")."""
-    if kind == "sha256":
-        h = hashlib.sha256()
-    elif kind == "gitblob":
-        h = hashlib.sha1()
-        h.update(b"blob %d\0" % path.stat().st_size)
-    else:
-        raise ValueError(kind)
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return f"{kind}:{h.hexdigest()}"
-
-
-def sha256_of(path: str | os.PathLike) -> str:
-    return checksum_of(Path(path), "sha256").split(":", 1)[1]
-
-
 _verified: dict[tuple[str, int, int], bool] = {}
 
 
@@ -331,7 +312,7 @@ def verify(path: Path, entry: DataFile) -> bool:
 class DataStore:
     """Finds (and if needed downloads) data files.
 
-    search: folders to look in (default: :func:`cpo.paths.data_search_path`);
+    search: folders to look in (default: :func:`cpo.core.paths.data_search_path`);
     cache: folder downloads go to (default: <cache>/data); download: allow downloading.
     """
 

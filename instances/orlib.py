@@ -16,12 +16,11 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.atomic import atomic_write_text
-from cpo.errors import InputError
-from cpo.guards import check_memory, human, memory_budget
-
-from .data import sha256_of
-from .instance import Instance
+from cpo.core.atomic import atomic_write_text
+from cpo.core.checksum import sha256_of
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
+from cpo.core.memory import check_memory, human, memory_budget
 
 FORMATS = ("orlib", "rail", "gecco")
 

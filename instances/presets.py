@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,9 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from typing_extensions import override
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
+from cpo.core.memory import check_memory, memory_budget
 from cpo.generators import mesh_io
 from cpo.generators.mesh_parts import load_bytes
 from cpo.generators.physical import physical_from_mesh
@@ -32,10 +34,8 @@ from cpo.generators.simulated import simulated_thesis_instance
 from cpo.generators.synthetic import vehicle_mesh
 from cpo.generators.thesis import thesis_from_grid
 from cpo.generators.up_axis import rotation
+from cpo.generators.vehicle_size import check_vehicle_extents, physical_estimate, size_notes
 from cpo.generators.voxel_io import grid_to_y_up, read_voxels
-from cpo.guards import check_memory, check_vehicle_extents, memory_budget, physical_estimate, size_notes
-
-from .instance import Instance
 
 FRONTS = ("", "+x", "-x", "+y", "-y", "+z", "-z")
 UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}

@@ -9,8 +9,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from cpo.atomic import atomic_write_text, publish_mode
-from cpo.errors import InputError
+from cpo.core.atomic import atomic_write_text, publish_mode
+from cpo.core.errors import InputError
 from cpo.generators.continuous import continuous_model
 
 from . import pyomo_model

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .problem import Model, ModelKind
 from .pyomo_common import base_model, side_constraints

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .linearized import check_size, product_pairs
 from .problem import Model, ModelKind

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.generators.continuous import Cells, cell_matrix
 
 from .problem import ModelKind

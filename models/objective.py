@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from cpo.core.quality import Quality
+
 from .problem import Model, ModelKind, pose_costs
-from .quality import Quality
 from .specs import KCoverage, MaxCoverage
 
 
@@ -21,7 +22,7 @@ class Objective:
     (sum_j w_j f(views_j), f(0) = 0, f(1), f(2), ... = view_values, constant after the
     last), set cover (the cost of the cameras, minimized). ``marginals``: a k-coverage
     quality given by its marginal values f(k) - f(k - 1) instead (the local search's form;
-    evaluated by :class:`cpo.models.quality.Quality`)."""
+    evaluated by :class:`cpo.core.quality.Quality`)."""
 
     spec: Model
     marginals: tuple[float, ...] | None = None

@@ -3,7 +3,7 @@ sparse-matrix path. Solving and exporting choose the same way."""
 
 from __future__ import annotations
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .problem import Model, ModelKind
 from .reductions import Reduced

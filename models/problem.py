@@ -20,7 +20,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 
 class ModelKind(StrEnum):

@@ -30,7 +30,7 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .problem import Model, ModelKind, pose_costs
 from .spacing import near_positions

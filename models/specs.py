@@ -14,10 +14,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.quality import Quality, parse
 
 from .problem import Model, ModelKind, check_cameras, check_share, check_spacing, check_view_values
-from .quality import Quality, parse
 
 FORMS = ("compact", "linearized")
 PRODUCTS = ("all", "seen")
@@ -96,8 +96,8 @@ class SetCover(Model):
 class KCoverage(Model):
     """n cameras maximizing sum_j w_j f(views_j) for f(1), f(2), ... = view_values
     (non-decreasing, f(0) = 0, constant after the last; concave for a submodular objective,
-    e.g. :func:`cpo.models.quality.random_decreasing`; non-concave such as
-    :func:`cpo.models.quality.at_least` (2) is solved exactly with binary views)."""
+    e.g. :func:`cpo.core.quality.random_decreasing`; non-concave such as
+    :func:`cpo.core.quality.at_least` (2) is solved exactly with binary views)."""
 
     n: int = 5
     view_values: tuple[float, ...] = (1.0, 1.5)
@@ -174,7 +174,7 @@ def as_model(model) -> Model:
 
 def scene_model(inst, n: int | None = None, quality=None, view_values=None, **kw):
     """The k-coverage model of a scene instance: its number of cameras and quality
-    function (see :mod:`cpo.models.quality`), unless ``n``, ``quality`` (a Quality or its
+    function (see :mod:`cpo.core.quality`), unless ``n``, ``quality`` (a Quality or its
     text, e.g. "at-least:2") or ``view_values`` say otherwise; kw: other KCoverage fields."""
 
     scene = inst.meta.get("scene") or {}

@@ -15,7 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import ClassVar
 
-from cpo.errors import SolverError
+from cpo.core.errors import SolverError
 
 from .options import Context, ExactOptions, RawSolution
 

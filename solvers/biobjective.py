@@ -14,7 +14,7 @@ import dataclasses
 import time
 from dataclasses import dataclass
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.models.problem import Model, ModelKind
 from cpo.models.specs import MaxCoverage, SetCover
 

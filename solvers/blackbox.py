@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.generators.pub4 import model_of
 from cpo.models.problem import Model, ModelKind
 

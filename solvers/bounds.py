@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from cpo.core.quality import Quality, greedy_marginals
+from cpo.core.timing import Deadline
 from cpo.models.highs_model import to_highs
 from cpo.models.matrix import build_matrix
 from cpo.models.objective import objective_value
 from cpo.models.problem import Model, ModelKind
-from cpo.models.quality import Quality, greedy_marginals
 from cpo.models.reductions import reduce_problem
-from cpo.timing import Deadline
 
 from .concave_lp import applies as concave_applies
 from .concave_lp import concave_prices

@@ -43,11 +43,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from cpo.core.quality import Quality
+from cpo.core.timing import Deadline
 from cpo.models.highs_model import new_highs
 from cpo.models.problem import Model, ModelKind
-from cpo.models.quality import Quality
 from cpo.models.reductions import Reduced
-from cpo.timing import Deadline
 
 CUT_ROUNDS = 400  # the work budget: master LPs solved (the crane's quality 0: 212 to the LP's value)
 LP_TOLERANCE = 1e-6  # stop when the bound is within this fraction of the best LP point's value

@@ -31,16 +31,16 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
+from cpo.core.memory import human, memory_budget
+from cpo.core.progress import SolveProgress
 from cpo.generators.continuous import Cells, cell_matrix, cells_by_mount, continuous_model
 from cpo.generators.rules import share_rule
 from cpo.generators.tables import poses_table
-from cpo.guards import human, memory_budget
-from cpo.instances.instance import Instance
 from cpo.models.problem import Model, ModelKind
 from cpo.models.reductions import Reduced
 from cpo.models.specs import MaxCoverage
-from cpo.progress import SolveProgress
 
 from .details import RefineDetails
 from .lp_fixing import lp_prices

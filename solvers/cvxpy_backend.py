@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cpo.errors import InputError, SolverError
+from cpo.core.errors import InputError, SolverError
 from cpo.models.highs_model import new_highs
 from cpo.models.matrix import MatrixModel
 

@@ -14,13 +14,13 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.quality import greedy_marginals, quality_check
 from cpo.models import pyomo_model
 from cpo.models.matrix import build_matrix, solution_vector
 from cpo.models.objective import Objective
 from cpo.models.paths import choose_path
 from cpo.models.problem import Model, ModelKind
-from cpo.models.quality import greedy_marginals, quality_check
 from cpo.models.reductions import Reduced, reduce_problem
 
 from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend  # noqa: F401 (they register)

@@ -6,7 +6,7 @@ of its algorithm, registered there: ``metropolis``, ``annealing`` (metropolis.py
 (rwls.py; set cover: rwls_set_cover.py), ``lh-rpso`` (pso.py), ``local-search``, ``ils``
 (local_search.py). k-coverage: gains and swaps by the quality's marginal values; a
 non-concave quality is ranked by its concave majorant in the greedy step
-(:func:`cpo.models.quality.greedy_marginals`).
+(:func:`cpo.core.quality.greedy_marginals`).
 
 | method          | what (the thesis's rules where marked *)                                      |
 |-----------------|--------------------------------------------------------------------------------|
@@ -32,10 +32,10 @@ import time
 import numpy as np
 from typing_extensions import override
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.quality import greedy_marginals, quality_check
 from cpo.models.objective import objective_value
 from cpo.models.problem import Model, ModelKind, pose_costs
-from cpo.models.quality import greedy_marginals, quality_check
 from cpo.models.spacing import near_positions
 
 from .bounds import heuristic_bounds, set_cover_bounds

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.models.highs_model import new_highs, to_highs, use_threads
 from cpo.models.matrix import MatrixModel
 

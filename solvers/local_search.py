@@ -21,9 +21,9 @@ import numpy as np
 import scipy.sparse as sp
 from typing_extensions import override
 
+from cpo.core.timing import Deadline
 from cpo.models.objective import Objective
 from cpo.models.spacing import near_of, near_positions
-from cpo.timing import Deadline
 
 from .greedy import greedy_max_coverage
 from .heuristics import KC_KINDS, Heuristic, refuse_seconds, search_ranks, whole_budgets

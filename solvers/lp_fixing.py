@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from cpo.core.timing import Deadline
 from cpo.models.highs_model import new_highs
 from cpo.models.problem import Model, ModelKind
 from cpo.models.reductions import Reduced
-from cpo.timing import Deadline
 
 
 @dataclass(frozen=True)

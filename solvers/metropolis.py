@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 from typing_extensions import override
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.models.spacing import near_positions
 
 from .greedy import greedy_thesis

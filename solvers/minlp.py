@@ -20,7 +20,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.generators.continuous import continuous_model
 from cpo.models import minlp
 from cpo.models.minlp import pairs_of

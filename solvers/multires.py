@@ -31,16 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.camera import Camera
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
+from cpo.core.progress import SolveProgress
+from cpo.core.timing import StepTimer
 from cpo.generators.orientations import orientation_set
 from cpo.generators.rules import rule_of
 from cpo.generators.supervoxels import supervoxels
 from cpo.generators.thesis import PyramidModel, assemble_instance, build_pyramid_instance
-from cpo.instances.camera import Camera
-from cpo.instances.instance import Instance
 from cpo.models.problem import Model, ModelKind
-from cpo.progress import SolveProgress
-from cpo.timing import StepTimer
 
 from .bounds import heuristic_bounds
 from .details import MultiresDetails

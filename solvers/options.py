@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.errors import InputError
-from cpo.progress import SolveProgress
-from cpo.timing import Deadline
+from cpo.core.errors import InputError
+from cpo.core.progress import SolveProgress
+from cpo.core.timing import Deadline
 
 PATHS = ("auto", "pyomo", "matrix")
 

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 from typing_extensions import override
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .heuristics import MC_KINDS, Heuristic, complete_greedily, whole_budgets
 from .registry import method
@@ -70,7 +70,7 @@ def lh_rpso(
     deadline=None,
 ):
     """Returns (pose ids of the best particle, stats). The budget is ``iterations``;
-    ``deadline`` (a :class:`cpo.timing.Deadline`) is only the caller's outer cap
+    ``deadline`` (a :class:`cpo.core.timing.Deadline`) is only the caller's outer cap
     (stats["time_limit_hit"])."""
     hit = False
     A = sp.csc_matrix(A)

@@ -20,7 +20,7 @@ import threading
 
 import numpy as np
 
-from cpo.errors import InputError, SolverError
+from cpo.core.errors import InputError, SolverError
 from cpo.models.highs_model import new_highs
 
 from .backend import Backend, backend

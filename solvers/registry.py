@@ -29,8 +29,8 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import ClassVar
 
-from cpo.errors import InputError
-from cpo.params import apply_overrides
+from cpo.core.errors import InputError
+from cpo.core.params import apply_overrides
 
 from .details import SettleDetails
 

@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from cpo import schema
-from cpo.atomic import atomic_write_text
-from cpo.errors import InputError
-from cpo.instances.camera import Camera
+from cpo.core import schema
+from cpo.core.atomic import atomic_write_text
+from cpo.core.camera import Camera
+from cpo.core.errors import InputError
 
 TIMING_KEYS = ("seconds", "started_utc")
 

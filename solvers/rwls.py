@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from typing_extensions import override
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 from .greedy import greedy_thesis
 from .heuristics import SC_KINDS, Heuristic, whole_budgets

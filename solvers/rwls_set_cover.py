@@ -241,10 +241,10 @@ def rwls_set_cover(
 ):
     """Unicost set cover of the (J, P) matrix by RWLS: ``max_steps`` local-search steps (a
     work budget: the same cover for a seed on any machine), stopping early once a cover of
-    ``target`` columns is found. ``deadline`` (a :class:`cpo.timing.Deadline`) is only the
+    ``target`` columns is found. ``deadline`` (a :class:`cpo.core.timing.Deadline`) is only the
     caller's outer cap; stats["time_limit_hit"] says whether it stopped the steps. Returns
     (columns, stats); columns is empty when some row cannot be covered. progress: a
-    :class:`cpo.progress.SolveProgress` told each new best size."""
+    :class:`cpo.core.progress.SolveProgress` told each new best size."""
     t0 = time.perf_counter()
     s = new_state(A)
     _seed(int(seed) % (2**31 - 1))

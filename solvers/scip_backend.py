@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.models.highs_model import write_model
 from cpo.models.matrix import MatrixModel
 

@@ -14,11 +14,11 @@ import time
 
 import numpy as np
 
+from cpo.core.provenance import result_provenance
 from cpo.generators.rules import rule_of
 from cpo.models.objective import Objective
 from cpo.models.problem import ModelKind, pose_costs
 from cpo.models.spacing import metres_per_unit, too_close
-from cpo.provenance import result_provenance
 
 from .result import Result, Status, Termination, termination_of
 

@@ -9,11 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.progress import SolveProgress
+from cpo.core.timing import Deadline
 from cpo.generators.rules import rule_of
 from cpo.models.specs import MaxCoverage, as_model, scene_model
-from cpo.progress import SolveProgress
-from cpo.timing import Deadline
 
 from . import registry
 from .options import Context, ExactOptions

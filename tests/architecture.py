@@ -28,14 +28,64 @@ class Edge:
     in_function: bool
 
 
-def modules(root: Path = ROOT) -> dict[str, Path]:
-    """Every module of the package: dotted name -> file, from the package-dir mapping."""
+@dataclass(frozen=True)
+class Contract:
+    """floors: top first, each a list of folders (relative to the root); inside: per folder,
+    its modules' order top first (each a list of dotted names); packages: folder -> package."""
+
+    floors: list[list[str]]
+    inside: dict[str, list[list[str]]]
+    packages: dict[str, str]
+
+
+def contract(root: Path = ROOT) -> Contract:
+    """The floors of ``pyproject.toml`` ([tool.cpo.architecture]) and the package-dir mapping."""
     cfg = tomllib.loads((root / "pyproject.toml").read_text())
+    arch = cfg["tool"]["cpo"]["architecture"]
+    split = lambda s: [m.strip() for m in s.split("|")]  # noqa: E731
+    folders = {folder: pkg for pkg, folder in cfg["tool"]["setuptools"]["package-dir"].items()}
+    inside = {folder: [split(x) for x in order] for folder, order in arch.get("inside", {}).items()}
+    return Contract([split(f) for f in arch["floors"]], inside, folders)
+
+
+def modules(root: Path = ROOT) -> dict[str, Path]:
+    """Every module of the package: dotted name -> file, from the package-dir mapping (the
+    .py files of each package folder itself; those in its subfolders are :func:`clients`
+    or unplaced)."""
     out: dict[str, Path] = {}
-    for pkg, folder in cfg["tool"]["setuptools"]["package-dir"].items():
+    for folder, pkg in contract(root).packages.items():
         for f in sorted((root / folder).glob("*.py")):
             out[pkg if f.stem == "__init__" else f"{pkg}.{f.stem}"] = f
     return out
+
+
+def clients(root: Path = ROOT) -> dict[str, Path]:
+    """The scripts of the floors that are not package folders (analysis/bench): "folder/stem"
+    -> file."""
+    c = contract(root)
+    out: dict[str, Path] = {}
+    for floor in c.floors:
+        for folder in floor:
+            if folder not in c.packages:
+                for f in sorted((root / folder).glob("*.py")):
+                    out[f"{folder}/{f.stem}"] = f
+    return out
+
+
+def unplaced(root: Path = ROOT) -> list[str]:
+    """Python files under a package folder that no floor places (a subfolder no floor names)."""
+    c = contract(root)
+    named = {f for floor in c.floors for f in floor}
+    bad = []
+    for folder in c.packages:
+        if folder not in named:
+            bad.append(f"{folder}/ (no floor names it)")
+        base = root / folder
+        for f in sorted(base.rglob("*.py")):
+            sub = f.parent.relative_to(root).as_posix()
+            if sub != folder and sub not in named and not any(p.startswith((".", "__")) for p in f.parts):
+                bad.append(f.relative_to(root).as_posix())
+    return bad
 
 
 def _targets(node, importer: str, is_pkg: bool, known) -> list[str]:
@@ -54,14 +104,17 @@ def _targets(node, importer: str, is_pkg: bool, known) -> list[str]:
     out = []
     for a in node.names:
         sub = f"{base}.{a.name}"
-        out.append(sub if sub in known else base)
+        # a client's import keeps the name it takes, to be checked by private()
+        out.append(sub if sub in known else f"{base}:{a.name}" if "/" in importer else base)
     return out
 
 
-def edges(mods: dict[str, Path]) -> list[Edge]:
-    """Every import of a cpo module by a cpo module (TYPE_CHECKING blocks excluded)."""
+def edges(mods: dict[str, Path], scripts: dict[str, Path] | None = None) -> list[Edge]:
+    """Every import of a cpo module by a cpo module or a client script (TYPE_CHECKING blocks
+    excluded). A client's import keeps the names it takes (``module:name``) so that
+    :func:`private` can see them."""
     out: list[Edge] = []
-    for name, path in mods.items():
+    for name, path in {**mods, **(scripts or {})}.items():
         tree = ast.parse(path.read_text(), str(path))
         is_pkg = path.stem == "__init__"
 
@@ -80,31 +133,52 @@ def edges(mods: dict[str, Path]) -> list[Edge]:
     return out
 
 
-def layers(root: Path = ROOT) -> list[list[str]]:
-    """The layer contract, top first: each layer a list of module prefixes."""
-    cfg = tomllib.loads((root / "pyproject.toml").read_text())
-    return [[m.strip() for m in layer.split("|")] for layer in cfg["tool"]["cpo"]["architecture"]["layers"]]
+def folder_of(module: str, c: Contract, mods: dict[str, Path], root: Path = ROOT) -> str | None:
+    """The folder (relative to the root) that holds a module or a client script."""
+    if "/" in module:
+        return module.rsplit("/", 1)[0]
+    path = mods.get(module.split(":", 1)[0])
+    return path.parent.relative_to(root).as_posix() if path is not None else None
 
 
-def layer_of(module: str, contract: list[list[str]]) -> int | None:
-    """The index (0 = top) of the most specific prefix that holds ``module``."""
-    best, depth = None, -1
-    for i, layer in enumerate(contract):
-        for p in layer:
-            inside = module == p or (module.startswith(p + ".") and "." in p)  # "cpo" holds only itself
-            if inside and p.count(".") > depth:
-                best, depth = i, p.count(".")
-    return best
+def floor_of(folder: str | None, c: Contract) -> int | None:
+    """The index (0 = top) of the floor that names ``folder``."""
+    for i, floor in enumerate(c.floors):
+        if folder in floor:
+            return i
+    return None
 
 
-def upward(all_edges: list[Edge], contract) -> list[Edge]:
-    """Imports that go up the layers (or leave a module no layer names)."""
+def _rank(module: str, order: list[list[str]]) -> int | None:
+    for i, group in enumerate(order):
+        if module in group:
+            return i
+    return None
+
+
+def upward(all_edges: list[Edge], c: Contract, mods: dict[str, Path], root: Path = ROOT) -> list[Edge]:
+    """Imports that go up the floors (or up a folder's own order), or leave or reach a
+    module no floor places."""
     bad = []
     for e in all_edges:
-        a, b = layer_of(e.importer, contract), layer_of(e.imported, contract)
+        fa, fb = folder_of(e.importer, c, mods, root), folder_of(e.imported, c, mods, root)
+        a, b = floor_of(fa, c), floor_of(fb, c)
         if a is None or b is None or b < a:
             bad.append(e)
+        elif fa == fb and fa in c.inside:
+            ra, rb = _rank(e.importer, c.inside[fa]), _rank(e.imported, c.inside[fa])
+            if ra is None or rb is None or rb < ra:
+                bad.append(e)
     return bad
+
+
+def private(all_edges: list[Edge], scripts: dict[str, Path]) -> list[Edge]:
+    """Imports by a client script of a name that is not public (a part beginning with "_")."""
+    return [
+        e
+        for e in all_edges
+        if e.importer in scripts and any(p.startswith("_") for p in e.imported.replace(":", ".").split("."))
+    ]
 
 
 def cycles(all_edges: list[Edge]) -> list[list[str]]:
@@ -153,26 +227,54 @@ def own_function_imports(all_edges: list[Edge]) -> list[Edge]:
     return [e for e in all_edges if e.in_function]
 
 
+def by_folder(all_edges: list[Edge], c: Contract, mods: dict[str, Path], root: Path = ROOT) -> list[str]:
+    """One line per floor, top first: its folders and how many imports go from each to
+    which folder."""
+    counts: dict[str, dict[str, int]] = {}
+    for e in all_edges:
+        fa, fb = folder_of(e.importer, c, mods, root), folder_of(e.imported, c, mods, root)
+        row = counts.setdefault(str(fa), {})
+        row[str(fb)] = row.get(str(fb), 0) + 1
+    lines = []
+    for i, floor in enumerate(c.floors):
+        for folder in floor:
+            row = counts.get(folder, {})
+            arrows = ", ".join(f"{to} {n}" for to, n in sorted(row.items(), key=lambda kv: floor_of(kv[0], c) or 0))
+            lines.append(
+                f"  floor {len(c.floors) - 1 - i}: {folder + '/':<16} -> {arrows or '(imports nothing of cpo)'}"
+            )
+    return lines
+
+
 def report(root: Path = ROOT) -> tuple[str, bool]:
-    mods = modules(root)
-    es = edges(mods)
-    contract = layers(root)
-    bad, cyc, inner = upward(es, contract), cycles(es), own_function_imports(es)
+    mods, scripts, c = modules(root), clients(root), contract(root)
+    es = edges(mods, scripts)
+    bad, cyc = upward(es, c, mods, root), cycles(es)
+    inner = own_function_imports([e for e in es if e.importer in mods])
+    priv, lost = private(es, scripts), unplaced(root)
     lines = [
-        f"{len(mods)} modules, {len(es)} imports of cpo modules; contract of {len(contract)} layers:",
-        *(f"  {i}. {' | '.join(layer)}" for i, layer in enumerate(contract)),
+        f"{len(mods)} modules and {len(scripts)} client scripts, {len(es)} imports of cpo modules; "
+        f"{len(c.floors)} floors, top first (imports by folder):",
+        *by_folder(es, c, mods, root),
         f"upward imports: {len(bad)}",
         *(f"  {e.importer}:{e.line} imports {e.imported}" for e in bad),
         f"cycles: {len(cyc)}",
         *(f"  {' <-> '.join(c)}" for c in cyc),
         f"function-level imports of cpo modules: {len(inner)}",
         *(f"  {e.importer}:{e.line} imports {e.imported}" for e in inner),
+        f"private names imported by clients: {len(priv)}",
+        *(f"  {e.importer}:{e.line} imports {e.imported}" for e in priv),
+        f"files no floor places: {len(lost)}",
+        *(f"  {f}" for f in lost),
     ]
-    return "\n".join(lines), not (bad or cyc or inner)
+    return "\n".join(lines), not (bad or cyc or inner or priv or lost)
 
 
 if __name__ == "__main__":
     text, ok = report()
-    print(text.split("\n", 1)[0] + " (upward 0, cycles 0, in functions 0)" if ok and "--quiet" in sys.argv else text)
+    if ok and "--quiet" in sys.argv:
+        print(text.split("\n", 1)[0].rsplit(";", 1)[0] + " (upward 0, cycles 0, in functions 0, private 0, unplaced 0)")
+    else:
+        print(text)
     print("architecture: kept" if ok else "architecture: BROKEN")
     sys.exit(0 if ok else 1)

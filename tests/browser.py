@@ -8,7 +8,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 # the network is closed on CI machines: without these Chromium keeps trying to reach Google
 FLAGS = (

@@ -47,7 +47,7 @@ def pytest_runtest_makereport(item, call):
     rep = outcome.get_result()
     if call.excinfo is None or require_data() or rep.outcome != "failed":
         return
-    from cpo.errors import DataUnavailableError
+    from cpo.core.errors import DataUnavailableError
 
     if call.excinfo.errisinstance(DataUnavailableError):
         import re
@@ -103,7 +103,7 @@ def data_file():
     """Path of a public data file, e.g. data_file('voxels/JCP_32.vtk') or
     data_file('orlib-scp/scp41.txt'): found locally or downloaded and verified, else the
     test is skipped naming the file (see :func:`missing_data`)."""
-    from cpo.errors import DataUnavailableError
+    from cpo.core.errors import DataUnavailableError
     from cpo.instances.data import DataStore
 
     store = DataStore(timeout_s=20.0)

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from cpo.instances.instance import Instance
+from cpo.core.instance import Instance
 
 
 def tiny(cols, n_points, positions=None, weights=None, costs=None):

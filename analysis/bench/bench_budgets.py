@@ -14,10 +14,11 @@ import platform
 import time
 
 import cpo
+from cpo.core.timing import Deadline
+from cpo.models.objective import Objective
 from cpo.models.reductions import reduce_problem
 from cpo.models.specs import MaxCoverage
-from cpo.solvers.exact import _value, warm_start
-from cpo.timing import Deadline
+from cpo.solvers.exact import warm_start
 
 DEFAULT = (
     "dozer,car-M,bulldozer-32,jcb-32,mining-truck-32,tractor-scraper-32,bulldozer-64,jcb-64,"
@@ -46,9 +47,9 @@ def main(argv=None) -> int:
             t = time.perf_counter()
             cols, st = warm_start(red, spec, restarts, deadline=deadline)
             dt = time.perf_counter() - t
+            value = Objective(spec).score(red.A, red.weights, cols, red.costs)
             print(
-                f"| {name} | {label} | {_value(red, spec, cols):.0f} | {st['restarts']} | {st.get('stopped')} "
-                f"| {dt:.2f} |",
+                f"| {name} | {label} | {value:.0f} | {st['restarts']} | {st.get('stopped')} | {dt:.2f} |",
                 flush=True,
             )
     return 0

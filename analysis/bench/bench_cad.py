@@ -21,7 +21,7 @@ import trimesh
 
 import cpo
 from cpo.analysis.pictures import result_picture
-from cpo.errors import Error
+from cpo.core.errors import Error
 from cpo.generators.mesh_io import load_mesh, normalize_mesh
 from cpo.generators.up_axis import rotation
 

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import cpo
 from cpo.analysis.thesis_results import read_table
-from cpo.atomic import atomic_write_text
-from cpo.paths import results_dir
+from cpo.core.atomic import atomic_write_text
+from cpo.core.paths import results_dir
 
 CERTIFIED = ["dozer", "car-M", "van-M", "truck-M", "bus-M", "bulldozer-mesh"]
 PUB4 = ["bulldozer-mesh", "dozer", "car-M", "bus-M"]

@@ -15,8 +15,8 @@ import sys
 from pathlib import Path
 
 import cpo
+from cpo.core.paths import checkout_root
 from cpo.instances.orlib import read_set_cover
-from cpo.paths import checkout_root
 
 
 def orlib_dir() -> Path:

@@ -18,9 +18,9 @@ import time
 
 from bench_orlib import orlib_dir
 
+from cpo.core.timing import Deadline
 from cpo.instances.orlib import read_set_cover
 from cpo.solvers.rwls_set_cover import rwls_set_cover
-from cpo.timing import Deadline
 
 TARGET = (
     [f"scp4{i}" for i in range(1, 11)]

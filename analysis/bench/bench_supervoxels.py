@@ -40,7 +40,7 @@ import numpy as np
 
 from cpo.analysis.supervoxel_baselines import vccs, vccs_program
 from cpo.analysis.supervoxel_metrics import boundary_map, graph, metrics_2d, metrics_3d
-from cpo.atomic import atomic_write_text as write_text
+from cpo.core.atomic import atomic_write_text as write_text
 from cpo.generators import rgbd_scans
 from cpo.generators.supervoxels import estimate_normals, supervoxels
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import pytest
 
+from cpo.core.timing import Deadline
 from cpo.solvers import backend as backends
 from cpo.solvers import exact, registry  # noqa: F401 (exact registers every backend)
 from cpo.solvers.options import Context, ExactOptions
 from cpo.solvers.result import Status, Termination
-from cpo.timing import Deadline
 
 KEYS = sorted(backends._BACKENDS)
 

@@ -44,7 +44,7 @@ def _solve(inst, method, kind, seed=3):
 
 
 def test_the_slow_clock_slows_the_process(monkeypatch):
-    from cpo.timing import Deadline
+    from cpo.core.timing import Deadline
 
     SlowClock(monkeypatch, SLOWDOWN)
     d = Deadline(1.0)

@@ -113,7 +113,7 @@ def test_version_names_the_release_and_the_revision(capsys):
     import re
 
     import cpo
-    from cpo.provenance import git_revision
+    from cpo.core.provenance import git_revision
 
     with pytest.raises(SystemExit) as e:
         main(["--version"])

@@ -297,7 +297,7 @@ def test_a_bad_or_taken_port_is_an_error_not_a_hang(capsys):
 
     from cpo import designer
     from cpo.cli import main
-    from cpo.errors import InputError
+    from cpo.core.errors import InputError
 
     inst = cpo.instance("car-S")
     for port in (-1, 70_000):

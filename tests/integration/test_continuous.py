@@ -151,7 +151,7 @@ def test_minlp_export_and_size_guard(car_s_physical, tmp_path):
 
 
 def test_refine_keeps_within_the_memory_budget_and_says_what_is_loose(car_s_physical):
-    from cpo.guards import memory_limit
+    from cpo.core.memory import memory_limit
 
     with memory_limit("64K"):  # not even the first round of cells fits
         r = cpo.solve(car_s_physical, cpo.MaxCoverage(n=5), "refine", gap=1e-9)
@@ -193,7 +193,7 @@ def test_a_timed_solve_leaves_its_outputs_time():
     import argparse
 
     from cpo.commands import OUTPUTS_S, _leave_time_for_outputs
-    from cpo.timing import Deadline
+    from cpo.core.timing import Deadline
 
     d = Deadline.of(60.0)
     args = argparse.Namespace(no_picture=False, no_scene=False)

@@ -54,7 +54,7 @@ def test_grid_files(tmp_path):
     g = load_grid(p)
     assert g.instances == ("car-S",) and g.seeds == (1, 2)
     p.write_text('instances = []\nmethods = ["greedy"]\n')
-    from cpo.errors import InputError
+    from cpo.core.errors import InputError
 
     with pytest.raises(InputError, match="non-empty"):
         load_grid(p)

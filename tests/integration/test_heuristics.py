@@ -5,7 +5,7 @@ import pytest
 from toys import tiny
 
 import cpo
-from cpo.instances.instance import Instance
+from cpo.core.instance import Instance
 from cpo.solvers.bounds import greedy_certificate
 from cpo.solvers.greedy import greedy_thesis
 from cpo.solvers.registry import methods

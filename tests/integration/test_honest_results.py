@@ -204,7 +204,7 @@ def test_results_go_to_the_working_directory(tmp_path, monkeypatch):
 
 
 def test_progress_lines_report_incumbent_and_bound(car_m):
-    from cpo.progress import SolveProgress
+    from cpo.core.progress import SolveProgress
 
     lines = []
 
@@ -262,7 +262,7 @@ def test_ctrl_c_stops_a_solve_and_leaves_no_file(tmp_path, data_file):
 
 _SCIP_LOG = """
 import sys, numpy as np
-from cpo.instances.instance import Instance
+from cpo.core.instance import Instance
 import cpo
 rng = np.random.default_rng(3)
 inst = Instance.from_matrix(rng.random((500, 600)) < 0.03)

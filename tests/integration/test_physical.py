@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.params import apply_overrides
 from cpo.generators.camera_model import CameraModel
 from cpo.generators.control_points import PointsSpec, Zone, control_points
 from cpo.generators.physical import MountSpec, OrientationSpec, PhysicalParams, physical_from_mesh
 from cpo.generators.raycast import RayCaster
 from cpo.generators.synthetic import vehicle_mesh
-from cpo.params import apply_overrides
 
 
 def _box_vehicle(size=(2.0, 2.0, 2.0)):

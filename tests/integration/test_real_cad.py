@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 import cpo
-from cpo.errors import InputError, ResourceError
+from cpo.core.errors import InputError, ResourceError
 from cpo.generators.mesh_io import load_mesh, normalize_mesh, part_mesh
 from cpo.generators.rules import PhysicalRule, rule_of
 from cpo.generators.up_axis import AXES, rotation

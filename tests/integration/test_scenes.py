@@ -12,9 +12,9 @@ import scipy.sparse as sp
 import trimesh
 
 import cpo
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.quality import Quality, at_least, clipped, parse, random_decreasing
 from cpo.generators.rules import rule_of
-from cpo.models.quality import Quality, at_least, clipped, parse, random_decreasing
 from cpo.solvers.local_search import objective, swap_local_search
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cpo
-from cpo.instances.instance import Instance
+from cpo.core.instance import Instance
 from cpo.instances.orlib import read_set_cover, write_orlib
 from cpo.solvers.result import Status
 
@@ -322,9 +322,12 @@ def test_lp_guided_search_runs_several_seeds_up_to_the_lp_bound(seed):
     for k in (1, 4):
         opts = ExactOptions(lp_search_seeds=k, lp_search_restarts=5)
         best, rec = exact._lp_guided_search(red, spec, list(start), lp, opts, Context())
-        again, _ = exact._lp_guided_search(red, spec, list(start), lp, opts, Context())
-        assert sorted(best) == sorted(again) and rec["seeds"] == k and not rec["time_limit_hit"]
+        again, again_rec = exact._lp_guided_search(red, spec, list(start), lp, opts, Context())
+        assert sorted(best) == sorted(again) and rec == again_rec and not rec["time_limit_hit"]
         found[k] = exact._value(red, spec, best)
+        # every seed runs unless one reaches the LP bound, which stops the search there
+        at_bound = found[k] >= lp - 1e-9
+        assert rec["seeds"] == k or (at_bound and rec["stopped"] == "reached the bound" and rec["seeds"] < k)
     assert found[1] < found[4] <= lp
     r = cpo.solve(inst, n=6, fixing="on", path="matrix", lp_search_restarts=5)
     assert r.status == Status.OPTIMAL and r.verified and r.objective >= found[4]
@@ -384,7 +387,7 @@ def test_concave_cutting_plane_lp_bounds_every_selection_that_uses_the_pose(seed
     the whole model), and each pose's potential bounds every selection that uses it (checked
     against the MIP with the pose fixed); the exact pipeline with the fixing (forced on at any
     size) proves the same optimum as without it."""
-    from cpo.models.quality import random_decreasing
+    from cpo.core.quality import random_decreasing
     from cpo.models.reductions import reduce_problem
     from cpo.models.specs import KCoverage
     from cpo.solvers.bounds import lp_relaxation

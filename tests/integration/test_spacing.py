@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cpo
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.models.spacing import near_positions, spacing_rows, too_close
 from cpo.solvers import registry
 

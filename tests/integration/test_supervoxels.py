@@ -10,7 +10,7 @@ import pytest
 import cpo
 from cpo.analysis.supervoxel_baselines import vccs
 from cpo.analysis.supervoxel_metrics import metrics_2d
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.generators import rgbd_scans
 from cpo.generators.supervoxels import fibonacci_spiral, supervoxels
 

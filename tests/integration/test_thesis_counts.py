@@ -92,7 +92,7 @@ def test_points_outside_dilated_and_on_bowl(thesis_grid):
 
 
 def test_parameter_validation():
-    from cpo.errors import InputError
+    from cpo.core.errors import InputError
 
     for bad in (
         {"n_cameras": 0},
@@ -108,7 +108,7 @@ def test_parameter_validation():
 
 
 def test_non_cubic_grid_is_refused():
-    from cpo.errors import InputError
+    from cpo.core.errors import InputError
 
     with pytest.raises(InputError, match="cubic grid of size 32, 64, 128 or 256"):
         thesis_model(np.ones((10, 12, 10), bool))

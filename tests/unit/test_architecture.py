@@ -1,35 +1,101 @@
-"""The layer contract of pyproject.toml holds (the same check as ``make lint``), and the
-checker itself sees upward imports, cycles and imports inside functions."""
+"""The floors of pyproject.toml hold (the same check as ``make lint``), and the checker
+itself sees what breaks them: upward imports between folders and inside a folder's order,
+cycles, imports inside functions, a client script that imports a private name or climbs,
+and a file no floor places."""
 
 from __future__ import annotations
 
 import architecture as arch
+import pytest
 
 
-def test_the_package_keeps_its_layers():
+def test_the_package_keeps_its_floors():
     text, ok = arch.report()
     assert ok, text
+    # the report names every folder on its floor, top first
+    floors = [line.split(":")[1].split("->")[0].strip() for line in text.splitlines() if line.startswith("  floor ")]
+    assert floors == [
+        "analysis/bench/",
+        "cpo/",
+        "analysis/",
+        "solvers/",
+        "instances/",
+        "models/",
+        "generators/",
+        "core/",
+    ]
 
 
-def test_the_checker_sees_what_breaks_the_layers(tmp_path):
-    (tmp_path / "pkg").mkdir()
-    (tmp_path / "low").mkdir()
+def _tree(tmp_path, files: dict[str, str], inside: str = "") -> None:
     (tmp_path / "pyproject.toml").write_text(
-        '[tool.setuptools.package-dir]\n"cpo.pkg" = "pkg"\n"cpo.low" = "low"\n'
-        '[tool.cpo.architecture]\nlayers = ["cpo.pkg", "cpo.low"]\n'
+        '[tool.setuptools.package-dir]\n"cpo" = "top"\n"cpo.pkg" = "pkg"\n"cpo.low" = "low"\n'
+        '[tool.cpo.architecture]\nfloors = ["top/bench", "top", "pkg", "low"]\n' + inside
     )
-    (tmp_path / "pkg" / "__init__.py").write_text("")
-    (tmp_path / "pkg" / "a.py").write_text("from cpo.low import b\n")
-    (tmp_path / "low" / "__init__.py").write_text("")
-    (tmp_path / "low" / "b.py").write_text("def f():\n    from cpo.pkg import a\n    from . import c\n")
-    (tmp_path / "low" / "c.py").write_text("from . import b\n")
-    mods = arch.modules(tmp_path)
-    es = arch.edges(mods)
-    up = arch.upward(es, arch.layers(tmp_path))
-    assert [(e.importer, e.imported) for e in up] == [("cpo.low.b", "cpo.pkg.a")]
+    for folder in ("top", "top/bench", "pkg", "low"):
+        (tmp_path / folder).mkdir(parents=True, exist_ok=True)
+    for name in ("top/__init__.py", "pkg/__init__.py", "low/__init__.py"):
+        (tmp_path / name).write_text("")
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+
+
+def _bad(tmp_path):
+    mods, scripts, c = arch.modules(tmp_path), arch.clients(tmp_path), arch.contract(tmp_path)
+    es = arch.edges(mods, scripts)
+    return {(e.importer, e.imported) for e in arch.upward(es, c, mods, tmp_path)}, es, scripts
+
+
+def test_the_checker_sees_upward_imports_cycles_and_function_imports(tmp_path):
+    _tree(
+        tmp_path,
+        {
+            "pkg/a.py": "from cpo.low import b\n",
+            "low/b.py": "def f():\n    from cpo.pkg import a\n    from . import c\n",
+            "low/c.py": "from . import b\n",
+        },
+    )
+    up, es, _ = _bad(tmp_path)
+    assert up == {("cpo.low.b", "cpo.pkg.a")}
     assert arch.cycles(es) == [["cpo.low.b", "cpo.low.c", "cpo.pkg.a"]]
     assert {(e.importer, e.imported) for e in arch.own_function_imports(es)} == {
         ("cpo.low.b", "cpo.pkg.a"),
         ("cpo.low.b", "cpo.low.c"),
     }
-    assert not arch.report(tmp_path)[1]
+    text, ok = arch.report(tmp_path)
+    assert not ok and "cpo.low.b:2 imports cpo.pkg.a" in text
+
+
+@pytest.mark.parametrize(
+    "script, offence",
+    [
+        ("from cpo.pkg.a import _hidden\n", "private names imported by clients: 1"),
+        ("from cpo.pkg._impl import thing\n", "private names imported by clients: 1"),
+    ],
+)
+def test_a_client_script_may_import_only_public_names(tmp_path, script, offence):
+    _tree(tmp_path, {"pkg/a.py": "", "top/bench/run.py": script})
+    text, ok = arch.report(tmp_path)
+    assert not ok and offence in text
+    _tree(tmp_path, {"top/bench/run.py": "import cpo\nfrom cpo.pkg import a\nfrom cpo.pkg.a import visible\n"})
+    text, ok = arch.report(tmp_path)
+    assert ok, text
+
+
+def test_the_order_inside_a_folder_is_kept(tmp_path):
+    inside = '[tool.cpo.architecture.inside]\ntop = ["cpo | cpo.cli", "cpo.api"]\n'
+    _tree(tmp_path, {"top/cli.py": "from cpo import api\n", "top/api.py": ""}, inside)
+    assert arch.report(tmp_path)[1]
+    _tree(tmp_path, {"top/cli.py": "", "top/api.py": "from cpo import cli\n"}, inside)
+    up, _, _ = _bad(tmp_path)
+    assert up == {("cpo.api", "cpo.cli")}
+    # a module the folder's order does not name cannot be placed
+    _tree(tmp_path, {"top/cli.py": "", "top/api.py": "", "top/extra.py": "from cpo import api\n"}, inside)
+    up, _, _ = _bad(tmp_path)
+    assert ("cpo.extra", "cpo.api") in up
+
+
+def test_a_file_no_floor_places_fails(tmp_path):
+    _tree(tmp_path, {"pkg/sub/stray.py": "import cpo\n"})
+    text, ok = arch.report(tmp_path)
+    assert not ok and "pkg/sub/stray.py" in text

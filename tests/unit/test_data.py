@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from cpo.errors import DataUnavailableError
-from cpo.instances.data import FILES, DataStore, checksum_of
+from cpo.core.checksum import checksum_of
+from cpo.core.errors import DataUnavailableError
+from cpo.instances.data import FILES, DataStore
 
 
 @pytest.fixture
@@ -137,7 +138,7 @@ def test_a_collection_name_fetches_every_file_in_it(served, tmp_path, monkeypatc
     monkeypatch.setenv("CPO_DATA_URL", url)
     monkeypatch.setenv("CPO_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("CPO_DATA_DIR", str(tmp_path / "none"))
-    monkeypatch.setattr("cpo.paths.checkout_root", lambda: None)  # no ../shared: everything is downloaded
+    monkeypatch.setattr("cpo.core.paths.checkout_root", lambda: None)  # no ../shared: everything is downloaded
     assert main(["data", "fetch", "orlib-scp/scp4"]) == 2  # not a collection: an unknown file
     assert "unknown data file" in capsys.readouterr().err
     for n in want:  # the collection's files one by one, then as a whole from the cache
@@ -165,7 +166,7 @@ def test_a_killed_downloads_part_file_is_removed_by_the_next(served, tmp_path, m
     import subprocess
     import sys
 
-    from cpo.atomic import owned_prefix
+    from cpo.core.atomic import owned_prefix
 
     root, url = served
     name = "voxels/JCP_32.vtk"

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 import cpo
+from cpo.core.instance import load_instance_folder
 from cpo.instances.build import build_instance
-from cpo.instances.instance import load_instance_folder
 
 BUILD = (
     "import sys, cpo; from cpo.instances.build import build_instance; "
@@ -114,7 +114,7 @@ def test_missing_solver_packages_are_refused_clearly(built, hide_package):
 def test_runs_in_the_same_second_get_their_own_result_files(tmp_path):
     from concurrent.futures import ThreadPoolExecutor
 
-    from cpo.atomic import reserve
+    from cpo.core.atomic import reserve
 
     with ThreadPoolExecutor(8) as pool:
         names = list(pool.map(lambda _: reserve(tmp_path, "20261218-093358-max-coverage-rwls-n5", ".json"), range(8)))
@@ -149,8 +149,8 @@ def test_two_solves_in_one_second_keep_both_results(tmp_path, monkeypatch):
 
 
 def test_atomic_writes_keep_links_modes_and_refuse_what_is_not_a_file(tmp_path):
-    from cpo.atomic import atomic_write_text
-    from cpo.errors import InputError
+    from cpo.core.atomic import atomic_write_text
+    from cpo.core.errors import InputError
 
     target = tmp_path / "target.json"
     target.write_text("old")

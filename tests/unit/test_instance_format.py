@@ -6,9 +6,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
+from cpo.core.instance import load_instance_folder, save_instance
 from cpo.instances.build import build_instance
-from cpo.instances.instance import load_instance_folder, save_instance
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +91,7 @@ def test_a_named_folder_is_not_overwritten_by_other_parameters(tmp_path):
 
 def test_a_failed_build_leaves_nothing(tmp_path, monkeypatch):
     import cpo
-    import cpo.instances.instance as inst_mod
+    import cpo.core.instance as inst_mod
 
     good = build_instance("car-S", profile="thesis", out_dir=tmp_path)
     before = sorted(p.name for p in good.folder.iterdir())
@@ -137,7 +137,7 @@ def test_written_files_have_the_usual_modes(small, tmp_path):
     import os
     import stat
 
-    from cpo.atomic import _UMASK, atomic_write_text
+    from cpo.core.atomic import _UMASK, atomic_write_text
 
     f = atomic_write_text(tmp_path / "x.json", "{}")
     assert stat.S_IMODE(os.stat(f).st_mode) == 0o666 & ~_UMASK
@@ -148,7 +148,7 @@ def test_written_files_have_the_usual_modes(small, tmp_path):
 def test_the_visibility_loads_the_same_in_any_row_order(tmp_path):
     import scipy.sparse as sp
 
-    from cpo.instances.instance import Instance, write_meta
+    from cpo.core.instance import Instance, write_meta
 
     rng = np.random.default_rng(0)
     A = sp.csc_matrix(rng.random((50, 30)) < 0.2)

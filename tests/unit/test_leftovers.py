@@ -9,7 +9,7 @@ import threading
 import time
 
 import cpo
-from cpo.atomic import owned_prefix, remove_orphans
+from cpo.core.atomic import owned_prefix, remove_orphans
 from cpo.instances.build import _lock, _remove_stale_locks
 
 

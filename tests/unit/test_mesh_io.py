@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.generators.mesh_io import load_mesh, normalize_mesh, voxel_surface_mesh, voxelize, voxelize_to_cube
 
 

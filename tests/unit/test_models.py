@@ -5,8 +5,8 @@ import pytest
 from toys import tiny
 
 import cpo
-from cpo.errors import InputError
-from cpo.instances.instance import Instance
+from cpo.core.errors import InputError
+from cpo.core.instance import Instance
 from cpo.models.problem import ModelKind
 from cpo.models.specs import KCoverage, MaxCoverage, SetCover, model_class
 

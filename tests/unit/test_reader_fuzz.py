@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cpo
-from cpo.errors import InputError, ResourceError
+from cpo.core.errors import InputError, ResourceError
 
 CLEAN = (InputError, ResourceError)
 
@@ -91,7 +91,7 @@ def dozer_folder(tmp_path_factory):
 def test_instance_metadata(dozer_folder, tmp_path, path, value):
     import shutil
 
-    from cpo.instances.instance import Instance, load_instance_folder, write_meta
+    from cpo.core.instance import Instance, load_instance_folder, write_meta
 
     folder = tmp_path / "dozer"
     if folder.exists():
@@ -188,7 +188,7 @@ def tiny_folder(tmp_path_factory):
     """A saved 20-point, 12-pose instance (6 mounts): every solve of it takes milliseconds."""
     import scipy.sparse as sp
 
-    from cpo.instances.instance import save_instance
+    from cpo.core.instance import save_instance
 
     a = sp.random(20, 12, density=0.3, random_state=np.random.default_rng(0), format="csc") > 0
     inst = cpo.Instance.from_matrix(a, positions=np.repeat(np.arange(6), 2), name="tiny")

@@ -9,7 +9,7 @@ from fuzzing import PATHS, SETTINGS, mutate, values
 from hypothesis import given
 
 import cpo
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.solvers.result import load_result
 
 

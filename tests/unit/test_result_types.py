@@ -10,8 +10,8 @@ import time
 from toys import tiny
 
 import cpo
+from cpo.core.timing import Deadline
 from cpo.solvers.result import SCHEMA, Result, SolutionStatus, Status, Termination, termination_of
-from cpo.timing import Deadline
 
 
 def test_a_termination_that_contradicts_the_status_gives_way():
@@ -65,9 +65,11 @@ def test_a_commands_clock_starts_with_its_process():
     import subprocess
     import sys
 
-    code = "import time; time.sleep(1.0); from cpo.timing import process_start as s; print(time.perf_counter() - s())"
+    code = (
+        "import time; time.sleep(1.0); from cpo.core.timing import process_start as s; print(time.perf_counter() - s())"
+    )
     age = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     assert 1.0 <= age <= 1.0 + 9.0  # at most PROCESS_AGE_CAP_S back
-    from cpo.timing import PROCESS_AGE_CAP_S, process_start
+    from cpo.core.timing import PROCESS_AGE_CAP_S, process_start
 
     assert 0.0 <= time.perf_counter() - process_start() <= PROCESS_AGE_CAP_S + 1e-6  # this long-lived one: capped

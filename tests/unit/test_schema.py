@@ -1,4 +1,4 @@
-"""The validation layer of the documents cpo reads (cpo.schema): versions, field checks and
+"""The validation layer of the documents cpo reads (cpo.core.schema): versions, field checks and
 the refusals they give, through each reader that uses it."""
 
 import json
@@ -7,8 +7,8 @@ import re
 
 import pytest
 
-from cpo import schema
-from cpo.errors import InputError
+from cpo.core import schema
+from cpo.core.errors import InputError
 
 
 def test_fields_are_checked_and_named():
@@ -89,7 +89,7 @@ def test_instance_metadata_carries_its_own_checksum(tmp_path):
     import numpy as np
     import scipy.sparse as sp
 
-    from cpo.instances.instance import Instance, load_instance_folder, read_meta, save_instance, write_meta
+    from cpo.core.instance import Instance, load_instance_folder, read_meta, save_instance, write_meta
 
     A = sp.csc_matrix(np.random.default_rng(0).random((20, 8)) < 0.3)
     folder = save_instance(Instance.from_matrix(A), tmp_path / "m")

@@ -6,7 +6,7 @@ import itertools
 import pytest
 
 import cpo
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.generators.orientations import MAX_ORIENTATIONS, OrientationSpec, ThesisCross
 
 
@@ -97,7 +97,7 @@ def test_set_cover_headers_are_checked_against_the_file_before_allocating(tmp_pa
 def test_a_gzip_bomb_is_refused_while_it_is_read(tmp_path, monkeypatch):
     import gzip
 
-    from cpo.errors import ResourceError
+    from cpo.core.errors import ResourceError
     from cpo.instances.orlib import read_set_cover
 
     monkeypatch.setenv("CPO_MAX_MEMORY", "100M")

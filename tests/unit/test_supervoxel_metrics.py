@@ -15,7 +15,7 @@ from cpo.analysis.supervoxel_metrics import (
     metrics_3d,
     undersegmentation_error,
 )
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 
 def halves(h=4, w=4, at=2):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 from cpo.generators.voxel_io import read_binvox, read_voxels, read_vtk, write_vtk
 
 

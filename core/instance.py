@@ -29,12 +29,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import scipy.sparse as sp
 
-from cpo import schema
-from cpo.atomic import atomic_directory, atomic_write_bytes
-from cpo.errors import InputError
-
-from .camera import Camera
-from .data import sha256_of
+from cpo.core import schema
+from cpo.core.atomic import atomic_directory, atomic_write_bytes
+from cpo.core.camera import Camera
+from cpo.core.checksum import sha256_of
+from cpo.core.errors import InputError
 
 FORMAT_VERSION = schema.VERSIONS["instance metadata"][1]  # 2: meta["rule"] and occluders.parquet; 3: meta's sha256
 FILES = ("poses.parquet", "points.parquet", "visibility.parquet", "positions.parquet", "meta.json")
@@ -267,7 +266,7 @@ class Instance:
         return {c: v[int(p)].item() for c, v in self._pose_columns.items()}
 
     def cameras(self, pose_ids) -> tuple:
-        """The :class:`cpo.instances.camera.Camera` of each pose id, in the given order."""
+        """The :class:`cpo.core.camera.Camera` of each pose id, in the given order."""
 
         def vec(r, a, b, c):
             v = (r.get(a), r.get(b), r.get(c))

@@ -10,7 +10,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 
 def _read_umask() -> int:

@@ -6,7 +6,7 @@ CPO_INSTANCE_DIR where generated instances go (default <cache>/instances, outsid
                  source tree: the folders are a cache, rebuilt from their sources)
 CPO_RESULTS_DIR  where results go (default ./results under the current directory)
 CPO_DATA_URL     base URL to download data from instead of the public GitHub origin
-CPO_MAX_MEMORY   memory budget of a build (default 60 % of RAM; see cpo.guards)
+CPO_MAX_MEMORY   memory budget of a build (default 60 % of RAM; see cpo.core.memory)
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 Vec = tuple[float, float, float]
 

@@ -9,7 +9,7 @@ import types
 import typing
 from typing import Any
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 
 def _coerce(value: Any, hint: Any, key: str) -> Any:

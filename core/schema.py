@@ -9,7 +9,7 @@ reads is refused, naming both); :func:`check` checks the keys
 of a table against declared fields (:func:`whole`, :func:`number`, :func:`text`,
 :func:`names`, :func:`table`, :func:`list_of`, :func:`one_of`, :func:`optional`): types,
 finiteness, ranges and lengths before any value is used, unknown keys refused where the
-document's keys are all declared. Every refusal is one :class:`~cpo.errors.InputError`
+document's keys are all declared. Every refusal is one :class:`~cpo.core.errors.InputError`
 that names the file, the field, what was expected and what arrived.
 
 The versions (``VERSIONS``): a file without its version field is read as version 1.
@@ -26,7 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cpo.errors import InputError
+from cpo.core.errors import InputError
 
 __all__ = [
     "VERSIONS",

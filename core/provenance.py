@@ -8,7 +8,7 @@ import platform
 import subprocess
 from importlib import metadata
 
-from cpo.paths import checkout_root
+from cpo.core.paths import checkout_root
 
 RELEASE = "0.3.0"  # the package's version; ``cpo.__version__`` adds the git revision of a checkout
 
