@@ -35,7 +35,7 @@ from cpo.core.instance import load_instance_folder
 from cpo.core.progress import progress
 from cpo.instances.build import build_instance
 
-from .harness import Grid, append_line, failed_line, parse_instance_spec, pending_runs, prepare_output, run_cell
+from .harness import Grid, append_line, build_request, failed_line, pending_runs, prepare_output, run_cell
 
 SHARES = ("folder", "dask")
 
@@ -44,8 +44,7 @@ def _build(inst_name: str, profile: str | None, share: str, threads: dict):
     """The build task: the instance's folder (share="folder") or the Instance itself."""
     _limit_threads(threads)
 
-    base, overrides = parse_instance_spec(inst_name)
-    built = build_instance(base, profile=profile, overrides=overrides)
+    built = build_instance(**build_request(inst_name, profile))
     return str(built.folder) if share == "folder" else built.instance
 
 

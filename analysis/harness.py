@@ -7,7 +7,8 @@ A grid is a TOML or JSON file:
     instances = ["car-S", "car-M"]
     profile = "thesis"                 # optional: the profile every instance is built with
     methods = ["highs", "greedy", "rwls", "lh-rpso", "multires:highs", "multires:greedy"]
-    seeds = [0, 1, 2]                  # stochastic methods run once per seed, others once
+    seeds = [0, 1, 2]                  # the methods' seeds: stochastic methods run once per seed, others once
+    sample_seeds = [0, 1, 2]           # an instance that samples (Pub1) once per sampling seed: NAME@seed=k
     time_limits = [600]
     n = 5
     [params.rwls]                      # optional per-method parameters
@@ -19,7 +20,10 @@ Methods are method specs of the registry (``cpo methods``): ``highs``, ``greedy`
 ``multires:highs``, ``multires:greedy@rules=thesis``, ...; ``biobjective:<exact method>``
 runs Pub1's lexicographic method; ``@gap=0.05`` (and ``@p=0.95`` for the bi-objective) sets
 the call's gap, so ``highs@gap=0.05`` and ``highs`` are two methods of one grid.
-``[params.<method spec>]`` tables give method options.
+``[params.<method spec>]`` tables give method options. An instance entry may carry
+overrides and a preset: ``pub1-mining-truck@preset=pub1-radius-48,seed=3``. Method seeds
+beside a Pub1 instance without ``sample_seeds`` are refused when the grid is read (they
+would be copies of one sample).
 Each line holds instance, profile, parameter digest, method, parameters, seed, status,
 objective, bound, gap, time, coverage %, cameras, package versions, git revision and a run
 key; a rerun skips the keys already in the file (a line cut by an interruption is ignored
@@ -38,10 +42,12 @@ from pathlib import Path
 
 from cpo.core import schema
 from cpo.core.errors import InputError
+from cpo.core.instance import SAMPLED_VARIANTS
 from cpo.core.paths import results_dir
 from cpo.core.progress import progress
 from cpo.core.provenance import git_revision, package_versions
 from cpo.instances.build import build_instance
+from cpo.instances.catalog import CATALOG
 from cpo.models.specs import Biobjective, MaxCoverage
 from cpo.solvers import registry
 from cpo.solvers.result import untimed
@@ -51,10 +57,7 @@ from cpo.solvers.solve import run_method as solve_on
 def is_stochastic(method: str) -> bool:
     """Whether a method spec's result depends on the seed (multires: its inner method's)."""
 
-    m, values = registry.parse(split_common(method)[0])
-    if "inner" in values:
-        return registry.parse(values["inner"])[0].stochastic
-    return m.stochastic
+    return registry.is_stochastic(split_common(method)[0])
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,7 @@ GRID_FIELDS = {
     "instances": schema.names(),
     "methods": schema.names(),
     "seeds": schema.list_of(schema.whole(0), max_len=10_000),
+    "sample_seeds": schema.list_of(schema.whole(0), max_len=10_000),
     "time_limits": schema.list_of(schema.any_of(_time_limit, schema.one_of("none")), max_len=1_000),
     "n": schema.whole(1),
     "profile": schema.optional(schema.text()),
@@ -97,9 +101,10 @@ GRID_FIELDS = {
 
 def load_grid(path: str | os.PathLike) -> Grid:
     """A benchmark grid file (TOML or JSON; ``version = 1``), every key checked (``GRID_FIELDS``):
-    name, instances and methods (non-empty lists of names), seeds (whole numbers >= 0),
-    time_limits (seconds > 0, or none/0 for no limit), n (>= 1), profile, params (a table per
-    method)."""
+    name, instances and methods (non-empty lists of names), seeds (the methods' seeds, whole
+    numbers >= 0), sample_seeds (the sampling seeds of the instances that sample, such as
+    Pub1's: each becomes NAME@seed=k, k in that list), time_limits (seconds > 0, or none/0
+    for no limit), n (>= 1), profile, params (a table per method)."""
     path = Path(path)
     raw = schema.read_document(path, "grid file")
     schema.check_version(raw, "grid file", str(path))
@@ -107,11 +112,14 @@ def load_grid(path: str | os.PathLike) -> Grid:
         if key not in raw:
             raise InputError(f"{path}: {key}: expected a non-empty list of names, got nothing")
     g = schema.check(raw, GRID_FIELDS, str(path))
+    seeds = tuple(g.get("seeds", (0,)))
+    instances = sampled_instances(g["instances"], tuple(g.get("sample_seeds", ())), str(path))
+    _check_method_seeds(instances, g["methods"], seeds, "sample_seeds" in g, str(path))
     return Grid(
         name=g.get("name", path.stem),
-        instances=g["instances"],
+        instances=instances,
         methods=g["methods"],
-        seeds=g.get("seeds", (0,)),
+        seeds=seeds,
         time_limits=tuple(None if t == "none" else t for t in g.get("time_limits", (None,))),
         n=g.get("n", 5),
         profile=g.get("profile"),
@@ -119,9 +127,60 @@ def load_grid(path: str | os.PathLike) -> Grid:
     )
 
 
+def _samples(name: str) -> bool:
+    """Whether a grid's instance entry is a catalog instance whose build draws at random."""
+    base, _ = parse_instance_spec(name)
+    entry = CATALOG.get(base)
+    return entry is not None and entry.variant in SAMPLED_VARIANTS
+
+
+def sampled_instances(names, sample_seeds: tuple[int, ...], where: str) -> tuple[str, ...]:
+    """The grid's instances with each sampling instance repeated once per sampling seed
+    (``NAME@seed=k``, after its other overrides; seed-major, so that an interrupted grid has
+    every instance at about as many seeds). Without sample_seeds: as given."""
+    names = tuple(names)
+    if not sample_seeds:
+        return names
+    if len(set(sample_seeds)) != len(sample_seeds):
+        raise InputError(f"{where}: sample_seeds: expected distinct seeds, got {list(sample_seeds)}")
+    if not any(_samples(n) for n in names):
+        raise InputError(
+            f"{where}: sample_seeds: none of the instances samples at random (only "
+            f"{', '.join(SAMPLED_VARIANTS)} instances such as pub1-bulldozer do); remove sample_seeds"
+        )
+    out = []
+    for k in sample_seeds:
+        for n in names:
+            if not _samples(n):
+                if k == sample_seeds[0]:
+                    out.append(n)
+                continue
+            if "seed" in parse_instance_spec(n)[1]:
+                raise InputError(f"{where}: {n!r} names its own seed=, and sample_seeds gives others; keep one")
+            out.append(f"{n}{',' if '@' in n else '@'}seed={k}")
+    return tuple(out)
+
+
+def _check_method_seeds(instances, methods, seeds: tuple[int, ...], sampled: bool, where: str) -> None:
+    """A grid's method seeds beside a sampling instance: refused unless the grid gives its
+    sampling seeds too and the deterministic methods keep seed 0 (five method seeds of a
+    deterministic method on one sample are five copies of it, easily taken for five samples)."""
+    if seeds == (0,) or not any(_samples(n) for n in instances):
+        return
+    deterministic = [m for m in methods if not is_stochastic(m)]
+    if not sampled or (deterministic and seeds[0] != 0):
+        raise InputError(
+            f"{where}: seeds = {list(seeds)} are the methods' random seeds, but the Pub1 instances' randomness "
+            "is their sampling: give the sampling seeds as sample_seeds = [...] (each instance NAME@seed=k)"
+            + (f"; {', '.join(deterministic)} do not depend on a method seed" if deterministic else "")
+            + ("; with sample_seeds, seeds must start at 0 for them" if sampled else "")
+        )
+
+
 def parse_instance_spec(text: str) -> tuple[str, dict]:
     """'pub1-bulldozer@seed=3,cov_min=40' -> ('pub1-bulldozer', {'seed': '3', 'cov_min': '40'}):
-    a catalog instance with parameter overrides (built in a folder of its own)."""
+    a catalog instance with parameter overrides (built in a folder of its own; ``preset=NAME``
+    among them names a preset)."""
     base, sep, rest = text.partition("@")
     if not sep:
         return base, {}
@@ -265,8 +324,15 @@ def append_line(path: Path, line: dict) -> None:
 def open_grid_instance(inst_name: str, profile: str | None):
     """The instance of a grid entry ('NAME' or 'NAME@key=value,...')."""
 
+    return build_instance(**build_request(inst_name, profile)).instance
+
+
+def build_request(inst_name: str, profile: str | None) -> dict:
+    """The keywords of :func:`build_instance` for a grid entry: its overrides, the preset
+    among them (``NAME@preset=pub1-radius-48,seed=3``) given as the preset."""
     base, overrides = parse_instance_spec(inst_name)
-    return build_instance(base, profile=profile, overrides=overrides).instance
+    preset = overrides.pop("preset", None)
+    return {"name": base, "profile": profile, "overrides": overrides, "preset": preset}
 
 
 def prepare_output(grid: Grid, out) -> Path:

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from cpo.core.atomic import atomic_write_text
 from cpo.core.paths import results_dir
+from cpo.instances.presets import PRESETS
 
 from .harness import read_results
 from .thesis_results import read_table
@@ -254,10 +255,58 @@ def pub1_method(table: str, method: str) -> str:
     return "biobjective:highs@gap=0.06"  # Tables 3 and 5: the thesis's ~6 % gap
 
 
+# Why a Pub1 row does or does not match, per vehicle (README, "Pub1's rows"): what cpo
+# reproduces (the public code, rule for rule), what it cannot, and the measured reasons.
+PUB1_NOTES = {
+    "bulldozer": "matches: greedy and the proven optimum lie in cpo's seed range (the public code's constants "
+    "are the bulldozer's: sphere radius 43 = 12 m for it)",
+    "excavator": "matches: the greedy lies in cpo's seed range",
+    "lift-crane": "greedy above Table 2 beyond the seed spread: the file is z-up and lies on its side (as in the "
+    "code); read z-up (-s source.up_axis=z) the greedy's range holds Table 2 (86.45 mean, 20 seeds), and so does a "
+    "radius of 45 (84.07)",
+    "mining-truck": "greedy above Table 2 beyond the seed spread: the public code's radius 43 is the bulldozer's; "
+    "--preset pub1-radius-48 (12 m at 0.25 m/voxel) matches Table 2 but puts the BIP optimum below Table 1's "
+    "91.73: Tables 1 and 2 were not run in one setting; no J in 1,100-1,400 makes both % counts",
+    "tractor-scraper": "greedy above Table 2 beyond the seed spread: --preset pub1-radius-48 matches Table 2, its "
+    "BIP optimum (a re-test: <= 89.4) is below Table 1's 95.62; Table 3's 94.94 lies below its own 95 % constraint",
+}
+
+
+def _preset_of(inst_name: str) -> str:
+    """The preset a grid's instance entry names (``NAME@preset=P,seed=3``), "" for none."""
+    _, _, rest = inst_name.partition("@")
+    for item in rest.split(","):
+        k, _, v = item.partition("=")
+        if k.strip() == "preset":
+            return v.strip()
+    return ""
+
+
 def _inside(pub: float, lo: float, hi: float) -> str:
     if lo - 1e-9 <= pub <= hi + 1e-9:
         return "yes"
     return f"no: {pub - hi:+.2f} above the max" if pub > hi else f"no: {lo - pub:.2f} below the min"
+
+
+def _pub1_row(pr: dict, m: str, preset: str, runs: list[dict]) -> list:
+    """One row of the Pub1 tables: the published row beside cpo's runs of one preset."""
+    covs = [v["best"] for v in runs]
+    cams = sorted({len(v["row"].get("selected") or v["row"].get("cameras") or []) for v in runs})
+    times = [v["time"] for v in runs if v["time"] is not None]
+    proven = sum(1 for v in runs if v["row"].get("status") == "optimal")
+    row = [pr["table"], pr["vehicle"], pr["method"], pr["n_cameras"], pr["coverage_pct"], pr["time_s"], m, preset]
+    if covs:
+        lo, hi = min(covs), max(covs)
+        inside = _inside(float(pr["coverage_pct"]), lo, hi) if pr["coverage_pct"] not in ("", None) else ""
+        cam = "" if not cams else (str(cams[0]) if len(cams) == 1 else f"{cams[0]}-{cams[-1]}")
+        row += [len(covs), cam, _fmt(sum(covs) / len(covs), 2), _fmt(lo, 2), _fmt(hi, 2), inside]
+        row += [f"{proven}/{len(runs)}", _fmt(sum(times) / len(times) if times else None, 1)]
+    else:
+        row += [0, "", "", "", "", "", "", ""]
+    why = f"preset {preset}: {PRESETS[preset].description}" if preset in PRESETS else preset
+    note = "; ".join(x for x in (pr.get("note", ""), why or PUB1_NOTES.get(pr["vehicle"], "")) if x)
+    row.append(note)
+    return row
 
 
 def _pub1_tables(idx, out: Path, published: list[dict] | None = None):
@@ -274,6 +323,7 @@ def _pub1_tables(idx, out: Path, published: list[dict] | None = None):
         "thesis %",
         "thesis s",
         "cpo method",
+        "cpo preset",
         "seeds",
         "cpo cameras",
         "cpo % mean",
@@ -288,22 +338,11 @@ def _pub1_tables(idx, out: Path, published: list[dict] | None = None):
     for pr in pub:
         inst = PUB1_VEHICLE.get(pr["vehicle"], pr["vehicle"])
         m = pub1_method(pr["table"], pr["method"])
-        runs = [v for (i, mm), v in sorted(idx.items()) if mm == m and (i == inst or i.startswith(inst + "@"))]
-        covs = [v["best"] for v in runs]
-        cams = sorted({len(v["row"].get("selected") or v["row"].get("cameras") or []) for v in runs})
-        times = [v["time"] for v in runs if v["time"] is not None]
-        proven = sum(1 for v in runs if v["row"].get("status") == "optimal")
-        row = [pr["table"], pr["vehicle"], pr["method"], pr["n_cameras"], pr["coverage_pct"], pr["time_s"], m]
-        if covs:
-            lo, hi = min(covs), max(covs)
-            inside = _inside(float(pr["coverage_pct"]), lo, hi) if pr["coverage_pct"] not in ("", None) else ""
-            cam = "" if not cams else (str(cams[0]) if len(cams) == 1 else f"{cams[0]}-{cams[-1]}")
-            row += [len(covs), cam, _fmt(sum(covs) / len(covs), 2), _fmt(lo, 2), _fmt(hi, 2), inside]
-            row += [f"{proven}/{len(runs)}", _fmt(sum(times) / len(times) if times else None, 1)]
-        else:
-            row += [0, "", "", "", "", "", "", ""]
-        row.append(pr.get("note", ""))
-        lines.append(row)
+        mine = [(i, v) for (i, mm), v in sorted(idx.items()) if mm == m and (i == inst or i.startswith(inst + "@"))]
+        presets = sorted({_preset_of(i) for i, _ in mine}) or [""]  # the plain rules first, then each preset
+        for preset in presets:
+            runs = [v for i, v in mine if _preset_of(i) == preset]
+            lines.append(_pub1_row(pr, m, preset, runs))
     return _write(
         "pub1_tables",
         header,

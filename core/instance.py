@@ -36,6 +36,9 @@ from cpo.core.checksum import sha256_of
 from cpo.core.errors import InputError
 
 FORMAT_VERSION = schema.VERSIONS["instance metadata"][1]  # 2: meta["rule"] and occluders.parquet; 3: meta's sha256
+# variants whose build draws at random (from the instance parameter ``seed``): a method's
+# seed on them is not the seed of the instance
+SAMPLED_VARIANTS = ("pub1",)
 FILES = ("poses.parquet", "points.parquet", "visibility.parquet", "positions.parquet", "meta.json")
 REQUIRED_POSE_COLUMNS = ("pose_id", "position_id", "orientation", "x", "y", "z", "dx", "dy", "dz", "ux", "uy", "uz")
 REQUIRED_POINT_COLUMNS = ("point_id", "x", "y", "z", "weight")
@@ -296,6 +299,14 @@ class Instance:
     def has_geometry(self) -> bool:
         return bool(self.n_poses) and bool(np.all(np.isfinite(self._pose_columns["x"])))
 
+    @property
+    def sampling_seed(self) -> int | None:
+        """The seed of the instance's own random draws (a Pub1 instance samples its positions
+        and control points: ``-s seed=N``), or None for an instance built without chance."""
+        if self.meta.get("variant") not in SAMPLED_VARIANTS:
+            return None
+        return int(_thaw(self.meta.get("params", {})).get("seed", 0))
+
     def provenance(self) -> dict[str, Any]:
         """What produced this instance: name, folder, profile, variant, parameter digest
         (the cache key), source file and sha256, generator version, rule, counts."""
@@ -312,6 +323,7 @@ class Instance:
             "overrides": _thaw(m.get("overrides", {})),
             "source": {k: src.get(k) for k in ("kind", "file", "sha256", "shape", "size") if k in src},
             "generator_version": m.get("generator_version"),
+            **({"sampling_seed": self.sampling_seed} if self.sampling_seed is not None else {}),
             "rule": _thaw(m.get("rule", {})),
             "counts": self.summary(),
         }

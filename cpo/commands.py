@@ -21,6 +21,7 @@ from cpo.analysis.scene import write_scene
 from cpo.analysis.tables import build_tables
 from cpo.core.atomic import atomic_write_text, reserve
 from cpo.core.errors import InputError, OutputError
+from cpo.core.instance import SAMPLED_VARIANTS
 from cpo.core.memory import memory_limit
 from cpo.core.params import apply_overrides, coerce
 from cpo.core.paths import cache_dir, results_dir
@@ -336,13 +337,11 @@ def cmd_solve(args) -> int:
         raise InputError(f"--model pareto needs an exact method, got {method.name}")
     registry.for_model(args.method, model.kind)
     _check_outputs(args)  # --json and --out, before the instance is built
+    entry = CATALOG.get(args.name) if args.name is not None else None
+    if entry is not None and entry.variant in SAMPLED_VARIANTS:  # before the build; a folder is checked after it
+        sampling = coerce(args.instance_params.get("seed", 0), int, "-s seed")
+        registry.check_seed(args.name, sampling, args.method, args.seed)
     inst, folder, hit, t_inst = _open(args)
-    if args.seed and inst.meta.get("variant") == "pub1" and "seed" not in args.instance_params:
-        print(
-            f"cpo: --seed {args.seed} is the method's random seed (since 0.3); the Pub1 sampling seed of the "
-            "instance is -s seed=N (0.2's --seed)",
-            file=sys.stderr,
-        )
     _check_outputs(args, inst)  # the instance's results folder, before the solve
     if not hit:
         print(instance_summary(inst, folder, False))

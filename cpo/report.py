@@ -70,6 +70,10 @@ def result_summary(inst, r) -> str:
     gap = "-" if r.gap is None else f"{100 * r.gap:.3f} %"
     lines.append(f"  objective={_num(r.objective)}  bound={_num(r.bound)} ({r.bound_source or '-'})  gap={gap}")
     lines.append(f"  coverage: {r.coverage_pct:.2f} % of the point weight ({r.n_covered} of {r.n_points} points)")
+    if prov.get("sampling_seed") is not None:  # two seeds: say which is which
+        lines.append(
+            f"  seeds: the method's {r.seed} (--seed), the instance's sampling {prov['sampling_seed']} (-s seed=)"
+        )
     values = r.params.get("view_values") if r.model == "k-coverage" else None
     total = float(inst.weights.sum()) if inst is not None and inst.n_points else 0.0
     if values and values[-1] and total > 0 and r.objective is not None:  # the objective beside "seen at all"

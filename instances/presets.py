@@ -4,6 +4,12 @@
 published for its 32-voxel bulldozer (a 60 x 40 x 30 pyramid and cov_min 63 instead of the
 size's (54, 36, 27) and int(0.7 J / 5) = 46): 2,344 poses and an n = 5 optimum of 303 (the
 default settings give 314).
+
+``pub1-radius-48`` is a sensitivity variant of the Pub1 models, never a default: the control
+points' sphere of radius 48 voxels (12 m at Pub2's 0.25 m per voxel) instead of the public
+code's 43 ("12 m (~43 voxels for bulldozer)", a bulldozer constant). It brings the greedy
+means of the mining truck and the scraper to Pub1's Table 2, and their BIP optima below
+Table 1's: the two tables were not run in one setting (README, "Pub1's rows").
 """
 
 from __future__ import annotations
@@ -29,6 +35,13 @@ PRESETS: dict[str, Preset] = {
             "thesis",
             {"frustum": "60,40,30", "cov_min": 63},
             "the settings of the thesis's published 32^3 bulldozer visibility matrix (frustum 60,40,30, cov_min 63)",
+        ),
+        Preset(
+            "pub1-radius-48",
+            "thesis",
+            {"sphere_radius": 48.0},
+            "Pub1 models, a sensitivity variant: control points within 48 voxels (12 m at 0.25 m per voxel), "
+            "not the public code's 43; matches Table 2's greedy of the mining truck and scraper, not Table 1",
         ),
     )
 }

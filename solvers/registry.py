@@ -241,6 +241,32 @@ def parse(spec: str) -> tuple[Method, dict]:
     return method, values
 
 
+def is_stochastic(spec: str) -> bool:
+    """Whether a method spec's result depends on the seed (a meta method's: its inner method's)."""
+    m, values = parse(spec)
+    if "inner" in values:
+        return m.stochastic or parse(values["inner"])[0].stochastic
+    return m.stochastic
+
+
+def seed_message(instance: str, method: str, seed: int, sampling: int) -> str:
+    """Why a method seed on an instance whose randomness is its sampling is refused, with
+    the spelling that was probably meant."""
+    return (
+        f"{instance}: seed {seed} is the method's random seed (--seed), and {method} does not depend on it; "
+        f"this instance's randomness is its sampling (now seed {sampling}): give -s seed={seed} "
+        f"(cpo.instance(..., seed={seed}); in a grid NAME@seed={seed} or sample_seeds = [...])"
+    )
+
+
+def check_seed(instance: str, sampling: int | None, spec: str, seed: int) -> None:
+    """Refuse a non-zero method seed for a method that is not random on an instance that
+    samples (``sampling``: its sampling seed, None for one built without chance): five
+    ``--seed`` runs would be five copies of one sample."""
+    if seed and sampling is not None and not is_stochastic(spec):
+        raise InputError(seed_message(instance, parse(spec)[0].name, seed, sampling))
+
+
 def for_model(spec: str, kind: str) -> tuple[Method, dict]:
     """The method of a method spec for a model kind, with its option values: an exact
     method named for the bi-objective model runs the ``biobjective`` method around it

@@ -83,6 +83,7 @@ def run_method(
         raise InputError("give the number of cameras either as n= or in the model, not both")
     spec = as_model(model)
     m, values = registry.for_model(method, spec.kind)
+    registry.check_seed(inst.name, inst.sampling_seed, str(method), ctx.seed)
     _check_n(inst, spec, getattr(m, "one_per_position", None) is not False)
     if spec.min_distance_m and not m.keeps_distance:
         keep = ", ".join(x.name for x in registry.methods() if x.keeps_distance and spec.kind in x.models)

@@ -81,6 +81,12 @@ def test_instance_from_mesh_file(tmp_path, capsys):
         (["instance", "car-S", "-s", "hfov=-3"], "camera: pinhole fields of view must be in (0, 180)"),
         (["instance", "car-S", "--set", "camera.hfov_deg"], "KEY=VALUE"),
         (["instance", "car-S", "--profile", "thesis", "--set", "steps=-2"], "steps"),
+        # the method's seed on an instance whose randomness is its sampling, refused before the build
+        (
+            ["solve", "pub1-bulldozer", "--seed", "3"],
+            "highs does not depend on it; this instance's randomness is its sampling (now seed 0): give -s seed=3",
+        ),
+        (["solve", "pub1-bulldozer", "-s", "seed=2", "--seed", "3", "--method", "greedy-position"], "(now seed 2)"),
     ],
 )
 def test_bad_input_exits_2_with_a_message(tmp_path, capsys, args, message):

@@ -48,6 +48,52 @@ def test_harness_runs_resumes_and_skips_done_runs(tmp_path):
     assert out.read_text() == before
 
 
+def test_a_grid_gives_sampling_seeds_apart_from_method_seeds(tmp_path):
+    from cpo.core.errors import InputError
+
+    p = tmp_path / "g.toml"
+    p.write_text(
+        'instances = ["pub1-bulldozer", "car-S", "pub1-excavator@streams=independent"]\n'
+        'methods = ["greedy-position"]\nsample_seeds = [0, 3]\n'
+    )
+    g = load_grid(p)
+    assert g.instances == (
+        "pub1-bulldozer@seed=0",
+        "car-S",
+        "pub1-excavator@streams=independent,seed=0",
+        "pub1-bulldozer@seed=3",
+        "pub1-excavator@streams=independent,seed=3",
+    )  # seed-major; an instance that does not sample once
+    p.write_text('instances = ["pub1-bulldozer"]\nmethods = ["greedy-position", "highs"]\nseeds = [0, 1, 2]\n')
+    with pytest.raises(InputError, match=r"sample_seeds = \[\.\.\.\].*greedy-position, highs do not depend"):
+        load_grid(p)  # method seeds on a Pub1 instance, refused when read
+    p.write_text('instances = ["pub1-bulldozer"]\nmethods = ["ils"]\nseeds = [1, 2]\nsample_seeds = [0, 1]\n')
+    assert load_grid(p).seeds == (1, 2)  # a random method with both seeds, each named
+    p.write_text('instances = ["car-S"]\nmethods = ["greedy"]\nsample_seeds = [0, 1]\n')
+    with pytest.raises(InputError, match="none of the instances samples"):
+        load_grid(p)
+    p.write_text('instances = ["pub1-bulldozer@seed=2"]\nmethods = ["greedy"]\nsample_seeds = [0, 1]\n')
+    with pytest.raises(InputError, match="names its own seed"):
+        load_grid(p)
+    p.write_text('instances = ["car-S", "pub1-bulldozer"]\nmethods = ["rwls"]\nseeds = [0, 1]\n')
+    with pytest.raises(InputError, match="sample_seeds"):
+        load_grid(p)
+    for grid in ("pub1", "pub1-proven", "pub1-radius-48"):  # the project's own grids: 20 sampling seeds
+        g = load_grid(f"analysis/grids/{grid}.toml")
+        assert len({i.rsplit("seed=", 1)[1] for i in g.instances}) == 20
+
+
+def test_a_grid_entry_may_name_a_preset():
+    from cpo.analysis.harness import build_request
+
+    assert build_request("pub1-mining-truck@preset=pub1-radius-48,seed=3", None) == {
+        "name": "pub1-mining-truck",
+        "profile": None,
+        "overrides": {"seed": "3"},
+        "preset": "pub1-radius-48",
+    }
+
+
 def test_grid_files(tmp_path):
     p = tmp_path / "g.toml"
     p.write_text('name = "x"\ninstances = ["car-S"]\nmethods = ["greedy"]\nseeds = [1, 2]\n')

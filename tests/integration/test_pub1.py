@@ -154,6 +154,62 @@ def test_pub1_tables_show_the_range_over_seeds(tmp_path):
     p = rows["4", "bulldozer", "BIP single-objective (gap 0)"]
     assert p["cpo method"] == "highs" and p["cpo proven"] == "1/1" and p["thesis in range"].startswith("no")
     assert rows["1", "bulldozer", "BIP single-objective"]["seeds"] == "0"
+    assert "seed range" in g["note"] and "z-up" not in g["note"]  # the per-vehicle note beside the numbers
+
+
+def test_pub1_tables_keep_a_preset_apart_and_say_why_a_row_differs(tmp_path):
+    import csv
+
+    from cpo.analysis.tables import _pub1_tables
+
+    cols = ("table", "vehicle", "method", "n_cameras", "coverage_pct", "time_s", "note")
+    published = [dict(zip(cols, ("2", "mining-truck", "greedy", "5", "83.34", "3", ""), strict=True))]
+
+    def run(cov):
+        return {"best": cov, "time": 1.0, "row": {"selected": [1, 2, 3, 4, 5], "status": "feasible"}}
+
+    idx = {
+        ("pub1-mining-truck@seed=0", "greedy-position"): run(89.0),
+        ("pub1-mining-truck@seed=1", "greedy-position"): run(91.0),
+        ("pub1-mining-truck@preset=pub1-radius-48,seed=0", "greedy-position"): run(82.0),
+        ("pub1-mining-truck@preset=pub1-radius-48,seed=1", "greedy-position"): run(84.0),
+    }
+    csv_path, _ = _pub1_tables(idx, tmp_path, published)
+    with open(csv_path) as fh:
+        rows = {r["cpo preset"]: r for r in csv.DictReader(fh)}
+    assert set(rows) == {"", "pub1-radius-48"}  # never mixed into one mean
+    assert (rows[""]["cpo % mean"], rows[""]["thesis in range"]) == ("90.00", "no: 5.66 below the min")
+    assert (rows["pub1-radius-48"]["cpo % mean"], rows["pub1-radius-48"]["thesis in range"]) == ("83.00", "yes")
+    assert "pub1-radius-48" in rows[""]["note"] and "Tables 1 and 2 were not run in one setting" in rows[""]["note"]
+    assert rows["pub1-radius-48"]["note"].startswith("preset pub1-radius-48: Pub1 models, a sensitivity variant")
+
+
+def test_a_method_seed_on_a_sampled_instance_is_refused_unless_the_method_is_random(data_file):
+    """--seed is the method's seed; on a Pub1 instance, whose randomness is its sampling, a
+    deterministic method with a seed would give copies of one sample: refused, naming -s seed=."""
+    data_file("voxels/bulldoser_32.binvox")
+    inst = cpo.instance("pub1-bulldozer", seed=0)
+    assert inst.sampling_seed == 0 and cpo.instance("car-S", profile="thesis").sampling_seed is None
+    with pytest.raises(cpo.InputError, match=r"-s seed=3 .*sample_seeds"):
+        cpo.solve(inst, n=5, method="greedy-position", seed=3, progress=False)
+    with pytest.raises(cpo.InputError, match="multires does not depend on it"):
+        cpo.solve(inst, n=5, method="multires:greedy", seed=3, progress=False)
+    r = cpo.solve(inst, n=5, method="ils", seed=3, restarts=3, progress=False)  # a random method: both seeds kept
+    assert r.verified and r.seed == 3 and r.provenance["sampling_seed"] == 0
+    from cpo.report import result_summary
+
+    assert "seeds: the method's 3 (--seed), the instance's sampling 0 (-s seed=)" in result_summary(inst, r)
+    assert cpo.solve(inst, n=5, method="greedy-position", progress=False).provenance["sampling_seed"] == 0
+
+
+def test_the_radius_preset_changes_only_the_sphere(data_file):
+    data_file("voxels/Mining_Truck.binvox")
+    plain = cpo.instance("pub1-mining-truck", seed=0)
+    wide = cpo.instance("pub1-mining-truck", seed=0, preset="pub1-radius-48")
+    assert wide.meta["preset"] == "pub1-radius-48" and wide.meta["params"]["sphere_radius"] == 48.0
+    assert plain.meta["params"]["sphere_radius"] == 43.0
+    assert wide.meta["counts"]["n_background"] > plain.meta["counts"]["n_background"]
+    assert wide.meta["counts"]["n_kept_entries"] == plain.meta["counts"]["n_kept_entries"]  # same mounts
 
 
 def test_a_solver_stopped_at_its_gap_never_reports_less_than_its_start(data_file):
