@@ -12,7 +12,7 @@ import numpy as np
 
 from cpo.models.matrix import MatrixModel
 
-from .backend import Backend, backend
+from .backend import Backend, Limits, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -115,20 +115,21 @@ def _tail_progress(log: str, ctx: Context, maximize: bool):
         t.join(timeout=2)
 
 
-def native_options(ctx: Context, opts: ExactOptions) -> dict:
-    """PuLP's CBC command options for one run: the time left, gap, threads, the seeds, then
-    the user's raw params as CBC arguments."""
-    seed = int(ctx.seed) % 2**31
+def native_options(lim: Limits, opts: ExactOptions) -> dict:
+    """PuLP's CBC command options for one run: the time limit (the time left less the
+    reserve, at least 1 s), gap, threads, the seeds, then the user's raw params as CBC
+    arguments."""
+    seed = lim.seed % 2**31
     return {
-        "timeLimit": ctx.deadline.remaining(floor=1.0),
-        "gapRel": float(ctx.gap),
-        "threads": ctx.threads,
+        "timeLimit": lim.time_s,
+        "gapRel": lim.gap,
+        "threads": lim.threads,
         "options": [f"randomSeed {seed}", f"randomCbcSeed {max(1, seed)}"]
         + [f"{k} {v}" for k, v in (opts.params or {}).items()],
     }
 
 
-def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
+def solve(b: Backend, model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import pulp
 
     prob, xs = to_pulp(model)
@@ -137,7 +138,7 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
             v.setInitialValue(float(s))
     with tempfile.TemporaryDirectory(prefix="cpo-cbc-") as tmp:
         log = opts.log_file or str(Path(tmp) / "cbc.log")
-        native = native_options(ctx, opts)
+        native = b.options(ctx, opts)
         cmd = pulp.PULP_CBC_CMD(msg=bool(opts.verbose), warmStart=start is not None, logPath=log, **native)
         with _tail_progress(log, ctx, model.sense == "max"):
             prob.solve(cmd)
@@ -165,9 +166,11 @@ class CbcBackend(Backend):
     """CBC 2.10 bundled with PuLP, on the sparse matrix model."""
 
     solver, packages = "cbc", ("pulp",)
+    summary = "CBC 2.10 bundled with PuLP (PuLP, or Pyomo's cbc plugin)"
+    time_floor = 1.0  # CBC takes whole seconds
 
-    def options(self, ctx: Context, opts: ExactOptions) -> dict:
-        return native_options(ctx, opts)
+    def native_options(self, lim: Limits, opts: ExactOptions) -> dict:
+        return native_options(lim, opts)
 
     def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
-        return solve(model, ctx, opts, start)
+        return solve(self, model, ctx, opts, start)

@@ -8,7 +8,7 @@ from cpo.core.errors import InputError, SolverError
 from cpo.models.highs_model import new_highs
 from cpo.models.matrix import MatrixModel
 
-from .backend import Backend, backend
+from .backend import Backend, Limits, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -35,29 +35,29 @@ def final_bound(stats, backend: str, maximize: bool) -> float | None:
     return b if np.isfinite(b) else None
 
 
-def native_options(ctx: Context, opts: ExactOptions, backend: str) -> dict:
+def native_options(lim: Limits, opts: ExactOptions, backend: str) -> dict:
     """cvxpy's solve() keywords for one run of HIGHS or SCIP: verbosity, gap, seed, the time
-    left, threads, the log, then the user's raw params (which win)."""
-    remaining = ctx.deadline.remaining(floor=0.01)
+    limit (the time left less the reserve), threads, the log, then the user's raw params
+    (which win)."""
     kw: dict = {"verbose": bool(opts.verbose)}
     if backend == "HIGHS":
-        kw.update(mip_rel_gap=float(ctx.gap), random_seed=int(ctx.seed))
-        if remaining is not None:
-            kw["time_limit"] = float(remaining)
-        if ctx.threads:
-            kw["threads"] = int(ctx.threads)
+        kw.update(mip_rel_gap=lim.gap, random_seed=lim.seed)
+        if lim.time_s is not None:
+            kw["time_limit"] = lim.time_s
+        if lim.threads:
+            kw["threads"] = lim.threads
         if opts.log_file:
             kw["log_file"] = str(opts.log_file)
         return kw | dict(opts.params or {})
-    params = {"limits/gap": float(ctx.gap), "randomization/randomseedshift": int(ctx.seed) % 2**31}
-    if remaining is not None:
-        params["limits/time"] = float(remaining)
+    params = {"limits/gap": lim.gap, "randomization/randomseedshift": lim.seed % 2**31}
+    if lim.time_s is not None:
+        params["limits/time"] = lim.time_s
     kw["scip_params"] = params | dict(opts.params or {})
     return kw
 
 
 def solve(
-    model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None, backend: str = "HIGHS"
+    b: Backend, model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None, backend: str = "HIGHS"
 ) -> RawSolution:
     import cvxpy as cp
 
@@ -86,7 +86,7 @@ def solve(
         cons.append(expr[hi_rows] <= model.row_hi[hi_rows])
     obj_expr = sum(model.c[idx] @ var for var, idx in parts)
     prob = cp.Problem(cp.Maximize(obj_expr) if model.sense == "max" else cp.Minimize(obj_expr), cons)
-    kw = native_options(ctx, opts, backend)
+    kw = b.options(ctx, opts)
     if start is not None and backend == "HIGHS":
         for var, idx in parts:
             var.value = start[idx]
@@ -124,18 +124,19 @@ class _CvxpyBackend(Backend):
     packages = ("cvxpy",)
     native: str = "HIGHS"
 
-    def options(self, ctx: Context, opts: ExactOptions) -> dict:
-        return native_options(ctx, opts, self.native)
+    def native_options(self, lim: Limits, opts: ExactOptions) -> dict:
+        return native_options(lim, opts, self.native)
 
     def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
-        return solve(model, ctx, opts, start, backend=self.native)
+        return solve(self, model, ctx, opts, start, backend=self.native)
 
 
 @backend
 class CvxpyHighsBackend(_CvxpyBackend):
-    solver, native = "cvxpy-highs", "HIGHS"
+    solver, native, summary = "cvxpy-highs", "HIGHS", "cvxpy over HiGHS"
+    default_threads = None  # HiGHS: half the hardware threads
 
 
 @backend
 class CvxpyScipBackend(_CvxpyBackend):
-    solver, native = "cvxpy-scip", "SCIP"
+    solver, native, summary = "cvxpy-scip", "SCIP", "cvxpy over SCIP"

@@ -1,8 +1,10 @@
 """The exact MIP methods: reduce, warm start, build (Pyomo or the matrix path), solve within
 the whole call's deadline, map back to pose ids, settle.
 
-Methods: ``highs``, ``scip``, ``cbc`` (PuLP's bundled CBC), each through Pyomo or directly
-(:func:`cpo.models.paths.choose_path`), and ``cvxpy-highs``, ``cvxpy-scip``. A time limit
+Methods: one per registered backend's solver name (:mod:`cpo.solvers.backend`): ``highs``,
+``scip``, ``cbc`` (PuLP's bundled CBC), each through Pyomo or directly
+(:func:`cpo.models.paths.choose_path`), and ``cvxpy-highs``, ``cvxpy-scip``; a backend
+registered later (a user's file) makes its method when it is registered. A time limit
 always returns the best solution found (at worst the warm start).
 """
 
@@ -24,7 +26,7 @@ from cpo.models.problem import Model, ModelKind
 from cpo.models.reductions import Reduced, reduce_problem
 
 from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend  # noqa: F401 (they register)
-from .backend import get_backend
+from .backend import Backend, backends_of, first_backend, get_backend, on_new_solver, paths
 from .bounds import lagrangian_bound
 from .concave_lp import applies as concave_applies
 from .concave_lp import concave_prices
@@ -37,7 +39,7 @@ from .registry import MethodBase, method
 from .result import Result, Status
 from .settle import settle
 
-EXACT = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")
+BUILTIN_ORDER = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")  # the methods' order in listings
 MIP_MODELS = (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.SET_COVER, ModelKind.K_COVERAGE)
 
 
@@ -138,7 +140,7 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
             "counts, or are not poses of this instance"
         )
     timings["reduce"] = round(time.perf_counter() - t, 4)
-    path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
+    path = choose_path(opts.path, red, spec, matrix_only="pyomo" not in paths(solver))
     get_backend(solver, path)  # refused here, before any work, when it cannot run
     t = time.perf_counter()
     fixing = _fixing_applies(red, spec, opts, fixed)
@@ -167,7 +169,7 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
         t = time.perf_counter()
         red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, opts, work)
         timings["lp_fixing"] = round(time.perf_counter() - t, 4)
-        path = choose_path(opts.path, red, spec, matrix_only=solver.startswith("cvxpy"))
+        path = choose_path(opts.path, red, spec, matrix_only="pyomo" not in paths(solver))
         if proven:
             raw = RawSolution(
                 Status.OPTIMAL,
@@ -272,23 +274,13 @@ def _fixing_applies(red: Reduced, spec: Model, opts: ExactOptions, fixed) -> boo
     return opts.fixing == "on" or red.A.nnz > FIXING_MIN_NNZ
 
 
-# HiGHS's large-neighbourhood heuristics (RINS, RENS and the root reduced-cost sub-MIP)
-# hunt for better solutions; after the fixing the start has already been improved over the
-# LP's most promising poses and is usually optimal, and on bulldozer-128 (n = 5, 2,102
-# poses kept; HiGHS alone on the MIP written out) they took 13.6 of 36.8 s and 160 of
-# 420 MB. Branch and bound still finds every better solution, so the optimum and its proof
-# are unchanged; a user's own params win.
-AFTER_FIXING_HIGHS = {
-    "mip_heuristic_run_rins": False,
-    "mip_heuristic_run_rens": False,
-    "mip_heuristic_run_root_reduced_cost": False,
-}
-
-
 def _after_fixing(solver: str, opts: ExactOptions) -> ExactOptions:
-    if solver != "highs":
+    """The options after LP fixing: the backend's parameters for a fixed problem (HiGHS:
+    its large-neighbourhood heuristics off), a user's own params winning."""
+    after = first_backend(solver).after_fixing
+    if not after:
         return opts
-    return dataclasses.replace(opts, params=AFTER_FIXING_HIGHS | dict(opts.params or {}))
+    return dataclasses.replace(opts, params=after | dict(opts.params or {}))
 
 
 def _x_of(red: Reduced, cols) -> np.ndarray:
@@ -536,16 +528,8 @@ def _params(spec, ctx: Context, solver: str, path: str, opts: ExactOptions) -> d
 
 
 def threads_used(solver: str, threads: int | None) -> int:
-    """The threads a solver runs with: the asked number, else its default (HiGHS: half the
-    machine's hardware threads, as its documentation says; the others: one). HiGHS and SCIP
-    are deterministic for a fixed thread count, so a Result records it."""
-    if threads:
-        return int(threads)
-    if solver in ("highs", "cvxpy-highs"):
-        import os
-
-        return max(1, (os.cpu_count() or 1) // 2)
-    return 1
+    """The threads a solver runs with (its backend's :meth:`~Backend.threads_used`)."""
+    return first_backend(solver).threads_used(threads)
 
 
 class ExactMethod(MethodBase):
@@ -559,33 +543,27 @@ class ExactMethod(MethodBase):
 
     def check_options(self, options: ExactOptions) -> None:
         """Raw solver parameters checked by the solver itself (HiGHS, SCIP), before any work."""
-        if options.params and self.name in ("highs", "scip"):
-            get_backend(self.name, "matrix").check_params(options.params)
+        if options.params:
+            for b in backends_of(self.name):
+                b.check_params(options.params)
 
     def run(self, instance, spec, options: ExactOptions, ctx: Context) -> Result:
         return solve_exact(instance, spec, self.name, options, ctx)
 
 
-@method
-class Highs(ExactMethod):
-    name, summary = "highs", "HiGHS branch and cut (highspy, or Pyomo's highs interface)"
+def _exact_method(b: type[Backend]) -> None:
+    """Register the exact method of a new solver name (its first backend's declarations)."""
+    cls = type(
+        "".join(w.capitalize() for w in b.solver.replace("_", "-").split("-")) + "Method",
+        (ExactMethod,),
+        {
+            "name": b.solver,
+            "summary": b.summary or (b.__doc__ or b.solver).strip().splitlines()[0],
+            "__module__": b.__module__,  # the method is as much cpo's own as its backend
+            "__doc__": f"The exact method of the {b.solver} backend.",
+        },
+    )
+    method(cls)
 
 
-@method
-class Scip(ExactMethod):
-    name, summary = "scip", "SCIP (pyscipopt, or Pyomo's scip_direct)"
-
-
-@method
-class Cbc(ExactMethod):
-    name, summary = "cbc", "CBC 2.10 bundled with PuLP (PuLP, or Pyomo's cbc plugin)"
-
-
-@method
-class CvxpyHighs(ExactMethod):
-    name, summary = "cvxpy-highs", "cvxpy over HiGHS"
-
-
-@method
-class CvxpyScip(ExactMethod):
-    name, summary = "cvxpy-scip", "cvxpy over SCIP"
+on_new_solver(_exact_method, first=BUILTIN_ORDER)

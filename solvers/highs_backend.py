@@ -21,7 +21,7 @@ from cpo.core.errors import InputError
 from cpo.models.highs_model import new_highs, to_highs, use_threads
 from cpo.models.matrix import MatrixModel
 
-from .backend import Backend, backend, reserve
+from .backend import Backend, Limits, backend, reserve
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -52,15 +52,14 @@ def mip_setup(model: MatrixModel) -> float:
     return MIP_SETUP_S_PER_NNZ * model.nnz if np.any(model.integer) else 0.0
 
 
-def native_options(ctx: Context, opts: ExactOptions) -> dict:
-    """HiGHS's options for one run: gap, seed, threads, the time left (less the reserve),
-    logging, then the user's raw params (which win)."""
-    out: dict = {"mip_rel_gap": float(ctx.gap), "random_seed": int(ctx.seed)}
-    if ctx.threads:
-        out["threads"] = int(ctx.threads)
-    remaining = ctx.deadline.remaining(floor=0.01)
-    if remaining is not None:
-        out["time_limit"] = float(max(remaining - reserve(remaining), 0.01))
+def native_options(lim: Limits, opts: ExactOptions) -> dict:
+    """HiGHS's options for one run: gap, seed, threads, the time limit (the time left less
+    the reserve), logging, then the user's raw params (which win)."""
+    out: dict = {"mip_rel_gap": lim.gap, "random_seed": lim.seed}
+    if lim.threads:
+        out["threads"] = lim.threads
+    if lim.time_s is not None:
+        out["time_limit"] = lim.time_s
     out["output_flag"] = bool(opts.verbose or opts.log_file)
     out["log_to_console"] = bool(opts.verbose)
     if opts.log_file:
@@ -68,11 +67,13 @@ def native_options(ctx: Context, opts: ExactOptions) -> dict:
     return out | {str(k): v for k, v in (opts.params or {}).items()}
 
 
-def configure(h, ctx: Context, opts: ExactOptions) -> None:
-    """Gap, seed, threads, time limit and logging of a Highs from the context."""
-    if ctx.threads:
-        use_threads(ctx.threads)
-    for k, v in native_options(ctx, opts).items():
+def configure(h, b: Backend, ctx: Context, opts: ExactOptions) -> None:
+    """Gap, seed, threads, time limit and logging of a Highs: the backend ``b``'s native
+    options for the limits of a run started now."""
+    lim = b.limits(ctx)
+    if lim.threads:
+        use_threads(lim.threads)
+    for k, v in b.native_options(lim, opts).items():
         h.setOptionValue(k, v)
 
 
@@ -107,21 +108,21 @@ def run_watched(h, ctx: Context) -> None:
         h.clearCallbacks()
 
 
-def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
-    """Solve with HiGHS. A start is handed over for maximization models only: HiGHS 1.16
+def solve(b: Backend, model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
+    """Solve with HiGHS (the options of backend ``b``). A start is handed over for maximization models only: HiGHS 1.16
     sometimes returns the start instead of its best solution (or a wrong objective) when a
     minimization MIP is started; if the returned solution disagrees with the reported
     objective anyway, the solve is repeated without the start."""
     if model.sense != "max":
         start = None
-    raw = _run(model, ctx, opts, start)
+    raw = _run(b, model, ctx, opts, start)
     if start is not None and raw.x is not None and raw.stats.get("inconsistent") and not ctx.deadline.expired():
-        raw = _run(model, ctx, opts, None)
+        raw = _run(b, model, ctx, opts, None)
         raw.message += " (repeated without the start: HiGHS returned an inconsistent solution)"
     return raw
 
 
-def _run(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
+def _run(b: Backend, model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import highspy
 
     setup, left = mip_setup(model), ctx.deadline.remaining()
@@ -139,7 +140,7 @@ def _run(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray
             "time-limit",
         )
     h = to_highs(model)
-    configure(h, ctx, opts)
+    configure(h, b, ctx, opts)
     if start is not None:
         h.setSolution(int(model.n_vars), np.arange(model.n_vars, dtype=np.int32), np.asarray(start, dtype=np.float64))
     run_watched(h, ctx)
@@ -174,11 +175,26 @@ def _run(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray
     return RawSolution(st, x, obj, bound, h.modelStatusToString(status), stats, term)
 
 
+# HiGHS's large-neighbourhood heuristics (RINS, RENS and the root reduced-cost sub-MIP)
+# hunt for better solutions; after the fixing the start has already been improved over the
+# LP's most promising poses and is usually optimal, and on bulldozer-128 (n = 5, 2,102
+# poses kept; HiGHS alone on the MIP written out) they took 13.6 of 36.8 s and 160 of
+# 420 MB. Branch and bound still finds every better solution, so the optimum and its proof
+# are unchanged; a user's own params win.
+AFTER_FIXING = {
+    "mip_heuristic_run_rins": False,
+    "mip_heuristic_run_rens": False,
+    "mip_heuristic_run_root_reduced_cost": False,
+}
+
+
 @backend
 class HighsBackend(Backend):
     """HiGHS on the sparse matrix model (highspy)."""
 
     solver, packages = "highs", ("highspy",)
+    summary = "HiGHS branch and cut (highspy, or Pyomo's highs interface)"
+    default_threads, after_fixing = None, AFTER_FIXING  # HiGHS: half the hardware threads
 
     @classmethod
     def check_params(cls, params: dict) -> None:
@@ -194,8 +210,8 @@ class HighsBackend(Backend):
                     "(its options: https://ergo-code.github.io/HiGHS/stable/options/definitions/)"
                 )
 
-    def options(self, ctx: Context, opts: ExactOptions) -> dict:
-        return native_options(ctx, opts)
+    def native_options(self, lim: Limits, opts: ExactOptions) -> dict:
+        return native_options(lim, opts)
 
     def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
-        return solve(model, ctx, opts, start)
+        return solve(self, model, ctx, opts, start)

@@ -20,14 +20,15 @@ import threading
 
 import numpy as np
 
-from cpo.core.errors import InputError, SolverError
+from cpo.core.errors import SolverError
 from cpo.models.highs_model import new_highs
 
-from .backend import Backend, backend
+from .backend import Backend, Limits, backend
+from .cbc_backend import CbcBackend
+from .highs_backend import HighsBackend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
-
-SOLVERS = ("highs", "scip", "cbc")
+from .scip_backend import ScipBackend
 
 
 def _x_values(m) -> np.ndarray:
@@ -109,57 +110,29 @@ def _file_logged_scip(log_file: str | None, verbose: bool):
     return _FileLoggedScip()
 
 
-def native_options(solver: str, ctx: Context, opts: ExactOptions) -> dict:
-    """The keywords of a Pyomo solve() of HiGHS or SCIP for one run: gap, the time left,
-    threads, and the solver's own options (seed, logging, the user's raw params, which win);
-    CBC: the options of Pyomo's cbc plugin."""
-    remaining = ctx.deadline.remaining(floor=0.01)
-    if solver == "cbc":
-        return _cbc_options(ctx, opts, remaining)
+def _contrib_options(lim: Limits, own: dict, opts: ExactOptions) -> dict:
+    """The keywords of a Pyomo (contrib) solve() for one run: gap, the time limit, threads,
+    and the solver's own options (``own``: seed, logging; then the user's raw params, which
+    win)."""
     kw: dict = {
         "load_solutions": False,
         "raise_exception_on_nonoptimal_result": False,
-        "rel_gap": float(ctx.gap),
+        "rel_gap": lim.gap,
         "tee": False,
     }
-    if remaining is not None:
-        kw["time_limit"] = float(remaining)
-    if ctx.threads:
-        kw["threads"] = int(ctx.threads)
-    if solver == "highs":
-        own = {
-            "random_seed": int(ctx.seed),
-            "output_flag": bool(opts.verbose or opts.log_file),
-            "log_to_console": bool(opts.verbose),
-        }
-        if opts.log_file:
-            own["log_file"] = str(opts.log_file)
-    else:
-        own = {"randomization/randomseedshift": int(ctx.seed) % 2**31}
+    if lim.time_s is not None:
+        kw["time_limit"] = lim.time_s
+    if lim.threads:
+        kw["threads"] = lim.threads
     kw["solver_options"] = own | dict(opts.params or {})
     return kw
 
 
-def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
+def _solve_contrib(m, s, kw: dict, ctx: Context) -> RawSolution:
+    """Solve the Pyomo model ``m`` with the contrib solver ``s`` and the keywords ``kw``."""
     import pyomo.environ as pyo
-
-    if solver not in SOLVERS:
-        raise InputError(f"no Pyomo interface for {solver!r}; expected one of {', '.join(SOLVERS)}")
-    remaining = ctx.deadline.remaining(floor=0.01)
-    if solver == "cbc":
-        return _solve_cbc(m, ctx, opts, remaining, start)
-    from pyomo.contrib.solver.common.factory import SolverFactory
     from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
 
-    kw = native_options(solver, ctx, opts)
-    if solver == "highs":
-        new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
-        s = SolverFactory("highs")
-    else:
-        s = _file_logged_scip(opts.log_file, opts.verbose)
-        if start is not None and _only_x_discrete(m):
-            _set_start(m, start)
-            kw["warmstart_discrete_vars"] = True
     res = s.solve(m, **kw)
     tc = res.termination_condition
     has_sol = res.solution_status in (SolutionStatus.feasible, SolutionStatus.optimal)
@@ -193,19 +166,19 @@ def solve(m, solver: str, ctx: Context, opts: ExactOptions, start: np.ndarray | 
     return RawSolution(st, x, obj, bound, str(tc), {}, term)
 
 
-def _cbc_options(ctx: Context, opts: ExactOptions, remaining: float | None) -> dict:
-    """CBC's options through Pyomo's cbc plugin: gap, seed, the time left, threads, then the
+def _cbc_options(lim: Limits, opts: ExactOptions) -> dict:
+    """CBC's options through Pyomo's cbc plugin: gap, seed, the time limit, threads, then the
     user's raw params (which win)."""
-    out: dict = {"ratio": float(ctx.gap), "randomSeed": int(ctx.seed) % 2**31}
-    if remaining is not None:
-        out["sec"] = float(remaining)
+    out: dict = {"ratio": lim.gap, "randomSeed": lim.seed % 2**31}
+    if lim.time_s is not None:
+        out["sec"] = lim.time_s
         out["timeMode"] = "elapsed"
-    if ctx.threads:
-        out["threads"] = int(ctx.threads)
+    if lim.threads:
+        out["threads"] = lim.threads
     return out | {str(k): v for k, v in (opts.params or {}).items()}
 
 
-def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, start: np.ndarray | None) -> RawSolution:
+def _solve_cbc(m, lim: Limits, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import pulp
     import pyomo.environ as pyo
     from pyomo.opt import SolverStatus, TerminationCondition
@@ -213,7 +186,7 @@ def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, sta
     s = pyo.SolverFactory("cbc", executable=pulp.PULP_CBC_CMD().path)
     if not s.available(exception_flag=False):
         raise SolverError("the CBC binary bundled with PuLP is not usable here")
-    for k, v in _cbc_options(ctx, opts, remaining).items():
+    for k, v in _cbc_options(lim, opts).items():
         s.options[k] = v
     if start is not None:
         _set_start(m, start)
@@ -236,7 +209,7 @@ def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, sta
     if tc == TerminationCondition.optimal and res.solver.status == SolverStatus.ok:
         st = Status.OPTIMAL
         if obj is not None:  # CBC proved optimality within its ratio gap
-            slack = float(ctx.gap) * max(abs(obj), 1e-9)
+            slack = lim.gap * max(abs(obj), 1e-9)
             bound = obj + slack if m.objective.sense == pyo.maximize else obj - slack
     elif tc == TerminationCondition.infeasible:
         st = Status.INFEASIBLE
@@ -253,27 +226,55 @@ def _solve_cbc(m, ctx: Context, opts: ExactOptions, remaining: float | None, sta
 
 
 class _PyomoBackend(Backend):
-    """A MIP solver through its Pyomo interface (the modelling layer of record)."""
+    """A MIP solver through its Pyomo interface (the modelling layer of record); each
+    subclass also takes the declarations of the solver's matrix backend (summary, threads,
+    parameters after fixing, its check of raw parameters)."""
 
     path = "pyomo"
 
-    def options(self, ctx: Context, opts: ExactOptions) -> dict:
-        return native_options(self.solver, ctx, opts)
-
-    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
-        return solve(model, self.solver, ctx, opts, start)
-
 
 @backend
-class PyomoHighs(_PyomoBackend):
+class PyomoHighs(_PyomoBackend, HighsBackend):
     solver, packages = "highs", ("highspy", "pyomo")
 
+    def native_options(self, lim: Limits, opts: ExactOptions) -> dict:
+        own = {"random_seed": lim.seed, "output_flag": bool(opts.verbose or opts.log_file)}
+        own["log_to_console"] = bool(opts.verbose)
+        if opts.log_file:
+            own["log_file"] = str(opts.log_file)
+        return _contrib_options(lim, own, opts)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:  # noqa: ARG002
+        """(Pyomo's highs interface takes no start: HiGHS starts from the LP.)"""
+        from pyomo.contrib.solver.common.factory import SolverFactory
+
+        kw = self.options(ctx, opts)
+        new_highs(ctx.threads)  # the first Highs of a process prints a banner: take it here, silently
+        return _solve_contrib(model, SolverFactory("highs"), kw, ctx)
+
 
 @backend
-class PyomoScip(_PyomoBackend):
+class PyomoScip(_PyomoBackend, ScipBackend):
     solver, packages = "scip", ("pyscipopt", "pyomo")
 
+    def native_options(self, lim: Limits, opts: ExactOptions) -> dict:
+        return _contrib_options(lim, {"randomization/randomseedshift": lim.seed % 2**31}, opts)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
+        kw = self.options(ctx, opts)
+        s = _file_logged_scip(opts.log_file, opts.verbose)
+        if start is not None and _only_x_discrete(model):
+            _set_start(model, start)
+            kw["warmstart_discrete_vars"] = True
+        return _solve_contrib(model, s, kw, ctx)
+
 
 @backend
-class PyomoCbc(_PyomoBackend):
+class PyomoCbc(_PyomoBackend, CbcBackend):
     solver, packages = "cbc", ("pulp", "pyomo")
+
+    def native_options(self, lim: Limits, opts: ExactOptions) -> dict:
+        return _cbc_options(lim, opts)
+
+    def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
+        return _solve_cbc(model, self.limits(ctx), opts, start)

@@ -18,7 +18,7 @@ from cpo.core.errors import InputError
 from cpo.models.highs_model import write_model
 from cpo.models.matrix import MatrixModel
 
-from .backend import Backend, backend, reserve
+from .backend import Backend, Limits, backend
 from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
@@ -73,30 +73,30 @@ def progress_handler(ctx: Context):
 FREE_S_PER_NNZ = 1e-6
 
 
-def native_options(ctx: Context, opts: ExactOptions, nnz: int = 0) -> dict:
-    """SCIP's parameters for one run: gap, seed, the time left (less the reserve and the
-    time to free a model of ``nnz`` nonzeros), LP threads, then the user's raw params
-    (which win)."""
-    out: dict = {"limits/gap": float(ctx.gap), "randomization/randomseedshift": int(ctx.seed) % 2**31}
-    remaining = ctx.deadline.remaining(floor=0.01)
-    if remaining is not None:
-        out["limits/time"] = float(max(remaining - reserve(remaining) - FREE_S_PER_NNZ * nnz, 0.01))
-    if ctx.threads and ctx.threads > 1:
-        out["lp/threads"] = int(ctx.threads)
+def native_options(lim: Limits, opts: ExactOptions) -> dict:
+    """SCIP's parameters for one run: gap, seed, the time limit (the time left less the
+    reserve and the time to free the model), LP threads, then the user's raw params (which
+    win)."""
+    out: dict = {"limits/gap": lim.gap, "randomization/randomseedshift": lim.seed % 2**31}
+    if lim.time_s is not None:
+        out["limits/time"] = lim.time_s
+    if lim.threads and lim.threads > 1:
+        out["lp/threads"] = lim.threads
     return out | {str(k): v for k, v in (opts.params or {}).items()}
 
 
-def configure(m, ctx: Context, opts: ExactOptions, nnz: int = 0) -> None:
-    """Quiet or file logging, gap, seed, time limit and threads of a pyscipopt Model
-    (of ``nnz`` nonzeros)."""
+def configure(m, b: Backend, ctx: Context, opts: ExactOptions, nnz: int = 0) -> None:
+    """Quiet or file logging, gap, seed, time limit and threads of a pyscipopt Model (of
+    ``nnz`` nonzeros, whose freeing SCIP's clock does not count): the backend ``b``'s
+    native options."""
     m.hideOutput(not opts.verbose)
     if opts.log_file:
         m.setLogfile(str(opts.log_file))
-    for k, v in native_options(ctx, opts, nnz).items():
+    for k, v in b.native_options(b.limits(ctx, hold_s=FREE_S_PER_NNZ * nnz), opts).items():
         m.setParam(k, v)
 
 
-def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
+def solve(b: Backend, model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarray | None) -> RawSolution:
     import pyscipopt
 
     names = model.var_names()
@@ -106,7 +106,7 @@ def solve(model: MatrixModel, ctx: Context, opts: ExactOptions, start: np.ndarra
         m = pyscipopt.Model()
         m.hideOutput(True)
         m.readProblem(str(path))
-    configure(m, ctx, opts, model.nnz)
+    configure(m, b, ctx, opts, model.nnz)
     by_name = {v.name: v for v in m.getVars()}
     xs = [by_name[n] for n in names[: model.n_x]]
     if model.sense == "max" and m.getObjectiveSense() != "maximize":
@@ -140,6 +140,7 @@ class ScipBackend(Backend):
     """SCIP on the sparse matrix model (pyscipopt, over an MPS file)."""
 
     solver, packages = "scip", ("pyscipopt",)
+    summary = "SCIP (pyscipopt, or Pyomo's scip_direct)"
 
     @classmethod
     def check_params(cls, params: dict) -> None:
@@ -155,8 +156,8 @@ class ScipBackend(Backend):
             except (KeyError, ValueError, TypeError, LookupError) as e:
                 raise InputError(f"params.{key} = {value!r}: SCIP refuses it ({e})") from None
 
-    def options(self, ctx: Context, opts: ExactOptions) -> dict:
-        return native_options(ctx, opts)
+    def native_options(self, lim: Limits, opts: ExactOptions) -> dict:
+        return native_options(lim, opts)
 
     def solve(self, model, ctx: Context, opts: ExactOptions, start) -> RawSolution:
-        return solve(model, ctx, opts, start)
+        return solve(self, model, ctx, opts, start)

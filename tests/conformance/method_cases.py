@@ -10,6 +10,7 @@ import cpo
 from cpo.solvers import registry
 
 EXAMPLE_METHOD = "top-coverage"  # the README's "Adding a method" example (see conftest.py)
+EXAMPLE_BACKEND = "highs-heuristic"  # the README's "Adding a backend" example
 
 # smaller work budgets for the methods whose defaults (the papers' settings) take minutes
 SMALL = {

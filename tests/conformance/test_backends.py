@@ -9,6 +9,7 @@ import pytest
 from cpo.core.timing import Deadline
 from cpo.solvers import backend as backends
 from cpo.solvers import exact, registry  # noqa: F401 (exact registers every backend)
+from cpo.solvers.backend import Limits
 from cpo.solvers.options import Context, ExactOptions
 from cpo.solvers.result import Status, Termination
 
@@ -23,11 +24,28 @@ def _flat(v) -> list:
     return [v]
 
 
-def test_every_exact_method_has_a_backend_on_each_of_its_paths():
+def test_every_backend_makes_one_exact_method_and_every_exact_method_has_a_backend():
+    assert {m.name for m in registry.methods("exact")} == set(backends.solvers())
     for m in registry.methods("exact"):
         assert (m.name, "matrix") in backends._BACKENDS
-        if not m.name.startswith("cvxpy"):
-            assert (m.name, "pyomo") in backends._BACKENDS
+    for name in ("highs", "scip", "cbc"):  # cpo's own solvers have a Pyomo path too
+        assert backends.paths(name) == ("matrix", "pyomo") or set(backends.paths(name)) == {"matrix", "pyomo"}
+    assert backends.paths("cvxpy-highs") == ("matrix",)
+
+
+@pytest.mark.parametrize("key", KEYS, ids=[f"{s}-{p}" for s, p in KEYS])
+def test_every_backend_keeps_the_same_reserve_back(key):
+    """The limits of a run are computed once, by one rule: every backend gives its solver the
+    time left less the reserve (5 % of it), so that verification fits the whole call."""
+    b = backends._BACKENDS[key]
+    ctx = Context(deadline=Deadline.of(100.0), seed=1, threads=None, gap=0.01)
+    lim = b.limits(ctx)
+    left = ctx.deadline.remaining()
+    assert lim.reserve_s == pytest.approx(backends.reserve(lim.reserve_s / 0.05), rel=1e-6)
+    assert left - lim.reserve_s - 0.5 <= lim.time_s <= 0.951 * 100.0
+    assert Limits.of(Context(), b.time_floor).time_s is None  # no limit: none given
+    nearly_out = b.limits(Context(deadline=Deadline.of(0.001)))
+    assert nearly_out.time_s == b.time_floor  # never a zero or negative limit
 
 
 @pytest.mark.parametrize("key", KEYS, ids=[f"{s}-{p}" for s, p in KEYS])

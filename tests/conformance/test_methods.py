@@ -6,10 +6,11 @@ status its bound supports, and a time limit honoured with the best solution foun
 from __future__ import annotations
 
 import pytest
-from method_cases import EXAMPLE_METHOD, build_instances, cases, instance_for, solve
+from method_cases import EXAMPLE_BACKEND, EXAMPLE_METHOD, build_instances, cases, instance_for, solve
 from toys import ChecksDeadline
 
 from cpo.solvers import registry
+from cpo.solvers.options import Context, ExactOptions
 from cpo.solvers.result import Status
 
 EPS = 1e-6
@@ -61,6 +62,20 @@ def test_a_spent_time_limit_still_returns_a_verified_result(method, kind, instan
 
 def test_every_registered_method_is_covered():
     assert {c.values[0] for c in cases()} == {m.name for m in registry.methods()}
+
+
+def test_the_readme_example_backend_is_picked_up():
+    """The README's backend example: one file, and the registry, the conformance cases, the
+    backends' own checks and cpo.solve know its method; it is not one of cpo's own."""
+    from cpo.solvers import backend as backends
+
+    m = registry.get(EXAMPLE_BACKEND)
+    assert m.family == "exact" and not registry.builtin(m) and m.summary.endswith("(an example backend)")
+    assert {c.values[0] for c in cases() if c.values[0] == EXAMPLE_BACKEND} == {EXAMPLE_BACKEND}
+    assert backends.paths(EXAMPLE_BACKEND) == ("matrix",)
+    assert EXAMPLE_BACKEND not in registry.markdown_table()
+    b = backends.first_backend(EXAMPLE_BACKEND)
+    assert b.native_options(b.limits(Context()), ExactOptions())["mip_heuristic_effort"] == 0.3
 
 
 def test_the_readme_example_method_is_picked_up():

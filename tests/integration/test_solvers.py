@@ -337,7 +337,7 @@ def test_lp_guided_search_runs_several_seeds_up_to_the_lp_bound(seed):
 
 
 def test_lp_fixing_on_a_physical_instance(dozer):
-    from cpo.solvers.exact import AFTER_FIXING_HIGHS
+    from cpo.solvers.highs_backend import AFTER_FIXING as AFTER_FIXING_HIGHS
 
     r = cpo.solve(dozer, n=3)
     assert r.status == Status.OPTIMAL and r.verified and r.bound == r.objective
