@@ -45,8 +45,7 @@ from cpo.instances.catalog import CATALOG
 from cpo.instances.data import FILES, DataStore
 from cpo.instances.orlib import read_set_cover
 from cpo.instances.parameters import overrides_from
-from cpo.models.problem import ModelKind
-from cpo.models.specs import field_names, model_class, scene_model
+from cpo.models.specs import KCoverage, MaxCoverage, SetCover, field_names, model_class, scene_model
 from cpo.solvers import registry
 from cpo.solvers.registry import markdown_table
 from cpo.solvers.result import load_result
@@ -85,14 +84,16 @@ def _model_from(args, orlib: bool):
     unicost = coerce(values.pop("unicost", "false"), bool, "-p unicost")
     if quality and "view_values" in values:
         raise InputError("give either -p quality=... or -p view_values=..., not both")
-    kind = args.model or (ModelKind.K_COVERAGE if (quality or "view_values" in values) else ModelKind.MAX_COVERAGE)
-    if orlib and kind == ModelKind.MAX_COVERAGE:
-        kind = ModelKind.SET_COVER
-    cls, base = model_class(ModelKind.MAX_COVERAGE if kind == "pareto" else kind)
+    if args.model is None:  # k-coverage when a quality is given; an OR-Library file is a set cover
+        cls, base = (KCoverage if (quality or "view_values" in values) else SetCover if orlib else MaxCoverage), {}
+    else:
+        cls, base = (MaxCoverage, {}) if args.model == "pareto" else model_class(args.model)
+        cls = SetCover if orlib and cls is MaxCoverage and not base else cls
+    kind = args.model or str(cls(**base).kind)
     base["one_per_position"] = not orlib
     if "cost_column" in field_names(cls):
         base["cost_column"] = "cost" if orlib and not unicost else None
-    if kind == ModelKind.K_COVERAGE and quality:
+    if cls is KCoverage and quality:
         base["view_values"] = parse(quality).values
     try:
         model = apply_overrides(cls(**base), values)
@@ -348,7 +349,7 @@ def cmd_solve(args) -> int:
     if args.model is None and inst.meta.get("profile") == "scene":
         given = {k: v for k, v in args.model_params.items() if k not in ("quality", "n_max", "unicost")}
         model = apply_overrides(scene_model(inst, quality=args.model_params.get("quality")), given)
-        registry.check_model(method, ModelKind.K_COVERAGE)
+        registry.check_model(method, model.kind)
     progress = None if not args.quiet else False
     solve_by = _leave_time_for_outputs(args, deadline, _dense_seconds(args, inst, model))
     if args.model == "pareto":

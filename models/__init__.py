@@ -3,19 +3,20 @@ Biobjective), exact reductions, and the formulations - Pyomo (the modelling laye
 record: max_coverage, linearized, set_cover, k_coverage) and the direct sparse-matrix path
 (matrix)."""
 
+from cpo.core.errors import InputError
+
 from . import k_coverage, linearized, max_coverage, set_cover
 from .problem import KINDS, Model, ModelKind
+
+# the Pyomo formulation of each model (a model names its own: Model.formulation)
+FORMULATIONS = {m.__name__.rsplit(".", 1)[1]: m for m in (max_coverage, linearized, set_cover, k_coverage)}
 
 
 def pyomo_model(red, spec: Model):
     """The Pyomo model of ``spec`` on a reduced problem."""
-
-    builder = {
-        ModelKind.MAX_COVERAGE: max_coverage,
-        ModelKind.MAX_COVERAGE_LINEARIZED: linearized,
-        ModelKind.SET_COVER: set_cover,
-        ModelKind.K_COVERAGE: k_coverage,
-    }[spec.kind]
+    builder = FORMULATIONS.get(spec.formulation)
+    if builder is None:
+        raise InputError(f"the {spec.kind} model has no Pyomo formulation")
     return builder.build(red, spec)
 
 

@@ -18,7 +18,7 @@ from .highs_model import new_highs, write_model
 from .matrix import build_matrix
 from .minlp import build, write_nl
 from .paths import choose_path
-from .problem import Model, ModelKind
+from .problem import Model
 from .reductions import reduce_problem
 
 FORMATS = ("mps", "lp")  # and "nl" for the continuous-orientation MINLP
@@ -100,7 +100,7 @@ def export_model(
     the exact reductions alone (``cpo export --reduced``: after LP fixing)."""
     path = check_target(path)
     fmt = (fmt or path.suffix.lstrip(".")).lower()
-    if spec.kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
+    if spec.continuous:
         if fmt != "nl":
             raise InputError(f"the continuous model is a MINLP: export it as nl (AMPL), got {fmt!r}")
         return _export_minlp(instance, spec, path)

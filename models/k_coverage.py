@@ -14,7 +14,7 @@ cameras", f = (0, 1)) the y are binary with y_jk <= y_j(k-1), which forces that 
 
 from __future__ import annotations
 
-from .problem import Model, ModelKind
+from .problem import Model
 from .pyomo_common import base_model, covering_poses, side_constraints
 from .reductions import Reduced
 
@@ -23,7 +23,7 @@ def build(red: Reduced, spec: Model):
     import pyomo.environ as pyo
 
     marg = [float(v) for v in spec.marginal_values]
-    m = base_model(red, ModelKind.K_COVERAGE)
+    m = base_model(red, spec.kind)
     m.K = pyo.RangeSet(0, len(marg) - 1)
     m.y = pyo.Var(m.J, m.K, bounds=(0, 1), within=pyo.UnitInterval if spec.concave else pyo.Binary)
     cover = covering_poses(red)

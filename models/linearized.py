@@ -17,7 +17,7 @@ import numpy as np
 
 from cpo.core.errors import InputError
 
-from .problem import Model, ModelKind
+from .problem import Model
 from .pyomo_common import base_model, side_constraints
 from .reductions import Reduced
 
@@ -60,7 +60,7 @@ def build(red: Reduced, spec: Model):
     check_size(red, spec)
     jj, pp, g = product_pairs(red, spec)
     first = np.searchsorted(jj, np.arange(red.n_points + 1))  # products of point j: [first[j], first[j+1])
-    m = base_model(red, ModelKind.MAX_COVERAGE_LINEARIZED)
+    m = base_model(red, spec.kind)
     m.Q = pyo.RangeSet(0, len(jj) - 1)
     m.c = pyo.Var(m.J, domain=pyo.Binary)
     m.v = pyo.Var(m.Q, domain=pyo.Binary)

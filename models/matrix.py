@@ -17,7 +17,7 @@ import scipy.sparse as sp
 from cpo.core.errors import InputError
 
 from .linearized import check_size, product_pairs
-from .problem import Model, ModelKind
+from .problem import Model
 from .reductions import Reduced
 from .spacing import spacing_rows
 
@@ -168,62 +168,80 @@ def _cardinality(b: _Builder, spec: Model, n_x: int) -> None:
     b.row("cardinality", {"x": ones}, spec.n if spec.exact_n else -np.inf, spec.n)
 
 
+def _max_coverage(b: _Builder, red: Reduced, spec: Model, G: sp.csr_matrix) -> None:
+    P, J = red.n_poses, red.n_points
+    b.var("x", P, 0.0, 0.0, 1.0, True)
+    b.var("c", J, red.weights, 0.0, 1.0, False)
+    b.row("cover", {"c": sp.identity(J, format="csr"), "x": -G}, -np.inf, 0.0)
+    _cardinality(b, spec, P)
+
+
+def _linearized(b: _Builder, red: Reduced, spec: Model, G: sp.csr_matrix) -> None:  # noqa: ARG001
+    P, J = red.n_poses, red.n_points
+    check_size(red, spec)
+    jj, pp, g = product_pairs(red, spec)  # v[q] = c_jj[q] * x_pp[q]
+    n_prod = len(jj)
+    q = np.arange(n_prod)
+    b.var("x", P, 0.0, 0.0, 1.0, True)
+    b.var("c", J, red.weights, 0.0, 1.0, True)
+    b.var("v", n_prod, 0.0, 0.0, 1.0, True)
+    Iv = sp.identity(n_prod, format="csr")
+    Xv = sp.csr_matrix((np.ones(n_prod), (q, pp)), shape=(n_prod, P))
+    Cv = sp.csr_matrix((np.ones(n_prod), (q, jj)), shape=(n_prod, J))
+    b.row("v_le_x", {"v": Iv, "x": -Xv}, -np.inf, 0.0)
+    b.row("v_le_c", {"v": Iv, "c": -Cv}, -np.inf, 0.0)
+    b.row("v_ge_c_plus_x", {"v": Iv, "c": -Cv, "x": -Xv}, -1.0, np.inf)
+    Sv = sp.csr_matrix((g, (jj, q)), shape=(J, n_prod))
+    Sv.eliminate_zeros()
+    b.row("cover", {"v": Sv, "c": -sp.identity(J, format="csr")}, 0.0, np.inf)
+    _cardinality(b, spec, P)
+
+
+def _set_cover(b: _Builder, red: Reduced, spec: Model, G: sp.csr_matrix) -> None:
+    P, J = red.n_poses, red.n_points
+    b.var("x", P, red.costs, 0.0, 1.0, True)
+    if spec.p >= 1.0:
+        b.row("cover", {"x": G}, 1.0, np.inf)
+    else:
+        need = spec.p * red.total_weight
+        b.var("c", J, 0.0, 0.0, 1.0, False)
+        b.row("cover", {"c": sp.identity(J, format="csr"), "x": -G}, -np.inf, 0.0)
+        b.row("fraction", {"c": sp.csr_matrix(red.weights.reshape(1, -1))}, need, np.inf)
+
+
+def _k_coverage(b: _Builder, red: Reduced, spec: Model, G: sp.csr_matrix) -> None:
+    P, J = red.n_poses, red.n_points
+    marg = spec.marginal_values
+    K = len(marg)
+    b.var("x", P, 0.0, 0.0, 1.0, True)
+    # y[k * J + j]: the (k+1)-th view of point j, worth w_j * marg[k]; for a concave f
+    # an optimum fills y_j1, y_j2, ... in order by itself; otherwise the views are
+    # binary and ordered (y_j(k+1) <= y_jk), so that sum_k marg[k] y_jk = f(views_j)
+    b.var("y", K * J, np.concatenate([red.weights * m for m in marg]), 0.0, 1.0, not spec.concave)
+    Y = sp.hstack([sp.identity(J, format="csr")] * K, format="csr")
+    b.row("views", {"y": Y, "x": -G}, -np.inf, 0.0)
+    if not spec.concave and K > 1:
+        eye = sp.identity((K - 1) * J, format="csr")
+        order = sp.hstack([-eye, sp.csr_matrix(((K - 1) * J, J))], format="csr") + sp.hstack(
+            [sp.csr_matrix(((K - 1) * J, J)), eye], format="csr"
+        )
+        b.row("view_order", {"y": order}, -np.inf, 0.0)
+    _cardinality(b, spec, P)
+
+
+# the rows and variables of each formulation (a model names its own: Model.formulation)
+FORMULATIONS = {"max_coverage": _max_coverage, "linearized": _linearized, "set_cover": _set_cover}
+FORMULATIONS["k_coverage"] = _k_coverage
+
+
 def build_matrix(red: Reduced, spec: Model) -> MatrixModel:
     """The MatrixModel of ``spec`` on the reduced problem ``red``."""
-    P, J = red.n_poses, red.n_points
+    rows = FORMULATIONS.get(spec.formulation)
+    if rows is None:
+        raise InputError(f"the {spec.kind} model has no sparse-matrix formulation")
     G = red.A.astype(np.float64).tocsr()  # (J, P)
-    b = _Builder("min" if spec.kind == ModelKind.SET_COVER else "max")
-    if spec.kind == ModelKind.MAX_COVERAGE:
-        b.var("x", P, 0.0, 0.0, 1.0, True)
-        b.var("c", J, red.weights, 0.0, 1.0, False)
-        b.row("cover", {"c": sp.identity(J, format="csr"), "x": -G}, -np.inf, 0.0)
-        _cardinality(b, spec, P)
-    elif spec.kind == ModelKind.MAX_COVERAGE_LINEARIZED:
-        check_size(red, spec)
-        jj, pp, g = product_pairs(red, spec)  # v[q] = c_jj[q] * x_pp[q]
-        n_prod = len(jj)
-        q = np.arange(n_prod)
-        b.var("x", P, 0.0, 0.0, 1.0, True)
-        b.var("c", J, red.weights, 0.0, 1.0, True)
-        b.var("v", n_prod, 0.0, 0.0, 1.0, True)
-        Iv = sp.identity(n_prod, format="csr")
-        Xv = sp.csr_matrix((np.ones(n_prod), (q, pp)), shape=(n_prod, P))
-        Cv = sp.csr_matrix((np.ones(n_prod), (q, jj)), shape=(n_prod, J))
-        b.row("v_le_x", {"v": Iv, "x": -Xv}, -np.inf, 0.0)
-        b.row("v_le_c", {"v": Iv, "c": -Cv}, -np.inf, 0.0)
-        b.row("v_ge_c_plus_x", {"v": Iv, "c": -Cv, "x": -Xv}, -1.0, np.inf)
-        Sv = sp.csr_matrix((g, (jj, q)), shape=(J, n_prod))
-        Sv.eliminate_zeros()
-        b.row("cover", {"v": Sv, "c": -sp.identity(J, format="csr")}, 0.0, np.inf)
-        _cardinality(b, spec, P)
-    elif spec.kind == ModelKind.SET_COVER:
-        b.var("x", P, red.costs, 0.0, 1.0, True)
-        if spec.p >= 1.0:
-            b.row("cover", {"x": G}, 1.0, np.inf)
-        else:
-            need = spec.p * red.total_weight
-            b.var("c", J, 0.0, 0.0, 1.0, False)
-            b.row("cover", {"c": sp.identity(J, format="csr"), "x": -G}, -np.inf, 0.0)
-            b.row("fraction", {"c": sp.csr_matrix(red.weights.reshape(1, -1))}, need, np.inf)
-    elif spec.kind == ModelKind.K_COVERAGE:
-        marg = spec.marginal_values
-        K = len(marg)
-        b.var("x", P, 0.0, 0.0, 1.0, True)
-        # y[k * J + j]: the (k+1)-th view of point j, worth w_j * marg[k]; for a concave f
-        # an optimum fills y_j1, y_j2, ... in order by itself; otherwise the views are
-        # binary and ordered (y_j(k+1) <= y_jk), so that sum_k marg[k] y_jk = f(views_j)
-        b.var("y", K * J, np.concatenate([red.weights * m for m in marg]), 0.0, 1.0, not spec.concave)
-        Y = sp.hstack([sp.identity(J, format="csr")] * K, format="csr")
-        b.row("views", {"y": Y, "x": -G}, -np.inf, 0.0)
-        if not spec.concave and K > 1:
-            eye = sp.identity((K - 1) * J, format="csr")
-            order = sp.hstack([-eye, sp.csr_matrix(((K - 1) * J, J))], format="csr") + sp.hstack(
-                [sp.csr_matrix(((K - 1) * J, J)), eye], format="csr"
-            )
-            b.row("view_order", {"y": order}, -np.inf, 0.0)
-        _cardinality(b, spec, P)
-    else:  # pragma: no cover - Model validates the kind
-        raise InputError(spec.kind)
+    b = _Builder("max" if spec.maximize else "min")
+    rows(b, red, spec, G)
     _common_rows(b, red, spec)
     return b.build()
 

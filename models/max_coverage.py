@@ -12,7 +12,7 @@ c may be continuous: at an optimum with integral x, c_j = min(1, sum x) is integ
 
 from __future__ import annotations
 
-from .problem import Model, ModelKind
+from .problem import Model
 from .pyomo_common import base_model, covering_poses, side_constraints
 from .reductions import Reduced
 
@@ -20,7 +20,7 @@ from .reductions import Reduced
 def build(red: Reduced, spec: Model):
     import pyomo.environ as pyo
 
-    m = base_model(red, ModelKind.MAX_COVERAGE)
+    m = base_model(red, spec.kind)
     m.c = pyo.Var(m.J, bounds=(0, 1))
     cover = covering_poses(red)
     m.cover = pyo.Constraint(m.J, rule=lambda m, j: m.c[j] <= sum(m.x[int(p)] for p in cover[j]))

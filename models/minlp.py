@@ -30,8 +30,6 @@ import numpy as np
 from cpo.core.errors import InputError
 from cpo.generators.continuous import Cells, cell_matrix
 
-from .problem import ModelKind
-
 MAX_PAIRS = 5_000
 MAX_CONFLICTS = 50_000
 
@@ -84,7 +82,7 @@ def build(model, n: int, mounts=None, points=None, margin: float = 0.0, cuts: bo
     rel = model.points[jj] - model.positions[mm]
     d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
     P = list(range(len(mm)))
-    m = pyo.ConcreteModel(name=ModelKind.MAX_COVERAGE_CONTINUOUS)
+    m = pyo.ConcreteModel(name="max-coverage-continuous")  # the model of cpo.MaxCoverage(continuous=True)
     m.M = pyo.Set(initialize=M)
     m.J = pyo.Set(initialize=J)
     m.P = pyo.Set(initialize=P)

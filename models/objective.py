@@ -12,7 +12,7 @@ import scipy.sparse as sp
 
 from cpo.core.quality import Quality
 
-from .problem import Model, ModelKind, pose_costs
+from .problem import Model, pose_costs
 from .specs import KCoverage, MaxCoverage
 
 
@@ -36,13 +36,13 @@ class Objective:
 
     @property
     def maximize(self) -> bool:
-        return self.spec.kind != ModelKind.SET_COVER
+        return self.spec.maximize
 
     def of_views(self, weights: np.ndarray, views: np.ndarray) -> float:
         """The value of per-point view counts ``views`` (J,) with point weights (J,)."""
         if self.marginals is not None:
             return float((weights * Quality(self.marginals).value(views)).sum())
-        if self.spec.kind == ModelKind.K_COVERAGE:
+        if self.spec.counts_views:
             f = np.concatenate([[0.0], np.asarray(self.spec.view_values, dtype=float)])
             return float((weights * f[np.minimum(views, len(f) - 1)]).sum())
         return float(weights[views > 0].sum())
@@ -57,7 +57,7 @@ class Objective:
 
     def value(self, A: sp.spmatrix, weights: np.ndarray, cols, costs: np.ndarray | None = None) -> float:
         """The objective of the columns ``cols`` (set cover: the sum of their ``costs``)."""
-        if self.spec.kind == ModelKind.SET_COVER:
+        if self.spec.covers:
             cols = np.asarray(list(cols), dtype=np.int64)
             return float((np.ones(A.shape[1]) if costs is None else costs)[cols].sum())
         return self.of_views(weights, self.views(A, cols))
@@ -72,7 +72,7 @@ class Objective:
         ``total_weight``); else: n columns (at most n without exact_n)."""
         cols = list(cols)
         spec = self.spec
-        if spec.kind == ModelKind.SET_COVER:
+        if spec.covers:
             covered = self.views(A, cols) > 0
             if spec.p >= 1.0:
                 return bool(covered.all())
@@ -84,12 +84,12 @@ class Objective:
         max coverage, the weight some pose sees (continuous orientation: all of it);
         k-coverage, each point seen by as many of the n cameras as poses see it; set cover
         none."""
-        kind = self.spec.kind
-        if kind == ModelKind.SET_COVER:
+        spec = self.spec
+        if spec.covers:
             return None
-        if kind == ModelKind.MAX_COVERAGE_CONTINUOUS:  # continuous cameras may see points no pose sees
+        if spec.continuous:  # continuous cameras may see points no pose sees
             return float(weights.sum())
-        if kind == ModelKind.K_COVERAGE:
+        if spec.counts_views:
             return self.of_views(weights, np.minimum(seen_by, self.spec.n))
         return float(weights[seen_by > 0].sum())
 
@@ -97,7 +97,7 @@ class Objective:
 def objective_value(instance, spec: Model, selected, views: np.ndarray | None = None) -> float:
     """The model's objective for a selection of pose ids, computed from the instance alone."""
     obj = Objective(spec)
-    if spec.kind == ModelKind.SET_COVER:
+    if spec.covers:
         return obj.value(instance.visibility, instance.weights, selected, pose_costs(instance, spec))
     if views is None:
         views = obj.views(instance.visibility, np.asarray(list(selected), dtype=np.int64))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from cpo.core.errors import InputError
 
-from .problem import Model, ModelKind
+from .problem import Model
 from .reductions import Reduced
 
 PATHS = ("auto", "pyomo", "matrix")
@@ -18,9 +18,9 @@ PYOMO_MAX_NNZ = 100_000
 
 def nnz_estimate(red: Reduced, spec: Model) -> int:
     """About how many nonzeros the model of ``spec`` on ``red`` has."""
-    if spec.kind == ModelKind.MAX_COVERAGE_LINEARIZED:
+    if spec.formulation == "linearized":
         return 7 * (red.A.nnz if spec.products == "seen" else red.n_points * red.n_poses)
-    k = len(spec.view_values) if spec.kind == ModelKind.K_COVERAGE else 1
+    k = len(spec.view_values) if spec.counts_views else 1
     return int(red.A.nnz + k * red.n_points + 2 * red.n_poses)
 
 

@@ -51,14 +51,43 @@ class Model:
     budget: float | None = None
     reduce: bool = True
     min_distance_m: float | None = None
+    continuous = False
+
+    # What a model answers, so that no layer asks for its kind (each model class sets its own):
+    # maximize: higher is better (set cover: the cost is minimized); covers: the points seen
+    # are a constraint (a share p of the weight) and the cameras' cost the objective;
+    # counts_views: a point's value grows with its views (k-coverage's f(views)).
+    maximize = True
+    covers = False
+    counts_views = False
 
     @property
     def kind(self) -> ModelKind:
         raise NotImplementedError
 
     @property
-    def maximize(self) -> bool:
-        return self.kind != ModelKind.SET_COVER
+    def formulation(self) -> str | None:
+        """The name of the model's MIP formulation (its Pyomo module in cpo.models and its
+        rows in :mod:`cpo.models.matrix`), None for a model solved otherwise."""
+        return None
+
+    @property
+    def view_marginals(self) -> np.ndarray | None:
+        """f(k) - f(k - 1) of a model that counts views (what swap searches and bounds
+        optimize), None for one that counts a point once."""
+        return None
+
+    @property
+    def lp_fixable(self) -> bool:
+        """Whether LP reduced-cost fixing and pose dominance apply (compact max coverage with
+        n cameras, no costs or budget)."""
+        return False
+
+    @property
+    def swappable(self) -> bool:
+        """Whether a selection of n cameras is improved by exchanging one camera for another
+        (a cardinality model without a budget: max coverage, k-coverage)."""
+        return False
 
     def fields(self) -> dict:
         """The model's own fields ({name: value}, tuples as lists): what a Result records."""

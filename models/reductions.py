@@ -32,7 +32,7 @@ import scipy.sparse as sp
 
 from cpo.core.errors import InputError
 
-from .problem import Model, ModelKind, pose_costs
+from .problem import Model, pose_costs
 from .spacing import near_positions
 
 
@@ -126,7 +126,7 @@ class Reduced:
         elements, so every dropped pose keeps one. ``keep``: columns never dropped (a
         start). Skipped (the problem returned as it is) when fewer than n positions would
         remain. Each pose is compared only with the poses that see its least-seen point."""
-        if spec.kind != ModelKind.MAX_COVERAGE or spec.budget is not None or spec.cost_column is not None:
+        if not spec.lp_fixable:
             return self
         if self.near is not None:  # b may be too close to another camera where a is not
             return self
@@ -337,7 +337,7 @@ def _kept_poses(A, costs, positions, spec: Model, report: dict) -> np.ndarray:
     keep = ~(drop | empty)
     n_keep = int(keep.sum())
     n_pos = len(np.unique(positions[keep])) if spec.one_per_position else n_keep
-    if spec.kind != ModelKind.SET_COVER and spec.exact_n and min(n_keep, n_pos) < spec.n:
+    if not spec.covers and spec.exact_n and min(n_keep, n_pos) < spec.n:
         report["column_reductions"] = "skipped: fewer than n poses would remain"
         return np.ones(A.shape[1], bool)  # too few poses would remain for exactly n cameras
     return keep
@@ -380,8 +380,8 @@ def reduce_problem(instance, spec: Model) -> Reduced:
     uncoverable = np.flatnonzero(~seen)
     report["uncoverable_points"] = len(uncoverable)
     keep_rows = seen.copy()
-    k_cov = spec.kind == ModelKind.K_COVERAGE
-    full_cover = spec.kind == ModelKind.SET_COVER and spec.p >= 1.0
+    k_cov = spec.counts_views
+    full_cover = spec.covers and spec.p >= 1.0
     if spec.maximize:
         zero = keep_rows & (w <= 0)
         keep_rows &= w > 0
@@ -404,6 +404,6 @@ def reduce_problem(instance, spec: Model) -> Reduced:
     report["n_poses_out"] = int(A.shape[1])
     report["n_points_out"] = int(A.shape[0])
     report["time_s"] = round(time.perf_counter() - t0, 4)
-    if A.shape[1] == 0 and spec.kind != ModelKind.SET_COVER:
+    if A.shape[1] == 0 and not spec.covers:
         raise InputError("the instance has no pose that sees any point")
     return Reduced(A, w, costs, pose_ids, positions, point_ids, uncoverable, total, report, near)

@@ -13,7 +13,7 @@ it is infeasible when the coverable weight is below the share asked for.
 
 from __future__ import annotations
 
-from .problem import Model, ModelKind
+from .problem import Model
 from .pyomo_common import base_model, covering_poses, side_constraints
 from .reductions import Reduced
 
@@ -21,7 +21,7 @@ from .reductions import Reduced
 def build(red: Reduced, spec: Model):
     import pyomo.environ as pyo
 
-    m = base_model(red, ModelKind.SET_COVER)
+    m = base_model(red, spec.kind)
     cover = covering_poses(red)
     if spec.p >= 1.0:
         m.cover = pyo.Constraint(m.J, rule=lambda m, j: sum(m.x[int(p)] for p in cover[j]) >= 1)

@@ -65,6 +65,18 @@ class MaxCoverage(Model):
             return ModelKind.MAX_COVERAGE_CONTINUOUS
         return ModelKind.MAX_COVERAGE if self.form == "compact" else ModelKind.MAX_COVERAGE_LINEARIZED
 
+    @property
+    def formulation(self) -> str | None:
+        return None if self.continuous else "max_coverage" if self.form == "compact" else "linearized"
+
+    @property
+    def lp_fixable(self) -> bool:
+        return self.form == "compact" and not self.continuous and self.budget is None and self.cost_column is None
+
+    @property
+    def swappable(self) -> bool:
+        return not self.continuous and self.budget is None
+
     # max coverage is k-coverage with f = 1 for a point seen at least once
     view_values = (1.0,)
     concave = True
@@ -90,6 +102,7 @@ class SetCover(Model):
         check_spacing(self)
 
     kind = ModelKind.SET_COVER
+    maximize, covers, formulation = False, True, "set_cover"
 
 
 @dataclass(frozen=True)
@@ -112,11 +125,20 @@ class KCoverage(Model):
         object.__setattr__(self, "view_values", check_view_values(self.view_values))
 
     kind = ModelKind.K_COVERAGE
+    counts_views, formulation = True, "k_coverage"
 
     @property
     def marginal_values(self) -> np.ndarray:
         """f(k) - f(k-1) for k = 1..K."""
         return np.diff(np.concatenate([[0.0], np.asarray(self.view_values, dtype=float)]))
+
+    @property
+    def view_marginals(self) -> np.ndarray:
+        return self.marginal_values
+
+    @property
+    def swappable(self) -> bool:
+        return True
 
     @property
     def concave(self) -> bool:
@@ -140,25 +162,21 @@ class Biobjective(Model):
     kind = ModelKind.BIOBJECTIVE
 
 
-MODELS: dict[ModelKind, type[Model]] = {
-    ModelKind.MAX_COVERAGE: MaxCoverage,
-    ModelKind.SET_COVER: SetCover,
-    ModelKind.K_COVERAGE: KCoverage,
-    ModelKind.BIOBJECTIVE: Biobjective,
+MODELS: dict[str, tuple[type[Model], dict]] = {  # each kind: its type and the fields that select it
+    str(ModelKind.MAX_COVERAGE): (MaxCoverage, {}),
+    **{str(c.kind): (c, {}) for c in (SetCover, KCoverage, Biobjective)},
+    str(ModelKind.MAX_COVERAGE_LINEARIZED): (MaxCoverage, {"form": "linearized"}),
+    str(ModelKind.MAX_COVERAGE_CONTINUOUS): (MaxCoverage, {"continuous": True}),
 }
 
 
 def model_class(kind: ModelKind | str) -> tuple[type[Model], dict]:
     """The model type of a kind and the fields that select it ({"form": "linearized"} for
     max-coverage-linearized, {"continuous": True} for max-coverage-continuous)."""
-    if kind not in tuple(ModelKind):
+    if kind not in MODELS:
         raise InputError(f"unknown model {kind!r}; expected one of {', '.join(ModelKind)}")
-    kind = ModelKind(kind)
-    if kind == ModelKind.MAX_COVERAGE_LINEARIZED:
-        return MaxCoverage, {"form": "linearized"}
-    if kind == ModelKind.MAX_COVERAGE_CONTINUOUS:
-        return MaxCoverage, {"continuous": True}
-    return MODELS[kind], {}
+    cls, select = MODELS[str(kind)]
+    return cls, dict(select)
 
 
 def field_names(cls: type[Model]) -> list[str]:

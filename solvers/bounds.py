@@ -18,7 +18,7 @@ from cpo.core.timing import Deadline
 from cpo.models.highs_model import to_highs
 from cpo.models.matrix import build_matrix
 from cpo.models.objective import objective_value
-from cpo.models.problem import Model, ModelKind
+from cpo.models.problem import Model
 from cpo.models.reductions import reduce_problem
 
 from .concave_lp import applies as concave_applies
@@ -38,7 +38,7 @@ def greedy_certificate(instance, n: int, spec: Model | None = None, sel=None) ->
     f, where greedy has no guarantee. sel: the greedy's picks when already made."""
 
     ratio = 1.0 - (1.0 - 1.0 / n) ** n
-    if spec is not None and spec.kind == ModelKind.K_COVERAGE:
+    if spec is not None and spec.counts_views:
         if not spec.concave:
             return None
 
@@ -165,7 +165,7 @@ def heuristic_bounds(instance, spec: Model, deadline: Deadline | None = None) ->
     }
     cut = out["LP relaxation"] is None and deadline is not None and deadline.expired()
     if out["LP relaxation"] is None and spec.budget is None and spec.cost_column is None:
-        marg = spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None
+        marg = spec.view_marginals
         out["Lagrangian (LP dual)"], st = lagrangian_bound(A, w, marg, spec.n, start, deadline=deadline)
         cut = cut or st["time_limit_hit"]
     if out["LP relaxation"] is None and concave_applies(spec) and not cut:

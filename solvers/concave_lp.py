@@ -46,7 +46,7 @@ import scipy.sparse as sp
 from cpo.core.quality import Quality
 from cpo.core.timing import Deadline
 from cpo.models.highs_model import new_highs
-from cpo.models.problem import Model, ModelKind
+from cpo.models.problem import Model
 from cpo.models.reductions import Reduced
 
 CUT_ROUNDS = 400  # the work budget: master LPs solved (the crane's quality 0: 212 to the LP's value)
@@ -75,7 +75,7 @@ class ConcavePrices:
 
 def applies(spec: Model) -> bool:
     """k-coverage with a concave f, n cameras, no costs or budget."""
-    return spec.kind == ModelKind.K_COVERAGE and spec.concave and spec.budget is None and spec.cost_column is None
+    return spec.counts_views and spec.concave and spec.budget is None and spec.cost_column is None
 
 
 class _Views:

@@ -83,16 +83,13 @@ def warm_start(
         if progress is not None:
             progress.update(incumbent=value, note="warm start: swap search")
 
-    swap = (
-        spec.kind in (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.K_COVERAGE)
-        and spec.budget is None
-    )
-    true = spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None  # what the swaps optimize
+    swap = spec.swappable
+    true = spec.view_marginals  # what the swaps optimize (None: a point counts once)
     fixed = [int(c) for c in fixed]
     search = {"marginals": true, "deadline": deadline, "near": red.near, "ceiling": ceiling, "on_best": shown}
     best, stats = None, {"restarts": 0, "time_limit_hit": False}
     if not fixed:
-        if spec.kind == ModelKind.SET_COVER:
+        if spec.covers:
             need = None if spec.p >= 1.0 else spec.p * red.total_weight
             cols = greedy_set_cover(red.A, red.weights, red.costs, need, pos, near=red.near)
         else:
@@ -106,7 +103,7 @@ def warm_start(
         best = cols if _feasible(red, spec, cols) else None
     if given is not None and len(given):
         g = list(given)
-        if spec.kind != ModelKind.SET_COVER and len(g) < spec.n:
+        if not spec.covers and len(g) < spec.n:
             marg = greedy_marginals(spec)
             g = greedy_max_coverage(
                 red.A, red.weights, spec.n, pos, red.costs, spec.budget, marg, initial=g, near=red.near
@@ -157,7 +154,7 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
     lp_bound, extra_bounds = None, {}
     if (
         start_cols is not None
-        and spec.kind == ModelKind.K_COVERAGE
+        and spec.counts_views
         and spec.budget is None
         and spec.cost_column is None
         and not fixing  # the fixing's cutting-plane LP bounds it more tightly
@@ -206,7 +203,7 @@ def fixed_problem(instance, spec: Model, ctx: Context, opts: ExactOptions | None
     "of_poses", "proven"}); the incumbent's poses are kept, so the problem's optimum is the
     instance's. For ``cpo export --reduced``."""
     opts = opts or ExactOptions(fixing="on")
-    if spec.kind != ModelKind.MAX_COVERAGE or spec.budget is not None or spec.cost_column is not None:
+    if not spec.lp_fixable:
         raise InputError(f"--reduced exports max coverage with n cameras (LP fixing applies to it), not {spec.kind}")
     red = reduce_problem(instance, spec)
     start_cols, _ = warm_start(red, spec, opts.warm_restarts_fixing, None, (), ctx.deadline, ctx.seed, ctx.progress)
@@ -292,8 +289,8 @@ def _x_of(red: Reduced, cols) -> np.ndarray:
 def _integral(red: Reduced, spec: Model) -> bool:
     """Whether every objective value is a whole number (a better solution gains at least 1)."""
     values = red.weights
-    if spec.kind == ModelKind.K_COVERAGE:
-        values = np.outer(red.weights, spec.marginal_values)
+    if spec.counts_views:
+        values = np.outer(red.weights, spec.view_marginals)
     return bool(np.all(values == np.round(values)))
 
 
@@ -306,7 +303,7 @@ def _fix(red: Reduced, spec: Model, start_cols, ctx: Context, opts: ExactOptions
     poses first tries to improve the start, which tightens the fixing."""
 
     integral = _integral(red, spec)
-    kcov = spec.kind == ModelKind.K_COVERAGE
+    kcov = spec.counts_views
 
     def proof_tol(value: float) -> float:  # k-coverage's values are not whole numbers: the requested gap
         return max(ctx.gap * abs(value), 1e-9) if kcov else 1e-9
@@ -375,7 +372,7 @@ def _lp_guided_search(sub: Reduced, spec: Model, local: list, lp_bound: float, o
             deadline=ctx.deadline,
             near=sub.near,
             ceiling=lp_bound,
-            marginals=spec.marginal_values if spec.kind == ModelKind.K_COVERAGE else None,
+            marginals=spec.view_marginals,
         )
         rec = {
             "seeds": k + 1,
@@ -459,7 +456,7 @@ def _settle_exact(
         "uncoverable_points": [int(u) for u in red.uncoverable],
         **raw.stats,
     }
-    if spec.kind == ModelKind.K_COVERAGE:
+    if spec.counts_views:
         extra |= quality_check(spec)
     if fallback:
         extra["fallback"] = "warm start"

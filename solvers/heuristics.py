@@ -74,7 +74,7 @@ def complete_greedily(A, w, sel: list[int], n: int, positions=None) -> list[int]
 def search_ranks(spec: Model):
     """(what greedy ranks by, what a search optimizes): None for max coverage; k-coverage:
     the (concave majorant's) marginals and the quality's own marginals."""
-    true = None if spec.kind != ModelKind.K_COVERAGE else spec.marginal_values
+    true = spec.view_marginals
     return greedy_marginals(spec), true
 
 
@@ -84,7 +84,7 @@ def run_max_coverage(instance, spec: Model, method: Heuristic, opts, ctx: Contex
     sel, stats = method.search(instance, spec, opts, ctx)
     t_solve = time.perf_counter() - t
     ctx.progress.update(incumbent=objective_value(instance, spec, sel), note=method.name)
-    if spec.kind == ModelKind.K_COVERAGE and not spec.concave:
+    if spec.counts_views and not spec.concave:
         stats["greedy_ranked_by"] = [float(v) for v in greedy_marginals(spec)]
     quality = quality_check(spec)
     rule_spec = dataclasses.replace(spec, one_per_position=method.one_per_position)
@@ -93,7 +93,7 @@ def run_max_coverage(instance, spec: Model, method: Heuristic, opts, ctx: Contex
     cut = (["search"] if stats.get("time_limit_hit") else []) + (["bound"] if bounds.pop("time_limit_cut", 0) else [])
     params = {
         "n": spec.n,
-        **({"view_values": list(spec.view_values)} if spec.kind == ModelKind.K_COVERAGE else {}),
+        **({"view_values": list(spec.view_values)} if spec.counts_views else {}),
         "one_per_position": method.one_per_position,
         "time_limit": ctx.deadline.user_limit,
         **dataclasses.asdict(opts),
@@ -180,7 +180,7 @@ class Heuristic(MethodBase):
     details = HeuristicDetails
 
     def run(self, instance, spec: Model, options, ctx: Context) -> Result:
-        if spec.kind == ModelKind.SET_COVER:
+        if spec.covers:
             return run_set_cover(instance, spec, self, options, ctx)
         return run_max_coverage(instance, spec, self, options, ctx)
 

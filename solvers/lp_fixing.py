@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from cpo.core.timing import Deadline
 from cpo.models.highs_model import new_highs
-from cpo.models.problem import Model, ModelKind
+from cpo.models.problem import Model
 from cpo.models.reductions import Reduced
 
 
@@ -46,7 +46,7 @@ class LPPrices:
 
 def applies(spec: Model) -> bool:
     """Whether the pruning covers this model (compact max coverage without costs or budget)."""
-    return spec.kind == ModelKind.MAX_COVERAGE and spec.budget is None and spec.cost_column is None
+    return spec.lp_fixable
 
 
 class _Master:

@@ -17,7 +17,7 @@ import numpy as np
 from cpo.core.provenance import result_provenance
 from cpo.generators.rules import rule_of
 from cpo.models.objective import Objective
-from cpo.models.problem import ModelKind, pose_costs
+from cpo.models.problem import pose_costs
 from cpo.models.spacing import metres_per_unit, too_close
 
 from .result import Result, Status, Termination, termination_of
@@ -32,7 +32,7 @@ def relative_gap(objective: float | None, bound: float | None) -> float | None:
 def objective_of(instance, spec, cameras, views: np.ndarray) -> float:
     """The model's objective of ``cameras`` whose views per point are ``views`` (J,) (set
     cover: their costs; a camera that is not an instance pose costs 1)."""
-    if spec.kind == ModelKind.SET_COVER:
+    if spec.covers:
         costs = pose_costs(instance, spec)
         return float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
     return Objective(spec).of_views(instance.weights, views)
@@ -46,10 +46,10 @@ def trivial_bound(instance, spec) -> float | None:
 
 def _integral(instance, spec) -> bool:
     """Whether every feasible objective value is an integer (then bounds can be rounded)."""
-    if spec.kind == ModelKind.SET_COVER:
+    if spec.covers:
         c = pose_costs(instance, spec)
         return bool(np.all(c == np.round(c)))
-    if spec.kind == ModelKind.K_COVERAGE:
+    if spec.counts_views:
         return False
     w = instance.weights
     return bool(np.all(w == np.round(w)))
@@ -85,12 +85,7 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
     if len(set(ids)) != len(ids):
         problems.append("a pose is selected twice")
     n = len(cameras)
-    if spec.kind in (
-        ModelKind.MAX_COVERAGE,
-        ModelKind.MAX_COVERAGE_LINEARIZED,
-        ModelKind.K_COVERAGE,
-        ModelKind.MAX_COVERAGE_CONTINUOUS,
-    ):
+    if spec.n is not None:  # a model of n cameras
         if spec.exact_n and n != spec.n:
             problems.append(f"{n} cameras selected, the model asks for exactly {spec.n}")
         if not spec.exact_n and n > spec.n:
@@ -110,7 +105,7 @@ def _check_model(instance, spec, cameras, views, covered: float, total: float, t
         spent = float(sum(costs[c.pose_id] if c.pose_id is not None else 1.0 for c in cameras))
         if spent > spec.budget * (1 + tol) + tol:
             problems.append(f"cost {spent:.6g} exceeds the budget {spec.budget:.6g}")
-    if spec.kind == ModelKind.SET_COVER:
+    if spec.covers:
         coverable = np.asarray(instance.by_point.getnnz(axis=1)).ravel() > 0
         if spec.p >= 1.0:
             missed = int((coverable & (views == 0)).sum())
@@ -241,7 +236,7 @@ def settle(
     verified = solved and not problems
     status, notes = _status(status, solved, verified, rgap, gap)
     ext = dict(extra or {}) | ({"time_limit_cut": list(dict.fromkeys(cut))} if cut else {})
-    if status == Status.INFEASIBLE and spec.kind == ModelKind.SET_COVER:
+    if status == Status.INFEASIBLE and spec.covers:
         notes = [*notes, _cover_infeasible(instance, spec, total)]
     notes = [n for n in (ext.get("status_note"),) if n] + notes  # the method's own note first
     ext |= {"status_note": "; ".join(notes)} if notes else {}
