@@ -31,7 +31,8 @@ def context(
     deadline: Deadline | None = None,
 ) -> Context:
     """The Context of one call: its deadline (``time_limit`` seconds from now, or the given
-    ``deadline``), seed, threads, gap and progress display."""
+    ``deadline``; with both, whichever ends first, keeping the deadline's stop event), seed,
+    threads, gap and progress display."""
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"time_limit must be positive (seconds), got {time_limit}")
     if isinstance(progress, SolveProgress):
@@ -39,7 +40,12 @@ def context(
     else:
         prog = SolveProgress(label, show=progress, maximize=maximize)
     ctx = Context(deadline=Deadline.of(time_limit), seed=int(seed), threads=threads, gap=float(gap), progress=prog)
-    return ctx if deadline is None else dataclasses.replace(ctx, deadline=deadline)
+    if deadline is None:
+        return ctx
+    left = deadline.remaining()
+    if time_limit is not None and (left is None or time_limit < left):  # the call's own limit ends first
+        deadline = Deadline(float(time_limit), stop=deadline.stop)
+    return dataclasses.replace(ctx, deadline=deadline)
 
 
 def _check_n(inst, spec, per_mount_rule: bool) -> None:

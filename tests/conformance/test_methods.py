@@ -11,7 +11,7 @@ from toys import ChecksDeadline
 
 from cpo.solvers import registry
 from cpo.solvers.options import Context, ExactOptions
-from cpo.solvers.result import Status
+from cpo.solvers.result import Status, Termination
 
 EPS = 1e-6
 
@@ -57,7 +57,13 @@ def test_a_spent_time_limit_still_returns_a_verified_result(method, kind, instan
     inst = instance_for(method, kind, instances)
     r = solve(inst, method, kind, time_limit=None, deadline=ChecksDeadline(0))  # runs out at the first look
     _rules(r)
-    assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE), r.status
+    # a phase the limit cut is never reported as a finished search: with a cut the Result is
+    # time-limit unless its bound proves it (optimal, or infeasible); time-limit names the cut
+    cut = r.extra.get("time_limit_cut") or []
+    if cut:
+        assert r.status in (Status.TIME_LIMIT, Status.OPTIMAL, Status.INFEASIBLE), (r.status, cut)
+    if r.status == Status.TIME_LIMIT:
+        assert cut or not r.has_solution or r.termination == Termination.TIME_LIMIT, (r.termination, r.extra)
 
 
 def test_every_registered_method_is_covered():
