@@ -69,6 +69,9 @@ def test_a_grid_gives_sampling_seeds_apart_from_method_seeds(tmp_path):
         load_grid(p)  # method seeds on a Pub1 instance, refused when read
     p.write_text('instances = ["pub1-bulldozer"]\nmethods = ["ils"]\nseeds = [1, 2]\nsample_seeds = [0, 1]\n')
     assert load_grid(p).seeds == (1, 2)  # a random method with both seeds, each named
+    p.write_text('instances = ["pub1-bulldozer"]\nmethods = ["ils"]\nseeds = [1, 2]\nsample_seeds = []\n')
+    with pytest.raises(InputError, match=r"sample_seeds: expected a list of 1 to"):  # empty: never a pass
+        load_grid(p)
     p.write_text('instances = ["car-S"]\nmethods = ["greedy"]\nsample_seeds = [0, 1]\n')
     with pytest.raises(InputError, match="none of the instances samples"):
         load_grid(p)
