@@ -42,12 +42,12 @@ from pathlib import Path
 
 from cpo.core import schema
 from cpo.core.errors import InputError
-from cpo.core.instance import SAMPLED_VARIANTS
 from cpo.core.paths import results_dir
 from cpo.core.progress import progress
 from cpo.core.provenance import git_revision, package_versions
+from cpo.core.variants import SAMPLED_VARIANTS
 from cpo.instances.build import build_instance
-from cpo.instances.catalog import CATALOG
+from cpo.instances.catalog import samples
 from cpo.models.specs import Biobjective, MaxCoverage
 from cpo.solvers import registry
 from cpo.solvers.result import untimed
@@ -129,9 +129,7 @@ def load_grid(path: str | os.PathLike) -> Grid:
 
 def _samples(name: str) -> bool:
     """Whether a grid's instance entry is a catalog instance whose build draws at random."""
-    base, _ = parse_instance_spec(name)
-    entry = CATALOG.get(base)
-    return entry is not None and entry.variant in SAMPLED_VARIANTS
+    return samples(parse_instance_spec(name)[0])
 
 
 def sampled_instances(names, sample_seeds: tuple[int, ...], where: str) -> tuple[str, ...]:

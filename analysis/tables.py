@@ -28,7 +28,7 @@ from cpo.core.atomic import atomic_write_text
 from cpo.core.paths import results_dir
 from cpo.instances.presets import PRESETS
 
-from .harness import read_results
+from .harness import parse_instance_spec, read_results
 from .thesis_results import read_table
 
 _SR = {"LP": "highs", "GH": "greedy", "MS": "metropolis", "RWLS": "rwls", "LHRPSO": "lh-rpso"}
@@ -274,12 +274,7 @@ PUB1_NOTES = {
 
 def _preset_of(inst_name: str) -> str:
     """The preset a grid's instance entry names (``NAME@preset=P,seed=3``), "" for none."""
-    _, _, rest = inst_name.partition("@")
-    for item in rest.split(","):
-        k, _, v = item.partition("=")
-        if k.strip() == "preset":
-            return v.strip()
-    return ""
+    return parse_instance_spec(inst_name)[1].get("preset", "")
 
 
 def _inside(pub: float, lo: float, hi: float) -> str:

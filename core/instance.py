@@ -34,11 +34,9 @@ from cpo.core.atomic import atomic_directory, atomic_write_bytes
 from cpo.core.camera import Camera
 from cpo.core.checksum import sha256_of
 from cpo.core.errors import InputError
+from cpo.core.variants import SAMPLED_VARIANTS
 
 FORMAT_VERSION = schema.VERSIONS["instance metadata"][1]  # 2: meta["rule"] and occluders.parquet; 3: meta's sha256
-# variants whose build draws at random (from the instance parameter ``seed``): a method's
-# seed on them is not the seed of the instance
-SAMPLED_VARIANTS = ("pub1",)
 FILES = ("poses.parquet", "points.parquet", "visibility.parquet", "positions.parquet", "meta.json")
 REQUIRED_POSE_COLUMNS = ("pose_id", "position_id", "orientation", "x", "y", "z", "dx", "dy", "dz", "ux", "uy", "uz")
 REQUIRED_POINT_COLUMNS = ("point_id", "x", "y", "z", "weight")
@@ -305,7 +303,7 @@ class Instance:
         and control points: ``-s seed=N``), or None for an instance built without chance."""
         if self.meta.get("variant") not in SAMPLED_VARIANTS:
             return None
-        return int(_thaw(self.meta.get("params", {})).get("seed", 0))
+        return int(self.meta.get("params", {}).get("seed", 0))
 
     def provenance(self) -> dict[str, Any]:
         """What produced this instance: name, folder, profile, variant, parameter digest

@@ -21,7 +21,6 @@ from cpo.analysis.scene import write_scene
 from cpo.analysis.tables import build_tables
 from cpo.core.atomic import atomic_write_text, reserve
 from cpo.core.errors import InputError, OutputError
-from cpo.core.instance import SAMPLED_VARIANTS
 from cpo.core.memory import memory_limit
 from cpo.core.params import apply_overrides, coerce
 from cpo.core.paths import cache_dir, results_dir
@@ -41,7 +40,7 @@ from cpo.instances.build import (
     parameter_table,
     safe_name,
 )
-from cpo.instances.catalog import CATALOG
+from cpo.instances.catalog import CATALOG, samples
 from cpo.instances.data import FILES, DataStore
 from cpo.instances.orlib import read_set_cover
 from cpo.instances.parameters import overrides_from
@@ -86,10 +85,10 @@ def _model_from(args, orlib: bool):
         raise InputError("give either -p quality=... or -p view_values=..., not both")
     if args.model is None:  # k-coverage when a quality is given; an OR-Library file is a set cover
         cls, base = (KCoverage if (quality or "view_values" in values) else SetCover if orlib else MaxCoverage), {}
+    elif orlib and args.model == "max-coverage":
+        cls, base = SetCover, {}
     else:
         cls, base = (MaxCoverage, {}) if args.model == "pareto" else model_class(args.model)
-        cls = SetCover if orlib and cls is MaxCoverage and not base else cls
-    kind = args.model or str(cls(**base).kind)
     base["one_per_position"] = not orlib
     if "cost_column" in field_names(cls):
         base["cost_column"] = "cost" if orlib and not unicost else None
@@ -98,6 +97,7 @@ def _model_from(args, orlib: bool):
     try:
         model = apply_overrides(cls(**base), values)
     except InputError as e:
+        kind = args.model or cls(**base).kind
         raise InputError(f"-p: {e} (the fields of {kind}: {', '.join(field_names(cls))})") from None
     return model
 
@@ -338,8 +338,7 @@ def cmd_solve(args) -> int:
         raise InputError(f"--model pareto needs an exact method, got {method.name}")
     registry.for_model(args.method, model.kind)
     _check_outputs(args)  # --json and --out, before the instance is built
-    entry = CATALOG.get(args.name) if args.name is not None else None
-    if entry is not None and entry.variant in SAMPLED_VARIANTS:  # before the build; a folder is checked after it
+    if args.name is not None and samples(args.name):  # before the build (run_method checks any instance again)
         sampling = coerce(args.instance_params.get("seed", 0), int, "-s seed")
         registry.check_seed(args.name, sampling, args.method, args.seed)
     inst, folder, hit, t_inst = _open(args)

@@ -23,6 +23,7 @@ import difflib
 from dataclasses import dataclass, field
 
 from cpo.core.errors import InputError
+from cpo.core.variants import SAMPLED_VARIANTS
 
 PROFILES = ("thesis", "physical", "pub4", "scene")
 DEFAULT_INSTANCE = "dozer"
@@ -139,6 +140,13 @@ def _entries() -> dict[str, CatalogEntry]:
 
 
 CATALOG: dict[str, CatalogEntry] = _entries()
+
+
+def samples(name: str) -> bool:
+    """Whether the catalog instance ``name`` draws its positions and points at random (a
+    Pub1 model: its seed is the instance parameter ``seed``); False for any other name."""
+    e = CATALOG.get(name)
+    return e is not None and e.variant in SAMPLED_VARIANTS
 
 
 def suggestions(name: str, most: int = 6) -> list[str]:

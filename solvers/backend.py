@@ -167,10 +167,10 @@ def paths(solver: str) -> tuple[str, ...]:
 
 def first_backend(solver: str) -> Backend:
     """The first registered backend of ``solver`` (what its method's declarations come from)."""
-    for (s, _), b in _BACKENDS.items():
-        if s == solver:
-            return b
-    raise SolverError(f"no backend for {solver}; there are: {', '.join(solvers())}")
+    found = backends_of(solver)
+    if not found:
+        raise SolverError(f"no backend for {solver}; there are: {', '.join(solvers())}")
+    return found[0]
 
 
 def backends_of(solver: str) -> list[Backend]:

@@ -249,22 +249,18 @@ def is_stochastic(spec: str) -> bool:
     return m.stochastic
 
 
-def seed_message(instance: str, method: str, seed: int, sampling: int) -> str:
-    """Why a method seed on an instance whose randomness is its sampling is refused, with
-    the spelling that was probably meant."""
-    return (
-        f"{instance}: seed {seed} is the method's random seed (--seed), and {method} does not depend on it; "
-        f"this instance's randomness is its sampling (now seed {sampling}): give -s seed={seed} "
-        f"(cpo.instance(..., seed={seed}); in a grid NAME@seed={seed} or sample_seeds = [...])"
-    )
-
-
 def check_seed(instance: str, sampling: int | None, spec: str, seed: int) -> None:
     """Refuse a non-zero method seed for a method that is not random on an instance that
     samples (``sampling``: its sampling seed, None for one built without chance): five
-    ``--seed`` runs would be five copies of one sample."""
-    if seed and sampling is not None and not is_stochastic(spec):
-        raise InputError(seed_message(instance, parse(spec)[0].name, seed, sampling))
+    ``--seed`` runs would be five copies of one sample. The message names the spelling that
+    was probably meant."""
+    if not seed or sampling is None or is_stochastic(spec):
+        return
+    raise InputError(
+        f"{instance}: seed {seed} is the method's random seed (--seed), and {parse(spec)[0].name} does not depend "
+        f"on it; this instance's randomness is its sampling (now seed {sampling}): give -s seed={seed} "
+        f"(cpo.instance(..., seed={seed}); in a grid NAME@seed={seed} or sample_seeds = [...])"
+    )
 
 
 def for_model(spec: str, kind: str) -> tuple[Method, dict]:

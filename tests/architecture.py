@@ -83,7 +83,8 @@ def unplaced(root: Path = ROOT) -> list[str]:
         base = root / folder
         for f in sorted(base.rglob("*.py")):
             sub = f.parent.relative_to(root).as_posix()
-            if sub != folder and sub not in named and not any(p.startswith((".", "__")) for p in f.parts):
+            hidden = any(p.startswith((".", "__")) for p in f.relative_to(root).parts)
+            if sub != folder and sub not in named and not hidden:
                 bad.append(f.relative_to(root).as_posix())
     return bad
 

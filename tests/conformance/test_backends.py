@@ -29,7 +29,7 @@ def test_every_backend_makes_one_exact_method_and_every_exact_method_has_a_backe
     for m in registry.methods("exact"):
         assert (m.name, "matrix") in backends._BACKENDS
     for name in ("highs", "scip", "cbc"):  # cpo's own solvers have a Pyomo path too
-        assert backends.paths(name) == ("matrix", "pyomo") or set(backends.paths(name)) == {"matrix", "pyomo"}
+        assert set(backends.paths(name)) == {"matrix", "pyomo"}
     assert backends.paths("cvxpy-highs") == ("matrix",)
 
 
@@ -39,13 +39,16 @@ def test_every_backend_keeps_the_same_reserve_back(key):
     time left less the reserve (5 % of it), so that verification fits the whole call."""
     b = backends._BACKENDS[key]
     ctx = Context(deadline=Deadline.of(100.0), seed=1, threads=None, gap=0.01)
+    before = ctx.deadline.remaining()
     lim = b.limits(ctx)
-    left = ctx.deadline.remaining()
-    assert lim.reserve_s == pytest.approx(backends.reserve(lim.reserve_s / 0.05), rel=1e-6)
-    assert left - lim.reserve_s - 0.5 <= lim.time_s <= 0.951 * 100.0
+    after = ctx.deadline.remaining()
+    assert 0.05 * after <= lim.reserve_s <= 0.05 * before  # 5 % of what was left when it was computed
+    assert after - 0.05 * before <= lim.time_s <= before - 0.05 * after
     assert Limits.of(Context(), b.time_floor).time_s is None  # no limit: none given
     nearly_out = b.limits(Context(deadline=Deadline.of(0.001)))
     assert nearly_out.time_s == b.time_floor  # never a zero or negative limit
+    long = b.limits(Context(deadline=Deadline.of(6000.0)))
+    assert long.reserve_s == 30.0  # at most 30 s kept back
 
 
 @pytest.mark.parametrize("key", KEYS, ids=[f"{s}-{p}" for s, p in KEYS])
