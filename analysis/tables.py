@@ -266,9 +266,11 @@ PUB1_NOTES = {
     "radius of 45 (84.07)",
     "mining-truck": "greedy above Table 2 beyond the seed spread: the public code's radius 43 is the bulldozer's; "
     "--preset pub1-radius-48 (12 m at 0.25 m/voxel) matches Table 2 but puts the BIP optimum below Table 1's "
-    "91.73: Tables 1 and 2 were not run in one setting; no J in 1,100-1,400 makes both % counts",
+    "91.73 (at most 88.93 over 20 seeds): Tables 1 and 2 were not run in one setting; no J in 1,100-1,400 makes "
+    "both % counts",
     "tractor-scraper": "greedy above Table 2 beyond the seed spread: --preset pub1-radius-48 matches Table 2, its "
-    "BIP optimum (a re-test: <= 89.4) is below Table 1's 95.62; Table 3's 94.94 lies below its own 95 % constraint",
+    "BIP optimum (at most 91.19 over 20 seeds) is below Table 1's 95.62; Table 3's 94.94 lies below its own 95 % "
+    "constraint",
 }
 
 
