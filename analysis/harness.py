@@ -50,8 +50,8 @@ from cpo.instances.build import build_instance
 from cpo.instances.catalog import samples
 from cpo.models.specs import Biobjective, MaxCoverage
 from cpo.solvers import registry
+from cpo.solvers.plan import deadline_of, execute, plan
 from cpo.solvers.result import untimed
-from cpo.solvers.solve import run_method as solve_on
 
 
 def is_stochastic(method: str) -> bool:
@@ -215,7 +215,7 @@ def done_keys(path: Path) -> set[str]:
 def run_method(
     instance, method: str, n: int, seed: int, time_limit: float | None, params: dict, threads: int | None = None
 ):
-    """One run of a method spec on an instance: a verified Result (:func:`cpo.solvers.solve.run_method`).
+    """One run of a method spec on an instance: a verified Result (:func:`cpo.solvers.plan.execute`).
     threads: the solver's threads (None: its default)."""
 
     if threads is not None:
@@ -224,11 +224,12 @@ def run_method(
     spec, common = split_common(method)
     options.update(common)
     kind = spec.partition(":")[0]
+    deadline = deadline_of(time_limit)
     if kind == "biobjective":
         p = float(options.pop("p", 0.95))
-        return solve_on(instance, Biobjective(p=p), spec, time_limit=time_limit, seed=seed, **options)
+        return execute(plan(Biobjective(p=p), spec, seed=seed, **options), instance, deadline)
     gap = float(options.pop("gap", 1e-4))
-    return solve_on(instance, MaxCoverage(n=n), spec, time_limit=time_limit, seed=seed, gap=gap, **options)
+    return execute(plan(MaxCoverage(n=n), spec, seed=seed, gap=gap, **options), instance, deadline)
 
 
 COMMON = {"gap": float, "p": float}  # keywords of every call (not method options) a grid's spec may carry

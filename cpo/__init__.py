@@ -41,7 +41,7 @@ _LAZY = {
     "Camera": "cpo.core.camera",
     "Result": "cpo.solvers.result",
     "Status": "cpo.solvers.result",
-    "Design": "cpo.design",
+    "Design": "cpo.designer",
     "Error": "cpo.core.errors",
     "InputError": "cpo.core.errors",
     "ResourceError": "cpo.core.errors",

@@ -30,10 +30,10 @@ from cpo.instances.presets import PRESETS
 from cpo.models.export import check_target, export_model
 from cpo.models.specs import MaxCoverage, as_model, scene_model
 from cpo.solvers import registry
-from cpo.solvers.biobjective import pareto as _pareto
 from cpo.solvers.exact import fixed_problem
+from cpo.solvers.options import Context
+from cpo.solvers.plan import deadline_of, execute, plan
 from cpo.solvers.result import load_result as _load
-from cpo.solvers.solve import context, run_method
 
 __all__ = [
     "bench",
@@ -113,33 +113,25 @@ def solve(
     threads: int | None = None,
     progress: bool | None = False,
     options=None,
-    deadline=None,
+    stop=None,
     **method_options: Any,
 ):
     """Solve ``model`` (default: cpo.MaxCoverage(n=5), or with ``n`` cameras; on a scene, its
     k-coverage, :func:`scene_model`) on ``inst``
     (an Instance or anything :func:`instance` takes) with a registered ``method`` (a name or
-    a method spec like "multires:highs"). time_limit covers the whole call; gap: the
-    relative gap at which a result is optimal; seed, threads: for stochastic methods and
-    solvers; progress: report incumbent and bound on stderr (None: on a terminal); options:
-    the method's options dataclass; method_options: its fields by name (e.g. inner="highs",
-    k=(95,) for multires). Returns a verified :class:`cpo.Result`."""
+    a method spec like "multires:highs"). time_limit covers the whole call (seconds); stop:
+    a threading.Event that ends it early from outside (the best solution found is kept);
+    gap: the relative gap at which a result is optimal; seed, threads: for stochastic
+    methods and solvers; progress: report incumbent and bound on stderr (None: on a
+    terminal); options: the method's options dataclass; method_options: its fields by name
+    (e.g. inner="highs", k=(95,) for multires). Everything but the instance is checked
+    before the instance is built (:func:`cpo.solvers.plan.plan`). Returns a verified
+    :class:`cpo.Result`."""
+    deadline = deadline_of(time_limit, stop=stop)
+    p = plan(model, method, n=n, gap=gap, seed=seed, threads=threads, options=options, **method_options)
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
-    return run_method(
-        inst,
-        model,
-        method,
-        n=n,
-        time_limit=time_limit,
-        gap=gap,
-        seed=seed,
-        threads=threads,
-        progress=progress,
-        options=options,
-        deadline=deadline,
-        **method_options,
-    )
+    return execute(p, inst, deadline, progress)
 
 
 def pareto(
@@ -153,15 +145,18 @@ def pareto(
     threads: int | None = None,
     one_per_position: bool = True,
     progress: bool | None = False,
-    deadline=None,
+    stop=None,
 ):
     """The best coverage for n = 1 .. n_max with an exact method, each with its proof or gap
-    (a :class:`cpo.solvers.biobjective.Front`; the time limit is shared)."""
+    (a :class:`cpo.solvers.biobjective.Front`; the time limit is shared; stop: as for
+    :func:`solve`)."""
 
-    ctx = context(time_limit, gap, seed, threads, progress, label="pareto", deadline=deadline)
+    deadline = deadline_of(time_limit, stop=stop)
+    model = MaxCoverage(one_per_position=one_per_position)
+    p = plan(model, method, gap=gap, seed=seed, threads=threads, pareto=n_max)
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
-    return _pareto(inst, n_max, method, ctx, one_per_position)
+    return execute(p, inst, deadline, progress)
 
 
 def export(
@@ -185,7 +180,7 @@ def export(
     if not hasattr(inst, "visibility"):
         inst = instance(inst)
     spec = as_model(model or MaxCoverage())
-    fixed = fixed_problem(inst, spec, context(None, seed=seed)) if reduced else None
+    fixed = fixed_problem(inst, spec, Context(seed=int(seed))) if reduced else None
     return export_model(inst, spec, Path(path), format, modelling, reduced=fixed)
 
 

@@ -183,6 +183,40 @@ def field_names(cls: type[Model]) -> list[str]:
     return [f.name for f in fields(cls)]
 
 
+# What each model field means, as the command line's -p and `cpo params model` show it
+# (every field of every kind in MODELS has a line; a test checks it).
+FIELD_DOCS = {
+    "n": "cameras (default 5; on a scene, the scene's)",
+    "exact_n": "exactly n (true, default) or at most n (false)",
+    "one_per_position": "at most one camera per mount (default true)",
+    "cost_column": "poses column of camera costs",
+    "budget": "largest total camera cost",
+    "p": "set cover, biobjective: share of the point weight to cover",
+    "view_values": "k-coverage: f(1),f(2),... (default 1,1.5)",
+    "form": "max coverage: compact or linearized",
+    "products": "linearized form: all (the thesis) or seen",
+    "max_products": "linearized form: most product variables allowed",
+    "reduce": "apply the exact reductions (default true)",
+    "min_distance_m": "no two cameras closer than this (metres)",
+    "continuous": "max coverage with free yaw and pitch",
+}
+
+
+def field_docs() -> dict[str, str]:
+    """Every field of the models in :data:`MODELS` with its line of :data:`FIELD_DOCS`, in
+    the models' order (a field without a line raises KeyError)."""
+    out: dict[str, str] = {}
+    for cls, _ in MODELS.values():
+        for f in fields(cls):
+            out.setdefault(f.name, FIELD_DOCS[f.name])
+    return out
+
+
+def models_with(field_name: str) -> list[str]:
+    """The model types (by their plain kind in :data:`MODELS`) that have the field ``field_name``."""
+    return [kind for kind, (cls, select) in MODELS.items() if not select and field_name in field_names(cls)]
+
+
 def as_model(model) -> Model:
     """``model`` itself, checked to be one."""
     if isinstance(model, Model):

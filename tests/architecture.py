@@ -12,6 +12,7 @@ mapping from pyproject.toml and parses the files itself with :mod:`ast`.
 from __future__ import annotations
 
 import ast
+import itertools
 import sys
 import tomllib
 from dataclasses import dataclass
@@ -54,8 +55,23 @@ def modules(root: Path = ROOT) -> dict[str, Path]:
     or unplaced)."""
     out: dict[str, Path] = {}
     for folder, pkg in contract(root).packages.items():
-        for f in sorted((root / folder).glob("*.py")):
-            out[pkg if f.stem == "__init__" else f"{pkg}.{f.stem}"] = f
+        for sub in _subpackages(root / folder):
+            dotted = ".".join([pkg, *sub.relative_to(root / folder).parts])
+            for f in sorted(sub.glob("*.py")):
+                out[dotted if f.stem == "__init__" else f"{dotted}.{f.stem}"] = f
+    return out
+
+
+def _subpackages(base: Path) -> list[Path]:
+    """A package folder and its subpackages (subfolders with an ``__init__.py``, each in a
+    subpackage itself): their modules belong to the package folder's floor."""
+    out = [base]
+    for init in sorted(base.rglob("__init__.py")):
+        folder = init.parent
+        if folder != base and all(
+            (p / "__init__.py").is_file() for p in [folder, *folder.parents][: len(folder.relative_to(base).parts)]
+        ):
+            out.append(folder)
     return out
 
 
@@ -81,10 +97,11 @@ def unplaced(root: Path = ROOT) -> list[str]:
         if folder not in named:
             bad.append(f"{folder}/ (no floor names it)")
         base = root / folder
+        inside = set(_subpackages(base))
         for f in sorted(base.rglob("*.py")):
             sub = f.parent.relative_to(root).as_posix()
             hidden = any(p.startswith((".", "__")) for p in f.relative_to(root).parts)
-            if sub != folder and sub not in named and not hidden:
+            if f.parent not in inside and sub not in named and not hidden:
                 bad.append(f.relative_to(root).as_posix())
     return bad
 
@@ -139,7 +156,13 @@ def folder_of(module: str, c: Contract, mods: dict[str, Path], root: Path = ROOT
     if "/" in module:
         return module.rsplit("/", 1)[0]
     path = mods.get(module.split(":", 1)[0])
-    return path.parent.relative_to(root).as_posix() if path is not None else None
+    if path is None:
+        return None
+    folder = path.parent.relative_to(root).as_posix()
+    for package_folder in c.packages:  # a subpackage's module is its package folder's
+        if folder == package_folder or (folder.startswith(package_folder + "/") and folder not in _named(c)):
+            return package_folder
+    return folder
 
 
 def floor_of(folder: str | None, c: Contract) -> int | None:
@@ -151,10 +174,19 @@ def floor_of(folder: str | None, c: Contract) -> int | None:
 
 
 def _rank(module: str, order: list[list[str]]) -> int | None:
+    """The place of ``module`` in a folder's order: its own entry's, or its package's (the
+    modules of ``cpo.cli`` rank as ``cpo.cli``)."""
+    for i, group in enumerate(order):
+        if any(module == g or module.startswith(g + ".") for g in group if g != "cpo"):
+            return i
     for i, group in enumerate(order):
         if module in group:
             return i
     return None
+
+
+def _named(c: Contract) -> set[str]:
+    return {f for floor in c.floors for f in floor}
 
 
 def upward(all_edges: list[Edge], c: Contract, mods: dict[str, Path], root: Path = ROOT) -> list[Edge]:
@@ -247,12 +279,80 @@ def by_folder(all_edges: list[Edge], c: Contract, mods: dict[str, Path], root: P
     return lines
 
 
+KINDS = ("unit", "conformance", "integration", "e2e")  # tests/<kind>/: what a test runs (pyproject's markers)
+# what only an end-to-end test does: cpo in a subprocess, signals, the browser, a Dask cluster
+E2E_NAMES = ("subprocess.Popen", "os.kill", "signal.SIGINT", "signal.SIGTERM", "dask_client", "LocalCluster")
+E2E_MODULES = ("selenium", "browser", "distributed")
+
+
+def _signs(tree: ast.AST) -> tuple[set[str], list[str]]:
+    """A test module's kind marks (``pytest.mark.<kind>``) and its end-to-end signs, read
+    from its code (not from its strings)."""
+    marks, signs = set(), []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute | ast.Name):
+            dotted = ast.unparse(node)
+            if dotted.startswith("pytest.mark.") and dotted.split(".")[2] in KINDS:
+                marks.add(dotted.split(".")[2])
+            if dotted in E2E_NAMES or dotted.rsplit(".", 1)[-1] in E2E_NAMES[-2:]:
+                signs.append(dotted)
+        elif isinstance(node, ast.Import | ast.ImportFrom):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            signs += [n for n in names if n.split(".")[0] in E2E_MODULES]
+        elif isinstance(node, ast.List | ast.Tuple):
+            items = [e.value for e in node.elts if isinstance(e, ast.Constant) and isinstance(e.value, str)]
+            if any(a == "-m" and b.split(".")[0] == "cpo" for a, b in itertools.pairwise(items)):
+                signs.append("-m cpo (cpo in a subprocess)")
+    return marks, signs
+
+
+def layout_problems(root: Path = ROOT) -> list[str]:
+    """Where the test files stand, checked: each in tests/<kind>/ for its kind, marked only
+    as that kind, the end-to-end signs only in e2e/, and a unit test file at
+    tests/unit/<folder>/test_<module>[_topic].py for a module (or subpackage) of that
+    source folder (tests/unit/test_<name>.py for a module of tests/ itself)."""
+    tests = root / "tests"
+    c = contract(root)
+    bad = []
+    for f in sorted(tests.rglob("test_*.py")):
+        rel = f.relative_to(tests).parts
+        where = f.relative_to(root).as_posix()
+        kind = rel[0] if len(rel) > 1 else None
+        if kind not in KINDS:
+            bad.append(f"{where}: not in a kind folder ({', '.join(KINDS)})")
+            continue
+        marks, signs = _signs(ast.parse(f.read_text(), where))
+        if marks - {kind}:
+            bad.append(f"{where}: marked {', '.join(sorted(marks - {kind}))} but in {kind}/")
+        if signs and kind != "e2e":
+            bad.append(f"{where}: {signs[0]} is end-to-end (tests/e2e/), not {kind}")
+        if kind == "unit":
+            bad += _unit_home(rel, where, root, c)
+    return bad
+
+
+def _unit_home(rel: tuple[str, ...], where: str, root: Path, c: Contract) -> list[str]:
+    name = rel[-1][len("test_") : -len(".py")]
+    if len(rel) == 2:
+        folder, owners = "tests", [p.stem for p in (root / "tests").glob("*.py")]
+    elif len(rel) == 3 and rel[1] in c.packages:
+        folder = rel[1]
+        owners = [p.stem for p in (root / folder).glob("*.py")]
+        owners += [p.parent.name for p in (root / folder).glob("*/__init__.py")]
+    else:
+        return [f"{where}: a unit test lives in tests/unit/<source folder>/ ({', '.join(sorted(c.packages))})"]
+    if any(name == m or name.startswith(m + "_") for m in owners if m != "__init__"):
+        return []
+    return [f"{where}: names no module of {folder}/ (test_<module>.py or test_<module>_<topic>.py)"]
+
+
 def report(root: Path = ROOT) -> tuple[str, bool]:
     mods, scripts, c = modules(root), clients(root), contract(root)
     es = edges(mods, scripts)
     bad, cyc = upward(es, c, mods, root), cycles(es)
     inner = own_function_imports([e for e in es if e.importer in mods])
     priv, lost = private(es, scripts), unplaced(root)
+    placed = layout_problems(root) if (root / "tests").is_dir() else []
     lines = [
         f"{len(mods)} modules and {len(scripts)} client scripts, {len(es)} imports of cpo modules; "
         f"{len(c.floors)} floors, top first (imports by folder):",
@@ -267,14 +367,17 @@ def report(root: Path = ROOT) -> tuple[str, bool]:
         *(f"  {e.importer}:{e.line} imports {e.imported}" for e in priv),
         f"files no floor places: {len(lost)}",
         *(f"  {f}" for f in lost),
+        f"test files out of place: {len(placed)}",
+        *(f"  {f}" for f in placed),
     ]
-    return "\n".join(lines), not (bad or cyc or inner or priv or lost)
+    return "\n".join(lines), not (bad or cyc or inner or priv or lost or placed)
 
 
 if __name__ == "__main__":
     text, ok = report()
     if ok and "--quiet" in sys.argv:
-        print(text.split("\n", 1)[0].rsplit(";", 1)[0] + " (upward 0, cycles 0, in functions 0, private 0, unplaced 0)")
+        counts = "upward 0, cycles 0, in functions 0, private 0, unplaced 0, tests out of place 0"
+        print(text.split("\n", 1)[0].rsplit(";", 1)[0] + f" ({counts})")
     else:
         print(text)
     print("architecture: kept" if ok else "architecture: BROKEN")

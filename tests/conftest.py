@@ -59,13 +59,25 @@ def pytest_runtest_makereport(item, call):
         rep.longrepr = (str(item.path), item.location[1] or 0, f"Skipped: {first}; {how}")
 
 
+KINDS = ("unit", "conformance", "integration", "e2e")
+
+
+def kind_of(path: Path) -> str | None:
+    """A test file's kind: the folder under tests/ that holds it (tests/unit/solvers/... is unit)."""
+    try:
+        first = path.resolve().relative_to(Path(__file__).resolve().parent).parts[0]
+    except ValueError:
+        return None
+    return first if first in KINDS else None
+
+
 def pytest_collection_modifyitems(config, items):
     mark = pytest.mark.thesis_data
     for item in items:
         if DATA_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(mark)
-        kind = Path(item.path).parent.name  # tests/unit, conformance, integration, e2e
-        if kind in ("unit", "conformance", "integration", "e2e"):
+        kind = kind_of(Path(item.path))
+        if kind is not None:
             item.add_marker(getattr(pytest.mark, kind))
 
 

@@ -140,7 +140,8 @@ def test_parsing_loads_no_layer_below_the_command_line():
 
     code = (
         "import sys, cpo.cli; p = cpo.cli.build_parser(); p.parse_args(['solve', 'dozer', '-p', 'n=3']); "
-        "heavy = sorted(m for m in ('numpy', 'scipy', 'numba', 'pyomo', 'cpo.commands', 'cpo.models') "
+        "heavy = sorted(m for m in ('numpy', 'scipy', 'numba', 'pyomo', 'cpo.cli.solve', 'cpo.cli.source', "
+        "'cpo.models') "
         "if m in sys.modules); print(heavy)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

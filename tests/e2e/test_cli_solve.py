@@ -213,12 +213,12 @@ def test_bad_outputs_and_starts_are_refused_before_the_work(tmp_path, capsys):
 def test_an_instance_name_from_a_file_never_leaves_the_results_folder(tmp_path, monkeypatch):
     import types
 
-    from cpo.commands import _out_dir
+    from cpo.cli.outputs import results_folder
 
     monkeypatch.setenv("CPO_RESULTS_DIR", str(tmp_path))
     args = types.SimpleNamespace(out=None)
     for name in ("../escaped", "/etc/cpo", "a/../../b", "..", ""):
-        folder = _out_dir(args, types.SimpleNamespace(name=name)).resolve()
+        folder = results_folder(args, types.SimpleNamespace(name=name)).resolve()
         assert folder.parent == tmp_path.resolve(), name
 
 

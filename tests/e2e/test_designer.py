@@ -13,7 +13,7 @@ import pytest
 from browser import binaries, chromium, close_notices
 
 import cpo
-from cpo.design import Design, DesignCamera, start_poses
+from cpo.designer import Design, DesignCamera, start_poses
 from cpo.generators.rules import rule_of
 from cpo.solvers.result import Status
 
@@ -65,7 +65,7 @@ def test_a_solver_result_opens_as_the_same_design():
     d.load(g)
     assert all(d.valid(c) for c in d.cameras)
     assert d.stats()["coverage_pct"] == pytest.approx(g.coverage_pct)
-    assert [d._nearest_pose(c) for c in d.cameras] == list(g.selected)
+    assert [d.nearest_pose(c) for c in d.cameras] == list(g.selected)
     cam = d.camera(d.cameras[0])
     assert cam.yaw_deg == pytest.approx(g.cameras[0].yaw_deg) and cam.yaw_offset_deg == g.cameras[0].yaw_offset_deg
     assert np.allclose(cam.view, g.cameras[0].view)

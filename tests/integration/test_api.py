@@ -57,14 +57,6 @@ def test_the_public_names():
 
 
 def test_method_specs_and_options(car_s):
-    m, values = registry.parse("multires:greedy@rules=thesis,k=30")
-    assert m.name == "multires" and values == {"inner": "greedy", "rules": "thesis", "k": "30"}
-    opts = m.make_options(values)
-    assert opts.k == (30,) and opts.rules == "thesis"
-    with pytest.raises(cpo.InputError, match="unknown method"):
-        registry.parse("gurobi")
-    with pytest.raises(cpo.InputError, match="takes no inner method"):
-        registry.parse("highs:greedy")
     with pytest.raises(cpo.InputError, match="its options: iterations, tabu, target"):
         cpo.solve(car_s, n=5, method="rwls", particles=3)
     with pytest.raises(cpo.InputError, match="solves max-coverage, set-cover, not k-coverage"):
@@ -102,13 +94,3 @@ def test_the_cli_and_the_harness_dispatch_through_the_registry(tmp_path, capsys)
         == 0
     )
     assert cpo.load_result(tmp_path / "c.json").objective == direct.objective
-
-
-def test_typed_models_validate():
-    with pytest.raises(cpo.InputError, match="number of cameras"):
-        cpo.MaxCoverage(n=0)
-    with pytest.raises(cpo.InputError, match="form"):
-        cpo.MaxCoverage(form="dense")
-    with pytest.raises(cpo.InputError, match="non-decreasing"):
-        cpo.KCoverage(view_values=(1, 0.5))
-    assert cpo.SetCover(p=0.9).p == 0.9 and cpo.SetCover(p=0.9).kind == "set-cover"

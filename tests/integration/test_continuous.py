@@ -192,12 +192,12 @@ def test_cells_are_split_where_the_bound_is_loosest_within_the_memory_budget():
 def test_a_timed_solve_leaves_its_outputs_time():
     import argparse
 
-    from cpo.commands import OUTPUTS_S, _leave_time_for_outputs
+    from cpo.cli.outputs import OUTPUTS_S, leave_time_for_outputs
     from cpo.core.timing import Deadline
 
     d = Deadline.of(60.0)
     args = argparse.Namespace(no_picture=False, no_scene=False)
-    part = _leave_time_for_outputs(args, d)
+    part = leave_time_for_outputs(args, d)
     assert part.start == d.start and part.limit == pytest.approx(60.0 - OUTPUTS_S) and part.user_limit == 60.0
-    assert _leave_time_for_outputs(argparse.Namespace(no_picture=True, no_scene=True), d) is d
-    assert _leave_time_for_outputs(args, Deadline.of(None)).limit is None
+    assert leave_time_for_outputs(argparse.Namespace(no_picture=True, no_scene=True), d) is d
+    assert leave_time_for_outputs(args, Deadline.of(None)).limit is None

@@ -196,7 +196,7 @@ def test_a_method_seed_on_a_sampled_instance_is_refused_unless_the_method_is_ran
         cpo.solve(inst, n=5, method="multires:greedy", seed=3, progress=False)
     r = cpo.solve(inst, n=5, method="ils", seed=3, restarts=3, progress=False)  # a random method: both seeds kept
     assert r.verified and r.seed == 3 and r.provenance["sampling_seed"] == 0
-    from cpo.report import result_summary
+    from cpo.cli.report import result_summary
 
     assert "seeds: the method's 3 (--seed), the instance's sampling 0 (-s seed=)" in result_summary(inst, r)
     assert cpo.solve(inst, n=5, method="greedy-position", progress=False).provenance["sampling_seed"] == 0

@@ -99,3 +99,46 @@ def test_a_file_no_floor_places_fails(tmp_path):
     _tree(tmp_path, {"pkg/sub/stray.py": "import cpo\n"})
     text, ok = arch.report(tmp_path)
     assert not ok and "pkg/sub/stray.py" in text
+
+
+def test_a_subpackage_s_modules_are_its_folder_s_and_rank_as_the_subpackage(tmp_path):
+    inside = '[tool.cpo.architecture.inside]\ntop = ["top_cli_placeholder | cpo.cli", "cpo.api"]\n'
+    _tree(
+        tmp_path,
+        {
+            "top/cli/__init__.py": "",
+            "top/cli/run.py": "from cpo import api\n",
+            "top/api.py": "from cpo.cli import run\n",
+        },
+        inside,
+    )
+    up, _, _ = _bad(tmp_path)
+    assert "cpo.cli.run" in arch.modules(tmp_path) and arch.unplaced(tmp_path) == []
+    assert up == {("cpo.api", "cpo.cli.run")}  # the api below the command line imports it: upward
+
+
+def test_the_layout_check_sees_a_test_file_out_of_place(tmp_path):
+    _tree(tmp_path, {"pkg/thing.py": "", "tests/toys.py": ""})
+    files = {
+        "tests/unit/pkg/test_thing.py": "",  # in place
+        "tests/unit/pkg/test_thing_edges.py": "",  # in place: a topic of thing
+        "tests/unit/test_toys.py": "",  # in place: a module of tests/ itself
+        "tests/unit/pkg/test_other.py": "",  # names no module of pkg/
+        "tests/unit/test_loose.py": "",  # names no module of tests/
+        "tests/unit/nowhere/test_thing.py": "",  # not a source folder
+        "tests/integration/test_cli.py": 'import subprocess\nsubprocess.Popen(["cpo"])\n',  # end-to-end
+        "tests/unit/pkg/test_thing_marked.py": "import pytest\npytestmark = pytest.mark.integration\n",
+        "tests/test_stray.py": "",  # in no kind folder
+    }
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    bad = {line.split(":")[0] for line in arch.layout_problems(tmp_path)}
+    assert bad == {
+        "tests/unit/pkg/test_other.py",
+        "tests/unit/test_loose.py",
+        "tests/unit/nowhere/test_thing.py",
+        "tests/integration/test_cli.py",
+        "tests/unit/pkg/test_thing_marked.py",
+        "tests/test_stray.py",
+    }

@@ -243,3 +243,23 @@ def test_reductions_after_fixing_keep_the_optimum():
     after = red.drop_dominated(spec)
     assert 2 in after.pose_ids and _best_coverage(after, 2, True, True) == 6
     assert cpo.solve(inst, n=2, fixing="on", path="matrix").objective == 6
+
+
+def test_typed_models_validate():
+    with pytest.raises(cpo.InputError, match="number of cameras"):
+        cpo.MaxCoverage(n=0)
+    with pytest.raises(cpo.InputError, match="form"):
+        cpo.MaxCoverage(form="dense")
+    with pytest.raises(cpo.InputError, match="non-decreasing"):
+        cpo.KCoverage(view_values=(1, 0.5))
+    assert cpo.SetCover(p=0.9).p == 0.9 and cpo.SetCover(p=0.9).kind == "set-cover"
+
+
+def test_every_model_field_has_its_line_and_the_command_line_spells_every_kind():
+    from cpo.cli.parser import MODELS as CLI_MODELS
+    from cpo.models.problem import ModelKind
+    from cpo.models.specs import FIELD_DOCS, MODELS, field_docs, field_names
+
+    docs = field_docs()  # a field without a line would raise KeyError here
+    assert set(docs) == {f for cls, _ in MODELS.values() for f in field_names(cls)} == set(FIELD_DOCS)
+    assert set(CLI_MODELS) == {str(k) for k in ModelKind} == set(MODELS)

@@ -128,7 +128,7 @@ def test_runs_in_the_same_second_get_their_own_result_files(tmp_path):
 def test_two_solves_in_one_second_keep_both_results(tmp_path, monkeypatch):
     import datetime as dt
 
-    import cpo.commands
+    import cpo.cli.outputs
     from cpo.cli import main
 
     class Frozen(dt.datetime):
@@ -136,7 +136,7 @@ def test_two_solves_in_one_second_keep_both_results(tmp_path, monkeypatch):
         def now(cls, tz=None):
             return dt.datetime(2026, 12, 18, 9, 33, 58, tzinfo=tz)
 
-    monkeypatch.setattr(cpo.commands, "datetime", Frozen)  # both runs start in the same second
+    monkeypatch.setattr(cpo.cli.outputs, "datetime", Frozen)  # both runs start in the same second
     for seed in (1, 2):
         args = ["solve", "dozer", "--method", "rwls", "--seed", str(seed), "--out", str(tmp_path)]
         assert main([*args, "--no-picture", "--no-scene", "--quiet"]) == 0
@@ -275,10 +275,10 @@ def test_a_full_or_read_only_results_folder_is_refused_before_the_solve(small_mo
     assert sorted(p.name for p in small_mount.iterdir()) == ["filler"]  # no empty or partial file left
     # a folder that fills up while the solve runs (here: the check before it skipped): the
     # Result is kept elsewhere, the message says where, nothing half-written is left
-    import cpo.commands
+    import cpo.cli.outputs
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(cpo.commands, "_check_outputs", lambda *_a, **_k: None)
+        mp.setattr(cpo.cli.outputs, "check_outputs", lambda *_a, **_k: None)
         assert main(args) == 2
     err = capsys.readouterr().err
     assert "could not write the Result into" in err and "(No space left on device); it is kept in" in err, err

@@ -14,33 +14,21 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
-from cpo.api import solve
 from cpo.core.camera import Camera
 from cpo.core.errors import InputError
 from cpo.core.quality import parse
 from cpo.generators.continuous import continuous_model
 from cpo.generators.orientations import orientation_set
 from cpo.generators.rules import rule_of
-from cpo.models.specs import MaxCoverage, scene_model
+from cpo.models.specs import MaxCoverage
 from cpo.solvers.result import Status
 from cpo.solvers.settle import settle
 
-
-@dataclass(frozen=True)
-class DesignCamera:
-    """mount: candidate position id; yaw, pitch: degrees (physical: offset from the
-    mount's heading and angle below the horizon); orientation: thesis grid index (thesis
-    instances); locked: kept by "optimize the rest"."""
-
-    mount: int
-    yaw: float = 0.0
-    pitch: float = 30.0
-    orientation: int = 0
-    locked: bool = False
+from .optimize import optimize
+from .poses import DesignCamera, nearest_pose
 
 
 class Design:
@@ -159,7 +147,8 @@ class Design:
         }
 
     # -- editing (every change can be undone) --------------------------------------------
-    def _change(self, cameras: list[DesignCamera]) -> None:
+    def change(self, cameras: list[DesignCamera]) -> None:
+        """Replace the cameras (one step of undo)."""
         with self.lock:
             self._undo.append(list(self.cameras))
             self._redo.clear()
@@ -168,7 +157,7 @@ class Design:
     def add(self, point) -> int:
         """Add a camera at the mount nearest to ``point``; returns its index."""
         c = self.best_start(self.snap(point))
-        self._change(self.cameras + [c])
+        self.change(self.cameras + [c])
         return len(self.cameras) - 1
 
     def move(self, i: int, point) -> None:
@@ -193,12 +182,12 @@ class Design:
         self._replace(i, dataclasses.replace(self.cameras[i], locked=bool(locked)))
 
     def delete(self, i: int) -> None:
-        self._change([c for k, c in enumerate(self.cameras) if k != i])
+        self.change([c for k, c in enumerate(self.cameras) if k != i])
 
     def _replace(self, i: int, c: DesignCamera) -> None:
         cams = list(self.cameras)
         cams[i] = c
-        self._change(cams)
+        self.change(cams)
 
     def undo(self) -> bool:
         with self.lock:
@@ -271,8 +260,13 @@ class Design:
                     cams.append(DesignCamera(int(m), float(y), float(p)))
                 else:
                     cams.append(DesignCamera(int(m), orientation=int(cam.orientation or 0)))
-        self._change(cams)
+        self.change(cams)
 
+    def nearest_pose(self, c: DesignCamera) -> int | None:
+        """The instance pose nearest to a design camera (:func:`cpo.designer.poses.nearest_pose`)."""
+        return nearest_pose(self.instance, c.mount, c.yaw, c.pitch, c.orientation)
+
+    # -- optimizing ----------------------------------------------------------------------
     # -- optimizing ----------------------------------------------------------------------
     def optimize(
         self,
@@ -280,113 +274,8 @@ class Design:
         n: int | None = None,
         keep_locked: bool = True,
         time_limit: float = 60.0,
-        deadline=None,
+        stop=None,
         progress=None,
     ):
-        """Let a method fill or improve the design: the locked cameras stay (when
-        ``keep_locked``), the others are free; n cameras in all (default: as many as now).
-        Methods: local-search (swap search from the current design), highs (the exact MIP
-        warm-started from it), refine (continuous orientation, physical instances). On a
-        scene, local-search and highs optimize the scene's k-coverage model."""
-
-        n = n or max(len(self.cameras), 1)
-        locked = [c for c in self.cameras if c.locked] if keep_locked else []
-        if len(locked) > n:
-            raise InputError(f"{len(locked)} cameras are locked, more than the n = {n} asked for")
-        kw = {"time_limit": time_limit, "progress": progress or False, "deadline": deadline}
-        if method == "refine" and not self.physical:
-            raise InputError("refine turns cameras continuously: it needs a physical instance")
-        scene = self.instance.meta.get("profile") == "scene"
-        self.last_bound = None
-        if scene:  # k-coverage: a locked camera's views still count twice, so it is fixed as its nearest pose
-            return self._optimize_fixed(method, n, locked, kw)
-        # max coverage: the locked cameras, exactly as they are, see their points; the method
-        # places the other n - len(locked) cameras on the points they miss, at the other mounts
-        seen = np.zeros(self.instance.n_points, bool)
-        for c in locked:
-            seen[self.seen(c)] = True
-        taken = {c.mount for c in locked}
-        free = [m for m in range(self.instance.positions.num_rows) if m not in taken]
-        pose_ids = np.flatnonzero(np.isin(self.instance.position_of_pose, free))
-        sub = self.instance.cut(free, np.flatnonzero(~seen)) if locked else self.instance
-        to_sub = {int(p): i for i, p in enumerate(pose_ids)} if locked else None
-        k = n - len(locked)
-        if k == 0:
-            return self.to_result()
-        if method == "refine":
-            r = solve(sub, MaxCoverage(n=k, continuous=True), "refine", **kw)
-            placed = [DesignCamera(free[c.position_id] if locked else c.position_id, c.yaw_offset_deg, c.pitch_deg)
-                      for c in r.cameras]  # fmt: skip
-        else:
-            start = [self._nearest_pose(c) for c in self.cameras if c not in locked]
-            start = [p for p in start if p is not None and (to_sub is None or p in to_sub)]
-            start = [to_sub[p] for p in start] if to_sub is not None else start
-            r = solve(sub, MaxCoverage(n=k), method, **kw, start=tuple(dict.fromkeys(start))[:k])
-            placed = [self._camera_of_pose(int(pose_ids[c.pose_id]) if locked else int(c.pose_id)) for c in r.cameras]
-        self._change(list(locked) + placed)
-        if r.bound is not None:  # on the whole design: what the locked cameras see, plus the bound on the rest
-            self.last_bound = float(self.instance.weights[seen].sum()) + float(r.bound)
-        return r
-
-    def _camera_of_pose(self, pose: int) -> DesignCamera:
-        row = self.instance.pose(pose)
-        if self.physical:
-            return DesignCamera(int(row["position_id"]), float(row["yaw_offset_deg"]), float(row["pitch_deg"]))
-        return DesignCamera(int(row["position_id"]), orientation=int(row["orientation"]))
-
-    def _optimize_fixed(self, method: str, n: int, locked: list, kw: dict):
-        """A scene's k-coverage with the locked cameras fixed as their nearest poses."""
-        start = [self._nearest_pose(c) for c in self.cameras]
-        fixed = tuple(self._nearest_pose(c) for c in locked)
-        opts = {"start": tuple(p for p in start if p is not None), "fixed": tuple(p for p in fixed if p is not None)}
-        r = solve(self.instance, scene_model(self.instance, n=n), method, **kw, **opts)
-        new = list(locked) + [self._camera_of_pose(c.pose_id) for c in r.cameras if c.pose_id not in opts["fixed"]]
-        self._change(new)
-        return r
-
-    def _nearest_pose(self, c: DesignCamera) -> int | None:
-        return nearest_pose(self.instance, c.mount, c.yaw, c.pitch, c.orientation)
-
-
-def nearest_pose(instance, mount: int, yaw: float | None, pitch: float | None, orientation: int | None) -> int | None:
-    """The instance pose at a mount closest to an orientation (thesis: the same grid index,
-    else the mount's first pose; physical: the nearest yaw, measured from the mount's
-    heading, and pitch); None without poses."""
-    ids = np.flatnonzero(instance.position_of_pose == mount)
-    if len(ids) == 0:
-        return None
-    cols = instance.poses.column_names
-    if "yaw_offset_deg" not in cols or yaw is None or pitch is None:
-        o = instance.column("poses", "orientation")[ids]
-        exact = ids[o == orientation] if orientation is not None else ids[:0]
-        return int(exact[0]) if len(exact) else int(ids[0])
-    y = instance.column("poses", "yaw_offset_deg")[ids]
-    p = instance.column("poses", "pitch_deg")[ids]
-    return int(ids[int(np.argmin((y - yaw) ** 2 + (p - pitch) ** 2))])
-
-
-def start_poses(instance, result) -> tuple[int, ...]:
-    """Instance pose ids to start a method from: each camera of a Result (its pose, or the
-    nearest pose at its mount)."""
-    out, off = [], []
-    for k, c in enumerate(result.cameras):
-        p = None
-        if c.pose_id is not None:
-            p = int(c.pose_id)
-            if p >= instance.n_poses:
-                raise InputError(
-                    f"camera {k} of the start is pose {p}, but {instance.name!r} has poses 0..{instance.n_poses - 1}"
-                )
-        elif c.position_id is not None:
-            p = nearest_pose(instance, c.position_id, c.yaw_offset_deg, c.pitch_deg, c.orientation)
-        if p is None:
-            off.append(f"camera {k} ({c.source})")
-        else:
-            out.append(p)
-    if off:
-        raise InputError(
-            "a start needs cameras at the instance's mounts; these are not: "
-            + ", ".join(off)
-            + " (a multiresolution cluster-centre camera, or another instance's)"
-        )
-    return tuple(dict.fromkeys(out))
+        """Let a method fill or improve the design (:func:`cpo.designer.optimize.optimize`)."""
+        return optimize(self, method, n, keep_locked, time_limit, stop, progress)

@@ -1,0 +1,7 @@
+"""``python -m cpo.cli``: the ``cpo`` program."""
+
+import sys
+
+from cpo.cli.main import program
+
+sys.exit(program())
