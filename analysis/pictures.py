@@ -221,19 +221,8 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
             poly = ground_footprint(instance, cam)
             ax.add_patch(Polygon(poly, closed=True, facecolor=CAMERA, edgecolor=CAMERA, alpha=0.12, lw=0.8))
         ax.plot(cam.position[ia], cam.position[ib], marker="^", color=CAMERA, ms=7, mec="black", mew=0.5, zorder=4)
-    front = _front(instance)
-    if front is not None and v is not None and not scene and "xyz".index(front[1]) in (ia, ib):
-        # in a corner, clear of the data: an arrow along the axis the vehicle faces
-        d = np.zeros(2)
-        d[[ia, ib].index("xyz".index(front[1]))] = 1.0 if front[0] == "+" else -1.0
-        start = np.array([0.09, 0.93]) - 0.05 * d
-        ax.annotate(
-            "", xy=start + 0.1 * d, xytext=start, xycoords="axes fraction",
-            arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.4}, zorder=5,
-        )  # fmt: skip
-        ax.text(
-            *(start + 0.05 * d + [0, 0.035]), "vehicle front", transform=ax.transAxes, fontsize=8, ha="center", zorder=5
-        )
+    if v is not None and not scene:
+        _front_arrow(ax, instance, ia, ib)
     for at, numbers in _label_groups(cameras, ia, ib, 0.04 * span):
         ax.annotate(
             ",".join(str(k + 1) for k in sorted(numbers)),
@@ -245,6 +234,33 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
             zorder=5,
             bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7},
         )
+    _top_frame(ax, instance, cameras, pts, (ia, ib), scene, title)
+
+
+def _front_arrow(ax, instance, ia: int, ib: int) -> None:
+    """In a corner, clear of the data: an arrow along the axis the vehicle faces (when that
+    axis is one of the picture's)."""
+    front = _front(instance)
+    if front is None or "xyz".index(front[1]) not in (ia, ib):
+        return
+    d = np.zeros(2)
+    d[[ia, ib].index("xyz".index(front[1]))] = 1.0 if front[0] == "+" else -1.0
+    start = np.array([0.09, 0.93]) - 0.05 * d
+    ax.annotate(
+        "", xy=start + 0.1 * d, xytext=start, xycoords="axes fraction",
+        arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.4}, zorder=5,
+    )  # fmt: skip
+    ax.text(
+        *(start + 0.05 * d + [0, 0.035]), "vehicle front", transform=ax.transAxes, fontsize=8, ha="center", zorder=5
+    )
+
+
+def _top_frame(ax, instance, cameras, pts: np.ndarray, axes: tuple[int, int], scene: bool, title: str) -> None:
+    """The top view's extent (the points and cameras, or a floor plan's walls), labels,
+    title and legend."""
+    from matplotlib.lines import Line2D
+
+    ia, ib = axes
     ax.set_aspect("equal")
     ax.autoscale_view()
     if not scene and len(pts):  # the points' extent (footprints reaching further are cropped)
@@ -262,8 +278,6 @@ def draw_top(ax, instance, cameras, views, title: str = "") -> None:
     ax.set_xlabel(f"{names[ia]} ({unit})")
     ax.set_ylabel(f"{names[ib]} ({unit})")
     ax.set_title(title, fontsize=9)
-    from matplotlib.lines import Line2D
-
     handles = _point_handles()
     handles.append(Line2D([], [], ls="", marker="^", color=CAMERA, mec="black", label="camera"))
     if instance.meta.get("profile") == "scene":  # cameras reach the plan's corners: the legend goes below

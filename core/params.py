@@ -13,50 +13,15 @@ from cpo.core.errors import InputError
 
 
 def _coerce(value: Any, hint: Any, key: str) -> Any:
+    """``value`` (text from a command line or a file, or a value) as the type ``hint``
+    says, or an InputError naming ``key`` and what was expected."""
     origin = typing.get_origin(hint)
-    args = typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
-        is_none = value is None or (isinstance(value, str) and value.lower() in ("none", "null", ""))
-        if is_none and type(None) in args:
-            return None
-        errors = []
-        for a in args:
-            if a is type(None):
-                continue
-            try:
-                return _coerce(value, a, key)
-            except InputError as e:
-                errors.append(str(e))
-        raise InputError(errors[0] if errors else f"{key}: cannot use {value!r}")
+        return _coerce_union(value, typing.get_args(hint), key)
     if origin is tuple:
-        if isinstance(value, str):
-            text = value.strip()
-            try:
-                items = json.loads(text) if text.startswith("[") else [v for v in text.split(",") if v.strip()]
-            except json.JSONDecodeError:
-                raise InputError(f"{key}: expected a list such as [1, 2, 3], got {value!r}") from None
-        elif isinstance(value, list | tuple):
-            items = list(value)
-        else:
-            raise InputError(f"{key}: expected a list of values, got {value!r}")
-        if not isinstance(items, list):
-            raise InputError(f"{key}: expected a list of values, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(v, args[0], key) for v in items)
-        if len(items) != len(args):
-            raise InputError(f"{key}: expected {len(args)} values, got {len(items)} ({value!r})")
-        return tuple(_coerce(v, a, key) for v, a in zip(items, args, strict=True))
+        return _coerce_tuple(value, typing.get_args(hint), key)
     if hint is dict or origin is dict:
-        # a JSON object ('{"time_limit": 5}') or dotted keys (params.time_limit=5); values
-        # given as text are read as JSON where they parse (5 -> 5, true -> True, abc -> 'abc')
-        if isinstance(value, str):
-            try:
-                value = json.loads(value)
-            except json.JSONDecodeError:
-                raise InputError(f'{key}: expected a JSON object such as {{"name": 1}}, got {value!r}') from None
-        if not isinstance(value, dict):
-            raise InputError(f"{key}: expected a mapping of names to values, got {value!r}")
-        return {str(k): _scalar(v) for k, v in value.items()}
+        return _coerce_dict(value, key)
     if dataclasses.is_dataclass(hint):
         if isinstance(value, hint):
             return value
@@ -66,38 +31,92 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
             return hint.parse(value)
         raise InputError(f"{key}: expected {hint.__name__}, got {value!r}")
     try:
-        if hint is bool:
-            if isinstance(value, str):
-                low = value.lower()
-                if low in ("1", "true", "yes", "on"):
-                    return True
-                if low in ("0", "false", "no", "off"):
-                    return False
-                raise ValueError(value)
-            return bool(value)
-        if hint is int:
-            if isinstance(value, bool):
-                raise ValueError(value)  # true is not 1
-            if isinstance(value, str):
-                value = float(value) if any(c in value for c in ".eE") else int(value)
-            if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
-                raise ValueError(value)
-            return int(value)
-        if hint is float:
-            if isinstance(value, bool):
-                raise ValueError(value)
-            out = float(value)
-            if not math.isfinite(out):
-                raise InputError(f"{key}: expected a finite number, got {value!r}")
-            return out
-        if hint is str:
-            if value is None or isinstance(value, list | tuple | dict):
-                raise ValueError(value)
-            return str(value)
+        return _coerce_scalar(value, hint, key)
     except InputError:
         raise
     except (TypeError, ValueError, OverflowError):
         raise InputError(f"{key}: expected {getattr(hint, '__name__', hint)}, got {value!r}") from None
+
+
+def _coerce_union(value: Any, args: tuple, key: str) -> Any:
+    is_none = value is None or (isinstance(value, str) and value.lower() in ("none", "null", ""))
+    if is_none and type(None) in args:
+        return None
+    errors = []
+    for a in args:
+        if a is type(None):
+            continue
+        try:
+            return _coerce(value, a, key)
+        except InputError as e:
+            errors.append(str(e))
+    raise InputError(errors[0] if errors else f"{key}: cannot use {value!r}")
+
+
+def _coerce_tuple(value: Any, args: tuple, key: str) -> tuple:
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            items = json.loads(text) if text.startswith("[") else [v for v in text.split(",") if v.strip()]
+        except json.JSONDecodeError:
+            raise InputError(f"{key}: expected a list such as [1, 2, 3], got {value!r}") from None
+    elif isinstance(value, list | tuple):
+        items = list(value)
+    else:
+        raise InputError(f"{key}: expected a list of values, got {value!r}")
+    if not isinstance(items, list):
+        raise InputError(f"{key}: expected a list of values, got {value!r}")
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_coerce(v, args[0], key) for v in items)
+    if len(items) != len(args):
+        raise InputError(f"{key}: expected {len(args)} values, got {len(items)} ({value!r})")
+    return tuple(_coerce(v, a, key) for v, a in zip(items, args, strict=True))
+
+
+def _coerce_dict(value: Any, key: str) -> dict:
+    # a JSON object ('{"time_limit": 5}') or dotted keys (params.time_limit=5); values
+    # given as text are read as JSON where they parse (5 -> 5, true -> True, abc -> 'abc')
+    if isinstance(value, str):
+        try:
+            value = json.loads(value)
+        except json.JSONDecodeError:
+            raise InputError(f'{key}: expected a JSON object such as {{"name": 1}}, got {value!r}') from None
+    if not isinstance(value, dict):
+        raise InputError(f"{key}: expected a mapping of names to values, got {value!r}")
+    return {str(k): _scalar(v) for k, v in value.items()}
+
+
+def _coerce_scalar(value: Any, hint: Any, key: str) -> Any:
+    """bool, int, float or str from text or a value (ValueError or TypeError when it is
+    not one); any other hint: the value as it is."""
+    if hint is bool:
+        if isinstance(value, str):
+            low = value.lower()
+            if low in ("1", "true", "yes", "on"):
+                return True
+            if low in ("0", "false", "no", "off"):
+                return False
+            raise ValueError(value)
+        return bool(value)
+    if hint is int:
+        if isinstance(value, bool):
+            raise ValueError(value)  # true is not 1
+        if isinstance(value, str):
+            value = float(value) if any(c in value for c in ".eE") else int(value)
+        if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
+            raise ValueError(value)
+        return int(value)
+    if hint is float:
+        if isinstance(value, bool):
+            raise ValueError(value)
+        out = float(value)
+        if not math.isfinite(out):
+            raise InputError(f"{key}: expected a finite number, got {value!r}")
+        return out
+    if hint is str:
+        if value is None or isinstance(value, list | tuple | dict):
+            raise ValueError(value)
+        return str(value)
     return value
 
 

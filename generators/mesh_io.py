@@ -151,6 +151,56 @@ def resolve_up(mesh, up_axis: str) -> tuple[str, str]:
 MAX_COORDINATE = 1e9  # units from the origin (a 6 m vehicle in micrometres is 6e6)
 
 
+def _rotated(vertices: np.ndarray, axis: str, scale: float) -> np.ndarray:
+    """(V, 3) vertices turned so that ``axis`` is up (+z) and scaled to metres; refused when
+    the coordinates are beyond what the vertex merge can hash."""
+    v = (vertices.astype(np.float64) @ rotation(axis).T) * float(scale)
+    reach = float(np.abs(v).max(initial=0.0))
+    if reach > MAX_COORDINATE:  # trimesh's vertex merge hashes coordinates as int64 (1e-8 steps)
+        raise InputError(
+            f"the mesh's coordinates reach {reach:.3g} units, beyond the {MAX_COORDINATE:.0e} cpo reads "
+            "(its vertex merge would overflow): rescale the model, e.g. export it in metres"
+        )
+    return v
+
+
+def _tall(extents, axis: str) -> list[str]:
+    """A note when the vehicle is taller than it is long (a wrong up axis, most likely)."""
+    if extents[2] <= max(extents[0], extents[1]):
+        return []
+    return [
+        f"the vehicle is taller ({extents[2]:.3g}) than it is long ({max(extents[:2]):.3g}) with {axis} up: "
+        "check the up axis (-s up=...)"
+    ]
+
+
+def _to_length(m, length_m: float) -> float:
+    """Scale mesh ``m`` (in place) so that its longest horizontal side is ``length_m``; the factor."""
+    ext = m.extents
+    longest = max(ext[0], ext[1])
+    if longest <= 0:
+        raise InputError("the mesh has no horizontal extent")
+    m.apply_scale(length_m / longest)
+    return length_m / longest
+
+
+def _watertight(m, notes: list[str]) -> tuple[int, bool]:
+    """(boundary edges, watertight) of mesh ``m``; a note on what keeps it from being closed."""
+    import trimesh
+
+    boundary_edges = len(trimesh.grouping.group_rows(m.edges_sorted, require_count=1))
+    watertight = bool(m.is_watertight)
+    if not watertight:
+        _, uses = np.unique(m.edges_sorted, axis=0, return_counts=True)
+        what = [f"{boundary_edges} boundary edges"] if boundary_edges else []
+        what += [f"{int((uses > 2).sum())} edges shared by more than two faces"] if (uses > 2).any() else []
+        notes.append(
+            f"the mesh is not watertight ({', '.join(what) or 'inconsistent winding'}): interior fill follows the "
+            "voxelized surface and may leak where the surface has gaps"
+        )
+    return boundary_edges, watertight
+
+
 def normalize_mesh(
     mesh,
     up_axis: str = "z",
@@ -181,13 +231,7 @@ def normalize_mesh(
         raise InputError(f"unit scale must be positive, got {scale}")
     pm = part_mesh(mesh)
     axis, why = resolve_up(mesh, up_axis)
-    v = (pm.vertices.astype(np.float64) @ rotation(axis).T) * float(scale)
-    reach = float(np.abs(v).max(initial=0.0))
-    if reach > MAX_COORDINATE:  # trimesh's vertex merge hashes coordinates as int64 (1e-8 steps)
-        raise InputError(
-            f"the mesh's coordinates reach {reach:.3g} units, beyond the {MAX_COORDINATE:.0e} cpo reads "
-            "(its vertex merge would overflow): rescale the model, e.g. export it in metres"
-        )
+    v = _rotated(pm.vertices, axis, scale)
     m = trimesh.Trimesh(v, pm.faces, process=True, validate=False)  # merges vertices; the faces keep their order
     if len(m.faces) == 0:
         raise InputError("the mesh has no non-degenerate faces")
@@ -206,18 +250,10 @@ def normalize_mesh(
     to_vehicle[:3, :3] = rotation(axis) * float(scale)
     to_vehicle[:3, 3] = shift
     if length_m is not None:
-        ext = m.extents
-        longest = max(ext[0], ext[1])
-        if longest <= 0:
-            raise InputError("the mesh has no horizontal extent")
-        m.apply_scale(length_m / longest)
-        total *= length_m / longest
-        to_vehicle = np.diag([length_m / longest] * 3 + [1.0]) @ to_vehicle
-    if m.extents[2] > max(m.extents[0], m.extents[1]):
-        notes.append(
-            f"the vehicle is taller ({m.extents[2]:.3g}) than it is long ({max(m.extents[:2]):.3g}) with {axis} up: "
-            "check the up axis (-s up=...)"
-        )
+        factor = _to_length(m, length_m)
+        total *= factor
+        to_vehicle = np.diag([factor] * 3 + [1.0]) @ to_vehicle
+    notes += _tall(m.extents, axis)
     m.metadata.update(
         source_path=(mesh.metadata or {}).get("source_path"),
         to_vehicle=to_vehicle,
@@ -225,16 +261,7 @@ def normalize_mesh(
         part_names=pm.names,
         part_materials=pm.materials,
     )
-    boundary_edges = len(trimesh.grouping.group_rows(m.edges_sorted, require_count=1))
-    watertight = bool(m.is_watertight)
-    if not watertight:
-        _, uses = np.unique(m.edges_sorted, axis=0, return_counts=True)
-        what = [f"{boundary_edges} boundary edges"] if boundary_edges else []
-        what += [f"{int((uses > 2).sum())} edges shared by more than two faces"] if (uses > 2).any() else []
-        notes.append(
-            f"the mesh is not watertight ({', '.join(what) or 'inconsistent winding'}): interior fill follows the "
-            "voxelized surface and may leak where the surface has gaps"
-        )
+    boundary_edges, watertight = _watertight(m, notes)
     parts = PartMesh(np.asarray(m.vertices), np.asarray(m.faces), face_part, pm.names, pm.materials)
     report = MeshReport(
         n_vertices=len(m.vertices),

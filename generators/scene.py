@@ -336,14 +336,8 @@ def visibility(
     if estimate is None and P * J > ESTIMATE_ABOVE:
         estimate = estimate_visibility(positions, views, rights, ups, points, camera, caster, occlusion)
     if estimate is not None:
-        check_memory(
-            estimate["bytes"],
-            "the visibility matrix",
-            f"{P:,} poses x {J:,} points, about {estimate['visible_pairs']:,.0f} visible pairs estimated from a "
-            "sample of them",
-            budget,
-            hint,
-        )
+        what = f"{P:,} poses x {J:,} points, about {estimate['visible_pairs']:,.0f} visible pairs estimated"
+        check_memory(estimate["bytes"], "the visibility matrix", what + " from a sample of them", budget, hint)
     arrs = [np.ascontiguousarray(a, f) for a in (positions, views, rights, ups, points)]
     counts = np.empty(P, np.int64)
     count_all_in_view(*arrs[:4], arrs[4], cam, counts)
@@ -368,18 +362,7 @@ def visibility(
         base = cum[a - 1] if a else 0
         b = int(np.searchsorted(cum, base + PAIRS_PER_BLOCK, side="right"))
         b = min(max(b, a + 1), P)
-        c = counts[a:b]
-        ptr = np.zeros(b - a + 1, np.int64)
-        np.cumsum(c, out=ptr[1:])
-        idx = np.empty(int(ptr[-1]), np.int64)
-        list_all_in_view(*(x[a:b] for x in arrs[:4]), arrs[4], cam, ptr, idx)
-        if occlusion and len(idx):
-            owner = np.repeat(np.arange(b - a), c)
-            free = ~caster.segment_blocked(arrs[0][a:b][owner], arrs[4][idx])
-            kept = np.bincount(owner[free], minlength=b - a)
-            idx = idx[free]
-        else:
-            kept = c
+        idx, kept = _visible_block(arrs, cam, counts, a, b, caster if occlusion else None)
         index_parts.append(idx.astype(np.int32))
         indptr_parts.append(total + np.cumsum(kept))
         total += int(kept.sum())
@@ -399,6 +382,22 @@ def visibility(
     indices = np.concatenate(index_parts) if index_parts else np.zeros(0, np.int32)
     A = sp.csc_matrix((np.ones(len(indices), bool), indices, indptr), shape=(len(points), P))
     return A, {"n_pairs_in_view": in_view, "n_pairs_occluded": in_view - int(A.nnz)}
+
+
+def _visible_block(arrs: list, cam, counts: np.ndarray, a: int, b: int, caster):
+    """Poses a..b-1: the points each sees, in pose order ((K,) point ids) and how many per
+    pose ((b - a,)); the pairs in view are listed (compiled), then the occluded ones
+    dropped by casting their segments (``caster``; None: no occlusion)."""
+    c = counts[a:b]
+    ptr = np.zeros(b - a + 1, np.int64)
+    np.cumsum(c, out=ptr[1:])
+    idx = np.empty(int(ptr[-1]), np.int64)
+    list_all_in_view(*(x[a:b] for x in arrs[:4]), arrs[4], cam, ptr, idx)
+    if caster is None or not len(idx):
+        return idx, c
+    owner = np.repeat(np.arange(b - a), c)
+    free = ~caster.segment_blocked(arrs[0][a:b][owner], arrs[4][idx])
+    return idx[free], np.bincount(owner[free], minlength=b - a)
 
 
 # ---------------------------------------------------------------- the instance

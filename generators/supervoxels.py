@@ -326,50 +326,9 @@ def supervoxels(
     20, SLIC-3D 10); normalizers: Pub3's distance, "squared" (default) or "as-written"
     (module docstring).
     """
-    if variant not in VARIANTS:
-        raise InputError(f"supervoxel variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
-    if normalizers not in NORMALIZERS:
-        raise InputError(f"normalizers: expected one of {', '.join(NORMALIZERS)}, got {normalizers!r}")
-    if hasattr(points, "points") and normals is None and colors is None:
-        pcd = points
-        points = np.asarray(pcd.points)
-        normals = np.asarray(pcd.normals) if pcd.has_normals() else None
-        colors = np.asarray(pcd.colors) * 255.0 if pcd.has_colors() else None
-    pts = _as_array(points, "points", None)
+    pts, nrm, col, k = _inputs(points, colors, normals, k, variant, radius, normalizers)
     n = len(pts)
-    if n == 0:
-        raise InputError("cannot make supervoxels of an empty point set")
-    check_memory(
-        n * BYTES_PER_POINT, f"supervoxels of {n:,} points", f"{BYTES_PER_POINT} B per point", memory_budget(),
-        "give fewer points (downsample the cloud) or raise --max-memory",
-    )  # fmt: skip
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise InputError(f"the number of supervoxels must be an integer >= 1, got {k!r}")
-    if radius is not None and not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
-        raise InputError(f"radius: expected a finite number > 0, got {radius!r}")
-    if variant == "thesis-cpo":
-        if normals is None:
-            raise InputError("the thesis-cpo variant needs normals (the candidate positions' own)")
-        colors = None
-    if normals is not None:
-        nrm = _as_array(normals, "normals", n)
-    else:  # SLIC-3D does not use them
-        nrm = np.zeros((n, 3)) if variant == "slic3d" else estimate_normals(pts)
-    col = _as_array(colors, "colors", n) if colors is not None else np.zeros((n, 0))
-    if col.shape[1] and (col.min() < 0 or col.max() > 255):
-        raise InputError(f"colors: expected RGB values in 0..255, got {col.min():.3g}..{col.max():.3g}")
-    k = int(min(k, n))
-    c_size = max(n // k, 1)
-    if variant == "thesis-cpo":
-        S = max(c_size ** (1.0 / 3.0), 1e-9) if radius is None else float(radius)
-        w_s, w_n, w_c = (float(m) * (1.0 / S)) ** 2, 1.0, 0.0  # as the thesis code: (m * (1 / S))^2
-    else:
-        S = float(radius) if radius is not None else math.sqrt(max(surface_area(pts), 1e-300) / k)
-        if variant == "pub3":
-            literal = normalizers == "as-written"
-            w_s, w_n, w_c = (1.0 / S, 1.0, 1.0 / N_C) if literal else (1.0 / S**2, 1.0, 1.0 / N_C**2)
-        else:
-            w_s, w_n, w_c = 1.0, 0.0, 0.0
+    S, (w_s, w_n, w_c), c_size = _scale(pts, k, variant, radius, m, normalizers)
     if max_iter is None:
         max_iter = 10 if variant == "slic3d" else 20
     reach = 2.0 * S if variant == "slic3d" else S + (1e-9 if variant == "thesis-cpo" else 0.0)
@@ -417,6 +376,13 @@ def supervoxels(
         centres = np.concatenate([centres, pts[new]])
         cnrm = np.concatenate([cnrm, nrm[new]])
         ccol = np.concatenate([ccol, col[new]])
+    labels, centres, cnrm, ccol, sizes = _final(labels, centres, pts, nrm, col, variant)
+    return Supervoxels(labels, centres, cnrm, ccol, sizes, float(S), k, rounds, variant, tuple(history), c_size)
+
+
+def _final(labels: np.ndarray, centres: np.ndarray, pts, nrm, col, variant: str):
+    """The last labelling: (other than Pub3) the leftovers to the spatially nearest centre,
+    the used labels numbered 0.., and each supervoxel's means and size."""
     if variant != "pub3":  # every point labelled: leftovers to the spatially nearest centre
         left = np.flatnonzero(labels < 0)
         if len(left) and len(centres):
@@ -430,7 +396,62 @@ def supervoxels(
     sizes = np.bincount(labels[labels >= 0], minlength=len(used))
     if col.shape[1] == 0:
         ccol = np.zeros((len(used), 3))
-    return Supervoxels(labels, centres, cnrm, ccol, sizes, float(S), k, rounds, variant, tuple(history), c_size)
+    return labels, centres, cnrm, ccol, sizes
+
+
+def _inputs(points, colors, normals, k, variant: str, radius, normalizers: str):
+    """The checked inputs of :func:`supervoxels`: (N, 3) points, (N, 3) normals (given, or
+    estimated; zeros for SLIC-3D), (N, 3) or (N, 0) colours, and k capped at N."""
+    if variant not in VARIANTS:
+        raise InputError(f"supervoxel variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
+    if normalizers not in NORMALIZERS:
+        raise InputError(f"normalizers: expected one of {', '.join(NORMALIZERS)}, got {normalizers!r}")
+    if hasattr(points, "points") and normals is None and colors is None:
+        pcd = points
+        points = np.asarray(pcd.points)
+        normals = np.asarray(pcd.normals) if pcd.has_normals() else None
+        colors = np.asarray(pcd.colors) * 255.0 if pcd.has_colors() else None
+    pts = _as_array(points, "points", None)
+    n = len(pts)
+    if n == 0:
+        raise InputError("cannot make supervoxels of an empty point set")
+    check_memory(
+        n * BYTES_PER_POINT, f"supervoxels of {n:,} points", f"{BYTES_PER_POINT} B per point", memory_budget(),
+        "give fewer points (downsample the cloud) or raise --max-memory",
+    )  # fmt: skip
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+        raise InputError(f"the number of supervoxels must be an integer >= 1, got {k!r}")
+    if radius is not None and not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
+        raise InputError(f"radius: expected a finite number > 0, got {radius!r}")
+    if variant == "thesis-cpo":
+        if normals is None:
+            raise InputError("the thesis-cpo variant needs normals (the candidate positions' own)")
+        colors = None
+    if normals is not None:
+        nrm = _as_array(normals, "normals", n)
+    else:  # SLIC-3D does not use them
+        nrm = np.zeros((n, 3)) if variant == "slic3d" else estimate_normals(pts)
+    col = _as_array(colors, "colors", n) if colors is not None else np.zeros((n, 0))
+    if col.shape[1] and (col.min() < 0 or col.max() > 255):
+        raise InputError(f"colors: expected RGB values in 0..255, got {col.min():.3g}..{col.max():.3g}")
+    return pts, nrm, col, int(min(k, n))
+
+
+def _scale(pts: np.ndarray, k: int, variant: str, radius, m: float, normalizers: str):
+    """(S, the distance's weights (spatial, normal, colour), the points per supervoxel)."""
+    n = len(pts)
+    c_size = max(n // k, 1)
+    if variant == "thesis-cpo":
+        S = max(c_size ** (1.0 / 3.0), 1e-9) if radius is None else float(radius)
+        w_s, w_n, w_c = (float(m) * (1.0 / S)) ** 2, 1.0, 0.0  # as the thesis code: (m * (1 / S))^2
+    else:
+        S = float(radius) if radius is not None else math.sqrt(max(surface_area(pts), 1e-300) / k)
+        if variant == "pub3":
+            literal = normalizers == "as-written"
+            w_s, w_n, w_c = (1.0 / S, 1.0, 1.0 / N_C) if literal else (1.0 / S**2, 1.0, 1.0 / N_C**2)
+        else:
+            w_s, w_n, w_c = 1.0, 0.0, 0.0
+    return S, (w_s, w_n, w_c), c_size
 
 
 def _means(labels: np.ndarray, k: int, *arrays: np.ndarray) -> list[np.ndarray]:

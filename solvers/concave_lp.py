@@ -125,6 +125,42 @@ class _Views:
         return h + s_n, h + g + rest
 
 
+def _master(v, P: int, one_per_position: bool):
+    """The cutting-plane master LP over (x, t), maximizing t: at most n cameras (and one
+    per mount group); cuts on t are added as rows after it. Returns (highs, first cut row)."""
+    import highspy
+
+    h = new_highs()
+    inf = highspy.kHighsInf
+    h.changeObjectiveSense(highspy.ObjSense.kMaximize)
+    h.addVars(P + 1, np.zeros(P + 1), np.concatenate([np.ones(P), [inf]]))
+    h.changeColBounds(P, -inf, inf)
+    h.changeColCost(P, 1.0)
+    h.addRow(-inf, float(v.n), P, np.arange(P, dtype=np.int32), np.ones(P))
+    n_rows = 1
+    if one_per_position:
+        R = sp.csr_matrix((np.ones(P), (v.group, np.arange(P))), shape=(v.n_groups, P))
+        h.addRows(
+            v.n_groups,
+            np.full(v.n_groups, -inf),
+            np.ones(v.n_groups),
+            R.nnz,
+            R.indptr[:-1].astype(np.int32),
+            R.indices.astype(np.int32),
+            R.data,
+        )
+        n_rows += v.n_groups
+    return h, n_rows
+
+
+def _averaged(v, lam: np.ndarray, levels: list, n_points: int):
+    """The dual bound (and potentials) of the cuts' supergradients weighted by ``lam``."""
+    u = np.zeros(n_points)
+    for i in np.flatnonzero(lam > 1e-12):
+        u += lam[i] * v.u_of(levels[i])
+    return v.dual(u)
+
+
 def concave_prices(
     red: Reduced,
     spec: Model,
@@ -144,27 +180,8 @@ def concave_prices(
     v = _Views(red, spec)
     P = red.n_poses
     rounds = min(int(rounds), CUT_NNZ_BUDGET // (P + 1), LEVEL_BYTES_BUDGET // (2 * max(red.n_points, 1)))
-    h = new_highs()
+    h, first_cut = _master(v, P, spec.one_per_position)
     inf = highspy.kHighsInf
-    h.changeObjectiveSense(highspy.ObjSense.kMaximize)
-    h.addVars(P + 1, np.zeros(P + 1), np.concatenate([np.ones(P), [inf]]))
-    h.changeColBounds(P, -inf, inf)
-    h.changeColCost(P, 1.0)
-    h.addRow(-inf, float(v.n), P, np.arange(P, dtype=np.int32), np.ones(P))
-    n_rows = 1
-    if spec.one_per_position:
-        R = sp.csr_matrix((np.ones(P), (v.group, np.arange(P))), shape=(v.n_groups, P))
-        h.addRows(
-            v.n_groups,
-            np.full(v.n_groups, -inf),
-            np.ones(v.n_groups),
-            R.nnz,
-            R.indptr[:-1].astype(np.int32),
-            R.indices.astype(np.int32),
-            R.data,
-        )
-        n_rows += v.n_groups
-    first_cut = n_rows
     every = np.arange(P + 1, dtype=np.int32)
     levels: list[np.ndarray] = []  # each cut's supergradient, as levels (int16, J)
 
@@ -203,12 +220,8 @@ def concave_prices(
         col = np.asarray(sol.col_value)
         x, predicted = np.clip(col[:P], 0.0, 1.0), float(col[P])
         lam = np.abs(np.asarray(sol.row_dual)[first_cut:])
-        if lam.sum() > 0:
-            lam = lam / lam.sum()
-            u = np.zeros(red.n_points)
-            for i in np.flatnonzero(lam > 1e-12):
-                u += lam[i] * v.u_of(levels[i])
-            value, pot = v.dual(u)
+        if lam.sum() > 0:  # the cuts' supergradients averaged by the master's duals
+            value, pot = _averaged(v, lam / lam.sum(), levels, red.n_points)
             if value < best:
                 best, potential = value, pot
         fx, k = v.value(x)

@@ -370,13 +370,7 @@ def bracket(
         t_round = time.perf_counter()
         need = cell_matrix_bytes(model, cells, next_nnz)
         if need > memory_budget():  # stop refining, keep the bound proved so far
-            history.append(
-                {
-                    "t_s": round(ctx.deadline.elapsed(), 2),
-                    "stopped": f"the next round's {len(cells)} cells would need about {human(need)} of memory, "
-                    f"more than the allowed {human(memory_budget())} (--max-memory)",
-                }
-            )
+            _stopped(history, ctx, f"the next round's {len(cells)} cells would need about {human(need)} of memory,")
             return best, lower, bound, len(cells)
         A, ok = cell_matrix(model, cells, inflated=True, deadline=ctx.deadline)
         if A is None:
@@ -386,17 +380,7 @@ def bracket(
         cells, A = cells.take(np.flatnonzero(keep)), A[:, keep]
         if len(cells) == 0:
             return best, lower, lower, 0
-        red = Reduced(
-            A,
-            model.weights.copy(),
-            np.ones(len(cells)),
-            np.arange(len(cells)),
-            cells.mount.copy(),
-            np.arange(len(model.points)),
-            np.zeros(0, np.int64),
-            float(model.weights.sum()),
-        )
-        prices = lp_prices(red, spec, None, ctx.deadline)
+        prices = lp_prices(_cells_problem(model, cells, A), spec, None, ctx.deadline)
         if prices.value is None:
             if ctx.deadline.expired():
                 cut.append("cell refinement")
@@ -423,18 +407,7 @@ def bracket(
             best, lower = cand, value
         threshold = lower + 1 - 1e-6 if integral else lower + 1e-9
         alive = prices.potential >= threshold
-        history.append(
-            {
-                "t_s": round(ctx.deadline.elapsed(), 2),
-                "upper": bound,
-                "lower": lower,
-                "cells": len(cells),
-                "alive": int(alive.sum()),
-                "max_cell": float(max(cells.size[0].max(), cells.size[1].max())),
-                "bound_s": round(t_bound, 2),
-                "centres_s": round(centre_s, 2),
-            }
-        )
+        history.append(_round_line(ctx, bound, lower, cells, alive, t_bound, centre_s))
         if bound - lower <= ctx.gap * max(lower, 1e-9):
             return best, lower, bound, int(alive.sum())
         live = np.flatnonzero(alive)
@@ -444,15 +417,45 @@ def bracket(
             return best, lower, bound, len(cells)
         split, next_nnz = _cells_to_split(seen, potential, small, memory_budget() / 40.0)
         if not split.any():  # not even the most promising cell can be split within the memory budget
-            history.append(
-                {
-                    "t_s": round(ctx.deadline.elapsed(), 2),
-                    "stopped": f"splitting the {len(cells)} cells left would need more than the allowed "
-                    f"{human(memory_budget())} (--max-memory)",
-                }
-            )
+            _stopped(history, ctx, f"splitting the {len(cells)} cells left would need")
             return best, lower, bound, len(cells)
         cells = Cells.concat([cells.take(np.flatnonzero(~split)), cells.take(np.flatnonzero(split)).split()])
+
+
+def _round_line(ctx, bound: float, lower: float, cells, alive: np.ndarray, t_bound: float, centre_s: float) -> dict:
+    """One refinement round in the history: its bounds, cells (alive ones) and times."""
+    return {
+        "t_s": round(ctx.deadline.elapsed(), 2),
+        "upper": bound,
+        "lower": lower,
+        "cells": len(cells),
+        "alive": int(alive.sum()),
+        "max_cell": float(max(cells.size[0].max(), cells.size[1].max())),
+        "bound_s": round(t_bound, 2),
+        "centres_s": round(centre_s, 2),
+    }
+
+
+def _stopped(history: list, ctx, why: str) -> None:
+    """A round that the memory budget stops: its line in the refinement's history (``why``
+    runs on into "more than the allowed ...")."""
+    limit = f"more than the allowed {human(memory_budget())} (--max-memory)"
+    history.append({"t_s": round(ctx.deadline.elapsed(), 2), "stopped": f"{why} {limit}"})
+
+
+def _cells_problem(model, cells, A) -> Reduced:
+    """The max coverage problem over the cells as poses (A: points x cells, each cell's
+    inflated view), one cell per mount group."""
+    return Reduced(
+        A,
+        model.weights.copy(),
+        np.ones(len(cells)),
+        np.arange(len(cells)),
+        cells.mount.copy(),
+        np.arange(len(model.points)),
+        np.zeros(0, np.int64),
+        float(model.weights.sum()),
+    )
 
 
 def _cells_to_split(seen: np.ndarray, potential: np.ndarray, small: np.ndarray, nnz_cap: float):
@@ -500,6 +503,30 @@ def _loose_part(ub: float, history: list, opts: RefineOptions) -> str:
     )
 
 
+def _outside(model, best) -> list[str]:
+    """What is wrong with continuous cameras (mount, yaw, pitch): outside the mount's box,
+    or failing the grid's pose filters."""
+    return [
+        f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} outside its mount's box"
+        if not model.valid(np.array([m]), np.array([y]), np.array([p]))[0]
+        else f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} fails the grid's filters {model.filters()}"
+        for m, y, p in best
+        if not model.admissible(np.array([m]), np.array([y]), np.array([p]))[0]
+    ]
+
+
+def _open_note(open_mounts: list, lower: float, n_mounts: int) -> str:
+    """Where the uncertainty is, for the user: the mounts a better design would need a camera at."""
+    if not open_mounts:
+        return ""
+    shown = ", ".join(f"mount {b['mount']} <= {b['bound']:g}" for b in open_mounts[:5])
+    more = f" and {len(open_mounts) - 5} more" if len(open_mounts) > 5 else ""
+    return (
+        f"; a better design than {lower:g} needs a camera at one of {len(open_mounts)} of the {n_mounts} "
+        f"mounts (the others are ruled out): {shown}{more}"
+    )
+
+
 def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Result:
 
     t = time.perf_counter()
@@ -527,24 +554,12 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
     if ctx.deadline.expired() and not cut:
         cut.append("refine (the deadline passed inside a MIP of the pool or the cell centres)")
     cams = [model.camera_of(m, y, p) for m, y, p in best]
-    problems = [
-        f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} outside its mount's box"
-        if not model.valid(np.array([m]), np.array([y]), np.array([p]))[0]
-        else f"camera at mount {m}: yaw {y:.3f}, pitch {p:.3f} fails the grid's filters {model.filters()}"
-        for m, y, p in best
-        if not model.admissible(np.array([m]), np.array([y]), np.array([p]))[0]
-    ]
+    problems = _outside(model, best)
     cspec = dataclasses.replace(spec, continuous=True)
     note = _bound_note(lower, ub, history, opts, ctx.gap)
     beat = lower + 1 - 1e-6 if integral else lower + 1e-9
     open_mounts = [b for b in mount_bounds if b["bound"] >= beat] if note else []
-    if open_mounts:  # where the uncertainty is, for the user
-        shown = ", ".join(f"mount {b['mount']} <= {b['bound']:g}" for b in open_mounts[:5])
-        more = f" and {len(open_mounts) - 5} more" if len(open_mounts) > 5 else ""
-        note += (
-            f"; a better design than {lower:g} needs a camera at one of {len(open_mounts)} of the {model.n_mounts} "
-            f"mounts (the others are ruled out): {shown}{more}"
-        )
+    note += _open_note(open_mounts, lower, model.n_mounts)
 
     def settled(cams, problems):
         return settle(

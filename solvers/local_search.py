@@ -100,31 +100,11 @@ def swap_local_search(
             stopped = "time limit"
             break
         rounds += 1
-        now = w * m[np.minimum(views, top)]  # w_j m(v_j)
-        before = w * m[np.clip(views - 1, 0, top)]  # w_j m(v_j - 1), used on points some p sees
-        gain = AT @ now  # (P,)
-        corr = before - now
-        best = (1e-9, None, None)
-        used_pos = None if positions is None else positions[np.asarray(sel, dtype=np.int64)]
-        for k, p in enumerate(sel):
-            if p in keep:
-                continue
-            if deadline is not None and deadline.expired():  # a round of a large instance takes seconds
-                stopped = "time limit"
-                break
-            col = A.indices[A.indptr[p] : A.indptr[p + 1]]
-            loss = float(before[col].sum())
-            mask = np.zeros(A.shape[0])
-            mask[col] = corr[col]
-            delta = gain + AT @ mask - loss
-            delta[sel] = -np.inf
-            if positions is not None:
-                others = np.delete(used_pos, k)
-                delta[np.isin(positions, np.r_[others, near_of(near, others)])] = -np.inf
-            q = int(np.argmax(delta))
-            if delta[q] > best[0]:
-                best = (float(delta[q]), k, q)
-        if best[1] is None or stopped == "time limit":  # none better, or the round was cut (nothing swapped)
+        best, cut = _best_swap(A, AT, w, m[np.minimum(views, top)], m[np.clip(views - 1, 0, top)], sel, keep,
+                               positions, near, deadline)  # fmt: skip
+        if cut:
+            stopped = "time limit"
+        if best[1] is None or cut:  # none better, or the round was cut (nothing swapped)
             break
         _, k, q = best
         p = sel[k]
@@ -143,6 +123,50 @@ def swap_local_search(
         "time_limit_hit": stopped == "time limit",
         "time_s": round(time.perf_counter() - t0, 4),
     }
+
+
+def _best_swap(A, AT, w, m_now, m_before, sel, keep, positions, near, deadline) -> tuple[tuple, bool]:
+    """One round of the swap search: the best exchange (gain, slot k, new pose q) of a
+    selected pose for another (gain None-slot when none improves by more than 1e-9), and
+    whether the deadline cut the round. m_now, m_before: (J,) m(v_j) and m(v_j - 1)."""
+    now = w * m_now  # w_j m(v_j)
+    before = w * m_before  # w_j m(v_j - 1), used on points some p sees
+    gain = AT @ now  # (P,)
+    corr = before - now
+    best = (1e-9, None, None)
+    used_pos = None if positions is None else positions[np.asarray(sel, dtype=np.int64)]
+    for k, p in enumerate(sel):
+        if p in keep:
+            continue
+        if deadline is not None and deadline.expired():  # a round of a large instance takes seconds
+            return best, True
+        col = A.indices[A.indptr[p] : A.indptr[p + 1]]
+        loss = float(before[col].sum())
+        mask = np.zeros(A.shape[0])
+        mask[col] = corr[col]
+        delta = gain + AT @ mask - loss
+        delta[sel] = -np.inf
+        if positions is not None:
+            others = np.delete(used_pos, k)
+            delta[np.isin(positions, np.r_[others, near_of(near, others)])] = -np.inf
+        q = int(np.argmax(delta))
+        if delta[q] > best[0]:
+            best = (float(delta[q]), k, q)
+    return best, False
+
+
+def _kick(cur: list[int], free: list[int], kick: int, pool, positions, near, rng) -> None:
+    """Replace (in place) ``kick`` random free slots of ``cur`` by random poses of ``pool``
+    (the best single additions) that are not selected and keep the position rules."""
+    for k in rng.choice(free, size=min(kick, len(free)), replace=False):
+        taken = set(cur)
+        used = set()
+        if positions is not None:
+            at = [int(positions[c]) for c in cur]
+            used = {*at, *(int(q) for q in near_of(near, at))}
+        cands = [int(q) for q in pool if q not in taken and (positions is None or int(positions[q]) not in used)]
+        if cands:
+            cur[k] = int(rng.choice(cands))
 
 
 def iterated_swap_search(
@@ -207,15 +231,7 @@ def iterated_swap_search(
             break
         done += 1
         stale += 1
-        for k in rng.choice(free, size=min(kick, len(free)), replace=False):
-            taken = set(cur)
-            used = set()
-            if positions is not None:
-                at = [int(positions[c]) for c in cur]
-                used = {*at, *(int(q) for q in near_of(near, at))}
-            cands = [int(q) for q in pool if q not in taken and (positions is None or int(positions[q]) not in used)]
-            if cands:
-                cur[k] = int(rng.choice(cands))
+        _kick(cur, free, kick, pool, positions, near, rng)
         cur, st = swap_local_search(A, w, cur, positions, **kw)
         if st["time_limit_hit"]:
             hit, stopped = True, "time limit"

@@ -13,6 +13,8 @@ from cpo.core.errors import InputError
 from cpo.core.progress import SolveProgress
 from cpo.core.timing import Deadline
 
+from .result import Status, Termination
+
 PATHS = ("auto", "pyomo", "matrix")
 
 
@@ -120,17 +122,23 @@ class ExactOptions:
 
 @dataclass
 class RawSolution:
-    """A backend's answer in the reduced problem: status (a Status value); x: (n_x,) 0/1 of
-    the reduced poses, or None; objective / bound as the solver reports them (its final
-    bound, never an intermediate log line)."""
+    """A backend's answer in the reduced problem: status (a :class:`Status`; its text is
+    taken and checked); x: (n_x,) 0/1 of the reduced poses, or None; objective / bound as
+    the solver reports them (its final bound, never an intermediate log line);
+    termination: how the solver stopped (a :class:`Termination`), when it says more than
+    the status."""
 
-    status: str
+    status: Status
     x: np.ndarray | None
     objective: float | None
     bound: float | None
     message: str = ""
     stats: dict = field(default_factory=dict)
-    termination: str | None = None  # how the solver stopped (a Termination value), when it says more than status
+    termination: Termination | None = None
+
+    def __post_init__(self):
+        self.status = Status(self.status)
+        self.termination = None if self.termination is None else Termination(self.termination)
 
     @property
     def columns(self) -> np.ndarray:

@@ -83,22 +83,32 @@ class SolutionStatus(StrEnum):
     INFEASIBLE = "infeasible"
 
 
-_TERMINATION_OF = {
+_LIMITS = frozenset({Termination.TIME_LIMIT, Termination.WORK_LIMIT, Termination.NODE_LIMIT, Termination.INTERRUPTED})
+_TERMINATION_OF = {  # what a status implies when nothing more is known
     Status.OPTIMAL: Termination.COMPLETED,
     Status.FEASIBLE: Termination.COMPLETED,
     Status.INFEASIBLE: Termination.INFEASIBLE,
     Status.TIME_LIMIT: Termination.TIME_LIMIT,
     Status.ERROR: Termination.ERROR,
 }
-_LIMITS = {Termination.TIME_LIMIT, Termination.WORK_LIMIT, Termination.NODE_LIMIT, Termination.INTERRUPTED}
-_CONSISTENT = {  # the terminations a status admits (others give way to the status's own)
-    Status.OPTIMAL: {Termination.GAP_REACHED, Termination.COMPLETED, *_LIMITS},
-    Status.FEASIBLE: {Termination.GAP_REACHED, Termination.COMPLETED, *_LIMITS},
-    Status.TIME_LIMIT: _LIMITS,
-    Status.INFEASIBLE: {Termination.INFEASIBLE},
-    Status.ERROR: {Termination.ERROR, *_LIMITS},
-}
 SCHEMA = schema.VERSIONS["Result"][1]  # 2 adds termination and solution_status (1 had only status)
+
+
+def status_of(termination: Termination, solution: SolutionStatus) -> Status:
+    """The one-word status, derived from the two that say everything: how the run stopped
+    and how good its solution is. Optimal or infeasible as the solution status says (a
+    bound within the gap, a proof of no solution); else an error when the run failed,
+    time-limit when a limit (time, work, nodes) or an interrupt stopped it, feasible for a
+    verified solution without its proof, and an error when there is no verified solution."""
+    if solution == SolutionStatus.OPTIMAL:
+        return Status.OPTIMAL
+    if solution == SolutionStatus.INFEASIBLE:
+        return Status.INFEASIBLE
+    if termination == Termination.ERROR:
+        return Status.ERROR
+    if termination in _LIMITS:
+        return Status.TIME_LIMIT
+    return Status.FEASIBLE if solution == SolutionStatus.FEASIBLE else Status.ERROR
 
 
 def solution_status_of(status: Status, has_solution: bool, verified: bool) -> SolutionStatus:
@@ -111,10 +121,15 @@ def solution_status_of(status: Status, has_solution: bool, verified: bool) -> So
 
 
 def termination_of(status: Status, gap: float | None, reported: Termination | str | None = None) -> Termination:
-    """How a run stopped: what the method or its backend reported, checked against the
-    status; else what the status implies (optimal at a gap > 0: gap reached)."""
-    if reported is not None and Termination(reported) in _CONSISTENT[status]:
-        return Termination(reported)
+    """How a run stopped: what the method or its backend reported when it agrees with the
+    status (:func:`status_of` gives the status back); else what the status implies
+    (optimal at a gap > 0: gap reached)."""
+    if reported is not None:
+        term = Termination(reported)
+        if status == Status.INFEASIBLE:  # a proof that no solution exists: nothing else ended it
+            return Termination.INFEASIBLE
+        if status == Status.OPTIMAL or status_of(term, solution_status_of(status, True, True)) == status:
+            return term
     if status == Status.OPTIMAL and gap is not None and gap > 0:
         return Termination.GAP_REACHED
     return _TERMINATION_OF[status]
@@ -174,7 +189,10 @@ class Result:
         term = termination_of(self.status, self.gap, self.termination)
         object.__setattr__(self, "termination", term)
         # always what the status implies (a Result changed with with_(status=...) stays consistent)
-        object.__setattr__(self, "solution_status", solution_status_of(self.status, self.has_solution, self.verified))
+        solution = solution_status_of(self.status, self.has_solution, self.verified)
+        object.__setattr__(self, "solution_status", solution)
+        # the status as the two derive it: a solution that failed verification is an error
+        object.__setattr__(self, "status", status_of(term, solution))
 
     @property
     def selected(self) -> tuple[int, ...]:

@@ -190,6 +190,20 @@ def _cover_infeasible(instance, spec, total: float) -> str:
     )
 
 
+def _final_status(instance, spec, status, solved, verified, gaps, ext: dict, cut, total) -> tuple[Status, dict]:
+    """The Result's status (``gaps``: the proven relative gap and the requested one) and its
+    extra with the notes that explain the status and the phases a time limit cut."""
+    status, notes = _status(status, solved, verified, *gaps)
+    ext |= {"time_limit_cut": list(dict.fromkeys(cut))} if cut else {}
+    if status == Status.INFEASIBLE and spec.covers:
+        notes = [*notes, _cover_infeasible(instance, spec, total)]
+    notes = [n for n in (ext.get("status_note"),) if n] + notes  # the method's own note first
+    ext |= {"status_note": "; ".join(notes)} if notes else {}
+    if cut and solved and status == Status.FEASIBLE:
+        status = Status.TIME_LIMIT
+    return status, ext
+
+
 def settle(
     instance,
     spec,
@@ -234,14 +248,7 @@ def settle(
     bound, source = best_bound(instance, spec, objective, bounds or {})
     rgap = relative_gap(objective, bound)
     verified = solved and not problems
-    status, notes = _status(status, solved, verified, rgap, gap)
-    ext = dict(extra or {}) | ({"time_limit_cut": list(dict.fromkeys(cut))} if cut else {})
-    if status == Status.INFEASIBLE and spec.covers:
-        notes = [*notes, _cover_infeasible(instance, spec, total)]
-    notes = [n for n in (ext.get("status_note"),) if n] + notes  # the method's own note first
-    ext |= {"status_note": "; ".join(notes)} if notes else {}
-    if cut and solved and status == Status.FEASIBLE:
-        status = Status.TIME_LIMIT
+    status, ext = _final_status(instance, spec, status, solved, verified, (rgap, gap), dict(extra or {}), cut, total)
     msg = (
         "ok: cameras re-evaluated with the instance's rule; objective, cardinality, positions, budget, cover"
         if verified

@@ -346,6 +346,33 @@ def _unit_home(rel: tuple[str, ...], where: str, root: Path, c: Contract) -> lis
     return [f"{where}: names no module of {folder}/ (test_<module>.py or test_<module>_<topic>.py)"]
 
 
+MAX_FUNCTION_LINES = 80  # outside compiled kernels (numba's njit and jit)
+MAX_FACE_LINES = (
+    300  # a module of the faces' folder (pyproject's "cpo" package: the command line, the designer, the API)
+)
+
+
+def long_functions(root: Path = ROOT, limit: int = MAX_FUNCTION_LINES) -> list[str]:
+    """Functions of the package and its client scripts longer than ``limit`` lines (their
+    docstrings included), except compiled kernels: "file:line name (N lines)"; and the
+    faces' modules longer than MAX_FACE_LINES."""
+    out = []
+    for path in sorted({*modules(root).values(), *clients(root).values()}):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            compiled = any("jit" in ast.unparse(d) for d in node.decorator_list)
+            lines = node.end_lineno - node.lineno + 1
+            if lines > limit and not compiled:
+                out.append(f"{path.relative_to(root).as_posix()}:{node.lineno} {node.name} ({lines} lines)")
+    faces = tuple(f for f, pkg in contract(root).packages.items() if pkg == "cpo")
+    for path in modules(root).values():
+        n = len(path.read_text().splitlines())
+        if path.parent.relative_to(root).parts[:1] == faces[:1] and n > MAX_FACE_LINES:
+            out.append(f"{path.relative_to(root).as_posix()}: a face module of {n} lines (at most {MAX_FACE_LINES})")
+    return out
+
+
 def report(root: Path = ROOT) -> tuple[str, bool]:
     mods, scripts, c = modules(root), clients(root), contract(root)
     es = edges(mods, scripts)
@@ -353,6 +380,7 @@ def report(root: Path = ROOT) -> tuple[str, bool]:
     inner = own_function_imports([e for e in es if e.importer in mods])
     priv, lost = private(es, scripts), unplaced(root)
     placed = layout_problems(root) if (root / "tests").is_dir() else []
+    longer = long_functions(root)
     lines = [
         f"{len(mods)} modules and {len(scripts)} client scripts, {len(es)} imports of cpo modules; "
         f"{len(c.floors)} floors, top first (imports by folder):",
@@ -369,14 +397,16 @@ def report(root: Path = ROOT) -> tuple[str, bool]:
         *(f"  {f}" for f in lost),
         f"test files out of place: {len(placed)}",
         *(f"  {f}" for f in placed),
+        f"functions over {MAX_FUNCTION_LINES} lines (kernels aside), faces over {MAX_FACE_LINES}: {len(longer)}",
+        *(f"  {f}" for f in longer),
     ]
-    return "\n".join(lines), not (bad or cyc or inner or priv or lost or placed)
+    return "\n".join(lines), not (bad or cyc or inner or priv or lost or placed or longer)
 
 
 if __name__ == "__main__":
     text, ok = report()
     if ok and "--quiet" in sys.argv:
-        counts = "upward 0, cycles 0, in functions 0, private 0, unplaced 0, tests out of place 0"
+        counts = "upward 0, cycles 0, in functions 0, private 0, unplaced 0, tests out of place 0, long functions 0"
         print(text.split("\n", 1)[0].rsplit(";", 1)[0] + f" ({counts})")
     else:
         print(text)

@@ -52,6 +52,25 @@ def _port() -> int:
     return p
 
 
+def _screenshot(app, drv, wait, target: Path) -> None:
+    """The page as a user sees it after an optimization: the bound and gap pinned, camera 1
+    selected with its view range; the browser's software-WebGL notice closed (viser shows it
+    on machines without a GPU and has no option to leave it out)."""
+    from selenium.webdriver.common.by import By
+
+    app.method.value, app.limit.value = "highs", 60.0
+    app.start_optimize(keep_locked=False)
+    while app._busy:
+        time.sleep(0.2)
+    app.select(0)
+    drv.get(app.url)  # a fresh page: no slider keeps the focus (and its tooltip) of the keystrokes
+    wait.until(lambda d: "bound " in d.find_element(By.TAG_NAME, "body").text)
+    time.sleep(3.0)
+    close_notices(drv, settle_s=1.0)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    drv.save_screenshot(str(target))
+
+
 def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path) -> dict:
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
@@ -106,20 +125,7 @@ def measure(name: str, n: int, repeats: int, screenshot: Path | None, tmp: Path)
             shown = float(next(x for x in text.splitlines() if x.startswith("coverage ")).split()[1])
             assert abs(shown - round(app.design.stats()["coverage_pct"], 2)) < 1e-9, (shown, app.design.stats())
         if screenshot is not None:
-            # as a user sees it after an optimization: the bound and gap pinned, camera 1
-            # selected with its view range; the browser's software-WebGL notice closed (viser
-            # shows it on machines without a GPU and has no option to leave it out)
-            app.method.value, app.limit.value = "highs", 60.0
-            app.start_optimize(keep_locked=False)
-            while app._busy:
-                time.sleep(0.2)
-            app.select(0)
-            drv.get(app.url)  # a fresh page: no slider keeps the focus (and its tooltip) of the keystrokes
-            wait.until(lambda d: "bound " in d.find_element(By.TAG_NAME, "body").text)
-            time.sleep(3.0)
-            close_notices(drv, settle_s=1.0)
-            screenshot.parent.mkdir(parents=True, exist_ok=True)
-            drv.save_screenshot(str(screenshot.with_name(f"{screenshot.stem}-{name}{screenshot.suffix}")))
+            _screenshot(app, drv, wait, screenshot.with_name(f"{screenshot.stem}-{name}{screenshot.suffix}"))
     finally:
         drv.quit()
         app.server.stop()

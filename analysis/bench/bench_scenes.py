@@ -156,6 +156,36 @@ def office(args, out: list[str], record: dict) -> None:
     out += [*rows, "", *notes]
 
 
+def _crane_exact(args, inst, qs, ls, out: list[str], record: dict) -> None:
+    """The crane's exact rows: HiGHS on the first qualities beside the local search's values ``ls``."""
+    Q = len(qs)
+    out.append(
+        f"\nExact (HiGHS, IPM for the MIP's LPs; gap 1e-4, {args.crane_mip_time:.0f} s each) on the first "
+        f"{min(args.mip_qualities, Q)} qualities; 'proof': the LP bound by cutting planes alone, or the MIP over "
+        "the poses the LP fixing kept:\n"
+    )
+    out.append("| quality | local search | exact | bound | gap % | status | time s | proof | poses kept |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    exact_t, proven = [], 0
+    for i in range(min(args.mip_qualities, Q)):
+        model = cpo.KCoverage(n=10, view_values=qs[i].values)
+        r = cpo.solve(inst, model, "highs", time_limit=args.crane_mip_time, params={"mip_lp_solver": "ipm"})
+        fixing = r.extra.get("reductions", {}).get("lp_fixing") or {}
+        proof = "MIP" if "solve" in r.timings_s else "LP bound"
+        exact_t.append(r.time_s)
+        proven += r.status == "optimal"
+        cells = [qs[i].name, f"{ls[i]:.1f}", f"{r.objective:.1f}", f"{r.bound:.1f}", f"{100 * (r.gap or 0):.4f}"]
+        cells += [r.status, f"{r.time_s:.1f}", proof, f"{fixing.get('kept_poses', '-')} / {fixing.get('of', '-')}"]
+        out.append(_row(cells))
+        print(out[-1], flush=True)
+        record.setdefault("crane_mip", []).append({k: v for k, v in r.to_dict().items() if k != "cameras"})
+    if exact_t:
+        out.append(
+            f"\nProven optimal: {proven} of {len(exact_t)}; time per quality: mean {np.mean(exact_t):.1f} s, "
+            f"median {np.median(exact_t):.1f} s, max {max(exact_t):.1f} s."
+        )
+
+
 def crane(args, out: list[str], record: dict) -> None:
 
     inst = cpo.instance("bogaerts-crane")
@@ -212,31 +242,7 @@ def crane(args, out: list[str], record: dict) -> None:
         f"mean {off.mean():.3f} %, min {off.min():.3f} %. Coverage (seen by >= 1) of the {Q} designs: "
         f"{min(cover):.2f} .. {max(cover):.2f} %; designs that differ: {len({tuple(sorted(d)) for d in designs})}."
     )
-    out.append(
-        f"\nExact (HiGHS, IPM for the MIP's LPs; gap 1e-4, {args.crane_mip_time:.0f} s each) on the first "
-        f"{min(args.mip_qualities, Q)} qualities; 'proof': the LP bound by cutting planes alone, or the MIP over "
-        "the poses the LP fixing kept:\n"
-    )
-    out.append("| quality | local search | exact | bound | gap % | status | time s | proof | poses kept |")
-    out.append("|---|---|---|---|---|---|---|---|---|")
-    exact_t, proven = [], 0
-    for i in range(min(args.mip_qualities, Q)):
-        model = cpo.KCoverage(n=10, view_values=qs[i].values)
-        r = cpo.solve(inst, model, "highs", time_limit=args.crane_mip_time, params={"mip_lp_solver": "ipm"})
-        fixing = r.extra.get("reductions", {}).get("lp_fixing") or {}
-        proof = "MIP" if "solve" in r.timings_s else "LP bound"
-        exact_t.append(r.time_s)
-        proven += r.status == "optimal"
-        cells = [qs[i].name, f"{ls[i]:.1f}", f"{r.objective:.1f}", f"{r.bound:.1f}", f"{100 * (r.gap or 0):.4f}"]
-        cells += [r.status, f"{r.time_s:.1f}", proof, f"{fixing.get('kept_poses', '-')} / {fixing.get('of', '-')}"]
-        out.append(_row(cells))
-        print(out[-1], flush=True)
-        record.setdefault("crane_mip", []).append({k: v for k, v in r.to_dict().items() if k != "cameras"})
-    if exact_t:
-        out.append(
-            f"\nProven optimal: {proven} of {len(exact_t)}; time per quality: mean {np.mean(exact_t):.1f} s, "
-            f"median {np.median(exact_t):.1f} s, max {max(exact_t):.1f} s."
-        )
+    _crane_exact(args, inst, qs, ls, out, record)
     record["crane"] = {"values": {k: list(map(float, v)) for k, v in vals.items()}, "times": times, "coverage": cover}
 
 

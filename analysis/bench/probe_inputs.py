@@ -74,6 +74,82 @@ def _result(tmp: Path, base: dict, name: str, change) -> Path:
     return p
 
 
+def _cli_cases(tmp: Path, res: dict, out: list[str]) -> list[tuple[str, str, list[str] | None, str]]:
+    """The command-line values of the probe (res: the mutated Result files; out: the output flags)."""
+    return [
+        (cid, "cli", _cpo(*args), "")
+        for cid, args in {
+            "cli-budget-nan": ["solve", "dozer", "--budget", "nan", *out],
+            "cli-length-inf": ["instance", "--mesh", "MESH", "--length", "inf"],
+            "cli-spacing-inf": ["solve", "car-S", "--spacing", "inf", *out],
+            "cli-yaw-step-1e-9": ["solve", "car-S", "--yaw-step", "1e-9", *out],
+            "cli-annealing-1e18": ["solve", "dozer", "--method", "annealing@iterations=1e18", *out],
+            "cli-pub1-seed-neg": ["instance", "pub1-bulldozer", "--seed", "-1"],
+            "cli-json-dir": ["solve", "dozer", "--method", "greedy", "--json", str(tmp), *out],
+            "cli-out-proc": ["solve", "dozer", "--method", "greedy", "--out", "/proc/x", "--quiet"],
+            "design-port-neg": ["design", "dozer", "--port", "-1", "--no-browser"],
+            "design-port-70000": ["design", "dozer", "--port", "70000", "--no-browser"],
+            "tables-garbage": ["tables", str(tmp / "r-binary.json")],
+            "cli-steps-1e6": ["solve", "car-S", "--profile", "thesis", "--steps", "1000000", *out],
+            "cli-yaw-step-1e-6": ["solve", "car-S", "-s", "orientations.yaw_step_deg=1e-6", *out],
+            "cli-solver-threads-1e6": ["solve", "car-S", "--solver-threads", "1000000", "--time-limit", "30", *out],
+            "cli-params-threads-1e5": ["solve", "car-S", "-o", "params.threads=100000", "--time-limit", "20", *out],
+            "cli-pareto-300": ["solve", "car-S", "--model", "pareto", "--n-max", "300", "--time-limit", "10", *out],
+            "cli-mr-m-nan": ["solve", "dozer", "--method", "multires:highs", "--mr-m", "nan", *out],
+            "cli-local-search-time-neg": ["solve", "dozer", "--method", "local-search@time=-1", *out],
+            "cli-highs-unknown-option": ["solve", "dozer", "-o", "params.no_such_option=1", *out],
+            "cli-highs-negative-option": ["solve", "dozer", "-o", "params.mip_rel_gap=-1", *out],
+            "cli-highs-nan-option": ["solve", "dozer", "-o", "params.time_limit=nan", *out],
+            "cli-log-file-nodir": ["solve", "dozer", "--log-file", "/nonexistent/dir/log", *out],
+            "cli-cov-min-1e12": ["solve", "car-S", "--profile", "thesis", "--cov-min", "1000000000000", *out],
+            "cli-start-negative": ["solve", "dozer", "--method", "local-search", "--start", str(res["pose_neg"]), *out],
+            "cli-start-out-of-range": [
+                "solve",
+                "dozer",
+                "--method",
+                "local-search",
+                "--start",
+                str(res["pose_big"]),
+                *out,
+            ],
+            "show-pose-999999": ["show", str(res["pose_big"])],
+            "show-no-digest": ["show", str(res["no_digest"])],
+            "cli-n-1188-greedy": ["solve", "dozer", "--method", "greedy", "--n", "1188", *out],
+            "cli-gap-before-load": ["solve", "bulldozer-128", "--gap", "-1", *out],
+            "mesh-directory": ["instance", "--mesh", str(tmp)],
+            "mesh-fifo": ["instance", "--mesh", "FIFO"],
+            "mesh-dev-zero": ["instance", "--mesh", "/dev/zero"],
+            "mesh-scaled-1e30": ["instance", "--mesh", "HUGE", "--profile", "thesis"],
+            "voxel-length-nan": ["instance", "--voxels", "VOX", "-s", "length=nan"],
+            "points-spacing-zero": ["solve", "car-S", "-s", "points.spacing_m=0", *out],
+            "sparse-obj-2g": ["instance", "--mesh", "SPARSE.obj"],
+            "sparse-stl-2g": ["instance", "--mesh", "SPARSE.stl"],
+            "sparse-ply-2g": ["instance", "--mesh", "SPARSE.ply"],
+            "quality-clipped-1e9": [
+                "solve",
+                "dozer",
+                "--model",
+                "k-coverage",
+                "-p",
+                "quality=clipped:1000000000",
+                *out,
+            ],
+            "quality-random-1e9": [
+                "solve",
+                "dozer",
+                "--model",
+                "k-coverage",
+                "-p",
+                "quality=random:1:1000000000",
+                *out,
+            ],
+            "binvox-600-physical": ["instance", "--voxels", "BIG.binvox", "-s", "length=8", "--max-memory", "3G"],
+            "grid-seeds-abc": ["bench", "GRID"],
+            "results-read-only": ["solve", "dozer", "--method", "greedy", "--out", "RO", "--no-picture", "--quiet"],
+        }.items()
+    ]
+
+
 def cases(tmp: Path, result: Path) -> list[tuple[str, str, list[str] | None, str]]:
     """(id, group, argv, what the issue saw) for every named case."""
     base = json.loads(result.read_text())
@@ -145,53 +221,7 @@ def cases(tmp: Path, result: Path) -> list[tuple[str, str, list[str] | None, str
                 "",
             )
         )
-    # command-line values
-    for cid, args in {
-        "cli-budget-nan": ["solve", "dozer", "--budget", "nan", *out],
-        "cli-length-inf": ["instance", "--mesh", "MESH", "--length", "inf"],
-        "cli-spacing-inf": ["solve", "car-S", "--spacing", "inf", *out],
-        "cli-yaw-step-1e-9": ["solve", "car-S", "--yaw-step", "1e-9", *out],
-        "cli-annealing-1e18": ["solve", "dozer", "--method", "annealing@iterations=1e18", *out],
-        "cli-pub1-seed-neg": ["instance", "pub1-bulldozer", "--seed", "-1"],
-        "cli-json-dir": ["solve", "dozer", "--method", "greedy", "--json", str(tmp), *out],
-        "cli-out-proc": ["solve", "dozer", "--method", "greedy", "--out", "/proc/x", "--quiet"],
-        "design-port-neg": ["design", "dozer", "--port", "-1", "--no-browser"],
-        "design-port-70000": ["design", "dozer", "--port", "70000", "--no-browser"],
-        "tables-garbage": ["tables", str(tmp / "r-binary.json")],
-        "cli-steps-1e6": ["solve", "car-S", "--profile", "thesis", "--steps", "1000000", *out],
-        "cli-yaw-step-1e-6": ["solve", "car-S", "-s", "orientations.yaw_step_deg=1e-6", *out],
-        "cli-solver-threads-1e6": ["solve", "car-S", "--solver-threads", "1000000", "--time-limit", "30", *out],
-        "cli-params-threads-1e5": ["solve", "car-S", "-o", "params.threads=100000", "--time-limit", "20", *out],
-        "cli-pareto-300": ["solve", "car-S", "--model", "pareto", "--n-max", "300", "--time-limit", "10", *out],
-        "cli-mr-m-nan": ["solve", "dozer", "--method", "multires:highs", "--mr-m", "nan", *out],
-        "cli-local-search-time-neg": ["solve", "dozer", "--method", "local-search@time=-1", *out],
-        "cli-highs-unknown-option": ["solve", "dozer", "-o", "params.no_such_option=1", *out],
-        "cli-highs-negative-option": ["solve", "dozer", "-o", "params.mip_rel_gap=-1", *out],
-        "cli-highs-nan-option": ["solve", "dozer", "-o", "params.time_limit=nan", *out],
-        "cli-log-file-nodir": ["solve", "dozer", "--log-file", "/nonexistent/dir/log", *out],
-        "cli-cov-min-1e12": ["solve", "car-S", "--profile", "thesis", "--cov-min", "1000000000000", *out],
-        "cli-start-negative": ["solve", "dozer", "--method", "local-search", "--start", str(res["pose_neg"]), *out],
-        "cli-start-out-of-range": ["solve", "dozer", "--method", "local-search", "--start", str(res["pose_big"]), *out],
-        "show-pose-999999": ["show", str(res["pose_big"])],
-        "show-no-digest": ["show", str(res["no_digest"])],
-        "cli-n-1188-greedy": ["solve", "dozer", "--method", "greedy", "--n", "1188", *out],
-        "cli-gap-before-load": ["solve", "bulldozer-128", "--gap", "-1", *out],
-        "mesh-directory": ["instance", "--mesh", str(tmp)],
-        "mesh-fifo": ["instance", "--mesh", "FIFO"],
-        "mesh-dev-zero": ["instance", "--mesh", "/dev/zero"],
-        "mesh-scaled-1e30": ["instance", "--mesh", "HUGE", "--profile", "thesis"],
-        "voxel-length-nan": ["instance", "--voxels", "VOX", "-s", "length=nan"],
-        "points-spacing-zero": ["solve", "car-S", "-s", "points.spacing_m=0", *out],
-        "sparse-obj-2g": ["instance", "--mesh", "SPARSE.obj"],
-        "sparse-stl-2g": ["instance", "--mesh", "SPARSE.stl"],
-        "sparse-ply-2g": ["instance", "--mesh", "SPARSE.ply"],
-        "quality-clipped-1e9": ["solve", "dozer", "--model", "k-coverage", "-p", "quality=clipped:1000000000", *out],
-        "quality-random-1e9": ["solve", "dozer", "--model", "k-coverage", "-p", "quality=random:1:1000000000", *out],
-        "binvox-600-physical": ["instance", "--voxels", "BIG.binvox", "-s", "length=8", "--max-memory", "3G"],
-        "grid-seeds-abc": ["bench", "GRID"],
-        "results-read-only": ["solve", "dozer", "--method", "greedy", "--out", "RO", "--no-picture", "--quiet"],
-    }.items():
-        rows.append((cid, "cli", _cpo(*args), ""))
+    rows += _cli_cases(tmp, res, out)
     return rows
 
 

@@ -165,7 +165,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_other_commands(sub) -> None:
-    """bench, tables, design, show, compare, list, presets, params, methods, info, data."""
+    """bench, tables, design, show, compare, supervoxels, list, presets, params, methods, info, data."""
+    _add_bench_commands(sub)
+    _add_result_commands(sub)
+    _add_listing_commands(sub)
+
+
+def _add_bench_commands(sub) -> None:
+    """bench, tables."""
     p = sub.add_parser("bench", help="run (or resume) a benchmark grid: one JSON line per run")
     p.add_argument("grid", help="grid file (TOML or JSON, see cpo.analysis.harness)")
     p.add_argument("--out", help="results file (default: results/bench/<grid name>.jsonl)")
@@ -188,6 +195,9 @@ def _add_other_commands(sub) -> None:
     p.add_argument("--no-plots", action="store_true")
     p.set_defaults(func="bench:cmd_tables")
 
+
+def _add_result_commands(sub) -> None:
+    """design, show, compare, supervoxels: the commands on designs, Results and clouds."""
     p = sub.add_parser("design", help="the camera designer in the browser (served on 127.0.0.1)")
     _add_source(p, orlib=False)
     p.add_argument("--result", help="open a Result JSON (a saved design, or any cpo solve result)")
@@ -222,6 +232,9 @@ def _add_other_commands(sub) -> None:
     p.add_argument("--max-memory", help="refuse a cloud estimated above this (e.g. 8G)")
     p.set_defaults(func="clouds:cmd_supervoxels")
 
+
+def _add_listing_commands(sub) -> None:
+    """list, presets, params, methods, info, data: what cpo has and where."""
     sub.add_parser("list", help="list the catalog of named instances").set_defaults(func="listings:cmd_list")
     sub.add_parser("presets", help="list the named parameter presets").set_defaults(func="listings:cmd_presets")
     p = sub.add_parser("params", help="the instance parameters of a profile (-s KEY=VALUE), or the model fields (-p)")

@@ -8,6 +8,7 @@ import pytest
 
 import cpo
 from cpo.solvers import registry
+from cpo.solvers.plan import execute, plan
 
 EXAMPLE_METHOD = "top-coverage"  # the README's "Adding a method" example (see conftest.py)
 EXAMPLE_BACKEND = "highs-heuristic"  # the README's "Adding a backend" example
@@ -57,9 +58,15 @@ def build_instances(car_s) -> dict:
     return {"thesis": car_s, "small": small, "toy": toy, "pub4": cpo.instance("dozer", profile="pub4")}
 
 
-def solve(inst, method, kind, seed=3, **kw):
-    kw.setdefault("time_limit", 1e5)
-    return cpo.solve(inst, model_of(kind), method, seed=seed, **SMALL.get(method, {}), **kw)
+def solve(inst, method, kind, seed=3, deadline=None, **kw):
+    """One run of ``method`` on ``kind``: through cpo.solve (time_limit), or with a
+    ``deadline`` given (a test's own, e.g. one that runs out at its first look) through the
+    plan below the API, where only the Deadline travels."""
+    if deadline is None:
+        kw.setdefault("time_limit", 1e5)
+        return cpo.solve(inst, model_of(kind), method, seed=seed, **SMALL.get(method, {}), **kw)
+    kw.pop("time_limit", None)
+    return execute(plan(model_of(kind), method, seed=seed, **SMALL.get(method, {}), **kw), inst, deadline)
 
 
 def instance_for(method, kind, instances):

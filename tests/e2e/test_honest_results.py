@@ -16,6 +16,7 @@ from toys import ChecksDeadline
 
 import cpo
 from cpo.cli import main
+from cpo.solvers.plan import execute, plan
 from cpo.solvers.result import Status
 
 CPO = [sys.executable, "-m", "cpo.cli"]
@@ -170,7 +171,7 @@ def test_methods_stop_at_the_deadline_and_say_so(method):
     # car-H: no method's third look at the deadline comes after a solution the LP proves optimal
     inst = cpo.instance("car-S") if method == "refine" else cpo.instance("car-H", profile="thesis")
     model = cpo.MaxCoverage(n=5, continuous=method == "refine")
-    r = cpo.solve(inst, model, method, deadline=ChecksDeadline(3))
+    r = execute(plan(model, method), inst, ChecksDeadline(3))
     assert r.verified and r.has_solution and len(r.cameras) == 5
     assert r.status == Status.TIME_LIMIT and r.extra["time_limit_cut"], (r.status, r.extra.get("time_limit_cut"))
 

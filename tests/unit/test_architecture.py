@@ -142,3 +142,14 @@ def test_the_layout_check_sees_a_test_file_out_of_place(tmp_path):
         "tests/unit/pkg/test_thing_marked.py",
         "tests/test_stray.py",
     }
+
+
+def test_the_length_check_sees_a_long_function_but_not_a_compiled_kernel(tmp_path):
+    body = "".join(f"    x{i} = {i}\n" for i in range(85))
+    _tree(tmp_path, {"pkg/long.py": f"def slow():\n{body}\n\n@nb.njit(cache=True)\ndef fast():\n{body}"})
+    assert [line.split(" ", 1)[1] for line in arch.long_functions(tmp_path)] == ["slow (86 lines)"]
+
+
+def test_the_length_check_sees_a_face_module_over_300_lines(tmp_path):
+    _tree(tmp_path, {"top/face.py": "x = 1\n" * 301, "pkg/deep.py": "x = 1\n" * 400})
+    assert arch.long_functions(tmp_path) == ["top/face.py: a face module of 301 lines (at most 300)"]

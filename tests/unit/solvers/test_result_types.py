@@ -11,7 +11,16 @@ from toys import tiny
 
 import cpo
 from cpo.core.timing import Deadline
-from cpo.solvers.result import SCHEMA, Result, SolutionStatus, Status, Termination, termination_of
+from cpo.solvers.result import (
+    SCHEMA,
+    Result,
+    SolutionStatus,
+    Status,
+    Termination,
+    solution_status_of,
+    status_of,
+    termination_of,
+)
 
 
 def test_a_termination_that_contradicts_the_status_gives_way():
@@ -21,6 +30,30 @@ def test_a_termination_that_contradicts_the_status_gives_way():
     assert termination_of(Status.TIME_LIMIT, None, "work-limit") == Termination.WORK_LIMIT
     assert termination_of(Status.TIME_LIMIT, None, "completed") == Termination.TIME_LIMIT
     assert termination_of(Status.INFEASIBLE, None, "completed") == Termination.INFEASIBLE
+
+
+def test_the_status_is_derived_from_the_termination_and_the_solution_status():
+    T, S = Termination, SolutionStatus
+    assert status_of(T.TIME_LIMIT, S.OPTIMAL) == Status.OPTIMAL  # stopped, yet proven
+    assert status_of(T.INFEASIBLE, S.INFEASIBLE) == Status.INFEASIBLE
+    assert status_of(T.ERROR, S.FEASIBLE) == Status.ERROR
+    for limit in (T.TIME_LIMIT, T.WORK_LIMIT, T.NODE_LIMIT, T.INTERRUPTED):
+        assert status_of(limit, S.FEASIBLE) == status_of(limit, S.NONE) == Status.TIME_LIMIT
+    assert status_of(T.COMPLETED, S.FEASIBLE) == status_of(T.GAP_REACHED, S.FEASIBLE) == Status.FEASIBLE
+    assert status_of(T.COMPLETED, S.NONE) == Status.ERROR  # ran to its end without a verified solution
+    # every status a Result can carry is the one its two derive (termination_of keeps them in step)
+    for status in Status:
+        for reported in (None, *T):
+            term = termination_of(status, 1e-3, reported)
+            sol = SolutionStatus.NONE if status == Status.ERROR else solution_status_of(status, True, True)
+            assert status_of(term, sol) == status, (status, reported, term)
+
+
+def test_a_solution_that_fails_verification_is_an_error():
+    inst = tiny([[0, 1], [1, 2], [2, 3]], 4)
+    r = cpo.solve(inst, n=2, method="highs")
+    bad = r.with_(status=Status.FEASIBLE, verified=False)
+    assert (bad.solution_status, bad.status) == (SolutionStatus.NONE, Status.ERROR)
 
 
 def test_results_carry_both_and_old_files_load(tmp_path):
