@@ -26,11 +26,18 @@ def nnz_estimate(red: Reduced, spec: Model) -> int:
 
 def choose_path(path: str, red: Reduced, spec: Model, matrix_only: bool = False) -> str:
     """ "pyomo" or "matrix": ``path`` itself unless "auto", which takes Pyomo up to
-    PYOMO_MAX_NNZ nonzeros. matrix_only: the consumer has no Pyomo interface (cvxpy)."""
+    PYOMO_MAX_NNZ nonzeros (for a formulation that has a Pyomo module). matrix_only: the
+    consumer has no Pyomo interface (cvxpy)."""
     if path not in PATHS:
         raise InputError(f"path must be one of {', '.join(PATHS)}, got {path!r}")
     if matrix_only:
         return "matrix"
     if path != "auto":
         return path
-    return "pyomo" if nnz_estimate(red, spec) <= PYOMO_MAX_NNZ else "matrix"
+    from_pyomo = spec.formulation in pyomo_formulations()  # a registered kind may have matrix rows only
+    return "pyomo" if from_pyomo and nnz_estimate(red, spec) <= PYOMO_MAX_NNZ else "matrix"
+
+
+def pyomo_formulations() -> tuple[str, ...]:
+    """The formulations that have a Pyomo module in cpo.models (the others: matrix rows only)."""
+    return ("max_coverage", "linearized", "set_cover", "k_coverage")

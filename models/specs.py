@@ -162,27 +162,6 @@ class Biobjective(Model):
     kind = ModelKind.BIOBJECTIVE
 
 
-MODELS: dict[str, tuple[type[Model], dict]] = {  # each kind: its type and the fields that select it
-    str(ModelKind.MAX_COVERAGE): (MaxCoverage, {}),
-    **{str(c.kind): (c, {}) for c in (SetCover, KCoverage, Biobjective)},
-    str(ModelKind.MAX_COVERAGE_LINEARIZED): (MaxCoverage, {"form": "linearized"}),
-    str(ModelKind.MAX_COVERAGE_CONTINUOUS): (MaxCoverage, {"continuous": True}),
-}
-
-
-def model_class(kind: ModelKind | str) -> tuple[type[Model], dict]:
-    """The model type of a kind and the fields that select it ({"form": "linearized"} for
-    max-coverage-linearized, {"continuous": True} for max-coverage-continuous)."""
-    if kind not in MODELS:
-        raise InputError(f"unknown model {kind!r}; expected one of {', '.join(ModelKind)}")
-    cls, select = MODELS[str(kind)]
-    return cls, dict(select)
-
-
-def field_names(cls: type[Model]) -> list[str]:
-    return [f.name for f in fields(cls)]
-
-
 # What each model field means, as the command line's -p and `cpo params model` show it
 # (every field of every kind in MODELS has a line; a test checks it).
 FIELD_DOCS = {
@@ -200,6 +179,48 @@ FIELD_DOCS = {
     "min_distance_m": "no two cameras closer than this (metres)",
     "continuous": "max coverage with free yaw and pitch",
 }
+
+
+MODELS: dict[str, tuple[type[Model], dict]] = {}  # each kind: its type and the fields that select it
+
+
+def register_model(cls: type[Model], select: dict | None = None, docs: dict[str, str] | None = None) -> type[Model]:
+    """Register a model kind: its type (a frozen dataclass subclass of Model that answers
+    what the layers ask, :class:`cpo.models.problem.Model`), the fields that select the kind
+    (``{"form": "linearized"}``) and the -p line of each field not yet in FIELD_DOCS. The
+    command line, ``cpo params model`` and the exact methods (for a kind whose
+    ``formulation`` has rows in :mod:`cpo.models.matrix`) know it from here."""
+    select = dict(select or {})
+    kind = str(cls(**select).kind)
+    if kind in MODELS and MODELS[kind][0] is not cls:
+        raise InputError(f"model kind {kind!r} is registered twice ({MODELS[kind][0].__name__} and {cls.__name__})")
+    FIELD_DOCS.update(docs or {})
+    missing = [f.name for f in fields(cls) if f.name not in FIELD_DOCS]
+    if missing:
+        raise InputError(f"model {kind}: give the -p line of its fields {', '.join(missing)} (docs=)")
+    MODELS[kind] = (cls, select)
+    return cls
+
+
+register_model(MaxCoverage)
+register_model(MaxCoverage, {"form": "linearized"})
+register_model(SetCover)
+register_model(KCoverage)
+register_model(Biobjective)
+register_model(MaxCoverage, {"continuous": True})
+
+
+def model_class(kind: ModelKind | str) -> tuple[type[Model], dict]:
+    """The model type of a kind and the fields that select it ({"form": "linearized"} for
+    max-coverage-linearized, {"continuous": True} for max-coverage-continuous)."""
+    if kind not in MODELS:
+        raise InputError(f"unknown model {kind!r}; expected one of {', '.join(MODELS)}")
+    cls, select = MODELS[str(kind)]
+    return cls, dict(select)
+
+
+def field_names(cls: type[Model]) -> list[str]:
+    return [f.name for f in fields(cls)]
 
 
 def field_docs() -> dict[str, str]:

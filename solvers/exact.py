@@ -19,11 +19,12 @@ import scipy.sparse as sp
 from cpo.core.errors import InputError
 from cpo.core.quality import greedy_marginals, quality_check
 from cpo.models import pyomo_model
-from cpo.models.matrix import build_matrix, solution_vector
+from cpo.models.matrix import FORMULATIONS, build_matrix, solution_vector
 from cpo.models.objective import Objective
 from cpo.models.paths import choose_path
-from cpo.models.problem import Model, ModelKind
+from cpo.models.problem import Model
 from cpo.models.reductions import Reduced, reduce_problem
+from cpo.models.specs import MODELS
 
 from . import cbc_backend, cvxpy_backend, highs_backend, pyomo_backend, scip_backend  # noqa: F401 (they register)
 from .backend import Backend, backends_of, first_backend, get_backend, on_new_solver, paths
@@ -40,7 +41,13 @@ from .result import Result, Status
 from .settle import settle
 
 BUILTIN_ORDER = ("highs", "scip", "cbc", "cvxpy-highs", "cvxpy-scip")  # the methods' order in listings
-MIP_MODELS = (ModelKind.MAX_COVERAGE, ModelKind.MAX_COVERAGE_LINEARIZED, ModelKind.SET_COVER, ModelKind.K_COVERAGE)
+
+
+def mip_kinds() -> tuple[str, ...]:
+    """The model kinds the exact methods solve: every registered kind
+    (:func:`cpo.models.specs.register_model`) whose formulation has rows in
+    :mod:`cpo.models.matrix` (read when asked, so a kind registered later is solved too)."""
+    return tuple(k for k, (cls, select) in MODELS.items() if cls(**select).formulation in FORMULATIONS)
 
 
 def _value(red: Reduced, spec: Model, cols) -> float:
@@ -534,7 +541,7 @@ class ExactMethod(MethodBase):
 
     family = "exact"
     keeps_distance = True
-    models = MIP_MODELS
+    models = mip_kinds
     options = ExactOptions
     details = ExactDetails
 

@@ -48,7 +48,7 @@ class Method:
 
     name: str
     family: str
-    models: tuple[str, ...]
+    kinds: tuple[str, ...] | Callable[[], tuple[str, ...]]
     options: type
     run: Callable
     summary: str
@@ -58,6 +58,12 @@ class Method:
     details: type = dict  # the TypedDict of what it writes in Result.extra
     keeps_distance: bool = False
     check: Callable | None = None  # check(options): refuses options the method cannot run with
+
+    @property
+    def models(self) -> tuple[str, ...]:
+        """The model kinds it solves (a live list where the method reads the registered
+        models, as the exact methods do: every kind with a sparse-matrix formulation)."""
+        return tuple(self.kinds()) if callable(self.kinds) else self.kinds
 
     def make_options(self, values: dict | None = None, base=None):
         """The method's options from ``values`` (strings are converted by the field types)."""
@@ -114,7 +120,7 @@ class MethodBase:
 
     name: ClassVar[str]
     family: ClassVar[str]
-    models: ClassVar[tuple[str, ...]]
+    models: ClassVar[tuple[str, ...] | Callable[[], tuple[str, ...]]]
     options: ClassVar[type] = NoOptions
     stochastic: ClassVar[bool] = False
     one_per_position: ClassVar[bool] = True
@@ -168,7 +174,7 @@ def method(cls: type[MethodBase]) -> type[MethodBase]:
     record = Method(
         cls.name,
         cls.family,
-        tuple(cls.models),
+        cls.models if callable(cls.models) else tuple(cls.models),
         cls.options,
         made.run,
         summary,

@@ -40,10 +40,11 @@ import numpy as np
 
 import cpo
 from cpo.analysis.pictures import result_picture
+from cpo.analysis.scene_eval import evaluate_dense
 from cpo.core.atomic import atomic_write_text as write_text
 from cpo.core.quality import random_decreasing
 from cpo.generators.rules import rule_of
-from cpo.generators.scene import evaluate_dense, evaluation_points, spec_of
+from cpo.generators.scene import evaluation_points, spec_of
 from cpo.solvers.local_search import objective
 
 PAPER_GREEDY = {"bogaerts-office": 74.0, "bogaerts-office-40k": 77.0}  # % of the dense samples seen by > 1

@@ -6,7 +6,7 @@ from cpo import api
 from cpo.instances.build import (
     parameter_table,
 )
-from cpo.models.specs import models_with
+from cpo.models.specs import MODELS, models_with
 from cpo.solvers.registry import markdown_table
 
 from . import solve
@@ -23,6 +23,7 @@ def cmd_params(args) -> int:
     """The instance parameters of a profile, for ``-s KEY=VALUE``; or (``model``) the model
     fields, for ``-p KEY=VALUE``."""
     if args.profile == "model":
+        print(f"model kinds (--model KIND): {', '.join(MODELS)}")
         print("model fields (-p KEY=VALUE; each model takes its own, `--model` picks the model):")
         keys = solve.MODEL_KEYS
         width = max(map(len, keys))

@@ -4,6 +4,7 @@ inside the command's memory budget, with Ctrl-C stopping it cleanly."""
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import time
 
@@ -67,5 +68,8 @@ def main(argv: list[str] | None = None, started: float | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of the output went away (`cpo list | head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     finally:
         restore()

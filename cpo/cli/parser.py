@@ -14,16 +14,6 @@ from cpo.core.provenance import version
 
 from .legacy import _METHOD_FLAGS, _MODEL_FLAGS, LEGACY, _add_legacy
 
-# the model kinds as the command line spells them (cpo.models.problem.ModelKind; a test
-# checks the two agree), written out so that parsing loads nothing of the models
-MODELS = (
-    "max-coverage",
-    "max-coverage-linearized",
-    "max-coverage-continuous",
-    "set-cover",
-    "k-coverage",
-    "biobjective",
-)
 PROFILES = ("thesis", "physical", "pub4", "scene")
 
 
@@ -75,9 +65,9 @@ def _add_model(p: argparse.ArgumentParser, pareto: bool = False) -> None:
         )
     g.add_argument(
         "--model",
-        choices=(*MODELS, "pareto"),  # pareto: 0.2's spelling of --pareto
-        metavar="{" + ",".join(MODELS) + "}",
-        help="what to optimize (default max-coverage; on a scene, its k-coverage)",
+        metavar="KIND",  # a registered model kind, checked when the command runs (parsing loads no model)
+        help="what to optimize: max-coverage (default; on a scene, its k-coverage), set-cover, k-coverage, "
+        "biobjective, ... (`cpo params model` lists every kind and field)",
     )
     g.add_argument(
         "-p",

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cpo.analysis.scene_eval import scene_lines
 from cpo.core.quality import quality_label
-from cpo.generators.scene import scene_lines, spec_of
+from cpo.generators.scene import spec_of
 
 
 def instance_summary(inst, folder: Path | None, cache_hit: bool) -> str:

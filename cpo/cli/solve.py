@@ -9,13 +9,14 @@ from datetime import datetime
 
 from cpo import api
 from cpo.analysis.pictures import front_picture
+from cpo.analysis.scene_eval import dense_seconds, evaluate_dense
 from cpo.core.errors import InputError
 from cpo.core.params import apply_overrides, coerce
 from cpo.core.quality import parse
 from cpo.core.timing import Deadline
 from cpo.designer.poses import start_poses
 from cpo.generators.rules import rule_of
-from cpo.generators.scene import dense_seconds, evaluate_dense, evaluation_points, spec_of
+from cpo.generators.scene import evaluation_points, spec_of
 from cpo.instances.catalog import samples
 from cpo.models.specs import KCoverage, MaxCoverage, SetCover, field_docs, field_names, model_class
 from cpo.solvers import registry

@@ -206,7 +206,7 @@ def test_a_scene_file_builds_an_instance_the_rule_reproduces(scene_file):
 
 
 def test_a_scene_is_solved_with_its_own_model_and_scored_densely(scene_file):
-    from cpo.generators.scene import evaluate_dense
+    from cpo.analysis.scene_eval import evaluate_dense
 
     inst = cpo.instance(scene=scene_file)
     r = cpo.solve(inst, method="local-search")
@@ -237,7 +237,7 @@ def test_the_cli_builds_and_solves_a_scene(scene_file, tmp_path, capsys):
     share = 100 * res["objective"] / float(inst.weights.sum())
     assert f"objective, seen by >= 2: {share:.2f} % of the point weight; seen by >= 1: " in text
     dense = res["extra"]["dense_evaluation"]
-    from cpo.generators.scene import evaluate_dense
+    from cpo.analysis.scene_eval import evaluate_dense
 
     again = evaluate_dense(inst, cpo.load_result(out).cameras)
     assert dense == again and dense["spacing_m"] == 0.25 and dense["n_points"] > inst.n_points
@@ -303,7 +303,8 @@ def _small_office(viewpoints=300, spacing=1.0):
 
 
 def test_the_paper_scale_office():
-    from cpo.generators.scene import scene_instance, scene_lines
+    from cpo.analysis.scene_eval import scene_lines
+    from cpo.generators.scene import scene_instance
     from cpo.generators.scenes import office_boxes, office_spec
 
     boxes = office_boxes()

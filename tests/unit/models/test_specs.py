@@ -255,11 +255,51 @@ def test_typed_models_validate():
     assert cpo.SetCover(p=0.9).p == 0.9 and cpo.SetCover(p=0.9).kind == "set-cover"
 
 
-def test_every_model_field_has_its_line_and_the_command_line_spells_every_kind():
-    from cpo.cli.parser import MODELS as CLI_MODELS
+def test_every_model_field_has_its_line_and_every_kind_is_registered():
+    from cpo.models import FORMULATIONS
+    from cpo.models.paths import pyomo_formulations
     from cpo.models.problem import ModelKind
     from cpo.models.specs import FIELD_DOCS, MODELS, field_docs, field_names
 
     docs = field_docs()  # a field without a line would raise KeyError here
     assert set(docs) == {f for cls, _ in MODELS.values() for f in field_names(cls)} == set(FIELD_DOCS)
-    assert set(CLI_MODELS) == {str(k) for k in ModelKind} == set(MODELS)
+    assert {str(k) for k in ModelKind} == set(MODELS)
+    assert tuple(FORMULATIONS) == pyomo_formulations()  # the list paths.py reads without importing Pyomo
+
+
+def test_a_new_model_kind_is_its_class_and_its_registration():
+    """What adding a model kind takes: a Model class answering what the layers ask (here on
+    the compact max coverage rows) and register_model; the exact methods, the plan and the
+    verification then know it, and it solves to the same optimum as the kind it mirrors."""
+    from dataclasses import dataclass
+
+    from cpo.models.problem import Model, check_cameras
+    from cpo.models.specs import MODELS, register_model
+    from cpo.solvers import registry
+
+    @dataclass(frozen=True)
+    class AtMost(Model):
+        """At most n cameras maximizing the weight they see."""
+
+        n: int = 5
+        one_per_position: bool = True
+        reduce: bool = True
+
+        def __post_init__(self):
+            check_cameras(self.n)
+
+        kind, formulation, exact_n = "demo-at-most", "max_coverage", False
+
+    try:
+        register_model(AtMost)
+        assert "demo-at-most" in registry.get("highs").models and "demo-at-most" not in registry.get("greedy").models
+        inst = tiny(BASE, 6)
+        r = cpo.solve(inst, AtMost(n=2), "highs")
+        same = cpo.solve(inst, MaxCoverage(n=2, exact_n=False), "highs")
+        assert r.verified and r.model == "demo-at-most" and r.objective == same.objective
+        with pytest.raises(InputError, match="not demo-at-most"):
+            cpo.solve(inst, AtMost(n=2), "greedy")
+        with pytest.raises(InputError, match="registered twice"):
+            register_model(type("Other", (AtMost,), {}))
+    finally:
+        MODELS.pop("demo-at-most", None)
