@@ -267,15 +267,6 @@ class Design:
         return nearest_pose(self.instance, c.mount, c.yaw, c.pitch, c.orientation)
 
     # -- optimizing ----------------------------------------------------------------------
-    # -- optimizing ----------------------------------------------------------------------
-    def optimize(
-        self,
-        method: str = "local-search",
-        n: int | None = None,
-        keep_locked: bool = True,
-        time_limit: float = 60.0,
-        stop=None,
-        progress=None,
-    ):
-        """Let a method fill or improve the design (:func:`cpo.designer.optimize.optimize`)."""
-        return optimize(self, method, n, keep_locked, time_limit, stop, progress)
+    # Design.optimize(method, n, keep_locked, time_limit, stop, progress): the function of
+    # cpo.designer.optimize as a method (its docstring says what it does)
+    optimize = optimize
