@@ -88,6 +88,21 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def as_numpy(column) -> np.ndarray:
+    """A pyarrow column (Array or ChunkedArray) as a numpy array: fixed-width numbers without
+    nulls straight from their buffers (pyarrow's own to_numpy imports pandas, 0.3 s of a
+    command's start), anything else through to_numpy."""
+    chunks = column.chunks if isinstance(column, pa.ChunkedArray) else [column]
+    t = column.type
+    if not (pa.types.is_integer(t) or pa.types.is_floating(t)) or any(c.null_count for c in chunks):
+        return column.to_numpy()
+    dt = np.dtype(t.to_pandas_dtype())
+    parts = [np.frombuffer(c.buffers()[1], dtype=dt, count=len(c), offset=c.offset * dt.itemsize) for c in chunks]
+    if not parts:
+        return np.zeros(0, dt)
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
 @dataclass(frozen=True, eq=False)
 class Instance:
     """A camera-placement instance: candidate poses, control points and who sees what.
@@ -145,11 +160,11 @@ class Instance:
             if occ.ndim != 2 or occ.shape[1] != 3:
                 raise InputError(f"instance occluders: expected (V, 3) points, got shape {occ.shape}")
             object.__setattr__(self, "occluders", _readonly(occ))
-        w = self.points.column("weight").to_numpy() if "weight" in self.points.column_names else None
+        w = as_numpy(self.points.column("weight")) if "weight" in self.points.column_names else None
         if w is not None and len(w) and not (np.all(np.isfinite(w)) and w.min() >= 0):
             raise InputError("instance points table: every weight must be a finite number >= 0")
         for tab, key in ((self.poses, "pose_id"), (self.points, "point_id")):
-            ids = tab.column(key).to_numpy()
+            ids = as_numpy(tab.column(key))
             if len(ids) and not np.array_equal(ids, np.arange(len(ids))):
                 raise InputError(f"instance: {key} must be 0..n-1 in row order")
 
@@ -234,12 +249,12 @@ class Instance:
     @cached_property
     def weights(self) -> np.ndarray:
         """(n_points,) float64 point weights."""
-        return _readonly(self.points.column("weight").to_numpy().astype(np.float64))
+        return _readonly(as_numpy(self.points.column("weight")).astype(np.float64))
 
     @cached_property
     def position_of_pose(self) -> np.ndarray:
         """(n_poses,) int64 candidate position of each pose."""
-        return _readonly(self.poses.column("position_id").to_numpy().astype(np.int64))
+        return _readonly(as_numpy(self.poses.column("position_id")).astype(np.int64))
 
     @cached_property
     def by_point(self) -> sp.csr_matrix:
@@ -252,12 +267,12 @@ class Instance:
     def column(self, table: str, name: str) -> np.ndarray:
         """A read-only numpy copy of one column of ``poses``, ``points`` or ``positions``."""
         tab = {"poses": self.poses, "points": self.points, "positions": self.positions}[table]
-        return _readonly(tab.column(name).to_numpy())
+        return _readonly(as_numpy(tab.column(name)))
 
     @cached_property
     def _pose_columns(self) -> dict[str, np.ndarray]:
         names = [c for c in POSE_GEOMETRY if c in self.poses.column_names]
-        return {c: self.poses.column(c).to_numpy() for c in names}
+        return {c: as_numpy(self.poses.column(c)) for c in names}
 
     def pose(self, p: int) -> dict[str, Any]:
         """One pose as a dict of plain values (pose_id, position_id, orientation, x, y, z,
@@ -562,8 +577,8 @@ def _read_visibility(vt: pa.Table, n_pts: int, n_poses: int, folder: Path) -> sp
     pose-major with sorted points: then the columns are the CSC arrays as they are (int32,
     no sort, no int64 copies; the largest instances load in a fraction of the memory of a
     COO conversion); any other order goes through COO."""
-    pt = vt.column("point_id").to_numpy()
-    po = vt.column("pose_id").to_numpy()
+    pt = as_numpy(vt.column("point_id"))
+    po = as_numpy(vt.column("pose_id"))
     if len(pt) and (pt.min() < 0 or pt.max() >= n_pts or po.min() < 0 or po.max() >= n_poses):
         raise InputError(f"{folder}: visibility.parquet refers to points or poses that do not exist")
     if len(po) == 0 or bool(np.all(po[:-1] <= po[1:])):
@@ -591,10 +606,12 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
         raise InputError(f"{folder}: incomplete instance, missing {', '.join(missing)}")
     _check_files(folder, meta)
     try:
-        poses = pq.read_table(folder / "poses.parquet")
-        points = pq.read_table(folder / "points.parquet")
-        positions = pq.read_table(folder / "positions.parquet")
-        vt = pq.read_table(folder / "visibility.parquet")
+        # ParquetFile reads a whole file without pyarrow.dataset (read_table's path), which
+        # imports pandas: 0.3 s of every command's start otherwise
+        poses, points, positions, vt = (
+            pq.ParquetFile(folder / f).read() for f in ("poses.parquet", "points.parquet", "positions.parquet",
+                                                        "visibility.parquet")
+        )  # fmt: skip
     except (OSError, pa.ArrowException) as e:
         raise InputError(f"{folder}: unreadable parquet file ({e})") from None
     vis = _read_visibility(vt, points.num_rows, poses.num_rows, folder)
@@ -612,7 +629,7 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
     if (folder / "occluders.parquet").is_file():
         try:
             t = pq.read_table(folder / "occluders.parquet")
-            occluders = np.stack([t.column(c).to_numpy() for c in ("x", "y", "z")], axis=1)
+            occluders = np.stack([as_numpy(t.column(c)) for c in ("x", "y", "z")], axis=1)
         except (OSError, KeyError, pa.ArrowException) as e:
             raise InputError(f"{folder}/occluders.parquet: unreadable ({e})") from None
     meta = dict(meta)

@@ -33,7 +33,7 @@ from .field_of_view import cameras_in_view
 from .frustum import pyramid_planes
 from .orientations import Y_UP, Z_UP, camera_frame, normalize
 from .pyramid_visibility import pyramid_columns
-from .raycast import RayCaster
+from .raycast import RayCaster, SegmentTester, embreex_status
 
 
 @dataclass(frozen=True)
@@ -127,10 +127,10 @@ class PhysicalRule:
             raise InputError("the physical rule needs the vehicle mesh (vehicle.ply) to test occlusion")
 
     def prepare(self) -> None:
-        """Build the ray caster now (its import and acceleration structure: about 1.2 s in a
-        fresh process with open3d), so that verifying a result later costs only its rays."""
+        """Build the segment tester now (its import and acceleration structure), so that
+        verifying a result later costs only its rays."""
         if self.occlusion:
-            _ = self.caster
+            _ = self.segments
 
     @functools.cached_property
     def caster(self):
@@ -153,11 +153,17 @@ class PhysicalRule:
             up[missing] = np.cross(r, view[missing])
         return view, right, up
 
+    @functools.cached_property
+    def segments(self):
+        """What tests a line of sight: embreex's Embree directly where it loads (the same
+        test as the build's caster, without importing open3d), else the caster itself."""
+        return SegmentTester(*self.vehicle) if embreex_status()[0] else self.caster
+
     def line_of_sight(self, origins: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """(R,) bool: the segment from each origin to its target is free."""
         if not self.occlusion or len(origins) == 0:
             return np.ones(len(origins), bool)
-        return ~self.caster.segment_blocked(origins, targets)
+        return ~self.segments.segment_blocked(origins, targets)
 
     def _visible(self, arr: dict, points: np.ndarray, pairs_per_block: int | None):
         """The visible (camera, point) pairs of cameras ``arr`` (:func:`camera_arrays`) and

@@ -110,7 +110,7 @@ def export_model(
         )
     red, made = (reduce_problem(instance, spec), None) if reduced is None else reduced
     note = NOT_IN_THE_FILE if made is None else FIXED_NOTE.format(incumbent=made["incumbent"])
-    layer = choose_path(modelling, red, spec)
+    layer = choose_path(modelling)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".cpo-export-", suffix=f".{fmt}", dir=path.parent)
     os.close(fd)

@@ -9,11 +9,10 @@ from .problem import Model
 from .reductions import Reduced
 
 PATHS = ("auto", "pyomo", "matrix")
-# the automatic choice builds Pyomo models up to this many nonzeros, the matrix path above
-# (Pyomo needs tens of seconds to minutes for millions of nonzeros, the matrix path under two;
-# on bulldozer-128's MIP after the fixing, 236,000 nonzeros, Pyomo's build and hand-over to
-# HiGHS took 5.5 s more than the matrix path: 35.9 s against 25.3 s for the whole command)
-PYOMO_MAX_NNZ = 100_000
+# "auto" is the matrix path: the same rows as Pyomo's, without Pyomo's import (about 0.8 s
+# with scipy.stats, which its dependency scan loads) or its build and hand-over (car-M n = 5,
+# 1,193 columns: 0.6 + 0.5 s; bulldozer-128's MIP after the fixing, 236,000 nonzeros: 5.5 s
+# more than the matrix path for the whole command)
 
 
 def nnz_estimate(red: Reduced, spec: Model) -> int:
@@ -24,18 +23,17 @@ def nnz_estimate(red: Reduced, spec: Model) -> int:
     return int(red.A.nnz + k * red.n_points + 2 * red.n_poses)
 
 
-def choose_path(path: str, red: Reduced, spec: Model, matrix_only: bool = False) -> str:
-    """ "pyomo" or "matrix": ``path`` itself unless "auto", which takes Pyomo up to
-    PYOMO_MAX_NNZ nonzeros (for a formulation that has a Pyomo module). matrix_only: the
-    consumer has no Pyomo interface (cvxpy)."""
+def choose_path(path: str, matrix_only: bool = False) -> str:
+    """ "pyomo" or "matrix": ``path`` itself unless "auto", which is the matrix path (the
+    model Pyomo builds, row for row, built directly: Pyomo only when asked for, -o
+    path=pyomo). matrix_only: the consumer has no Pyomo interface (cvxpy)."""
     if path not in PATHS:
         raise InputError(f"path must be one of {', '.join(PATHS)}, got {path!r}")
     if matrix_only:
         return "matrix"
     if path != "auto":
         return path
-    from_pyomo = spec.formulation in pyomo_formulations()  # a registered kind may have matrix rows only
-    return "pyomo" if from_pyomo and nnz_estimate(red, spec) <= PYOMO_MAX_NNZ else "matrix"
+    return "matrix"  # the same model, built in milliseconds and without importing Pyomo
 
 
 def pyomo_formulations() -> tuple[str, ...]:

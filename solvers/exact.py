@@ -144,7 +144,7 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
             "counts, or are not poses of this instance"
         )
     timings["reduce"] = round(time.perf_counter() - t, 4)
-    path = choose_path(opts.path, red, spec, matrix_only="pyomo" not in paths(solver))
+    path = choose_path(opts.path, matrix_only="pyomo" not in paths(solver))
     get_backend(solver, path)  # refused here, before any work, when it cannot run
     t = time.perf_counter()
     fixing = _fixing_applies(red, spec, opts, fixed)
@@ -173,7 +173,7 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
         t = time.perf_counter()
         red, start_cols, lp_bound, proven = _fix(red, spec, start_cols, ctx, opts, work)
         timings["lp_fixing"] = round(time.perf_counter() - t, 4)
-        path = choose_path(opts.path, red, spec, matrix_only="pyomo" not in paths(solver))
+        path = choose_path(opts.path, matrix_only="pyomo" not in paths(solver))
         if proven:
             raw = RawSolution(
                 Status.OPTIMAL,

@@ -74,8 +74,8 @@ class ExactOptions:
     """Options of the exact MIP methods (highs, scip, cbc, cvxpy-highs, cvxpy-scip).
 
     path: "pyomo" (Pyomo models, the modelling layer of record), "matrix" (the sparse
-    model handed to the solver directly) or "auto" (Pyomo up to
-    :data:`cpo.models.paths.PYOMO_MAX_NNZ` nonzeros); warm_start: hand a heuristic
+    model handed to the solver directly) or "auto" (the matrix path; Pyomo only when
+    asked for); warm_start: hand a heuristic
     solution to the solver; start: pose ids of a known solution to start from; fixed: pose
     ids every solution must hold (the designer's locked cameras); log_file: where the
     solver writes its log; verbose: the solver's log on the terminal; params: raw solver

@@ -148,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="max coverage after cpo's LP reduced-cost fixing too (the model cpo's MIP solves; same optimum)",
     )
-    p.set_defaults(func="solve:cmd_export")
+    p.set_defaults(func="export:cmd_export")
 
     _add_other_commands(sub)
     return ap

@@ -1,5 +1,6 @@
-"""``cpo solve`` and ``cpo export``: a model and a method from the command line, the solve
-(or the Pareto front), a scene's dense evaluation, the written results."""
+"""``cpo solve``: a model and a method from the command line, the solve (or the Pareto
+front), a scene's dense evaluation, the written results. It imports only what a solve
+uses (not the API's benchmark, export or supervoxel layers)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import dataclasses
 import math
 from datetime import datetime
 
-from cpo import api
 from cpo.analysis.pictures import front_picture
 from cpo.analysis.scene_eval import dense_seconds, evaluate_dense
 from cpo.core.errors import InputError
@@ -35,7 +35,7 @@ MODEL_KEYS = {
 }
 
 
-def _model_from(args, orlib: bool):
+def model_from(args, orlib: bool):
     """The typed model of ``--model`` and ``-p KEY=VALUE`` (validated before anything is
     built)."""
     values = dict(args.model_params)
@@ -77,7 +77,7 @@ def plan_of(args) -> Plan:
         raise InputError(f"--time-limit: the time limit must be a positive number of seconds, got {args.time_limit}")
     if not 0 <= args.gap < 1:  # before the instance is built or loaded
         raise InputError(f"--gap: the relative gap must be in [0, 1), got {args.gap}")
-    model = _model_from(args, bool(args.orlib))
+    model = model_from(args, bool(args.orlib))
     given = None
     if args.model is None and args.pareto is None:
         given = {k: v for k, v in args.model_params.items() if k not in ("quality", "unicost")}
@@ -190,15 +190,3 @@ def _write_front(args, inst, p: Plan, front, results, folder, deadline: Deadline
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     target = outputs.results_folder(args, inst) / f"{stamp}-pareto-n1-{p.pareto}.png"
     print(f"  front: {front_picture(front, target)}")
-
-
-def cmd_export(args) -> int:
-
-    model = _model_from(args, bool(args.orlib))
-    inst, _, _, _ = open_source(args)
-    done = api.export(inst, args.out_file, model, args.fmt, args.path, reduced=args.reduced)
-    print(f"wrote {done.summary()}; {model.kind}, {'maximize' if model.maximize else 'minimize'}")
-    print(f"      {done.names_file} (variable names -> pose ids)")
-    if done.note:
-        print(f"note: {done.note}")
-    return 0

@@ -179,3 +179,21 @@ def test_instance_parameters_by_short_name_dotted_key_or_old_flag_are_one_instan
         assert main(["instance", "car-S", "--profile", "physical", *extra, "--json", "-"]) == 0
         digests.add(json.loads(capsys.readouterr().out)["provenance"]["params_digest"])
     assert len(digests) == 1
+
+
+def test_a_solve_of_a_built_instance_imports_only_what_it_uses(tmp_path):
+    """`cpo solve` on a built instance with the default (matrix) path and --no-picture loads
+    neither Pyomo nor open3d (Embree through embreex verifies), Dask, matplotlib or pandas."""
+    import subprocess
+    import sys
+
+    assert main(["instance", "car-S"]) == 0  # built (or found) in the run's instance folder
+    code = (
+        "import sys; from cpo.cli import main; "
+        "rc = main(['solve', 'car-S', '-p', 'n=3', '--no-picture', '--no-scene', '--quiet', "
+        f"'--out', {str(tmp_path)!r}]); "
+        "heavy = sorted(m for m in ('pyomo', 'open3d', 'dask', 'distributed', 'matplotlib', 'pandas', 'trimesh') "
+        "if m in sys.modules); print(rc, heavy)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "0 []", out

@@ -1,6 +1,7 @@
 """`cpo solve` and `cpo export` from the command line."""
 
 import json
+import re
 
 import numpy as np
 
@@ -61,7 +62,7 @@ def test_export_command(tmp_path, capsys):
     assert rc == 0
     text = (tmp_path / "m.lp").read_text().lower()
     assert "min" in text.split()[:12]
-    assert "s.t." in text or "subject to" in text
+    assert re.search(r"^(s\.t\.|st|subject to)$", text, re.M), text[:300]  # HiGHS's writer (auto) or Pyomo's
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     side = json.loads((tmp_path / "m.lp.json").read_text())
     assert side["model"] == "set-cover" and side["sense"] == "minimize"
