@@ -5,7 +5,8 @@ Both are Embree underneath; open3d is used when it loads, trimesh + embreex othe
 metadata. :class:`SegmentTester` answers only "is this segment blocked", with Embree through
 embreex directly: a Result's re-evaluation needs nothing else, and embreex loads in 0.16 s
 where open3d (with its visualization) takes about 1.1 s; on car-M, car-S and the dozer it
-agrees with open3d's occlusion test on every one of 3.2 M segments.
+agrees with open3d's occlusion test on every one of 3.2 M segments
+(analysis/bench/compare_ray_backends.py).
 """
 
 from __future__ import annotations
