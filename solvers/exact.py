@@ -268,14 +268,20 @@ def _model(red: Reduced, spec: Model, path: str, fixed_cols, start_cols):
     return model, x0, {"n_vars": model.n_vars, "n_constraints": model.n_rows, "nnz": model.nnz}
 
 
-FIXING_MIN_NNZ = 100_000  # jcb-32 (426 k nonzeros): 18.7 s -> 7.8 s with fixing; car-M (58 k): the same
+# "auto": max coverage is fixed at every size (one process, 2-core machine under load, n = 5 /
+# n = 10, without -> with: car-S 1.14 -> 0.30 s / 0.37 -> 0.09 s, car-M 1.14 -> 0.18 s /
+# 0.70 -> 0.15 s, car-M-thesis 1.96 -> 0.31 s / 0.93 -> 0.28 s, bulldozer-32 10.7 -> 2.4 s /
+# 4.0 -> 0.55 s, the dozer 51.8 -> 3.9 s / 31.9 -> 1.7 s); concave k-coverage above this many
+# nonzeros only (its cutting-plane LP costs more than the MIP it spares on small instances:
+# car-M n = 10, 2.4 s without, 13.6 s with)
+FIXING_MIN_NNZ = 100_000
 
 
 def _fixing_applies(red: Reduced, spec: Model, opts: ExactOptions, fixed) -> bool:
 
     if opts.fixing == "off" or fixed or not (applies(spec) or concave_applies(spec)):
         return False
-    return opts.fixing == "on" or red.A.nnz > FIXING_MIN_NNZ
+    return opts.fixing == "on" or applies(spec) or red.A.nnz > FIXING_MIN_NNZ
 
 
 def _after_fixing(solver: str, opts: ExactOptions) -> ExactOptions:

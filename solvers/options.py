@@ -81,7 +81,7 @@ class ExactOptions:
     solver writes its log; verbose: the solver's log on the terminal; params: raw solver
     parameters passed through (HiGHS options, SCIP parameters), e.g. {"display/freq": 1};
     fixing: LP reduced-cost fixing before the MIP (:mod:`cpo.solvers.lp_fixing`; exact):
-    "auto" (compact max coverage, and k-coverage with a concave f, with more than
+    "auto" (compact max coverage at every size, k-coverage with a concave f above
     100,000 nonzeros), "on" or "off"; the work budgets: warm_restarts (the swap search's
     restarts), warm_restarts_fixing (the same before the fixing), lp_search_restarts and
     lp_search_seeds (the LP-guided search), lagrangian_iterations (the k-coverage bound's
