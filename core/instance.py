@@ -592,9 +592,38 @@ def _read_visibility(vt: pa.Table, n_pts: int, n_poses: int, folder: Path) -> sp
     )
 
 
+LOADED_KEEP = 2  # instances a process keeps after reading them (one process, many solves)
+_LOADED: dict[tuple, Instance] = {}
+
+
 def load_instance_folder(folder: str | os.PathLike) -> Instance:
-    """Read an instance folder written by :func:`save_instance`."""
+    """Read an instance folder written by :func:`save_instance`. A process keeps the last
+    LOADED_KEEP instances it read: reading a folder again whose files are the same (path,
+    inode, size, modification time of each) returns the same immutable Instance, so that a
+    notebook or a sweep of ``cpo.solve`` calls pays the reading once."""
     folder = Path(folder)
+    key = _stamp(folder)
+    if key is not None and key in _LOADED:
+        return _LOADED[key]
+    inst = _read_instance_folder(folder)
+    if key is not None:
+        _LOADED[key] = inst
+        while len(_LOADED) > LOADED_KEEP:
+            _LOADED.pop(next(iter(_LOADED)))
+    return inst
+
+
+def _stamp(folder: Path) -> tuple | None:
+    """What identifies an instance folder's files as they are now (None: unreadable)."""
+    try:
+        names = [*FILES, *(n for n in ("vehicle.ply", "occluders.parquet") if (folder / n).is_file())]
+        stats = [(n, (st := (folder / n).stat()).st_ino, st.st_size, st.st_mtime_ns) for n in ("meta.json", *names)]
+    except OSError:
+        return None
+    return (str(folder.resolve()), *stats)
+
+
+def _read_instance_folder(folder: Path) -> Instance:
     meta = read_meta(folder)
     if meta.get("format_version", 1) != FORMAT_VERSION:
         raise InputError(
@@ -628,7 +657,7 @@ def load_instance_folder(folder: str | os.PathLike) -> Instance:
     occluders = None
     if (folder / "occluders.parquet").is_file():
         try:
-            t = pq.read_table(folder / "occluders.parquet")
+            t = pq.ParquetFile(folder / "occluders.parquet").read()
             occluders = np.stack([as_numpy(t.column(c)) for c in ("x", "y", "z")], axis=1)
         except (OSError, KeyError, pa.ArrowException) as e:
             raise InputError(f"{folder}/occluders.parquet: unreadable ({e})") from None

@@ -281,7 +281,7 @@ def _fixing_applies(red: Reduced, spec: Model, opts: ExactOptions, fixed) -> boo
 
     if opts.fixing == "off" or fixed or not (applies(spec) or concave_applies(spec)):
         return False
-    return opts.fixing == "on" or applies(spec) or red.A.nnz > FIXING_MIN_NNZ
+    return opts.fixing == "on" or (applies(spec) and opts.fixing == "auto") or red.A.nnz > FIXING_MIN_NNZ
 
 
 def _after_fixing(solver: str, opts: ExactOptions) -> ExactOptions:

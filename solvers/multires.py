@@ -143,6 +143,9 @@ class _Run:
             m,
             ctx,
         )
+        # an exact inner method fixes by LP only above 100,000 nonzeros, as the levels' rules were tuned
+        fields = {f.name for f in dataclasses.fields(inner.options)}
+        self._inner_values = {"fixing": "large"} if "fixing" in fields else {}
         pos = instance.positions
         for c in ("x", "y", "z", "nx", "ny", "nz"):
             if c not in pos.column_names:
@@ -229,7 +232,7 @@ class _Run:
         ctx = dataclasses.replace(
             self.ctx, gap=self.opts.gap, deadline=self.ctx.deadline.sub(None), progress=SolveProgress.silent()
         )
-        r = self.inner.run(sub, spec, self.inner.make_options(), ctx)
+        r = self.inner.run(sub, spec, self.inner.make_options(self._inner_values), ctx)
         self.cut = self.cut or r.status == Status.TIME_LIMIT or bool(r.extra.get("time_limit_cut"))
         chosen = [cams[c.pose_id] for c in r.cameras]
         lvl = _Level(tag, tuple(chosen), r.objective, row)

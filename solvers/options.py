@@ -82,7 +82,9 @@ class ExactOptions:
     parameters passed through (HiGHS options, SCIP parameters), e.g. {"display/freq": 1};
     fixing: LP reduced-cost fixing before the MIP (:mod:`cpo.solvers.lp_fixing`; exact):
     "auto" (compact max coverage at every size, k-coverage with a concave f above
-    100,000 nonzeros), "on" or "off"; the work budgets: warm_restarts (the swap search's
+    100,000 nonzeros), "on", "off" or "large" (above 100,000 nonzeros only: the
+    multiresolution method's inner solves, whose coarse problems were tuned that way);
+    the work budgets: warm_restarts (the swap search's
     restarts), warm_restarts_fixing (the same before the fixing), lp_search_restarts and
     lp_search_seeds (the LP-guided search), lagrangian_iterations (the k-coverage bound's
     subgradient steps), lp_cut_rounds (the concave k-coverage LP's cutting-plane rounds)."""
@@ -109,8 +111,8 @@ class ExactOptions:
                 raise InputError(f"{k} must be a whole number >= 0 (a work budget), got {v!r}")
         if self.path not in PATHS:
             raise InputError(f"path must be one of {', '.join(PATHS)}, got {self.path!r}")
-        if self.fixing not in ("auto", "on", "off"):
-            raise InputError(f"fixing must be auto, on or off, got {self.fixing!r}")
+        if self.fixing not in ("auto", "on", "off", "large"):
+            raise InputError(f"fixing must be auto, on, off or large, got {self.fixing!r}")
         if self.log_file is not None:
             folder = Path(self.log_file).expanduser().parent
             if not folder.is_dir() or not os.access(folder, os.W_OK):
