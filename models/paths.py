@@ -5,22 +5,11 @@ from __future__ import annotations
 
 from cpo.core.errors import InputError
 
-from .problem import Model
-from .reductions import Reduced
-
 PATHS = ("auto", "pyomo", "matrix")
 # "auto" is the matrix path: the same rows as Pyomo's, without Pyomo's import (about 0.8 s
 # with scipy.stats, which its dependency scan loads) or its build and hand-over (car-M n = 5,
 # 1,193 columns: 0.6 + 0.5 s; bulldozer-128's MIP after the fixing, 236,000 nonzeros: 5.5 s
 # more than the matrix path for the whole command)
-
-
-def nnz_estimate(red: Reduced, spec: Model) -> int:
-    """About how many nonzeros the model of ``spec`` on ``red`` has."""
-    if spec.formulation == "linearized":
-        return 7 * (red.A.nnz if spec.products == "seen" else red.n_points * red.n_poses)
-    k = len(spec.view_values) if spec.counts_views else 1
-    return int(red.A.nnz + k * red.n_points + 2 * red.n_poses)
 
 
 def choose_path(path: str, matrix_only: bool = False) -> str:
@@ -34,8 +23,3 @@ def choose_path(path: str, matrix_only: bool = False) -> str:
     if path != "auto":
         return path
     return "matrix"  # the same model, built in milliseconds and without importing Pyomo
-
-
-def pyomo_formulations() -> tuple[str, ...]:
-    """The formulations that have a Pyomo module in cpo.models (the others: matrix rows only)."""
-    return ("max_coverage", "linearized", "set_cover", "k_coverage")

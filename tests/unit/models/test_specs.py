@@ -256,15 +256,12 @@ def test_typed_models_validate():
 
 
 def test_every_model_field_has_its_line_and_every_kind_is_registered():
-    from cpo.models import FORMULATIONS
-    from cpo.models.paths import pyomo_formulations
     from cpo.models.problem import ModelKind
     from cpo.models.specs import FIELD_DOCS, MODELS, field_docs, field_names
 
     docs = field_docs()  # a field without a line would raise KeyError here
     assert set(docs) == {f for cls, _ in MODELS.values() for f in field_names(cls)} == set(FIELD_DOCS)
     assert {str(k) for k in ModelKind} == set(MODELS)
-    assert tuple(FORMULATIONS) == pyomo_formulations()  # the list paths.py reads without importing Pyomo
 
 
 def test_a_new_model_kind_is_its_class_and_its_registration():
