@@ -46,7 +46,7 @@ class Plan:
     pareto: int | None = None
     scene_default: Mapping[str, Any] | None = None
     scene_quality: str | None = None
-    option_values: Mapping[str, Any] = field(default_factory=dict)  # the spec's and the call's, as given
+    option_values: Mapping[str, Any] = field(default_factory=dict)  # the call's own options (the spec's are re-read)
 
     @property
     def name(self) -> str:
