@@ -14,7 +14,6 @@ from cpo.core.errors import InputError
 from cpo.core.params import apply_overrides, coerce
 from cpo.core.quality import parse
 from cpo.core.timing import Deadline
-from cpo.designer.poses import start_poses
 from cpo.generators.rules import rule_of
 from cpo.generators.scene import evaluation_points, spec_of
 from cpo.instances.catalog import samples
@@ -22,6 +21,7 @@ from cpo.models.specs import KCoverage, MaxCoverage, SetCover, field_docs, field
 from cpo.solvers import registry
 from cpo.solvers.plan import Plan, deadline_of, execute, plan
 from cpo.solvers.result import load_result
+from cpo.solvers.starts import start_poses
 
 from . import outputs
 from .report import front_table, instance_summary

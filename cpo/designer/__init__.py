@@ -27,9 +27,11 @@ browser needed), the web app (:mod:`.app`) with its scene (:mod:`.scene`), panel
 
 from __future__ import annotations
 
+from cpo.solvers.starts import nearest_pose, start_poses
+
 from .app import Designer, run
 from .design import Design
-from .poses import DesignCamera, nearest_pose, start_poses
+from .poses import DesignCamera
 from .scene import display_mesh
 
 __all__ = ["Design", "DesignCamera", "Designer", "display_mesh", "nearest_pose", "run", "start_poses"]

@@ -26,9 +26,10 @@ from cpo.generators.rules import rule_of
 from cpo.models.specs import MaxCoverage
 from cpo.solvers.result import Status
 from cpo.solvers.settle import settle
+from cpo.solvers.starts import nearest_pose
 
 from .optimize import optimize
-from .poses import DesignCamera, nearest_pose
+from .poses import DesignCamera
 
 
 class Design:
@@ -263,7 +264,7 @@ class Design:
         self.change(cams)
 
     def nearest_pose(self, c: DesignCamera) -> int | None:
-        """The instance pose nearest to a design camera (:func:`cpo.designer.poses.nearest_pose`)."""
+        """The instance pose nearest to a design camera (:func:`cpo.solvers.starts.nearest_pose`)."""
         return nearest_pose(self.instance, c.mount, c.yaw, c.pitch, c.orientation)
 
     # -- optimizing ----------------------------------------------------------------------
