@@ -445,20 +445,33 @@ def face_estimate(path: str | os.PathLike) -> tuple[int, str]:
     except (OSError, ValueError, struct.error):
         pass
     if suffix in (".glb", ".gltf"):
-        tree = gltf_header(path)
-        acc = tree.get("accessors", [])
-        n = 0
-        for mesh in tree.get("meshes", []):
-            for prim in mesh.get("primitives", []):
-                i = prim.get("indices")
-                if isinstance(i, int) and i < len(acc):
-                    n += int(acc[i].get("count", 0)) // 3
-                else:
-                    pos = prim.get("attributes", {}).get("POSITION")
-                    n += int(acc[pos].get("count", 0)) // 3 if isinstance(pos, int) and pos < len(acc) else 0
+        _check_gltf(path)  # glTF 1.0 (its tables are keyed by name) is refused with the way out first
+        n = _gltf_triangles(gltf_header(path))
         if n:
             return n, "the glTF accessors (meshes instanced once)"
     return max(size // 40, 1), "the file's size"
+
+
+def _gltf_triangles(tree: dict) -> int:
+    """About how many triangles a glTF 2.0 document's meshes have (0 when its accessors or
+    meshes are not the lists glTF 2.0 writes: the caller falls back to the file's size)."""
+    acc, meshes = tree.get("accessors", []), tree.get("meshes", [])
+    if not isinstance(acc, list) or not isinstance(meshes, list):
+        return 0
+    n = 0
+    for mesh in meshes:
+        prims = mesh.get("primitives", []) if isinstance(mesh, dict) else []
+        for prim in prims if isinstance(prims, list) else []:
+            if not isinstance(prim, dict):
+                continue
+            i = prim.get("indices")
+            if not (isinstance(i, int) and 0 <= i < len(acc)):
+                attrs = prim.get("attributes", {})
+                i = attrs.get("POSITION") if isinstance(attrs, dict) else None
+            if isinstance(i, int) and 0 <= i < len(acc) and isinstance(acc[i], dict):
+                count = acc[i].get("count", 0)
+                n += int(count) // 3 if isinstance(count, int) and count > 0 else 0
+    return n
 
 
 def load_bytes(path: str | os.PathLike) -> tuple[float, str]:

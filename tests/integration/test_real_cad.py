@@ -257,6 +257,29 @@ def test_unreadable_formats_are_refused_in_one_line(tmp_path, hide_package):
         load_mesh(_write_urdf(tmp_path / "u"))
 
 
+def test_a_gltf_1_binary_is_refused_with_the_way_out_by_every_command(tmp_path, capsys):
+    """A glTF 1.0 GLB (its meshes and accessors are tables keyed by name) is refused in one
+    line by cpo info and the build, before any estimate reads its tables as glTF 2.0's lists."""
+    import json
+    import struct
+
+    from cpo.cli import main
+    from cpo.generators.mesh_parts import face_estimate
+
+    doc = {"asset": {"version": "1.0"}, "meshes": {"body": {"primitives": [{"indices": "a"}]}}, "accessors": {"a": {}}}
+    body = json.dumps(doc).encode()
+    body += b" " * (-len(body) % 4)
+    glb = tmp_path / "old.glb"
+    glb.write_bytes(b"glTF" + struct.pack("<IIII", 1, 20 + len(body), len(body), 0) + body)
+    assert main(["info", str(glb)]) == 2
+    assert "glTF 1.0 is not supported (only glTF 2.0); convert it" in capsys.readouterr().err
+    with pytest.raises(InputError, match=r"glTF 1.0 is not supported"):
+        cpo.instance(mesh=glb)
+    odd = tmp_path / "odd.gltf"  # says 2.0 but keeps 1.0's tables: the size estimate, no crash
+    odd.write_text(json.dumps({**doc, "asset": {"version": "2.0"}}))
+    assert face_estimate(odd)[1] == "the file's size"
+
+
 def test_a_degenerate_model_is_refused_before_any_work(tmp_path):
     flat = trimesh.Trimesh(np.zeros((6, 3)), [[0, 1, 2], [3, 4, 5]], process=False)  # 6 points, no area
     flat.export(tmp_path / "flat.ply")
