@@ -617,7 +617,7 @@ def _stamp(folder: Path) -> tuple | None:
     """What identifies an instance folder's files as they are now (None: unreadable)."""
     try:
         names = [*FILES, *(n for n in ("vehicle.ply", "occluders.parquet") if (folder / n).is_file())]
-        stats = [(n, (st := (folder / n).stat()).st_ino, st.st_size, st.st_mtime_ns) for n in ("meta.json", *names)]
+        stats = [(n, (st := (folder / n).stat()).st_ino, st.st_size, st.st_mtime_ns) for n in names]
     except OSError:
         return None
     return (str(folder.resolve()), *stats)

@@ -6,10 +6,10 @@ from __future__ import annotations
 from cpo.core.errors import InputError
 
 PATHS = ("auto", "pyomo", "matrix")
-# "auto" is the matrix path: the same rows as Pyomo's, without Pyomo's import (about 0.8 s
-# with scipy.stats, which its dependency scan loads) or its build and hand-over (car-M n = 5,
-# 1,193 columns: 0.6 + 0.5 s; bulldozer-128's MIP after the fixing, 236,000 nonzeros: 5.5 s
-# more than the matrix path for the whole command)
+# "auto" is the matrix path: the same rows as Pyomo's, without Pyomo's import (0.75 s with
+# scipy.stats, which its dependency scan loads, measured in `cpo solve car-M`) or its model
+# build (car-M n = 5, 1,193 columns: 0.43-0.62 s in four runs; bulldozer-128's MIP after the
+# fixing, 236,000 nonzeros: 35.9 s against 25.3 s for the whole command, an earlier measurement)
 
 
 def choose_path(path: str, matrix_only: bool = False) -> str:
@@ -18,8 +18,4 @@ def choose_path(path: str, matrix_only: bool = False) -> str:
     path=pyomo). matrix_only: the consumer has no Pyomo interface (cvxpy)."""
     if path not in PATHS:
         raise InputError(f"path must be one of {', '.join(PATHS)}, got {path!r}")
-    if matrix_only:
-        return "matrix"
-    if path != "auto":
-        return path
-    return "matrix"  # the same model, built in milliseconds and without importing Pyomo
+    return "matrix" if matrix_only or path == "auto" else path

@@ -130,14 +130,12 @@ def deadline_of(time_limit: float | None, start: float | None = None, stop=None)
     return dataclasses.replace(d, stop=stop) if stop is not None else d
 
 
-def context(deadline: Deadline | None = None, p: Plan | None = None, progress=False, *, label: str = "") -> Context:
+def context(deadline: Deadline | None, p: Plan, progress=False, *, label: str = "") -> Context:
     """The Context of one run of ``p`` (its seed, threads and gap) under ``deadline``, with
     a progress display (``progress``: a SolveProgress, or show it: True, False, None on a
     terminal)."""
-    maximize = p.model.maximize if p is not None else True
-    prog = progress if isinstance(progress, SolveProgress) else SolveProgress(label, show=progress, maximize=maximize)
-    if p is None:
-        return Context(deadline=deadline or Deadline(None), progress=prog)
+    show = SolveProgress(label, show=progress, maximize=p.model.maximize)
+    prog = progress if isinstance(progress, SolveProgress) else show
     return Context(deadline=deadline or Deadline(None), seed=p.seed, threads=p.threads, gap=p.gap, progress=prog)
 
 

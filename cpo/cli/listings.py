@@ -9,7 +9,7 @@ from cpo.instances.build import (
 from cpo.models.specs import MODELS, models_with
 from cpo.solvers.registry import markdown_table
 
-from . import solve
+from .keys import MODEL_KEYS
 
 
 def cmd_list(_args) -> int:
@@ -25,7 +25,7 @@ def cmd_params(args) -> int:
     if args.profile == "model":
         print(f"model kinds (--model KIND): {', '.join(MODELS)}")
         print("model fields (-p KEY=VALUE; each model takes its own, `--model` picks the model):")
-        keys = solve.MODEL_KEYS
+        keys = MODEL_KEYS
         width = max(map(len, keys))
         for key, doc in keys.items():
             kinds = ", ".join(models_with(key)) or "the command line"

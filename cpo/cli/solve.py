@@ -17,22 +17,16 @@ from cpo.core.timing import Deadline
 from cpo.generators.rules import rule_of
 from cpo.generators.scene import evaluation_points, spec_of
 from cpo.instances.catalog import samples
-from cpo.models.specs import KCoverage, MaxCoverage, SetCover, field_docs, field_names, model_class
+from cpo.models.specs import KCoverage, MaxCoverage, SetCover, field_names, model_class
 from cpo.solvers import registry
 from cpo.solvers.plan import Plan, deadline_of, execute, plan
 from cpo.solvers.result import load_result
 from cpo.solvers.starts import start_poses
 
 from . import outputs
+from .keys import MODEL_KEYS
 from .report import front_table, instance_summary
 from .source import open_source
-
-# the -p keys: every model's fields (cpo.models.specs.field_docs), and two the command line reads
-MODEL_KEYS = {
-    **field_docs(),
-    "quality": "k-coverage by a quality: at-least:K, clipped:K, random:SEED[:K] or marginals 0.5,0.3,0.2",
-    "unicost": "an OR-Library file: ignore its costs",
-}
 
 
 def model_from(args, orlib: bool):
@@ -92,7 +86,7 @@ def plan_of(args) -> Plan:
         scene_quality=args.model_params.get("quality"),
         **args.options,
     )
-    if getattr(args, "start", None) and "start" not in {f.name for f in dataclasses.fields(p.options)}:
+    if args.start and "start" not in {f.name for f in dataclasses.fields(p.options)}:
         raise InputError(f"--start: {p.name} does not start from a design (the exact methods and local-search do)")
     return p
 
@@ -155,8 +149,7 @@ def cmd_solve(args) -> int:
         print(instance_summary(inst, folder, False))
     if args.start:
         p = dataclasses.replace(p, options=dataclasses.replace(p.options, **_start(args, inst)))
-    p = p.on(inst)
-    solve_by = outputs.leave_time_for_outputs(args, deadline, _dense_seconds(args, inst, p.model))
+    solve_by = outputs.leave_time_for_outputs(args, deadline, _dense_seconds(args, inst, p.model_on(inst)))
     answer = execute(p, inst, solve_by, progress=None if not args.quiet else False)
     results = list(answer.results) if p.pareto is not None else [answer]
     # start-up: the interpreter's start and cpo's imports before the command ran (they count
