@@ -41,8 +41,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from cpo.core import schema
-from cpo.core.errors import InputError
-from cpo.core.paths import results_dir
+from cpo.core.errors import InputError, OutputError
+from cpo.core.paths import checked_name, results_dir, sanitize
 from cpo.core.progress import progress
 from cpo.core.provenance import git_revision, package_versions
 from cpo.core.variants import SAMPLED_VARIANTS
@@ -115,8 +115,17 @@ def load_grid(path: str | os.PathLike) -> Grid:
     seeds = tuple(g.get("seeds", (0,)))
     instances = sampled_instances(g["instances"], tuple(g.get("sample_seeds", ())), str(path))
     _check_method_seeds(instances, g["methods"], seeds, "sample_seeds" in g, str(path))
+    name = checked_name(g["name"], f"{path}: name") if "name" in g else sanitize(path.stem)
+    twice = sorted({m for m in g["methods"] if g["methods"].count(m) > 1})
+    if twice:
+        raise InputError(f"{path}: methods: {', '.join(twice)} listed twice (each method spec runs once per cell)")
+    for m in g["methods"]:  # a bad method or option is refused now, not cell by cell at run time
+        try:
+            grid_plan(m, g.get("n", 5), seeds[0], dict(g.get("params", {})))
+        except InputError as e:
+            raise InputError(f"{path}: methods: {m}: {e}") from None
     return Grid(
-        name=g.get("name", path.stem),
+        name=name,
         instances=instances,
         methods=g["methods"],
         seeds=seeds,
@@ -201,15 +210,23 @@ def run_key(grid: Grid, inst: str, method: str, seed: int, tl: float | None) -> 
 
 
 def done_keys(path: Path) -> set[str]:
-    keys: set[str] = set()
-    if not path.is_file():
-        return keys
-    for line in path.read_text().splitlines():
-        try:
-            keys.add(json.loads(line)["run_key"])
-        except (json.JSONDecodeError, KeyError, TypeError):
-            continue  # a line cut by an interruption: run it again
-    return keys
+    """The run keys of the runs a results file already holds (a line cut by an
+    interruption holds none: that run is run again); a file that is not one is refused."""
+    return {str(r["run_key"]) for r in read_results(path) if "run_key" in r}
+
+
+def grid_plan(method: str, n: int, seed: int, params: dict, threads: int | None = None):
+    """The validated plan (:func:`cpo.solvers.plan.plan`) of one method spec of a grid, with
+    the grid's params of that spec; threads: the solver's threads (None: its default)."""
+    if threads is not None:
+        params = {**params, method: {"threads": int(threads), **params.get(method, {})}}
+    options = dict(params.get(method, {}))
+    spec, common = split_common(method)
+    options.update(common)
+    if spec.partition(":")[0] == "biobjective":
+        return plan(Biobjective(p=float(options.pop("p", 0.95))), spec, seed=seed, **options)
+    gap = float(options.pop("gap", 1e-4))
+    return plan(MaxCoverage(n=n), spec, seed=seed, gap=gap, **options)
 
 
 def run_method(
@@ -217,19 +234,7 @@ def run_method(
 ):
     """One run of a method spec on an instance: a verified Result (:func:`cpo.solvers.plan.execute`).
     threads: the solver's threads (None: its default)."""
-
-    if threads is not None:
-        params = {**params, method: {"threads": int(threads), **params.get(method, {})}}
-    options = dict(params.get(method, {}))
-    spec, common = split_common(method)
-    options.update(common)
-    kind = spec.partition(":")[0]
-    deadline = deadline_of(time_limit)
-    if kind == "biobjective":
-        p = float(options.pop("p", 0.95))
-        return execute(plan(Biobjective(p=p), spec, seed=seed, **options), instance, deadline)
-    gap = float(options.pop("gap", 1e-4))
-    return execute(plan(MaxCoverage(n=n), spec, seed=seed, gap=gap, **options), instance, deadline)
+    return execute(grid_plan(method, n, seed, params, threads), instance, deadline_of(time_limit))
 
 
 COMMON = {"gap": float, "p": float}  # keywords of every call (not method options) a grid's spec may carry
@@ -314,10 +319,15 @@ def grid_line(grid: Grid, inst_name: str, inst, method: str, seed: int, tl, row:
 
 
 def append_line(path: Path, line: dict) -> None:
-    with open(path, "a") as fh:
-        fh.write(json.dumps(line, default=str) + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
+    try:
+        with open(path, "a") as fh:
+            fh.write(json.dumps(line, default=str) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as e:
+        raise OutputError(
+            f"{path}: cannot write the run's line ({e.strerror or e}); the runs before it are kept"
+        ) from None
 
 
 def open_grid_instance(inst_name: str, profile: str | None):
@@ -336,7 +346,12 @@ def build_request(inst_name: str, profile: str | None) -> dict:
 
 def prepare_output(grid: Grid, out) -> Path:
     path = Path(out) if out else results_dir() / "bench" / f"{grid.name}.jsonl"
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.exists() and not path.is_file():
+        raise InputError(f"{path}: not a regular file; expected the grid's results file (.jsonl)")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"{path.parent}: cannot be made a folder ({e.strerror or e})") from None
     if path.is_file() and path.stat().st_size:
         with open(path, "rb+") as fh:  # a line cut by an interruption: close it so the next one starts clean
             fh.seek(-1, os.SEEK_END)
@@ -441,7 +456,7 @@ def read_results(*paths: str | os.PathLike) -> list[dict]:
                 row = json.loads(line)
             except (json.JSONDecodeError, RecursionError):
                 continue
-            if isinstance(row, dict):
+            if isinstance(row, dict) and {"instance", "method"} <= row.keys():
                 rows.append(row)
                 found += 1
         if not found and any(line.strip() for line in lines):

@@ -9,7 +9,7 @@ import csv
 import os
 from pathlib import Path
 
-from cpo.core.errors import DataUnavailableError
+from cpo.core.errors import DataUnavailableError, InputError
 from cpo.core.paths import checkout_root
 
 VEHICLES = {
@@ -23,6 +23,11 @@ VEHICLES = {
 def results_dir() -> Path:
     env = os.environ.get("CPO_THESIS_RESULTS")
     if env:
+        if not Path(env).is_dir():
+            raise InputError(
+                f"CPO_THESIS_RESULTS={env}: not a folder; expected the folder holding "
+                "pub2_table3_real_coverage.csv (../shared/thesis-results)"
+            )
         return Path(env)
     root = checkout_root()
     if root is not None and (root.parent / "shared" / "thesis-results").is_dir():
@@ -35,8 +40,13 @@ def results_dir() -> Path:
 
 def read_table(name: str) -> list[dict]:
     path = results_dir() / name
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            return list(csv.DictReader(fh))
+    except FileNotFoundError:
+        raise DataUnavailableError(f"{path}: the thesis's table {name} is not in that folder") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise InputError(f"{path}: cannot read the thesis's table {name} ({e})") from None
 
 
 def best_published_real(vehicle: str, size: int) -> tuple[float | None, str | None]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import signal
 import stat
 import tempfile
 from collections.abc import Iterator
@@ -66,6 +67,16 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
+FAULT_ENV = "CPO_FAULT"  # a test's fault injection: the name of the point where the process is killed
+
+
+def fault_point(name: str) -> None:
+    """Kill this process (SIGKILL: nothing is cleaned up) when the environment's CPO_FAULT
+    names this point: how the tests hit the windows between a write and its rename."""
+    if os.environ.get(FAULT_ENV) == name:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
 @contextlib.contextmanager
 def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary folder that replaces ``path`` when the block ends without error.
@@ -81,11 +92,13 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     publish_mode(tmp, directory=True)
+    fault_point("atomic-directory:written")
     old = None
     if path.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
         os.rmdir(old)
         os.replace(path, old)
+        fault_point("atomic-directory:old-moved")
     try:
         os.replace(tmp, path)
     except BaseException:

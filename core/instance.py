@@ -288,6 +288,9 @@ class Instance:
             v = (r.get(a), r.get(b), r.get(c))
             return v if all(x is not None and np.isfinite(x) for x in v) else None
 
+        def num(x):  # a pose column's null (a pose added without it) reads as nan: no value
+            return None if x is None or not np.isfinite(x) else x
+
         out = []
         for p in pose_ids:
             r = self.pose(p)
@@ -301,9 +304,9 @@ class Instance:
                     position_id=r["position_id"],
                     orientation=r["orientation"],
                     source="instance",
-                    yaw_deg=r.get("yaw_deg"),
-                    pitch_deg=r.get("pitch_deg"),
-                    yaw_offset_deg=r.get("yaw_offset_deg"),
+                    yaw_deg=num(r.get("yaw_deg")),
+                    pitch_deg=num(r.get("pitch_deg")),
+                    yaw_offset_deg=num(r.get("yaw_offset_deg")),
                 )
             )
         return tuple(out)
@@ -448,7 +451,8 @@ def write_meta(folder: str | os.PathLike, meta: dict) -> Path:
     meta = {k: v for k, v in meta.items() if k != META_DIGEST}
     meta["format_version"] = meta.get("format_version", FORMAT_VERSION)
     meta[META_DIGEST] = _UNSIGNED
-    body = (json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n").encode()
+    meta = schema.finite(json.loads(json.dumps(meta, default=_json_default)))
+    body = (json.dumps(meta, indent=2, sort_keys=False, allow_nan=False) + "\n").encode()
     digest = hashlib.sha256(body).hexdigest().encode()
     path = Path(folder) / "meta.json"
     head, _, tail = body.rpartition(b'"' + _UNSIGNED.encode() + b'"')  # the last key's value

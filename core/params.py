@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import types
 import typing
 from typing import Any
@@ -102,14 +103,14 @@ def _coerce_scalar(value: Any, hint: Any, key: str) -> Any:
         if isinstance(value, bool):
             raise ValueError(value)  # true is not 1
         if isinstance(value, str):
-            value = float(value) if any(c in value for c in ".eE") else int(value)
+            value = number_text(value, key)
         if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
             raise ValueError(value)
         return int(value)
     if hint is float:
         if isinstance(value, bool):
             raise ValueError(value)
-        out = float(value)
+        out = float(number_text(value, key)) if isinstance(value, str) else float(value)
         if not math.isfinite(out):
             raise InputError(f"{key}: expected a finite number, got {value!r}")
         return out
@@ -118,6 +119,23 @@ def _coerce_scalar(value: Any, hint: Any, key: str) -> Any:
             raise ValueError(value)
         return str(value)
     return value
+
+
+_INT = re.compile(r"[+-]?[0-9]+")
+_FLOAT = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
+
+
+def number_text(text: str, key: str) -> int | float:
+    """A number written in ASCII decimal ("12", "-3", "0.5", "1e-3", "inf", "nan"; an int
+    when it has no point or exponent): one parser for every number a user types, so that
+    "1_0" (Python's digit grouping) and other scripts' digits ("٥") are refused, not read
+    as 10 and 5."""
+    t = text.strip()
+    if _INT.fullmatch(t):
+        return int(t)
+    if _FLOAT.fullmatch(t) or t.lower().lstrip("+-") in ("inf", "infinity", "nan"):
+        return float(t)
+    raise InputError(f"{key}: expected a number in ASCII decimal (such as 12, 0.5 or 1e-3), got {text!r}")
 
 
 def _scalar(value: Any) -> Any:
@@ -199,5 +217,7 @@ def parse_assignments(items: list[str] | None) -> dict[str, str]:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise InputError(f"expected KEY=VALUE, got {item!r}")
+        if not value.strip():
+            raise InputError(f"{key.strip()}: no value after '=' (give one; 'none' resets an optional value)")
         out[key.strip()] = value.strip()
     return out

@@ -12,7 +12,59 @@ CPO_MAX_MEMORY   memory budget of a build (default 60 % of RAM; see cpo.core.mem
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
+
+from cpo.core.errors import InputError
+
+NAME_MAX = 100  # characters of a name cpo makes a file or folder of
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
+
+
+def checked_name(name, what: str) -> str:
+    """``name`` itself when it can be one file or folder name as it is: 1 to NAME_MAX
+    letters, digits, "_", "." and "-", not starting with "." or "-" (so never "..", a
+    path, or a name a file system refuses); else an InputError naming ``what``."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name) or len(name) > NAME_MAX:
+        shown = repr(name) if not isinstance(name, str) or len(name) <= 60 else repr(name[:57] + "...")
+        raise InputError(
+            f"{what}: expected one file name of 1 to {NAME_MAX} letters, digits, '_', '.' and '-' "
+            f"(no folders, not starting with '.'), got {shown}"
+        )
+    return name
+
+
+def sanitize(name: str) -> str:
+    """``name`` made one safe file name: runs of other characters become "-" (an InputError
+    when nothing is left, or when it is longer than NAME_MAX)."""
+    s = re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.")
+    if not s:
+        raise InputError(f"cannot make a file name from {name!r}")
+    if len(s) > NAME_MAX:
+        raise InputError(f"a name of at most {NAME_MAX} characters is expected, got {len(s)} ({s[:40]}...)")
+    return s
+
+
+def safe_name(name: str | None, default: str) -> str:
+    """``name`` as one safe path component (:func:`sanitize`), ``default`` when nothing of it
+    is left: a name read from a file never climbs out of the folder it is put in."""
+    try:
+        return sanitize(name or default)
+    except InputError:
+        return default
+
+
+def inside(path: str | os.PathLike, root: str | os.PathLike, what: str) -> Path:
+    """``path`` when it stays inside folder ``root`` once links are followed; else an
+    InputError: a link that leads out of cpo's own folders is refused, never written through."""
+    path, root = Path(path), Path(root)
+    real, real_root = path.resolve(), root.resolve()
+    if real != real_root and real_root not in real.parents:
+        raise InputError(
+            f"{what} {path}: a link to {real}, outside {root}; cpo does not write through links that leave "
+            "its folders (remove the link, or give the place with --out)"
+        )
+    return path
 
 
 def checkout_root() -> Path | None:
@@ -31,6 +83,9 @@ def data_search_path() -> list[Path]:
     out: list[Path] = []
     env = os.environ.get("CPO_DATA_DIR")
     if env:
+        for p in env.split(os.pathsep):
+            if p and Path(p).expanduser().exists() and not Path(p).expanduser().is_dir():
+                raise InputError(f"CPO_DATA_DIR: {p} is not a folder; expected folders holding voxels/ and meshes/")
         out += [Path(p).expanduser() for p in env.split(os.pathsep) if p]
     out.append(cache_dir() / "data")
     root = checkout_root()

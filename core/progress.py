@@ -8,6 +8,8 @@ import sys
 from collections.abc import Iterator
 from typing import Protocol
 
+from cpo.core.errors import InputError
+
 
 class Progress(Protocol):
     def advance(self, n: float = 1) -> None: ...
@@ -38,10 +40,12 @@ class _Rich:
 def enabled() -> bool:
     """Progress bars show on a terminal unless CPO_PROGRESS=0; CPO_PROGRESS=1 forces them."""
     flag = os.environ.get("CPO_PROGRESS", "")
-    if flag in ("0", "false", "no"):
+    if flag.lower() in ("0", "false", "no", "off"):
         return False
-    if flag in ("1", "true", "yes"):
+    if flag.lower() in ("1", "true", "yes", "on"):
         return True
+    if flag:
+        raise InputError(f"CPO_PROGRESS={flag[:40]!r}: expected 0 (no progress bars) or 1 (always), or unset")
     return sys.stderr.isatty()
 
 

@@ -34,6 +34,7 @@ __all__ = [
     "any_of",
     "check",
     "check_version",
+    "finite",
     "list_of",
     "names",
     "number",
@@ -42,6 +43,7 @@ __all__ = [
     "parse_document",
     "read_bytes",
     "read_document",
+    "strict_json",
     "table",
     "text",
     "whole",
@@ -110,7 +112,9 @@ def parse_document(raw: bytes, path: str | os.PathLike, what: str) -> dict:
     p = Path(path)
     try:
         body = raw.decode("utf-8")
-        doc = tomllib.loads(body) if p.suffix.lower() == ".toml" else json.loads(body)
+        doc = tomllib.loads(body) if p.suffix.lower() == ".toml" else strict_json(body)
+    except _NotJson as e:
+        raise InputError(f"{p}: not a valid {what} ({e})") from None
     except UnicodeDecodeError:
         raise InputError(f"{p}: not {_a(what)} (not UTF-8 text)") from None
     except RecursionError:
@@ -120,6 +124,49 @@ def parse_document(raw: bytes, path: str | os.PathLike, what: str) -> dict:
     if not isinstance(doc, dict):
         raise InputError(f"{p}: {_a(what)} holds a table of keys, got {type(doc).__name__}")
     return doc
+
+
+class _NotJson(ValueError):
+    pass
+
+
+def _constant(name: str):
+    raise _NotJson(f"{name} is not a number JSON allows")
+
+
+def _finite_float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):
+        raise _NotJson(f"{text[:40]} is beyond the range of a number")
+    return x
+
+
+def _no_duplicates(pairs: list) -> dict:
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _NotJson(f"the key {k[:60]!r} appears twice in one object")
+        out[k] = v
+    return out
+
+
+def finite(v):
+    """A JSON-ready value with every float that is not finite (nan, inf) made None, at any
+    depth: what cpo writes, :func:`strict_json` reads back."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [finite(x) for x in v]
+    return v
+
+
+def strict_json(text: str):
+    """``text`` parsed as JSON as the standard has it: NaN and Infinity, numbers beyond a
+    float's range and a key given twice in one object are refused (a ValueError), never
+    read as nan, inf or the last of the two."""
+    return json.loads(text, parse_constant=_constant, parse_float=_finite_float, object_pairs_hook=_no_duplicates)
 
 
 def check_version(doc: dict, what: str, where: str) -> int:

@@ -203,6 +203,8 @@ def bench(
     of ``workers`` single-threaded workers, default one per core); see
     :mod:`cpo.analysis.dask_grid`."""
 
+    if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 0):
+        raise InputError(f"max_runs: expected a whole number of runs >= 0 (or none for all), got {max_runs!r}")
     g = grid if isinstance(grid, Grid) else load_grid(grid)
     if client is None and dask is None:
         if workers is not None:

@@ -15,6 +15,7 @@ import functools
 import json
 import math
 import os
+import stat
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -369,11 +370,39 @@ def _obj_material_libraries(path: Path) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def check_model_path(path: str | os.PathLike, what: str = "mesh", folder: bool = True) -> Path:
+    """``path`` when it is a model cpo can read: a regular, non-empty, readable file (or,
+    with ``folder``, a folder of part files); else an InputError that says what arrived (no
+    such file, a folder, a device or a pipe, an empty file, a read error). Every model path
+    a user gives (the vehicle, its mountable surface) passes here before it is read."""
+    p = Path(path)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such file; expected a {what} file") from None
+    except OSError as e:
+        raise InputError(f"{p}: cannot read it ({e.strerror or e}); expected a {what} file") from None
+    if stat.S_ISDIR(st.st_mode) and folder:
+        return p
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a device, a pipe or a socket)"
+        raise InputError(f"{p}: {kind}; expected a {what} file")
+    try:
+        with open(p, "rb") as fh:
+            first = fh.read(1)
+    except OSError as e:
+        raise InputError(f"{p}: cannot read it ({e.strerror or e}); expected a {what} file") from None
+    if not first:
+        raise InputError(f"{p}: an empty file; expected a {what} file")
+    return p
+
+
 def model_digest(path: str | os.PathLike) -> str:
     """sha256 over the files a model reads (:func:`model_files`; names relative to the
     model, and each file's own sha256): the same digest as the file's for one file."""
     import hashlib
 
+    check_model_path(path)
     files = model_files(path)
     if len(files) == 1 and files[0] == Path(path):
         return _sha256(files[0])
@@ -388,9 +417,12 @@ def _sha256(path: Path) -> str:
     import hashlib
 
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except OSError as e:
+        raise InputError(f"{path}: cannot read it ({e.strerror or e})") from None
     return h.hexdigest()
 
 

@@ -30,9 +30,11 @@ def check_vehicle_extents(extents, length_given: bool, unit_given: bool, source:
         (abs(math.log(longest * f / 6.0)), unit, f) for unit, f in UNIT_GUESSES if lo <= longest * f <= hi
     ]  # the unit that makes it the size of a typical vehicle (about 6 m)
     guess = ""
-    if fits:
-        _, unit, f = min(fits)
-        guess = f"; read in {unit} it would be {longest * f:.3g} m long: -s unit={unit}"
+    if fits:  # every unit that gives a vehicle's size, the likeliest (nearest 6 m) first: a 12 m fire
+        # truck in dm and a 3 m car in inches read alike, so none is chosen for the user
+        said = {"in": "inches", "ft": "feet"}
+        shown = [f"in {said.get(unit, unit)} {longest * f:.3g} m (-s unit={unit})" for _, unit, f in sorted(fits)]
+        guess = "; it would be " + ", ".join(shown) + " long"
     raise InputError(
         f"{source}: the vehicle measures {ext} units; read as metres its longest side would be {longest:.4g} m, "
         f"outside the plausible {lo:g}-{hi:g} m: give its length (-s length=METRES) or the file's unit "

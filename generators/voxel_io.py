@@ -6,6 +6,7 @@ Every grid in cpo is a boolean occupancy array indexed ``[z, y, x]`` (shape
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,6 +109,11 @@ def _check_size(path: Path, dims) -> None:
 def _grid_or_error(path: Path, occ: np.ndarray, **kw) -> VoxelGrid:
     if not occ.any():
         raise InputError(f"{path}: the voxel grid is empty (no occupied voxel)")
+    spacing, origin = kw.get("spacing"), kw.get("origin")
+    if spacing is not None and not all(math.isfinite(v) and v > 0 for v in spacing):
+        raise InputError(f"{path}: the voxel size must be a finite number > 0, the header gives {tuple(spacing)}")
+    if origin is not None and not all(math.isfinite(v) for v in origin):
+        raise InputError(f"{path}: the grid's origin must be finite numbers, the header gives {tuple(origin)}")
     return VoxelGrid(occ, source=str(path), **kw)
 
 

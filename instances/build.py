@@ -32,10 +32,10 @@ from cpo.core.checksum import sha256_of
 from cpo.core.errors import InputError
 from cpo.core.instance import Instance, _thaw, load_instance_folder, read_meta, save_instance
 from cpo.core.params import apply_overrides, to_dict
-from cpo.core.paths import instance_dir
+from cpo.core.paths import instance_dir, sanitize
 from cpo.core.provenance import package_versions
 from cpo.generators.mesh_io import part_mesh
-from cpo.generators.mesh_parts import model_digest, mountable_parts
+from cpo.generators.mesh_parts import check_model_path, model_digest, mountable_parts
 from cpo.generators.physical import PhysicalParams
 from cpo.generators.pub1 import Pub1Params
 from cpo.generators.pub4 import Pub4Params
@@ -60,9 +60,13 @@ VARIANT_VERSIONS = {"pub1": "code-1", "scene": "scene-2"}
 
 @dataclass(frozen=True)
 class BuildResult:
+    """The instance, its folder, whether it was read from the cache, and why a cached folder
+    was not used (damaged or unreadable: which file and what is wrong; None otherwise)."""
+
     instance: Instance
     folder: Path
     cache_hit: bool
+    rebuilt: str | None = None
 
 
 PROFILE_PARAMS = {
@@ -121,22 +125,6 @@ def _profile_params(profile: str, variant: str, kind: str, source: str = ""):
         return SimulatedParams()
 
     return ThesisParams()
-
-
-def sanitize(name: str) -> str:
-    s = re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.")
-    if not s:
-        raise InputError(f"cannot make an instance name from {name!r}")
-    return s
-
-
-def safe_name(name: str | None, default: str) -> str:
-    """``name`` as one safe path component (:func:`sanitize`), ``default`` when nothing of it
-    is left: a name read from a file never climbs out of the folder it is put in."""
-    try:
-        return sanitize(name or default)
-    except InputError:
-        return default
 
 
 def _split_overrides(overrides: dict[str, Any] | None) -> tuple[dict, dict]:
@@ -262,10 +250,8 @@ def resolve(
             src_defaults["cube_size"] = int(e.size)
     else:
         path = Path(next(x for x in (voxels, mesh, scene) if x is not None))
-        if not (path.is_file() or (mesh is not None and path.is_dir())):
-            what = "no such file" if not path.exists() else "a folder" if path.is_dir() else "not a regular file"
-            kind_of = "voxel" if voxels is not None else "mesh" if mesh is not None else "scene"
-            raise InputError(f"{path}: {what}; expected a {kind_of} file")
+        kind_of = "voxel" if voxels is not None else "mesh" if mesh is not None else "scene"
+        check_model_path(path, kind_of, folder=mesh is not None)
         kind = "voxels" if voxels is not None else "mesh" if mesh is not None else "scene"
         profile = profile or ("scene" if kind == "scene" else "physical")
         e = CatalogEntry(
@@ -328,25 +314,26 @@ def cache_key(r: Resolved, source: dict) -> str:
     return _digest(identity)
 
 
-def _cached(target: Path, key: str, instance_name: str | None) -> BuildResult | None:
-    """Step 3: the instance in ``target`` when it was built from the same key (None: build)."""
+def _cached(target: Path, key: str, instance_name: str | None) -> tuple[BuildResult | None, str | None]:
+    """Step 3: the instance in ``target`` when it was built from the same key (None: build),
+    and why a folder that is there cannot be used (its damaged file and what is wrong)."""
     if not (target / "meta.json").is_file():
-        return None
+        return None, None
     try:
         meta = read_meta(target)
-    except InputError:
-        return None  # unreadable: regenerate
+    except InputError as e:
+        return None, str(e)  # unreadable: regenerate
     if meta.get("cache_key") == key:
         try:
-            return BuildResult(load_instance_folder(target), target, True)
-        except InputError:
-            return None  # damaged or from another format: regenerate
+            return BuildResult(load_instance_folder(target), target, True), None
+        except InputError as e:
+            return None, str(e)  # damaged or from another format: regenerate
     if instance_name and meta.get("cache_key"):
         raise InputError(
             f"{target}: this folder holds an instance built with other parameters (digest "
             f"{str(meta['cache_key'])[:10]}, asked {key[:10]}); choose another --name or rebuild it with --force"
         )
-    return None
+    return None, None
 
 
 def build_instance(
@@ -396,7 +383,7 @@ def build_instance(
     with _lock(root, folder) as locked:
         if locked:  # what killed builders of this folder left, before it is read or rebuilt
             _remove_stale(root, folder)
-        hit = None if force else _cached(target, key, instance_name)
+        hit, damaged = (None, None) if force else _cached(target, key, instance_name)
         if hit is not None:
             return hit
         if not locked:
@@ -423,7 +410,7 @@ def build_instance(
         timings["generate_total"] = round(time.perf_counter() - t1, 4)
         done = _save(inst, target, meta_extra, r.params, timings)
     _remove_stale_locks(root)
-    return done
+    return dataclasses.replace(done, rebuilt=damaged)
 
 
 def _save(inst: Instance, target: Path, meta_extra: dict, params, timings: dict) -> BuildResult:

@@ -41,6 +41,9 @@ FRONTS = ("", "+x", "-x", "+y", "-y", "+z", "-z")
 UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
+MAX_LENGTH_M = 1000.0  # the longest vehicle a build accepts (the largest mining machines are 100-200 m)
+
+
 @dataclass(frozen=True)
 class SourceParams:
     """How a source file becomes a vehicle: up_axis of the file ("auto": decided from the
@@ -74,6 +77,12 @@ class SourceParams:
             raise InputError(f"unit must be one of {', '.join(UNITS)}, got {self.unit!r}")
         if self.max_faces is not None and self.max_faces < 4:
             raise InputError(f"max_faces must be >= 4, got {self.max_faces}")
+        if self.length_m is not None and not 0.01 <= self.length_m <= MAX_LENGTH_M:
+            raise InputError(
+                f"length: expected a vehicle length in metres from 0.01 to {MAX_LENGTH_M:g}, got {self.length_m:g}"
+            )
+        if not 8 <= self.cube_size <= 1024:
+            raise InputError(f"cube_size: expected a voxel cube of 8 to 1024, got {self.cube_size}")
 
 
 @dataclass(frozen=True)

@@ -83,6 +83,14 @@ def check_target(path: str | os.PathLike) -> Path:
     return path
 
 
+def _format_of(path: Path, fmt: str | None) -> str:
+    """The format to write: ``fmt``, or the file's suffix; a suffix naming another format is refused."""
+    given = path.suffix.lstrip(".").lower()
+    if fmt and given in (*FORMATS, "nl") and given != fmt.lower():
+        raise InputError(f"{path.name}: a .{given} file cannot hold the {fmt} format; name it .{fmt.lower()}")
+    return (fmt or given).lower()
+
+
 def export_model(
     instance,
     spec: Model,
@@ -99,7 +107,7 @@ def export_model(
     Reduced over the instance's poses, and what made it: {"incumbent": ..., ...}) instead of
     the exact reductions alone (``cpo export --reduced``: after LP fixing)."""
     path = check_target(path)
-    fmt = (fmt or path.suffix.lstrip(".")).lower()
+    fmt = _format_of(path, fmt)
     if spec.continuous:
         if fmt != "nl":
             raise InputError(f"the continuous model is a MINLP: export it as nl (AMPL), got {fmt!r}")

@@ -105,6 +105,20 @@ def check_spacing(model) -> None:
         raise InputError("min_distance_m keeps cameras apart, so it needs one camera per mount (one_per_position)")
 
 
+def check_costs(model, needs_budget: bool) -> None:
+    """Refuse a cost column that is not a column name (letters, digits, "_"), or, where the
+    costs matter only under a budget (``needs_budget``), one given without a budget."""
+    c = model.cost_column
+    if c is None:
+        return
+    if not isinstance(c, str) or not c.isidentifier() or not c.isascii():
+        raise InputError(f"cost_column: expected the name of a poses column (letters, digits, '_'), got {c!r}")
+    if needs_budget and model.budget is None:
+        raise InputError(
+            f"cost_column={c}: camera costs count only under a budget; give -p budget=... too (or drop cost_column)"
+        )
+
+
 def check_cameras(n: int) -> None:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InputError(f"the number of cameras must be an integer >= 1, got {n!r}")

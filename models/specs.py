@@ -15,9 +15,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from cpo.core.errors import InputError
+from cpo.core.params import from_dict
 from cpo.core.quality import Quality, parse
 
-from .problem import Model, ModelKind, check_cameras, check_share, check_spacing, check_view_values
+from .problem import Model, ModelKind, check_cameras, check_costs, check_share, check_spacing, check_view_values
 
 FORMS = ("compact", "linearized")
 PRODUCTS = ("all", "seen")
@@ -56,6 +57,7 @@ class MaxCoverage(Model):
             raise InputError(f"products must be one of {', '.join(PRODUCTS)}, got {self.products!r}")
         if self.budget is not None and self.budget < 0:
             raise InputError(f"budget must be >= 0, got {self.budget}")
+        check_costs(self, needs_budget=True)
         if self.continuous and self.form != "compact":
             raise InputError("a continuous-orientation model has no linearized form")
 
@@ -100,6 +102,7 @@ class SetCover(Model):
     def __post_init__(self):
         check_share(self.p)
         check_spacing(self)
+        check_costs(self, needs_budget=False)
 
     kind = ModelKind.SET_COVER
     maximize, covers, formulation = False, True, "set_cover"
@@ -217,6 +220,14 @@ def model_class(kind: ModelKind | str) -> tuple[type[Model], dict]:
         raise InputError(f"unknown model {kind!r}; expected one of {', '.join(MODELS)}")
     cls, select = MODELS[str(kind)]
     return cls, dict(select)
+
+
+def model_of(kind: ModelKind | str, params: dict) -> Model:
+    """The model a Result was solved under: its kind and the model's fields among its
+    params (a Result's params also hold the method's; those are left out)."""
+    cls, select = model_class(kind)
+    names = set(field_names(cls)) - set(select)
+    return from_dict(cls, {**select, **{k: v for k, v in (params or {}).items() if k in names}})
 
 
 def field_names(cls: type[Model]) -> list[str]:

@@ -22,7 +22,7 @@ from .details import BiobjectiveDetails, ParetoDetails
 from .options import Context, ExactOptions
 from .registry import MethodBase, get, method
 from .result import Result, Status
-from .settle import settle
+from .settle import spent
 
 
 def _exact(method: str):
@@ -130,7 +130,8 @@ def pareto(
     for n in range(1, n_max + 1):
         spec = MaxCoverage(n=n, one_per_position=one_per_position)
         if ctx.deadline.expired():  # the limit is spent: the rest of the front is not started
-            skipped = skipped or _not_started(instance, spec, method, ctx)
+            note = "not started: the time limit was spent on the smaller n"
+            skipped = skipped or spent(instance, spec, method, ctx, spec.fields(), note, "front", time.perf_counter())
             out.append(skipped.with_(params=spec.fields()))
             continue
         share = ctx.deadline.share(1.0 / (n_max - n + 1))
@@ -138,25 +139,6 @@ def pareto(
         out.append(r)
         prev = tuple(r.selected)
     return Front(tuple(out))
-
-
-def _not_started(instance, spec: Model, method: str, ctx: Context) -> Result:
-    """The Result of a front's n that the time limit left no time for (no solution, status
-    time-limit, the reason in its note)."""
-    r = settle(
-        instance,
-        spec,
-        method=method,
-        cameras=(),
-        status=Status.TIME_LIMIT,
-        solved=False,
-        gap=ctx.gap,
-        started=time.perf_counter(),
-        seed=ctx.seed,
-        params=spec.fields(),
-        cut=("front",),
-    )
-    return r.with_(extra={**r.extra, "status_note": "not started: the time limit was spent on the smaller n"})
 
 
 @dataclass(frozen=True)

@@ -78,6 +78,7 @@ class _Evaluations:
     def __init__(self, model, validity, ctx: Context, n: int):
         self.model, self.validity, self.ctx, self.n = model, validity, ctx, n
         self.count, self.best_x, self.best_v, self.trace = 0, None, -1.0, []
+        self.cut = False  # stopped for the deadline before it passed (a step that would outlast it)
 
     def __call__(self, x) -> float:
         x = np.asarray(x, dtype=np.float64).reshape(self.n, 3).copy()
@@ -98,13 +99,17 @@ def _bounds(model, n):
     return b[:, 0], b[:, 1]
 
 
+class _Spent(Exception):
+    """Raised by a fitness function once the call's deadline has passed."""
+
+
 def _run_fstpso(ev: _Evaluations, opts: FstPsoOptions, lo, hi) -> None:
     with contextlib.redirect_stdout(io.StringIO()):  # it prints a banner when imported
         from fstpso import FuzzyPSO
 
     def fitness(x):
-        if ev.ctx.deadline.expired():
-            return 0.0
+        if ev.ctx.deadline.expired():  # ends FuzzyPSO's own loop (its max_iter is not looked at by a clock)
+            raise _Spent
         return -ev(x) - 1e-9 * float(np.sum((np.asarray(x) - lo) / (hi - lo)))
 
     state = random.getstate()
@@ -118,7 +123,10 @@ def _run_fstpso(ev: _Evaluations, opts: FstPsoOptions, lo, hi) -> None:
                 pso.set_search_space(np.stack([lo, hi], axis=1).tolist())
                 pso.set_fitness(fitness, skip_test=True)
                 pso.set_swarm_size(opts.swarm)
-                pso.solve_with_fstpso(max_iter=opts.iterations)
+                try:
+                    pso.solve_with_fstpso(max_iter=opts.iterations)
+                except _Spent:
+                    break
     finally:
         random.setstate(state)
 
@@ -140,15 +148,20 @@ def _run_bo(ev: _Evaluations, opts: BoOptions, lo, hi) -> None:
         allow_duplicate_points=True,
     )
     rng = np.random.default_rng(ev.ctx.seed)
+    last = 0.0  # the last step's seconds: the GP fit of a step grows with the points it holds
     for step in range(opts.init_points + opts.n_iter):
-        if ev.ctx.deadline.expired():
+        left = ev.ctx.deadline.remaining()
+        if ev.ctx.deadline.expired() or (left is not None and last > left):  # a step that would outlast the cap
+            ev.cut = True
             break
+        t = time.perf_counter()
         if step < opts.init_points:
             params = {k: float(rng.uniform(*pbounds[k])) for k in names}
         else:
             params = bo.suggest()
         x = np.array([params[k] for k in names])
         bo.register(params=params, target=ev(x))
+        last = time.perf_counter() - t
 
 
 def _run_cma(ev: _Evaluations, opts: CmaOptions, lo, hi) -> None:
@@ -158,8 +171,8 @@ def _run_cma(ev: _Evaluations, opts: CmaOptions, lo, hi) -> None:
     x0 = (lo + hi) / 2
 
     def f(z):
-        if ev.ctx.deadline.expired():
-            return 0.0
+        if ev.ctx.deadline.expired():  # ends cma's generation and its restarts at once
+            raise _Spent
         return -ev(lo + np.asarray(z) * scale)
 
     lb = np.zeros(len(lo))
@@ -176,7 +189,7 @@ def _run_cma(ev: _Evaluations, opts: CmaOptions, lo, hi) -> None:
     }
     if opts.max_evals:
         cma_opts["maxfevals"] = opts.max_evals
-    with contextlib.redirect_stdout(io.StringIO()):
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(_Spent):
         cma.fmin2(f, ((x0 - lo) / scale).tolist(), opts.sigma0, options=cma_opts, restarts=opts.restarts)
 
 
@@ -203,7 +216,7 @@ def _runner(name: str):
             "best_score": ev.best_v,
             "r": model.r,
         }
-        cut = [f"evaluations ({ev.count} made)"] if ctx.deadline.expired() else []
+        cut = [f"evaluations ({ev.count} made)"] if ctx.deadline.expired() or ev.cut else []
         if ev.best_x is None or ev.best_v <= 0:
             return settle(
                 instance,

@@ -293,7 +293,11 @@ def lower_bound(
     """The pose pool of the module docstring from a start of n cameras (mount, yaw, pitch):
     at most ``opts.pool_rounds`` rounds (work); the deadline is only the outer cap (a round
     it stops is named in ``cut``)."""
-    best = ascend(model, start)
+    if ctx.deadline.expired():  # the grid design took the whole limit: it is the design
+        cut.append("ascent")
+        best = list(start)
+    else:
+        best = ascend(model, start)
     best_v = model.coverage(best)
     history.append({"t_s": round(ctx.deadline.elapsed(), 2), "lower": best_v, "step": "ascent"})
     pool = list(start) + list(best)
@@ -567,7 +571,8 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
             cspec,
             method="refine",
             cameras=cams,
-            status=Status.FEASIBLE,
+            status=Status.FEASIBLE if cams else Status.TIME_LIMIT,
+            solved=bool(cams),  # none when the limit ran out before the grid design
             bounds={"inflated-FoV relaxation": ub if math.isfinite(ub) else None},
             gap=ctx.gap,
             started=ctx.deadline.start,
@@ -586,7 +591,8 @@ def run_refine(instance, spec: Model, opts: RefineOptions, ctx: Context) -> Resu
                 "time_model_s": round(t_model, 3),
             },
             problems=problems,
-            cut=cut,
+            cut=cut or ([] if cams else ["discrete optimum"]),
+            termination=None if cams else "time-limit",
         )
 
     result = settled(cams, problems)

@@ -13,6 +13,30 @@ from .options import Context, ExactOptions, RawSolution
 from .result import Status
 
 BACKENDS = ("HIGHS", "SCIP")
+# what cvxpy spends per nonzero building the solver's own model after its compile (the
+# solver's clock not yet running); measured on the dozer's 2.0 M nonzeros, 2-core machine:
+# SCIP 13.5 s (cvxpy's SCIP interface adds rows in Python), HiGHS 0.7 s
+HANDOVER_S_PER_NNZ = {"SCIP": 6.7e-6, "HIGHS": 3.5e-7}
+COMPILE_S_PER_NNZ = {"SCIP": 8.4e-7, "HIGHS": 5.7e-7}  # cvxpy's own compile (1.7 s and 1.15 s there)
+
+
+def _no_time(ctx: Context, needs_s: float) -> bool:
+    left = ctx.deadline.remaining()
+    return left is not None and (ctx.deadline.expired() or needs_s > left)
+
+
+def _not_started(model: MatrixModel, backend: str, needs_s: float, ctx: Context) -> RawSolution:
+    """No solve: what cvxpy does before the solver's clock starts would take longer than
+    the time left (the estimate from the model's nonzeros)."""
+    left = ctx.deadline.remaining() or 0.0
+    return RawSolution(
+        Status.TIME_LIMIT,
+        None,
+        None,
+        None,
+        f"cvxpy/{backend}: not started: compiling and handing {model.nnz:,} nonzeros to {backend} takes about "
+        f"{needs_s:.1f} s before the solver's clock starts, {left:.1f} s were left",
+    )
 
 
 def final_bound(stats, backend: str, maximize: bool) -> float | None:
@@ -65,6 +89,9 @@ def solve(
         raise InputError(f"cvxpy backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if backend not in cp.installed_solvers():
         raise SolverError(f"cvxpy here has no {backend} solver (installed: {', '.join(cp.installed_solvers())})")
+    before = (COMPILE_S_PER_NNZ[backend] + HANDOVER_S_PER_NNZ[backend]) * model.nnz
+    if _no_time(ctx, before):  # cvxpy's compile and hand-over would outlast the limit
+        return _not_started(model, backend, before, ctx)
     ints = np.flatnonzero(model.integer)
     conts = np.flatnonzero(~model.integer)
     A = model.A.tocsc()
@@ -86,7 +113,11 @@ def solve(
         cons.append(expr[hi_rows] <= model.row_hi[hi_rows])
     obj_expr = sum(model.c[idx] @ var for var, idx in parts)
     prob = cp.Problem(cp.Maximize(obj_expr) if model.sense == "max" else cp.Minimize(obj_expr), cons)
-    kw = b.options(ctx, opts)
+    prob.get_problem_data(backend)  # cvxpy's compile (kept for solve()), before the clock is read
+    handover = HANDOVER_S_PER_NNZ[backend] * model.nnz
+    if _no_time(ctx, handover):
+        return _not_started(model, backend, handover, ctx)
+    kw = b.native_options(b.limits(ctx, hold_s=handover), opts)
     if start is not None and backend == "HIGHS":
         for var, idx in parts:
             var.value = start[idx]

@@ -187,16 +187,17 @@ def solve_exact(instance, spec: Model, solver: str, opts: ExactOptions, ctx: Con
                 instance, spec, red, raw, solver, "lp", opts, ctx, t0, timings, size, start_cols, lp_bound, None, work
             )
         opts = _after_fixing(solver, opts)
-    t = time.perf_counter()
-    model, x0, size = _model(red, spec, path, fixed_cols, start_cols)
-    timings["build"] = round(time.perf_counter() - t, 4)
-    t = time.perf_counter()
-    if ctx.deadline.expired():
+    if ctx.deadline.expired():  # no model is built that no solver will run
         raw = RawSolution(Status.TIME_LIMIT, None, None, None, "the time limit ran out before the solver started")
+        size = {"n_vars": 0, "n_constraints": 0}
     else:
+        t = time.perf_counter()
+        model, x0, size = _model(red, spec, path, fixed_cols, start_cols)
+        timings["build"] = round(time.perf_counter() - t, 4)
+        t = time.perf_counter()
         start = x0 if (opts.warm_start and start_cols is not None) else None
         raw = get_backend(solver, path).solve(model, ctx, opts, start)
-    timings["solve"] = round(time.perf_counter() - t, 4)
+        timings["solve"] = round(time.perf_counter() - t, 4)
     ctx.progress.close()
     return _settle_exact(
         instance, spec, red, raw, solver, path, opts, ctx, t0, timings, size, start_cols, lp_bound, extra_bounds, work

@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 from typing_extensions import override
 
+from cpo.core.errors import InputError
 from cpo.core.timing import Deadline
 from cpo.models.objective import Objective
 from cpo.models.spacing import near_of, near_positions
@@ -276,6 +277,15 @@ def _swap_start(instance, spec, options) -> tuple[list[int], list[int], object]:
     close to each other under the model's minimum distance)."""
     fixed = [int(p) for p in options.fixed]
     start = list(options.start) if options.start is not None else []
+    for key, ids in (("fixed", fixed), ("start", start)):
+        bad = sorted({int(p) for p in ids if not 0 <= int(p) < instance.n_poses})
+        if bad:
+            raise InputError(
+                f"{key}: pose ids {', '.join(map(str, bad[:5]))}{' ...' if len(bad) > 5 else ''} are not poses of "
+                f"this instance (0 to {instance.n_poses - 1})"
+            )
+    if spec.n is not None and len(set(fixed)) > spec.n:
+        raise InputError(f"fixed: {len(set(fixed))} poses fixed, more than the model's n = {spec.n} cameras")
     initial = list(dict.fromkeys(fixed + start))
     A, w, pos = instance.visibility, instance.weights, instance.position_of_pose
     near = near_positions(instance, spec.min_distance_m)

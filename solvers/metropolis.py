@@ -136,17 +136,21 @@ def _blocked(pos, count, nptr, nidx, p, q) -> bool:
 
 
 @nb.njit(cache=True)
-def _anneal(indptr, indices, w, start, cand, slots, u, t0, t1, pos, nptr, nidx):
+def _anneal_state(indptr, indices, w, start, pos, n_pos):
     views, mark, sel, in_sel, f = _start_state(indptr, indices, w, start)
-    count = np.zeros(len(nptr) - 1, np.int64)
+    count = np.zeros(n_pos, np.int64)
     for s in sel:
         count[pos[s]] += 1
-    best = sel.copy()
-    best_f = f
-    m = len(cand)
-    ratio = (t1 / t0) ** (1.0 / max(m - 1, 1))
-    temp = t0
-    for it in range(m):
+    return views, mark, sel, in_sel, count, f
+
+
+@nb.njit(cache=True)
+def _anneal(
+    indptr, indices, w, views, mark, sel, in_sel, count, f, best, best_f, cand, slots, u, temp, ratio, pos, nptr, nidx
+):
+    """One chunk of proposals from the state (views, mark, sel, in_sel, count, f: changed in
+    place; best: the best selection so far, replaced in place): (f, best_f, temperature)."""
+    for it in range(len(cand)):
         q = cand[it]
         temp *= ratio
         if in_sel[q]:
@@ -167,8 +171,8 @@ def _anneal(indptr, indices, w, start, cand, slots, u, t0, t1, pos, nptr, nidx):
             f += d
             if f > best_f + 1e-12:
                 best_f = f
-                best = sel.copy()
-    return best, best_f
+                best[:] = sel
+    return f, best_f, temp
 
 
 def simulated_annealing(
@@ -182,20 +186,20 @@ def simulated_annealing(
     seed: int = 0,
     positions: np.ndarray | None = None,
     near=None,
+    deadline=None,
 ):
     """Simulated annealing from ``start`` with random swaps and a geometric temperature
     schedule from t_start (default: the mean point weight times 2) to t_end (1 % of it).
     positions: (P,) a swap never puts two cameras at one position (nor, with ``near``, at
-    positions too close to each other; :func:`cpo.models.spacing.near_positions`)."""
+    positions too close to each other; :func:`cpo.models.spacing.near_positions`). The
+    proposals are drawn and tried in chunks of ANNEALING_CHUNK; ``deadline`` is looked at
+    before each (then ``time_limit_hit`` in the stats, and ``iterations`` says how many ran)."""
     A = sp.csc_matrix(A)
     rng = np.random.default_rng(seed)
     w = np.asarray(weights, np.float64)
     scale = float(w[w > 0].mean()) if np.any(w > 0) else 1.0
     t0 = t_start if t_start is not None else 2.0 * scale
     t1 = t_end if t_end is not None else 0.01 * t0
-    cand = rng.integers(0, A.shape[1], size=iterations).astype(np.int64)
-    slots = rng.integers(0, n, size=iterations).astype(np.int64)
-    u = rng.random(iterations)
     pos = np.arange(A.shape[1], dtype=np.int64) if positions is None else np.asarray(positions, np.int64)
     n_pos = int(pos.max(initial=-1)) + 1
     if near is None:
@@ -204,24 +208,29 @@ def simulated_annealing(
         nptr, nidx = near.indptr.astype(np.int64), near.indices.astype(np.int64)
         if len(nptr) < n_pos + 1:
             nptr = np.r_[nptr, np.full(n_pos + 1 - len(nptr), nptr[-1])]
-    best, f = _anneal(
-        A.indptr.astype(np.int64),
-        A.indices.astype(np.int64),
-        w,
-        np.asarray(start, np.int64),
-        cand,
-        slots,
-        u,
-        t0,
-        t1,
-        pos,
-        nptr,
-        nidx,
-    )
-    return sorted(int(b) for b in best), {"value": float(f), "iterations": iterations}
+    indptr, indices = A.indptr.astype(np.int64), A.indices.astype(np.int64)
+    views, mark, sel, in_sel, count, f = _anneal_state(indptr, indices, w, np.asarray(start, np.int64), pos, n_pos)
+    best, best_f = sel.copy(), f
+    ratio, temp = (t1 / t0) ** (1.0 / max(iterations - 1, 1)), t0
+    done, stats = 0, {}
+    while done < iterations:
+        if deadline is not None and deadline.expired():  # looked at between chunks: a work counter
+            stats["time_limit_hit"] = True
+            break
+        m = min(ANNEALING_CHUNK, iterations - done)
+        cand = rng.integers(0, A.shape[1], size=m).astype(np.int64)
+        slots = rng.integers(0, n, size=m).astype(np.int64)
+        u = rng.random(m)
+        f, best_f, temp = _anneal(
+            indptr, indices, w, views, mark, sel, in_sel, count, f, best, best_f, cand, slots, u, temp, ratio, pos,
+            nptr, nidx,
+        )  # fmt: skip
+        done += m
+    return sorted(int(b) for b in best), {"value": float(best_f), "iterations": done, **stats}
 
 
-MAX_ANNEALING_ITERATIONS = 50_000_000  # 1.2 GB of pre-drawn proposals
+MAX_ANNEALING_ITERATIONS = 10**10  # 24 bytes of random draws each, drawn chunk by chunk
+ANNEALING_CHUNK = 50_000  # proposals drawn and tried between two looks at the deadline
 
 
 @dataclass(frozen=True)
@@ -234,10 +243,7 @@ class AnnealingOptions:
 
     def __post_init__(self):
         if not 1 <= self.iterations <= MAX_ANNEALING_ITERATIONS:
-            raise InputError(
-                f"annealing: iterations must be 1..{MAX_ANNEALING_ITERATIONS:,} (its random draws take 24 bytes "
-                f"each, drawn before the run), got {self.iterations:,}"
-            )
+            raise InputError(f"annealing: iterations must be 1..{MAX_ANNEALING_ITERATIONS:,}, got {self.iterations:,}")
         for key in ("t_start", "t_end"):
             v = getattr(self, key)
             if v is not None and not (math.isfinite(v) and v > 0):
@@ -268,5 +274,5 @@ class Annealing(Heuristic):
         near = near_positions(instance, spec.min_distance_m)
         start = greedy_thesis(A, w, n, pos, near=near)
         return simulated_annealing(
-            A, w, n, start, options.iterations, options.t_start, options.t_end, ctx.seed, pos, near
+            A, w, n, start, options.iterations, options.t_start, options.t_end, ctx.seed, pos, near, ctx.deadline
         )

@@ -84,6 +84,10 @@ class MultiresOptions:
             raise InputError(f"multires l must be >= 1, got {self.l}")
         if self.gap is not None and not 0 <= self.gap < 1:
             raise InputError(f"multires gap must be in [0, 1), got {self.gap}")
+        if isinstance(self.max_levels, bool) or not isinstance(self.max_levels, int) or not 1 <= self.max_levels <= 100:
+            raise InputError(
+                f"multires max_levels: expected a whole number of levels from 1 to 100, got {self.max_levels!r}"
+            )
 
     def resolved(self, instance) -> MultiresOptions:
         """These options with every default filled in for ``instance``."""
@@ -324,6 +328,9 @@ def _with_cameras(sub, cameras):
         }
         if cam.right is not None:
             vals |= {"rx": cam.right[0], "ry": cam.right[1], "rz": cam.right[2]}
+        for key in ("yaw_deg", "pitch_deg", "yaw_offset_deg"):  # a physical camera's angles go with it
+            if getattr(cam, key) is not None:
+                vals[key] = getattr(cam, key)
         for c in rows:
             rows[c].append(vals.get(c, None))
     extra = pa.table({c: pa.array(v, type=sub.poses.schema.field(c).type) for c, v in rows.items()})

@@ -117,6 +117,11 @@ class ExactOptions:
             folder = Path(self.log_file).expanduser().parent
             if not folder.is_dir() or not os.access(folder, os.W_OK):
                 raise InputError(f"log_file {self.log_file}: its folder {folder} does not exist or is not writable")
+            log = Path(self.log_file).expanduser()
+            if log.exists() and not log.is_file():
+                raise InputError(
+                    f"log_file {self.log_file}: not a regular file (a folder or a device); give a file path"
+                )
         for key, value in (self.params or {}).items():  # a raw thread count is capped like --threads
             if "threads" in str(key).rsplit("/", 1)[-1] and isinstance(value, int) and not isinstance(value, bool):
                 check_threads(value, f"params.{key}", lowest=0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,6 +27,7 @@ from cpo.models.specs import MaxCoverage, as_model, scene_model
 from . import registry
 from .biobjective import Front, pareto
 from .options import Context, ExactOptions
+from .settle import spent
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,8 @@ def plan(
     scene_default, scene_quality: see :class:`Plan` (the command line's unnamed model)."""
     if isinstance(gap, bool) or not (isinstance(gap, int | float) and math.isfinite(gap) and 0 <= gap < 1):
         raise InputError(f"gap: the relative gap must be in [0, 1), got {gap!r}")
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= int(seed) < 2**63:
+        raise InputError(f"seed: expected a whole number from 0 to 2**63 - 1, got {seed!r}")
     if model is None:
         model = MaxCoverage(n=5 if n is None else n)
         scene_default = {**(scene_default or {}), **({} if n is None else {"n": n})}
@@ -149,6 +153,8 @@ def execute(p: Plan, inst, deadline: Deadline | None = None, progress=False) -> 
             opts = p.options if isinstance(p.options, ExactOptions) else None
             return pareto(inst, p.pareto, p.name, ctx, p.model.one_per_position, opts)
         m, _ = registry.for_model(p.method, p.model.kind)
+        if ctx.deadline.expired():  # the start-up and loading took the whole limit: no method runs
+            return spent(inst, p.model, m.name, ctx)
         rule_of(inst, prepared=True)  # paid before the method shares out its time, not after it
         return m.run(inst, p.model, p.options, ctx)
     finally:

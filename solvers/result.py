@@ -212,7 +212,7 @@ class Result:
         d["schema"] = SCHEMA
         d["cameras"] = [c.to_dict() for c in self.cameras]
         d["selected"] = list(self.selected)
-        return json.loads(json.dumps(d, default=_json_default))
+        return schema.finite(json.loads(json.dumps(d, default=_json_default)))
 
     def untimed(self) -> dict[str, Any]:
         """The Result as a dict without what a clock measured (``time_s``, ``timings_s`` and
@@ -223,7 +223,7 @@ class Result:
 
     def to_json(self, path: str | os.PathLike | None = None) -> str:
         """The Result as JSON text; with ``path``, also written there (atomically)."""
-        text = json.dumps(self.to_dict(), indent=2) + "\n"
+        text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
         if path is not None:
             atomic_write_text(path, text)
         return text
@@ -240,6 +240,13 @@ class Result:
         for key, kind in (("params", dict), ("extra", dict), ("provenance", dict), ("timings_s", dict)):
             if d.get(key) is not None and not isinstance(d[key], kind):
                 raise InputError(f"not a cpo Result: {key} must be a JSON object, got {type(d[key]).__name__}")
+        unknown = sorted(set(d) - set(cls.__dataclass_fields__) - {"selected"})
+        if unknown:
+            raise InputError(f"not a cpo Result: unknown keys {', '.join(unknown[:5])}")
+        for key in ("objective", "bound", "gap", "time_s", "covered_weight", "coverage_pct"):
+            v = d.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)):
+                raise InputError(f"not a cpo Result: {key} must be a finite number, got {v!r}")
         try:
             kw = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
             kw["cameras"] = tuple(Camera.from_dict(c) for c in cams)

@@ -27,9 +27,9 @@ from .registry import method
 
 
 @nb.njit(cache=True)
-def _rwls_fixed(cptr, cidx, rptr, ridx, w, start, iterations, seed, tabu_len):
-    J = len(rptr) - 1
-    P = len(cptr) - 1
+def _rwls_state(cptr, cidx, J, P, w, start, seed, tabu_len):
+    """RWLS's state from ``start``: its arrays and its scalars (f, uncovered points, best f);
+    numba's random generator seeded with ``seed``."""
     np.random.seed(seed)
     pw = np.ones(J)
     views = np.zeros(J, np.int64)
@@ -38,7 +38,6 @@ def _rwls_fixed(cptr, cidx, rptr, ridx, w, start, iterations, seed, tabu_len):
     added_at = np.zeros(P, np.int64)
     in_sel = np.zeros(P, np.bool_)
     sel = start.copy()
-    n = len(sel)
     for p in sel:
         in_sel[p] = True
         for t in range(cptr[p], cptr[p + 1]):
@@ -51,10 +50,22 @@ def _rwls_fixed(cptr, cidx, rptr, ridx, w, start, iterations, seed, tabu_len):
             f += w[j]
         else:
             n_unc += 1
-    best = sel.copy()
-    best_f = f
+    scalars = np.array([f, float(n_unc), f])
+    return pw, views, last_change, removed_at, added_at, in_sel, sel, tabu, sel.copy(), scalars
+
+
+@nb.njit(cache=True)
+def _rwls_steps(cptr, cidx, rptr, ridx, w, state, first, last):
+    """Steps ``first`` .. ``last`` of RWLS on ``state`` (changed in place); whether the
+    cameras see every point (then no step is left to take)."""
+    pw, views, last_change, removed_at, added_at, in_sel, sel, tabu, best, scalars = state
+    J = len(rptr) - 1
+    n = len(sel)
+    tabu_len = len(tabu)
+    f, n_unc, best_f = scalars[0], int(scalars[1]), scalars[2]
     unc = np.empty(J, np.int64)
-    for step in range(1, iterations + 1):
+
+    for step in range(first, last + 1):
         if n_unc == 0:
             break
         # remove the selected pose losing the least weighted coverage (not tabu; oldest on ties)
@@ -144,29 +155,44 @@ def _rwls_fixed(cptr, cidx, rptr, ridx, w, start, iterations, seed, tabu_len):
                 f += w[j]
         if f > best_f + 1e-12:
             best_f = f
-            best = sel.copy()
-    return best, best_f
+            best[:] = sel
+    scalars[0], scalars[1], scalars[2] = f, float(n_unc), best_f
+    return n_unc == 0
 
 
 def rwls_max_coverage(
-    A: sp.csc_matrix, weights: np.ndarray, start: list[int], iterations: int = 250, seed: int = 0, tabu: int = 2
+    A: sp.csc_matrix,
+    weights: np.ndarray,
+    start: list[int],
+    iterations: int = 250,
+    seed: int = 0,
+    tabu: int = 2,
+    deadline=None,
 ):
     """The thesis's RWLS for a fixed number of cameras (250 iterations in its code, 500 in
-    the paper), starting from ``start``."""
+    the paper), starting from ``start``; ``deadline`` looked at every RWLS_CHUNK steps."""
     A = sp.csc_matrix(A)
     R = A.tocsr()
-    best, f = _rwls_fixed(
-        A.indptr.astype(np.int64),
-        A.indices.astype(np.int64),
-        R.indptr.astype(np.int64),
-        R.indices.astype(np.int64),
-        np.asarray(weights, np.float64),
-        np.asarray(start, np.int64),
-        int(iterations),
-        int(seed) % (2**31 - 1),
-        int(tabu),
-    )
-    return sorted(int(b) for b in best), {"value": float(f), "iterations": iterations}
+    cptr, cidx = A.indptr.astype(np.int64), A.indices.astype(np.int64)
+    rptr, ridx = R.indptr.astype(np.int64), R.indices.astype(np.int64)
+    w = np.asarray(weights, np.float64)
+    J, P = A.shape
+    state = _rwls_state(cptr, cidx, J, P, w, np.asarray(start, np.int64), int(seed) % (2**31 - 1), int(tabu))
+    done, stats = 0, {}
+    while done < iterations:
+        if deadline is not None and deadline.expired():  # looked at between chunks of steps
+            stats["time_limit_hit"] = True
+            break
+        last = min(done + RWLS_CHUNK, int(iterations))
+        finished = _rwls_steps(cptr, cidx, rptr, ridx, w, state, done + 1, last)
+        done = last
+        if finished:
+            break
+    stats["iterations"] = done if stats else int(iterations)  # the budget, unless the limit cut it
+    return sorted(int(b) for b in state[8]), {"value": float(state[9][2]), **stats}
+
+
+RWLS_CHUNK = 100  # steps between two looks at the deadline (each step scans the points and a row)
 
 
 @dataclass(frozen=True)
@@ -196,4 +222,4 @@ class Rwls(Heuristic):
     @override
     def search(self, instance, spec, options, ctx):
         A, w, n = instance.visibility, instance.weights, spec.n
-        return rwls_max_coverage(A, w, greedy_thesis(A, w, n), options.iterations, ctx.seed, options.tabu)
+        return rwls_max_coverage(A, w, greedy_thesis(A, w, n), options.iterations, ctx.seed, options.tabu, ctx.deadline)

@@ -19,6 +19,7 @@ from cpo.generators.rules import rule_of
 from cpo.models.objective import Objective
 from cpo.models.problem import pose_costs
 from cpo.models.spacing import metres_per_unit, too_close
+from cpo.models.specs import model_of
 
 from .result import Result, Status, Termination, termination_of
 
@@ -279,4 +280,76 @@ def settle(
         timings_s=tim,
         extra=ext,
         termination=termination_of(status, rgap, termination),
+    )
+
+
+def reverified(instance, result: Result) -> Result:
+    """``result`` as its cameras give it now: the objective, the coverage and the
+    verification recomputed from their geometry under the instance's rule and the Result's
+    own model (whatever the file says); the saved bound kept where it is valid for that
+    objective. A status the cameras no longer support becomes feasible (verified) or error;
+    ``extra["saved"]`` holds what the file said when it differs."""
+    spec = model_of(result.model, result.params)
+    total = float(instance.weights.sum())
+    if not result.cameras and result.objective is None:  # saved without a solution: nothing to re-evaluate
+        return result
+    objective, covered, n_cov, problems = _evaluate(instance, spec, result.cameras, None, [], total)
+    bound, source = best_bound(instance, spec, objective, {result.bound_source or "saved": result.bound})
+    rgap = relative_gap(objective, bound)
+    verified = not problems
+    saved = {"objective": result.objective, "coverage_pct": result.coverage_pct, "verified": result.verified}
+    same = result.objective is not None and abs(objective - result.objective) <= 1e-6 * max(1.0, abs(objective))
+    status = result.status if (verified and same) else (Status.FEASIBLE if verified else Status.ERROR)
+    gap = result.params.get("gap")
+    gap = gap if isinstance(gap, int | float) and not isinstance(gap, bool) else 1e-4
+    if status == Status.OPTIMAL and (rgap is None or rgap > gap + 1e-12):
+        status = Status.FEASIBLE
+    extra = dict(result.extra)
+    if not same or verified != result.verified:
+        extra["saved"] = saved
+    return result.with_(
+        status=status,
+        objective=objective,
+        bound=bound,
+        bound_source=source,
+        gap=rgap,
+        covered_weight=covered,
+        coverage_pct=100.0 * covered / total if total > 0 else 0.0,
+        n_covered=n_cov,
+        n_points=instance.n_points,
+        verified=verified,
+        verification="ok: re-evaluated from the cameras' geometry" if verified else "; ".join(problems),
+        extra=extra,
+        termination=None,
+    )
+
+
+def spent(
+    instance,
+    spec,
+    method: str,
+    ctx,
+    params: dict | None = None,
+    note: str = "the time limit ran out before the first step (start-up and loading took it)",
+    cut: str = "start",
+    started: float | None = None,
+) -> Result:
+    """The Result of a run the time limit left no time for (its start-up and loading took
+    it, or a front's smaller n did): no solution, ``time-limit``, ``note`` says why and
+    ``cut`` names the step not started; ``started``: when its time counts from (default:
+    the call's start)."""
+    return settle(
+        instance,
+        spec,
+        method=method,
+        cameras=(),
+        status=Status.TIME_LIMIT,
+        solved=False,
+        gap=ctx.gap,
+        started=ctx.deadline.start if started is None else started,
+        seed=ctx.seed,
+        params=params if params is not None else {**spec.fields(), "time_limit": ctx.deadline.user_limit},
+        extra={"status_note": note},
+        cut=[cut],
+        termination=Termination.TIME_LIMIT,
     )

@@ -150,8 +150,71 @@ def _cli_cases(tmp: Path, res: dict, out: list[str]) -> list[tuple[str, str, lis
     ]
 
 
-def cases(tmp: Path, result: Path) -> list[tuple[str, str, list[str] | None, str]]:
-    """(id, group, argv, what the issue saw) for every named case."""
+def _third_pass(tmp: Path, res: dict, out: list[str]) -> list[tuple[str, str, list[str] | None, str]]:
+    """The hardening issue #41's rows (an adversarial re-test's 20 findings and its smaller
+    points), each as the user ran it."""
+    grid = ["bench"]
+    rows = {
+        "grid-name-escape": [*grid, "G-ESCAPE"],
+        "grid-method-twice": [*grid, "G-TWICE"],
+        "grid-bad-option": [*grid, "G-OPTION"],
+        "grid-max-runs-neg": [*grid, "G-OK", "--max-runs", "-1"],
+        "grid-out-dev-full": [*grid, "G-OK", "--out", "/dev/full", "--max-runs", "1"],
+        "grid-resume-garbage": [*grid, "G-OK", "--out", "JUNK.jsonl"],
+        "results-link-outside": ["solve", "dozer", "--method", "greedy", "--no-picture", "--quiet"],
+        "mount-surface-dev-zero": ["instance", "--mesh", "MESH", "-s", "mount_surface=/dev/zero"],
+        "annealing-5e7-limit-5": [
+            "solve",
+            "dozer",
+            "--method",
+            "annealing",
+            "-o",
+            "iterations=50000000",
+            "--time-limit",
+            "5",
+            "--threads",
+            "1",
+            *out,
+        ],
+        "cbc-root-lp-limit-4": ["solve", "dozer", "--method", "cbc", "-o", "fixing=off", "--time-limit", "4", *out],
+        "limit-0.5-dozer": ["solve", "dozer", "--time-limit", "0.5", *out],
+        "local-search-fixed-huge": ["solve", "dozer", "--method", "local-search", "-o", "fixed=99999999", *out],
+        "ils-seed-neg": ["solve", "dozer", "--method", "ils", "--seed", "-1", *out],
+        "lh-rpso-seed-neg": ["solve", "dozer", "--method", "lh-rpso", "--seed", "-1", *out],
+        "rwls-seed-neg": ["solve", "dozer", "--method", "rwls", "--seed", "-5", *out],
+        "length-1e308": ["instance", "--mesh", "MESH", "-s", "length=1e308"],
+        "mesh-proc-self-mem": ["instance", "--mesh", "/proc/self/mem"],
+        "thesis-results-dev-zero": ["tables", "EMPTY.jsonl"],
+        "name-300": ["instance", "car-S", "--name", "x" * 300],
+        "show-zero-cameras": ["show", str(res["zero"])],
+        "show-duplicate-cameras": ["show", str(res["dup"])],
+        "show-objective-nan": ["show", str(res["nan"])],
+        "show-objective-1e400": ["show", str(res["huge"])],
+        "n-arabic-indic": ["solve", "dozer", "-p", "n=\u0665", *out],
+        "n-underscore": ["solve", "dozer", "-p", "n=1_0", *out],
+        "cost-column-no-budget": ["solve", "dozer", "-p", "cost_column=../../etc", *out],
+        "length-empty": ["instance", "--mesh", "MESH", "-s", "length="],
+        "binvox-translate-nan": ["instance", "--voxels", "NAN.binvox", "-s", "length=4"],
+        "binvox-scale-nan": ["instance", "--voxels", "NANSCALE.binvox", "-s", "length=4"],
+        "progress-banana": ["solve", "dozer", "--method", "greedy", *out[:-1]],  # without --quiet: read
+        "data-dir-a-file": ["instance", "bulldozer-32", "--force"],
+        "multires-max-levels-0": ["solve", "dozer", "--method", "multires:greedy", "-o", "max_levels=0", *out],
+        "log-file-dev-full": ["solve", "dozer", "-o", "log_file=/dev/full", *out],
+        "show-out-txt": ["show", str(res["zero"]), "--out", str(tmp / "x.txt")],
+        "export-lp-as-mps": ["export", "dozer", "--out", str(tmp / "m.lp"), "--format", "mps"],
+    }
+    return [(cid, "third-pass", _cpo(*args), "") for cid, args in rows.items()]
+
+
+ENV_OF = {  # the environment a case adds (the rest is the probe's own)
+    "thesis-results-dev-zero": {"CPO_THESIS_RESULTS": "/dev/zero"},
+    "progress-banana": {"CPO_PROGRESS": "banana"},
+    "data-dir-a-file": {"CPO_DATA_DIR": "/etc/passwd"},
+}
+
+
+def _result_files(tmp: Path, result: Path) -> dict[str, Path]:
+    """The damaged and mutated copies of a Result file the cases read, by name."""
     base = json.loads(result.read_text())
     res = {}
     (tmp / "result-dir").mkdir(exist_ok=True)
@@ -171,6 +234,21 @@ def cases(tmp: Path, result: Path) -> list[tuple[str, str, list[str] | None, str
     res["pose_neg"] = _result(tmp, base, "r-neg.json", cam("pose_id", -1))
     res["pos_str"] = _result(tmp, base, "r-pos.json", cam("position", ["a", "b", "c"]))
     res["no_digest"] = _result(tmp, base, "r-nodigest.json", lambda d: d["provenance"].pop("params_digest", None))
+    res["zero"] = _result(tmp, base, "r-zero.json", lambda d: d.update(cameras=[]))
+    text = result.read_text()
+    for key, body in {
+        "dup": '{"cameras": [], ' + text.lstrip()[1:],
+        "nan": text.replace('"objective": ', '"objective": NaN, "was": ', 1),
+        "huge": text.replace('"objective": ', '"objective": 1e400, "was": ', 1),
+    }.items():
+        (tmp / f"r-{key}.json").write_text(body)
+        res[key] = tmp / f"r-{key}.json"
+    return res
+
+
+def cases(tmp: Path, result: Path) -> list[tuple[str, str, list[str] | None, str]]:
+    """(id, group, argv, what the issue saw) for every named case."""
+    res = _result_files(tmp, result)
     out = ["--out", str(tmp / "results"), "--no-picture", "--no-scene", "--quiet"]
     solve = ["solve", "dozer", "--method", "greedy", *out]
 
@@ -222,6 +300,7 @@ def cases(tmp: Path, result: Path) -> list[tuple[str, str, list[str] | None, str
             )
         )
     rows += _cli_cases(tmp, res, out)
+    rows += _third_pass(tmp, res, out)
     return rows
 
 
@@ -243,6 +322,26 @@ def _fixtures(tmp: Path) -> None:
         with open(tmp / f"sparse.{suffix}", "wb") as f:
             f.truncate(2 * 2**30)
     (tmp / "grid.toml").write_text('instances = ["dozer"]\nmethods = ["greedy"]\nseeds = "abc"\n')
+    one = 'instances = ["dozer"]\nmethods = ["greedy"]\n'
+    (tmp / "g-escape.toml").write_text('name = "../../elsewhere/ESCAPED-grid"\n' + one)
+    (tmp / "g-twice.toml").write_text('instances = ["dozer"]\nmethods = ["greedy", "greedy"]\n')
+    (tmp / "g-option.toml").write_text('instances = ["dozer"]\nmethods = ["ils@time=6"]\n')
+    (tmp / "g-ok.toml").write_text('name = "probe-ok"\n' + one)
+    (tmp / "junk.jsonl").write_bytes(os.urandom(3000) + b"\xff")
+    (tmp / "empty.jsonl").write_text("")
+    (tmp / "results").mkdir(exist_ok=True)
+    (tmp / "elsewhere").mkdir(exist_ok=True)
+    (tmp / "results" / "dozer").symlink_to(tmp / "elsewhere")  # a results folder that leads out
+    small = np.zeros((8, 8, 8), bool)
+    small[2:6, 2:6, 2:6] = True
+    for name, header in (
+        ("nan.binvox", "translate nan 0 0\nscale 1"),
+        ("nanscale.binvox", "translate 0 0 0\nscale nan"),
+    ):
+        with open(tmp / name, "wb") as f:
+            f.write(f"#binvox 1\ndim 8 8 8\n{header}\ndata\n".encode())
+            flat = small.transpose(0, 2, 1).ravel()
+            f.write(_rle(flat))
     ro = tmp / "read-only"
     ro.mkdir()
     os.chmod(ro, 0o500)
@@ -250,16 +349,22 @@ def _fixtures(tmp: Path) -> None:
     vox[200:400, 250:350, 100:500] = True
     with open(tmp / "big.binvox", "wb") as f:
         f.write(b"#binvox 1\ndim 600 600 600\ntranslate 0 0 0\nscale 6\ndata\n")
-        flat = vox.transpose(0, 2, 1).ravel()
-        change = np.flatnonzero(np.diff(flat.astype(np.int8))) + 1
-        starts = np.concatenate([[0], change])
-        lengths = np.diff(np.concatenate([starts, [flat.size]]))
-        out = bytearray()
-        for s, n in zip(starts, lengths, strict=True):
-            while n > 0:
-                out += bytes([int(flat[s]), min(int(n), 255)])
-                n -= 255
-        f.write(bytes(out))
+        f.write(_rle(vox.transpose(0, 2, 1).ravel()))
+
+
+def _rle(flat) -> bytes:
+    """binvox's run-length bytes of a flat bool array (value, count <= 255 pairs)."""
+    import numpy as np
+
+    change = np.flatnonzero(np.diff(flat.astype(np.int8))) + 1
+    starts = np.concatenate([[0], change])
+    lengths = np.diff(np.concatenate([starts, [flat.size]]))
+    out = bytearray()
+    for s, n in zip(starts, lengths, strict=True):
+        while n > 0:
+            out += bytes([int(flat[s]), min(int(n), 255)])
+            n -= 255
+    return bytes(out)
 
 
 def fixture_names(tmp: Path) -> dict[str, str]:
@@ -275,6 +380,14 @@ def fixture_names(tmp: Path) -> dict[str, str]:
         "BIG.binvox": str(tmp / "big.binvox"),
         "GRID": str(tmp / "grid.toml"),
         "RO": str(tmp / "read-only"),
+        "G-ESCAPE": str(tmp / "g-escape.toml"),
+        "G-TWICE": str(tmp / "g-twice.toml"),
+        "G-OPTION": str(tmp / "g-option.toml"),
+        "G-OK": str(tmp / "g-ok.toml"),
+        "JUNK.jsonl": str(tmp / "junk.jsonl"),
+        "EMPTY.jsonl": str(tmp / "empty.jsonl"),
+        "NAN.binvox": str(tmp / "nan.binvox"),
+        "NANSCALE.binvox": str(tmp / "nanscale.binvox"),
     }
 
 
@@ -304,9 +417,18 @@ def _run(argv: list[str], env: dict) -> dict:
     }
 
 
+def _limit(command: str) -> float | None:
+    """The --time-limit a case's command gives (None: none)."""
+    words = command.split()
+    return float(words[words.index("--time-limit") + 1]) if "--time-limit" in words else None
+
+
 def verdict(row: dict) -> str:
     if row["traceback"] or row["exit"] not in (0, 2, 3):
         return "NOT CLEAN"
+    t = _limit(row["command"])
+    if t is not None and row["exit"] == 0 and row["wall_s"] > max(1.1 * t, t + 1.0):
+        return "OVER LIMIT"
     return {0: "result", 2: "one-line error", 3: "result (infeasible, exit 3)"}[row["exit"]]
 
 
@@ -350,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
                     "id": cid,
                     "group": group,
                     "command": " ".join(argv_[2:]).replace(str(tmp), "$TMP"),
-                    **_run(argv_, env),
+                    **_run(argv_, env | ENV_OF.get(cid, {})),
                 }
                 row["verdict"] = verdict(row)
                 row["last"] = row["last"].replace(str(tmp), "$TMP")
@@ -373,9 +495,17 @@ def main(argv: list[str] | None = None) -> int:
                     f"| {r['id']} | `{r['command'][:90]}` | {r['verdict']} | {r['exit']} | {r['wall_s']} | "
                     f"{r['peak_mb']} | {last[:160]} |\n"
                 )
-        bad = [r["id"] for r in rows if r["verdict"] == "NOT CLEAN"]
-        print(f"{len(rows)} cases: {len(rows) - len(bad)} clean, {len(bad)} not clean {bad}")
-        return 1 if bad else 0
+        bad = [r["id"] for r in rows if r["verdict"] in ("NOT CLEAN", "OVER LIMIT")]
+        escaped = [str(p) for p in tmp.parent.glob("ESCAPED*")] + [str(p) for p in (tmp / "elsewhere").iterdir()]
+        tracebacks = sum(r["traceback"] for r in rows)
+        hangs = sum(r["exit"] == "timeout" for r in rows)
+        over = sum(r["verdict"] == "OVER LIMIT" for r in rows)
+        print(
+            f"{len(rows)} cases: {len(rows) - len(bad)} clean, {len(bad)} not clean {bad}; {tracebacks} tracebacks, "
+            f"{hangs} hangs, {len(escaped)} escapes {escaped}, {over} limits over max(+10 %, +1 s); "
+            f"load average {os.getloadavg()[0]:.2f} at the end"
+        )
+        return 1 if bad or escaped else 0
     finally:
         os.chmod(tmp / "read-only", 0o700) if (tmp / "read-only").exists() else None
         shutil.rmtree(tmp, ignore_errors=True)

@@ -121,6 +121,8 @@ def normalize(args) -> argparse.Namespace:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise InputError(f"-s: expected KEY=VALUE, got {item!r}")
+        if not value.strip():
+            raise InputError(f"-s: {key.strip()}: no value after '=' (give one; 'none' resets an optional value)")
         key = key.strip()
         if key in LIST_KEYS:
             inst.setdefault(key, []).append(value.strip())

@@ -13,11 +13,8 @@ from cpo.analysis.pictures import result_picture
 from cpo.analysis.scene import write_scene
 from cpo.core.atomic import reserve
 from cpo.core.errors import InputError, OutputError
-from cpo.core.paths import cache_dir, results_dir
+from cpo.core.paths import cache_dir, inside, results_dir, safe_name
 from cpo.core.timing import Deadline
-from cpo.instances.build import (
-    safe_name,
-)
 
 from .report import result_summary
 
@@ -45,7 +42,7 @@ def results_folder(args, inst) -> Path:
     after the instance as a safe name (a name read from a file never climbs out of it)."""
     if args.out:
         return Path(args.out)
-    return results_dir() / safe_name(inst.name, "instance")
+    return inside(results_dir() / safe_name(inst.name, "instance"), results_dir(), "the results folder")
 
 
 def check_outputs(args, inst=None) -> None:

@@ -10,11 +10,32 @@ from __future__ import annotations
 
 import argparse
 
+from cpo.core.errors import InputError
+from cpo.core.params import number_text
 from cpo.core.provenance import version
 
 from .legacy import _METHOD_FLAGS, _MODEL_FLAGS, LEGACY, _add_legacy
 
 PROFILES = ("thesis", "physical", "pub4", "scene")
+
+
+def whole(text: str) -> int:
+    """A whole number in ASCII decimal (argparse's type; int() would take "1_0" and "٥")."""
+    try:
+        v = number_text(text, "")
+    except InputError:
+        raise argparse.ArgumentTypeError(f"expected a whole number in ASCII decimal, got {text!r}") from None
+    if not isinstance(v, int):
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}")
+    return v
+
+
+def decimal(text: str) -> float:
+    """A number in ASCII decimal (argparse's type; float() would take "1_0" and "٥")."""
+    try:
+        return float(number_text(text, ""))
+    except InputError:
+        raise argparse.ArgumentTypeError(f"expected a number in ASCII decimal, got {text!r}") from None
 
 
 def _add_source(p: argparse.ArgumentParser, orlib: bool) -> None:
@@ -59,7 +80,7 @@ def _add_model(p: argparse.ArgumentParser, pareto: bool = False) -> None:
     if pareto:
         g.add_argument(
             "--pareto",
-            type=int,
+            type=whole,
             metavar="N_MAX",
             help="the Pareto front instead of one solve: the best max coverage for n = 1..N_MAX (an exact method)",
         )
@@ -92,17 +113,17 @@ def _add_method(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "-o", "--option", action="append", metavar="KEY=VALUE", help="a method option (repeatable), e.g. -o k=95"
     )
-    g.add_argument("--time-limit", type=float, help="seconds for the whole command")
-    g.add_argument("--gap", type=float, default=1e-4, help="relative gap at which a result is optimal (default 1e-4)")
-    g.add_argument("--seed", type=int, default=0, help="the method's random seed (the Pub1 sampling: -s seed=N)")
-    g.add_argument("--threads", type=int, help="threads of the solver and of the compiled kernels")
+    g.add_argument("--time-limit", type=decimal, help="seconds for the whole command")
+    g.add_argument("--gap", type=decimal, default=1e-4, help="relative gap at which a result is optimal (default 1e-4)")
+    g.add_argument("--seed", type=whole, default=0, help="the method's random seed (the Pub1 sampling: -s seed=N)")
+    g.add_argument("--threads", type=whole, help="threads of the solver and of the compiled kernels")
     _add_legacy(p, _METHOD_FLAGS)
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="cpo", description="Camera placement optimization for vehicle surround view.")
     ap.add_argument("--version", action="version", version=f"cpo {version()}")
-    ap.add_argument("--threads", dest="global_threads", type=int, help=argparse.SUPPRESS)  # 0.2; see normalize
+    ap.add_argument("--threads", dest="global_threads", type=whole, help=argparse.SUPPRESS)  # 0.2; see normalize
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("instance", help="build an instance (or reuse the cached one)")
@@ -110,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for instances (default: CPO_INSTANCE_DIR or ~/.cache/cpo/instances)")
     p.add_argument("--force", action="store_true", help="regenerate even if the cached instance matches")
     p.add_argument("--json", nargs="?", const="-", metavar="FILE", help="write the summary as JSON (to stdout: -)")
-    p.add_argument("--threads", type=int, help="threads of the compiled kernels (default: all cores)")
+    p.add_argument("--threads", type=whole, help="threads of the compiled kernels (default: all cores)")
     _add_dask_options(p, "build the physical profile's poses on Dask")
     p.set_defaults(func="source:cmd_instance")
 
@@ -166,7 +187,7 @@ def _add_bench_commands(sub) -> None:
     p = sub.add_parser("bench", help="run (or resume) a benchmark grid: one JSON line per run")
     p.add_argument("grid", help="grid file (TOML or JSON, see cpo.analysis.harness)")
     p.add_argument("--out", help="results file (default: results/bench/<grid name>.jsonl)")
-    p.add_argument("--max-runs", type=int, help="stop after this many new runs")
+    p.add_argument("--max-runs", type=whole, help="stop after this many new runs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_dask_options(p, "run the cells on Dask")
     p.add_argument(
@@ -175,8 +196,8 @@ def _add_bench_commands(sub) -> None:
         default="folder",
         help="how instances reach Dask workers: the instance directory (shared filesystem) or Dask itself",
     )
-    p.add_argument("--threads", type=int, help="solver threads per cell (serial runs)")
-    p.add_argument("--solver-threads", dest="threads", type=int, help=argparse.SUPPRESS)  # 0.2
+    p.add_argument("--threads", type=whole, help="solver threads per cell (serial runs)")
+    p.add_argument("--solver-threads", dest="threads", type=whole, help=argparse.SUPPRESS)  # 0.2
     p.set_defaults(func="bench:cmd_bench")
 
     p = sub.add_parser("tables", help="rebuild the thesis's tables from benchmark results")
@@ -191,7 +212,7 @@ def _add_result_commands(sub) -> None:
     p = sub.add_parser("design", help="the camera designer in the browser (served on 127.0.0.1)")
     _add_source(p, orlib=False)
     p.add_argument("--result", help="open a Result JSON (a saved design, or any cpo solve result)")
-    p.add_argument("--port", type=int, default=8080, help="port on 127.0.0.1 (default 8080; 0: any free port)")
+    p.add_argument("--port", type=whole, default=8080, help="port on 127.0.0.1 (default 8080; 0: any free port)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.set_defaults(func="results:cmd_design", force=False, out=None)
 
@@ -212,11 +233,13 @@ def _add_result_commands(sub) -> None:
         help="supervoxels of a point cloud file with the thesis's Pub3 method (colour, normals, re-seeding)",
     )
     p.add_argument("cloud", help="a point cloud file: .ply, .pcd, .xyz, .xyzn, .xyzrgb or .pts")
-    p.add_argument("--k", type=int, default=None, help="supervoxels asked for (default: from --resolution, else 1000)")
-    p.add_argument("--resolution", type=float, help="the search radius S in the cloud's units (e.g. 0.2 for metres)")
+    p.add_argument(
+        "--k", type=whole, default=None, help="supervoxels asked for (default: from --resolution, else 1000)"
+    )
+    p.add_argument("--resolution", type=decimal, help="the search radius S in the cloud's units (e.g. 0.2 for metres)")
     p.add_argument("--variant", default="pub3", help="pub3 (default), slic3d (positions only) or thesis-cpo")
     p.add_argument("--normalizers", default="squared", help="Pub3's distance: squared (default) or as-written")
-    p.add_argument("--seed", type=int, default=0, help="picks the seed voxel of each normal bin (default 0)")
+    p.add_argument("--seed", type=whole, default=0, help="picks the seed voxel of each normal bin (default 0)")
     p.add_argument("--no-color", action="store_true", help="ignore the file's colours")
     p.add_argument("--out", help="labels as .npy or a labelled .ply (default: CLOUD-supervoxels.ply beside it)")
     p.add_argument("--max-memory", help="refuse a cloud estimated above this (e.g. 8G)")
@@ -262,4 +285,4 @@ def _add_dask_options(p, what: str) -> None:
         metavar="ADDRESS",
         help=f"{what}: a scheduler ADDRESS, or without one a LocalCluster (one 1-thread worker per core)",
     )
-    p.add_argument("--workers", type=int, help="LocalCluster workers for --dask without an address")
+    p.add_argument("--workers", type=whole, help="LocalCluster workers for --dask without an address")

@@ -13,6 +13,7 @@ from cpo.instances.build import (
     instance_of_result,
 )
 from cpo.solvers.result import load_result
+from cpo.solvers.settle import reverified
 
 from .report import result_summary
 from .source import open_source
@@ -41,18 +42,28 @@ def _foreign_poses(inst, cameras) -> list[str]:
     return out
 
 
-def cmd_show(args) -> int:
+def _png(out) -> None:
+    if out and Path(out).suffix.lower() != ".png":
+        raise InputError(f"--out {out}: the picture is a PNG; name the file .png")
 
-    r = load_result(args.result)
-    inst = instance_of_result(r.provenance)
-    again = rule_of(inst).evaluate(r.cameras).views if r.cameras else None
+
+def cmd_show(args) -> int:
+    _png(args.out)
+    saved = load_result(args.result)
+    inst = instance_of_result(saved.provenance)
+    r = reverified(inst, saved)  # what the cameras give, never what the file claims
     print(result_summary(inst, r))
     for line in _foreign_poses(inst, r.cameras):
         print(f"  note: {line}")
-    if again is not None:
-        seen = float(inst.weights[again > 0].sum())
-        same = "the same as saved" if seen == r.covered_weight else "DIFFERENT from the saved value"
-        print(f"  re-evaluated now: {100 * seen / float(inst.weights.sum()):.2f} % ({same})")
+    was = r.extra.get("saved")
+    if was:
+        obj = "-" if was["objective"] is None else f"{was['objective']:.6g}"
+        print(
+            f"  re-evaluated from the cameras: DIFFERENT from the file, which says objective {obj}, "
+            f"{was['coverage_pct']:.2f} %, verified={was['verified']}"
+        )
+    elif r.cameras:
+        print(f"  re-evaluated from the cameras: {r.coverage_pct:.2f} % (the same as saved)")
     out = Path(args.out) if args.out else Path(args.result).with_suffix(".png")
     fresh = not args.out and not args.overwrite and out.exists()
     if fresh:  # the solve's own picture stays
@@ -67,7 +78,7 @@ def cmd_show(args) -> int:
 
 
 def cmd_compare(args) -> int:
-
+    _png(args.out)
     a, b = load_result(args.a), load_result(args.b)
     if (a.provenance or {}).get("params_digest") != (b.provenance or {}).get("params_digest"):
         raise InputError(

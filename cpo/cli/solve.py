@@ -51,7 +51,7 @@ def model_from(args, orlib: bool):
     else:
         cls, base = model_class(args.model)
     base["one_per_position"] = not orlib
-    if "cost_column" in field_names(cls):
+    if "cost_column" in field_names(cls) and (cls is SetCover or "budget" in values):  # costs count there only
         base["cost_column"] = "cost" if orlib and not unicost else None
     if cls is KCoverage and quality:
         base["view_values"] = parse(quality).values

@@ -54,6 +54,8 @@ def open_source(args, client=None):
             res = open_instance(args.name, **common)
         else:
             res = build_instance(voxels=args.voxels, mesh=args.mesh, scene=args.scene, **build)
+    if res.rebuilt:
+        print(f"note: the cached instance was rebuilt: {res.rebuilt}", file=sys.stderr)
     return res.instance, res.folder, res.cache_hit, time.perf_counter() - t
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from cpo.core.errors import InputError
-from cpo.instances.build import safe_name
+from cpo.core.paths import inside, safe_name
 
 from .design import Design
 from .panel import Panel
@@ -60,7 +60,7 @@ class Designer(SceneView, Panel):
         name = str(self.path.value).strip()
         if not name or len(name) > 200 or any(c in name for c in "/\\\0") or name in (".", ".."):
             raise InputError(f"file: expected a plain file name (no folders) in {self.out_dir}, got {name[:60]!r}")
-        return self.out_dir / Path(name).with_suffix(suffix).name
+        return inside(self.out_dir / Path(name).with_suffix(suffix).name, self.out_dir, "file")
 
     def refresh(self, scene: bool | str = True) -> dict:
         """Update the numbers, the points' colours and the cameras (``scene``: True redraws

@@ -256,7 +256,7 @@ def test_options_a_method_cannot_run_with_are_refused_before_the_work(tmp_path, 
         ("-o", "params.mip_rel_gap=-1"): "params.mip_rel_gap = -1: HiGHS has no such option or does not take",
         ("--method", "scip", "-o", "params.limits/gap=-1"): "params.limits/gap = -1: SCIP refuses it",
         ("--log-file", "/nonexistent/dir/log"): "its folder /nonexistent/dir does not exist or is not writable",
-        ("--method", "annealing@iterations=1e18"): "annealing: iterations must be 1..50,000,000",
+        ("--method", "annealing@iterations=1e18"): "annealing: iterations must be 1..10,000,000,000",
     }
     for args, said in cases.items():
         assert main(["solve", "car-S", *args, *out]) == 2, args
@@ -265,7 +265,7 @@ def test_options_a_method_cannot_run_with_are_refused_before_the_work(tmp_path, 
     assert "seed must be a whole number >= 0, got -1" in capsys.readouterr().err
     os.mkfifo(tmp_path / "pipe.obj")
     assert main(["instance", "--mesh", str(tmp_path / "pipe.obj")]) == 2
-    assert "pipe.obj: not a regular file; expected a mesh file" in capsys.readouterr().err
+    assert "pipe.obj: not a regular file (a device, a pipe or a socket)" in capsys.readouterr().err
     (tmp_path / "garbage.jsonl").write_bytes(b"\xff\xfe\x00garbage")
     assert main(["tables", str(tmp_path / "garbage.jsonl"), "--out", str(tmp_path / "t")]) == 2
     assert "not a benchmark results file (not UTF-8 text" in capsys.readouterr().err

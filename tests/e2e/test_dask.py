@@ -62,7 +62,7 @@ def test_failures_are_recorded_and_the_grid_resumes(tmp_path, client):
     grid = _grid(
         tmp_path,
         'name = "f"\ninstances = ["car-S", "no-such-vehicle"]\nprofile = "thesis"\n'
-        'methods = ["greedy", "greedy-lazy", "rwls@iterations=-1"]\nn = 3\n',
+        'methods = ["greedy", "greedy-lazy", "local-search@start=99999"]\nn = 3\n',
     )
     out = tmp_path / "f.jsonl"
     cpo.bench(grid, out, client=client, max_runs=2)
@@ -74,11 +74,11 @@ def test_failures_are_recorded_and_the_grid_resumes(tmp_path, client):
     assert set(bad) == {
         ("no-such-vehicle", "greedy"),
         ("no-such-vehicle", "greedy-lazy"),
-        ("no-such-vehicle", "rwls@iterations=-1"),
-        ("car-S", "rwls@iterations=-1"),
+        ("no-such-vehicle", "local-search@start=99999"),
+        ("car-S", "local-search@start=99999"),
     }
     assert bad["no-such-vehicle", "greedy"].startswith("building the instance: ")
-    assert "iterations" in bad["car-S", "rwls@iterations=-1"]
+    assert "not poses of this instance" in bad["car-S", "local-search@start=99999"]
     assert {r["method"] for r in rows if r["status"] != "error"} == {"greedy", "greedy-lazy"}
 
 

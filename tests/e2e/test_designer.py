@@ -364,6 +364,12 @@ def test_the_panels_files_stay_in_the_runs_folder_and_its_numbers_are_checked(tm
         assert app.file(".json") == tmp_path / "run" / "mine.json"
         assert app.save_to(app.file(".json")).is_file()
         assert not (tmp_path / "escaped.json").exists()
+        (tmp_path / "elsewhere.json").write_text("{}")
+        (tmp_path / "run" / "link.json").symlink_to(tmp_path / "elsewhere.json")  # a link out of the folder
+        app.path.value = "link"
+        with pytest.raises(cpo.InputError, match="outside"):
+            app.file(".json")
+        assert (tmp_path / "elsewhere.json").read_text() == "{}"
         app.n.value = 100_000  # beyond the panel's limits, as a script could send it
         app.start_optimize(keep_locked=False)
         assert "not started" in app.progress_md.content and "cameras n" in app.progress_md.content

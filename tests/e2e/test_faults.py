@@ -290,3 +290,24 @@ def test_a_full_or_read_only_results_folder_is_refused_before_the_solve(small_mo
     subprocess.run(["mount", "-o", "remount,ro", str(small_mount)], check=True)
     assert main(args) == 2
     assert "not a writable folder (Read-only file system); nothing was solved" in capsys.readouterr().err
+
+
+def test_a_build_killed_between_its_last_write_and_its_rename_leaves_nothing_half_written(tmp_path):
+    """The fault-injection points of atomic_directory: killed (SIGKILL) after the new folder
+    is written, and after the old one is moved aside; the next build finds a whole instance
+    or builds one, and no .tmp or .old folder is left."""
+    env = dict(os.environ, CPO_INSTANCE_DIR=str(tmp_path), CPO_PROGRESS="0")
+
+    def build(*extra, fault=None):
+        e = dict(env, **({"CPO_FAULT": fault} if fault else {}))
+        return subprocess.run([sys.executable, "-m", "cpo", "instance", "dozer", *extra], env=e, capture_output=True)
+
+    assert build(fault="atomic-directory:written").returncode == -9  # killed before the first rename
+    assert not (tmp_path / "dozer").exists()
+    assert build().returncode == 0
+    assert build("--force", fault="atomic-directory:old-moved").returncode == -9  # the old copy moved aside
+    assert build().returncode == 0
+    assert [p.name for p in tmp_path.iterdir() if p.name.endswith((".tmp", ".old"))] == []
+    code = "import cpo; print(cpo.instance('dozer').n_poses)"
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert r.returncode == 0 and int(r.stdout) > 0

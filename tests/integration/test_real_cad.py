@@ -299,8 +299,12 @@ def test_reading_is_guarded_before_parsing_and_max_faces_decimates(tmp_path, glb
 
 def test_units_and_size_messages(tmp_path):
     dm = _export(tmp_path / "dm", "z", "glb", scale=0.1)  # 64 units long
-    with pytest.raises(InputError, match=r"read in dm it would be 6.4 m long: -s unit=dm"):
+    with pytest.raises(InputError, match=r"it would be in dm 6.4 m \(-s unit=dm\), in feet 19.5 m") as e:
         cpo.instance(mesh=dm, up="z", **SMALL)
+    assert "in inches 1.63 m (-s unit=in), in cm 0.64 m" in str(e.value)  # every fitting unit, likeliest first
+    fire = _export(tmp_path / "fire", "z", "glb", scale=6.4 / 124)  # 124 units: a 12.4 m fire truck in dm
+    with pytest.raises(InputError, match=r"it would be in inches 3.15 m \(-s unit=in\), in dm 12.4 m \(-s unit=dm\)"):
+        cpo.instance(mesh=fire, up="z", **SMALL)
     inst = cpo.instance(mesh=dm, up="z", unit="dm", **SMALL)
     rep = inst.meta["source"]["mesh_report"]
     assert rep["scale"] == pytest.approx(0.1) and np.allclose(rep["extents"], (6.4, 2.65, 3.1), atol=1e-6)

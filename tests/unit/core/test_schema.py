@@ -111,3 +111,28 @@ def test_instance_metadata_carries_its_own_checksum(tmp_path):
     write_meta(folder, meta)
     with pytest.raises(InputError, match="corrupt metadata: counts: expected a table whose values"):
         load_instance_folder(folder)
+
+
+@pytest.mark.parametrize(
+    "text, said",
+    [
+        ('{"objective": NaN}', "NaN is not a number JSON allows"),
+        ('{"objective": -Infinity}', "-Infinity is not a number JSON allows"),
+        ('{"objective": 1e400}', "1e400 is beyond the range of a number"),
+        ('{"cameras": [], "cameras": [1]}', "the key 'cameras' appears twice"),
+        ('{"a": {"b": 1, "b": 2}}', "the key 'b' appears twice"),
+    ],
+)
+def test_json_is_read_as_the_standard_has_it(tmp_path, text, said):
+    p = tmp_path / "r.json"
+    p.write_text(text)
+    with pytest.raises(InputError, match=re.escape(said)):
+        schema.read_document(p, "result file")
+
+
+def test_what_cpo_writes_is_finite():
+    assert schema.finite({"a": float("nan"), "b": [1.0, float("inf")], "c": "x"}) == {
+        "a": None,
+        "b": [1.0, None],
+        "c": "x",
+    }

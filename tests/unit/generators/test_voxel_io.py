@@ -118,6 +118,9 @@ def test_real_files(data_file):
         (b"#binvox 1\ndim 2 2\nscale 1\ndata\n\x01\x04", "dim"),
         (b"#binvox 1\ndim 2 2 2\n", "no 'data' line"),
         (b"#binvox 1\ndim 2 2 2\ntranslate 0 0 0\nscale 1\ndata\n\x00\x08", "empty"),
+        (b"#binvox 1\ndim 2 2 2\ntranslate nan 0 0\nscale 1\ndata\n\x01\x08", "origin must be finite"),
+        (b"#binvox 1\ndim 2 2 2\ntranslate 0 0 0\nscale nan\ndata\n\x01\x08", "voxel size must be a finite"),
+        (b"#binvox 1\ndim 2 2 2\ntranslate 0 0 0\nscale 0\ndata\n\x01\x08", "voxel size must be a finite"),
     ],
 )
 def test_bad_voxel_files(tmp_path, content, message):
