@@ -537,7 +537,7 @@ def model_parts(mesh: str | os.PathLike, overrides: dict[str, Any] | None = None
     src_over, prof_over = _split_overrides(overrides)
     sp = apply_overrides(SourceParams(), src_over)
     params = apply_overrides(PhysicalParams(), prof_over)
-    norm, report = read_vehicle(path, sp, physical=True)  # as the physical profile reads it
+    norm, report = read_vehicle(path, sp, physical=True, size_refused=False)  # as the physical profile reads it
     pm = part_mesh(norm)
     ok, notes = mountable_parts(pm, params.mounts.parts, params.mounts.exclude_parts)
     rows = [r | {"mountable": bool(o)} for r, o in zip(pm.table(), ok, strict=True)]

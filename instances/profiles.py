@@ -217,10 +217,11 @@ def _vehicle(source: Source, profile: str):
     return read_vehicle(source.path, source.params, profile in ("physical", "pub4"))
 
 
-def read_vehicle(path: Path, sp: SourceParams, physical: bool):
+def read_vehicle(path: Path, sp: SourceParams, physical: bool, size_refused: bool = True):
     """A vehicle mesh file read (after the memory estimate of reading it) and normalized
     as ``sp`` says; the physical profiles scale by the unit and refuse implausible metric
-    extents. Returns (mesh, the mesh report as a dict)."""
+    extents (with ``size_refused`` False, as ``cpo info`` lists a model's parts: the
+    refusal becomes the report's first note). Returns (mesh, the mesh report as a dict)."""
     need, detail = load_bytes(path)
     check_memory(
         need,
@@ -240,8 +241,13 @@ def read_vehicle(path: Path, sp: SourceParams, physical: bool):
     )
     out = rep.as_dict()
     if physical:
-        check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(path), rep.up_reason)
-        if sp.length_m is None:
+        try:
+            check_vehicle_extents(mesh.extents, sp.length_m is not None, sp.unit != "m", str(path), rep.up_reason)
+        except InputError as e:
+            if size_refused:
+                raise
+            out["notes"].insert(0, f"a build is refused until the size is given: {e}")
+        if sp.length_m is None and not any(n.startswith("a build is refused") for n in out["notes"]):
             out["notes"] += size_notes(mesh.extents)
     return mesh, out
 

@@ -351,3 +351,19 @@ def test_a_large_sparse_obj_is_refused_from_its_size_without_being_held(tmp_path
     assert "REFUSED reading sparse.obj would need about 1.2 GiB" in out and "file read whole" in out, out
     peak_kb = int(out.split("PEAK_KB")[1])
     assert peak_kb < 400 * 1024  # KB; measured 247 MB (the interpreter with open3d and trimesh)
+
+
+def test_info_lists_the_parts_of_a_model_whose_unit_is_not_yet_given(tmp_path, capsys):
+    """`cpo info` lists a model's parts before its size is settled: the refusal a build
+    would give (naming the units that fit) is its first note, not an error."""
+    from cpo.cli import main
+
+    box = trimesh.creation.box(extents=(400, 200, 150))  # a car in cm
+    box.apply_translation((0, 0, 75))
+    box.export(tmp_path / "car_cm.obj")
+    assert main(["info", str(tmp_path / "car_cm.obj"), "-s", "up=z"]) == 0
+    out = capsys.readouterr().out
+    assert "1 parts" in out and "a build is refused until the size is given" in out and "in cm 4 m (-s unit=cm)" in out
+    assert "unusual for a vehicle" not in out
+    with pytest.raises(InputError, match="outside the plausible"):
+        cpo.instance(mesh=tmp_path / "car_cm.obj", up="z")
