@@ -78,7 +78,6 @@ class _Evaluations:
     def __init__(self, model, validity, ctx: Context, n: int):
         self.model, self.validity, self.ctx, self.n = model, validity, ctx, n
         self.count, self.best_x, self.best_v, self.trace = 0, None, -1.0, []
-        self.cut = False  # stopped for the deadline before it passed (a step that would outlast it)
 
     def __call__(self, x) -> float:
         x = np.asarray(x, dtype=np.float64).reshape(self.n, 3).copy()
@@ -148,20 +147,15 @@ def _run_bo(ev: _Evaluations, opts: BoOptions, lo, hi) -> None:
         allow_duplicate_points=True,
     )
     rng = np.random.default_rng(ev.ctx.seed)
-    last = 0.0  # the last step's seconds: the GP fit of a step grows with the points it holds
     for step in range(opts.init_points + opts.n_iter):
-        left = ev.ctx.deadline.remaining()
-        if ev.ctx.deadline.expired() or (left is not None and last > left):  # a step that would outlast the cap
-            ev.cut = True
+        if ev.ctx.deadline.expired():  # looked at before every step (its GP fit and evaluation)
             break
-        t = time.perf_counter()
         if step < opts.init_points:
             params = {k: float(rng.uniform(*pbounds[k])) for k in names}
         else:
             params = bo.suggest()
         x = np.array([params[k] for k in names])
         bo.register(params=params, target=ev(x))
-        last = time.perf_counter() - t
 
 
 def _run_cma(ev: _Evaluations, opts: CmaOptions, lo, hi) -> None:
@@ -216,7 +210,7 @@ def _runner(name: str):
             "best_score": ev.best_v,
             "r": model.r,
         }
-        cut = [f"evaluations ({ev.count} made)"] if ctx.deadline.expired() or ev.cut else []
+        cut = [f"evaluations ({ev.count} made)"] if ctx.deadline.expired() else []
         if ev.best_x is None or ev.best_v <= 0:
             return settle(
                 instance,

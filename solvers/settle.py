@@ -284,44 +284,34 @@ def settle(
 
 
 def reverified(instance, result: Result) -> Result:
-    """``result`` as its cameras give it now: the objective, the coverage and the
-    verification recomputed from their geometry under the instance's rule and the Result's
-    own model (whatever the file says); the saved bound kept where it is valid for that
-    objective. A status the cameras no longer support becomes feasible (verified) or error;
-    ``extra["saved"]`` holds what the file said when it differs."""
-    spec = model_of(result.model, result.params)
-    total = float(instance.weights.sum())
+    """``result`` settled again from its cameras (:func:`settle`): the objective, the
+    coverage and the verification recomputed from their geometry under the instance's rule
+    and the Result's own model, whatever the file says; its objective is the claim they
+    must achieve, its bound is kept where it is valid, its status only where they support
+    it. ``extra["saved"]`` holds what the file said when that differs; its clock readings
+    stay the run's own."""
     if not result.cameras and result.objective is None:  # saved without a solution: nothing to re-evaluate
         return result
-    objective, covered, n_cov, problems = _evaluate(instance, spec, result.cameras, None, [], total)
-    bound, source = best_bound(instance, spec, objective, {result.bound_source or "saved": result.bound})
-    rgap = relative_gap(objective, bound)
-    verified = not problems
-    saved = {"objective": result.objective, "coverage_pct": result.coverage_pct, "verified": result.verified}
-    same = result.objective is not None and abs(objective - result.objective) <= 1e-6 * max(1.0, abs(objective))
-    status = result.status if (verified and same) else (Status.FEASIBLE if verified else Status.ERROR)
     gap = result.params.get("gap")
-    gap = gap if isinstance(gap, int | float) and not isinstance(gap, bool) else 1e-4
-    if status == Status.OPTIMAL and (rgap is None or rgap > gap + 1e-12):
-        status = Status.FEASIBLE
-    extra = dict(result.extra)
-    if not same or verified != result.verified:
-        extra["saved"] = saved
-    return result.with_(
-        status=status,
-        objective=objective,
-        bound=bound,
-        bound_source=source,
-        gap=rgap,
-        covered_weight=covered,
-        coverage_pct=100.0 * covered / total if total > 0 else 0.0,
-        n_covered=n_cov,
-        n_points=instance.n_points,
-        verified=verified,
-        verification="ok: re-evaluated from the cameras' geometry" if verified else "; ".join(problems),
-        extra=extra,
-        termination=None,
+    again = settle(
+        instance,
+        model_of(result.model, result.params),
+        method=result.method,
+        cameras=result.cameras,
+        status=result.status if result.status != Status.ERROR else Status.FEASIBLE,
+        bounds={result.bound_source or "saved": result.bound},
+        claimed_objective=result.objective,
+        gap=gap if isinstance(gap, int | float) and not isinstance(gap, bool) else 1e-4,
+        started=0.0,
+        seed=result.seed,
+        params=result.params,
+        extra=result.extra,
+        termination=result.termination,
     )
+    saved = {"objective": result.objective, "coverage_pct": result.coverage_pct, "verified": result.verified}
+    same = {"objective": again.objective, "coverage_pct": again.coverage_pct, "verified": again.verified}
+    extra = again.extra | ({"saved": saved} if saved != same else {})
+    return again.with_(time_s=result.time_s, timings_s=result.timings_s, extra=extra)
 
 
 def spent(

@@ -123,8 +123,9 @@ def test_a_result_is_shown_as_its_cameras_give_it(tmp_path, capsys):
         assert "DIFFERENT from the file" in out and "objective=99999" not in out
         if name == "none":
             assert "status=error" in out and "verified=False" in out and "0 cameras selected" in out
-        else:
-            assert f"objective={saved['objective']:.6g}" in out and "status=feasible" in out
+        else:  # the file claims more than its cameras give: not verified
+            assert f"objective={saved['objective']:.6g}" in out and "status=error" in out
+            assert "the method reports 99999" in out
     assert "the picture is a PNG" in _err(capsys, ["show", str(r), "--out", str(tmp_path / "x.txt")])
     text = r.read_text()
     for bad, said in [

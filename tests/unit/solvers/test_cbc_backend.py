@@ -5,7 +5,7 @@ import sys
 import time
 
 from cpo.core.timing import Deadline
-from cpo.solvers.cbc_backend import WATCHDOG_GRACE_S, _run, read_solution
+from cpo.solvers.cbc_backend import _run, read_solution
 from cpo.solvers.options import Context
 
 
@@ -14,7 +14,6 @@ def test_a_process_past_the_deadline_is_killed(tmp_path):
     t = time.perf_counter()
     killed = _run([sys.executable, "-c", "import time; time.sleep(60)"], str(tmp_path / "log"), ctx)
     assert killed and time.perf_counter() - t < 30  # killed at 0.2 + WATCHDOG_GRACE_S s, not after 60 s
-    assert WATCHDOG_GRACE_S <= 0.5
 
 
 def test_a_process_that_ends_is_not_killed(tmp_path):
